@@ -1,0 +1,12 @@
+"""juggler: the juggling robot of Aboaf, Drucker & Atkeson (1989) in MuJoCo.
+
+Layout (the halves of the design, see DESIGN.md):
+
+- ``juggler.world``       the simulated lab: MuJoCo model, cameras, world files, ground truth
+- ``juggler.robot``       the controller: the paper's seven models and the juggling loop
+- ``juggler.learning``    task-level learners that refine the aim from the robot's own records
+- ``juggler.experiments`` the paper's protocol, the drop test, benchmarks, the report
+- ``juggler.cli``         the ``juggler`` command
+"""
+
+__version__ = "0.1.0"

@@ -1,0 +1,160 @@
+"""The ``juggler`` command line: one sub-command per experiment, each with ``--json``.
+
+Bad input (an unknown world, a wrong key or value in a world file, an impossible option)
+prints one line, ``juggler: error: ...``, and exits with status 2.
+"""
+
+from __future__ import annotations
+
+import functools
+import json
+import sys
+from collections.abc import Callable
+from typing import Any
+
+import click
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from juggler.world.params import DEFAULT_WORLD, WorldFileError, describe_parameters, load_world
+
+console = Console(stderr=True)
+
+
+class InputError(ValueError):
+    """A problem with what the user asked for (reported in one line, exit status 2)."""
+
+
+def _fail(message: str) -> None:
+    click.echo(f"juggler: error: {message}", err=True)
+    sys.exit(2)
+
+
+def friendly_errors(fn: Callable) -> Callable:
+    """Turn the project's input errors into one line and exit status 2."""
+
+    @functools.wraps(fn)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return fn(*args, **kwargs)
+        except (WorldFileError, InputError) as exc:
+            _fail(str(exc))
+
+    return wrapper
+
+
+def progress_bar(description: str, total: int, *, enabled: bool = True) -> Progress:
+    return Progress(TextColumn(description), BarColumn(), MofNCompleteColumn(),
+                    TimeElapsedColumn(), console=console, disable=not enabled, transient=True)
+
+
+def emit_json(obj: Any) -> None:
+    click.echo(json.dumps(obj, indent=2))
+
+
+world_option = click.option(
+    "--world", "world", default=DEFAULT_WORLD, show_default=True,
+    help="Built-in world (ideal, lab1989) or a TOML world file.")
+seed_option = click.option("--seed", type=int, default=0, show_default=True,
+                           help="Seed of every random draw of the run.")
+json_option = click.option("--json", "as_json", is_flag=True,
+                           help="Print one JSON object instead of a table.")
+
+
+@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="juggler")
+def main() -> None:
+    """Juggler: the 1989 juggling robot of Aboaf, Drucker & Atkeson in MuJoCo."""
+
+
+@main.command()
+@world_option
+@click.option("--height", type=click.FloatRange(min=0.1, max=3.0), default=None,
+              help="Release height of the ball centre above the paddle (m) [world's: 1.5].")
+@click.option("--drops", type=click.IntRange(min=1), default=200, show_default=True)
+@seed_option
+@json_option
+@friendly_errors
+def drop(world: str, height: float | None, drops: int, seed: int, as_json: bool) -> None:
+    """Drop the ball onto the still paddle: the paper's bounce variability."""
+    from juggler.experiments.drop import drop_test
+
+    params = load_world(world)
+    with progress_bar("dropping", drops, enabled=not as_json) as bar:
+        task = bar.add_task("drops", total=drops)
+        result = drop_test(params, drops=drops, height_m=height, seed=seed,
+                           progress=lambda n: bar.update(task, completed=n))
+    summary = result.summary()
+    if as_json:
+        emit_json(summary)
+        return
+    table = Table(title=f"Drop test: {summary['world']}, {drops} drops from "
+                        f"{summary['height_m']} m, seed {seed}")
+    table.add_column("quantity")
+    table.add_column("measured", justify="right")
+    table.add_column("paper", justify="right")
+    sx, sy = summary["landing_std_m"]
+    table.add_row("std of next landing x (m)", f"{sx:.4f}", "0.07")
+    table.add_row("std of next landing y (m)", f"{sy:.4f}", "0.07")
+    table.add_row("std of bounce apex z (m)", f"{summary['apex_std_m']:.4f}", "0.01")
+    table.add_row("mean bounce apex (m)", f"{summary['apex_mean_m']:.4f}", "")
+    table.add_row("restitution mean", f"{summary['restitution_mean']:.4f}", "")
+    table.add_row("restitution std", f"{summary['restitution_std']:.4f}", "")
+    Console().print(table)
+
+
+@main.command()
+@click.option("--world", "world", default=None,
+              help="Also show this world's values (built-in name or TOML file).")
+@json_option
+@friendly_errors
+def params(world: str | None, as_json: bool) -> None:
+    """List every world parameter: meaning, unit, ideal default, allowed range."""
+    rows = describe_parameters()
+    if world is not None:
+        values = load_world(world).to_dict()
+        for row in rows:
+            section, key = row["key"].split(".")
+            row[world] = values[section][key]
+    if as_json:
+        emit_json(rows)
+        return
+    table = Table(title="World parameters (defaults = the ideal world)")
+    for col in ("key", "unit", "default", *([world] if world else []), "range", "meaning"):
+        table.add_column(col)
+    for row in rows:
+        rng = (" | ".join(row["choices"]) if row["choices"]
+               else f"[{row['low']}, {row['high']}]")
+        extra = [str(row[world])] if world else []
+        table.add_row(row["key"], row["unit"], str(row["default"]), *extra, rng, row["doc"])
+    Console(width=200).print(table)
+
+
+@main.command()
+@world_option
+@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True)
+@json_option
+@friendly_errors
+def bench(world: str, repeats: int, as_json: bool) -> None:
+    """Speed of the world (and closed loop) against bare mujoco.mj_step on the same model."""
+    from juggler.experiments.bench import bench_median, bench_world
+
+    params = load_world(world)
+    result = {"world": bench_median(bench_world, repeats, params=params)}
+    if as_json:
+        emit_json(result)
+        return
+    table = Table(title=f"juggler bench ({params.name}, median of {repeats})")
+    table.add_column("benchmark")
+    table.add_column("juggler (s)", justify="right")
+    table.add_column("bare mj_step (s)", justify="right")
+    table.add_column("ratio", justify="right")
+    w = result["world"]
+    table.add_row("world: free flight + 2 cameras", f"{w['world_s']:.3f}",
+                  f"{w['bare_mj_step_s']:.3f}", f"{w['ratio']:.2f}")
+    Console().print(table)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    main()

@@ -1,0 +1,62 @@
+"""Benchmarks: the simulated lab (and the closed loop) against bare ``mujoco.mj_step``.
+
+Each figure compares the same model stepped for the same number of physics steps: once
+through juggler's machinery, once as a bare ``mj_step`` loop. ``ratio = bare time / juggler
+time`` (1.0 means juggler adds nothing; 0.5 means it costs as much as the physics).
+"""
+
+from __future__ import annotations
+
+import time
+
+import mujoco
+import numpy as np
+
+from juggler.world.lab import Lab
+from juggler.world.params import WorldParams
+
+FLIGHT_TICKS = 500
+"""Ticks of one free-flight segment: the ball falls from the solenoid for 0.5 s, in view."""
+
+
+def bench_world(params: WorldParams, *, segments: int = 40) -> dict:
+    """Free flight with both cameras at 30 Hz (the world's hot loop) vs bare ``mj_step``."""
+    lab = Lab(params)
+    m, d = lab.model, lab.data
+    steps = FLIGHT_TICKS * lab.steps_per_tick
+
+    world_s = 0.0
+    frames = 0
+    for i in range(segments):
+        lab.reset(i)
+        t0 = time.perf_counter()
+        lab.run_ticks(FLIGHT_TICKS)
+        world_s += time.perf_counter() - t0
+        frames += len(lab.take_delivered())
+    bare_s = 0.0
+    for i in range(segments):
+        lab.reset(i)
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d, steps)
+        bare_s += time.perf_counter() - t0
+    sim_s = segments * FLIGHT_TICKS * lab.control_period_s
+    return {
+        "world": params.name,
+        "physics_steps": segments * steps,
+        "simulated_s": sim_s,
+        "frames": frames,
+        "world_s": world_s,
+        "bare_mj_step_s": bare_s,
+        "world_realtime_factor": sim_s / world_s,
+        "ratio": bare_s / world_s,
+    }
+
+
+def bench_median(fn, repeats: int = 3, **kwargs) -> dict:
+    """Run a benchmark ``repeats`` times and keep the run with the median ratio."""
+    runs = sorted((fn(**kwargs) for _ in range(repeats)), key=lambda r: r["ratio"])
+    result = dict(runs[len(runs) // 2])
+    result["repeats"] = repeats
+    result["ratio_min_max"] = [float(np.min([r["ratio"] for r in runs])),
+                               float(np.max([r["ratio"] for r in runs]))]
+    return result

@@ -1,0 +1,83 @@
+"""The drop test: the paper's bounce variability, measured from ground truth.
+
+The solenoid drops the ball from ``height_m`` onto the still, level paddle; the ball bounces
+once and comes down again. Per drop we record where it lands next (x, y, at its second touch),
+how high it rose in between (apex of the ball centre) and the coefficient of restitution of the
+first bounce, ``e = -v_out,z / v_in,z``. The paper measured sigma_x = sigma_y = 0.07 m and
+sigma_z = 0.01 m for a 1.5 m drop.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from juggler.world.lab import Lab
+from juggler.world.params import WorldParams
+
+MAX_FLIGHT_S = 5.0
+"""Give up on a drop whose ball has not come down twice by then."""
+
+
+@dataclass(frozen=True)
+class DropResult:
+    world: str
+    seed: int
+    drops: int
+    height_m: float
+    landing_m: np.ndarray  # (drops, 2) next landing x, y
+    apex_m: np.ndarray  # (drops,)
+    restitution: np.ndarray  # (drops,)
+
+    def summary(self) -> dict:
+        """The JSON-ready summary printed by ``juggler drop --json``."""
+        return {
+            "world": self.world,
+            "seed": self.seed,
+            "drops": self.drops,
+            "height_m": self.height_m,
+            "landing_mean_m": self.landing_m.mean(axis=0).tolist(),
+            "landing_std_m": self.landing_m.std(axis=0, ddof=1).tolist() if self.drops > 1
+            else [0.0, 0.0],
+            "apex_mean_m": float(self.apex_m.mean()),
+            "apex_std_m": float(self.apex_m.std(ddof=1)) if self.drops > 1 else 0.0,
+            "restitution_mean": float(self.restitution.mean()),
+            "restitution_std": float(self.restitution.std(ddof=1)) if self.drops > 1 else 0.0,
+        }
+
+
+def drop_test(params: WorldParams, *, drops: int, height_m: float | None = None, seed: int = 0,
+              progress: Callable[[int], None] | None = None) -> DropResult:
+    """Drop the ball ``drops`` times onto the still, level paddle; one seed per drop is
+    spawned from ``seed``."""
+    if drops < 1:
+        raise ValueError(f"drops must be >= 1, got {drops}")
+    if height_m is not None:
+        params = dataclasses.replace(
+            params, release=dataclasses.replace(params.release, height_m=height_m))
+    lab = Lab(params)
+    # The operator levels the paddle: encoder angles that cancel the zero offsets.
+    level = tuple(-lab.zero_offset_rad)
+    landing = np.empty((drops, 2))
+    apex = np.empty(drops)
+    restitution = np.empty(drops)
+    chunk = round(0.05 / lab.control_period_s)
+    max_ticks = round(MAX_FLIGHT_S / lab.control_period_s)
+    for i, child in enumerate(np.random.SeedSequence(seed).spawn(drops)):
+        lab.reset(child, arm_positions_rad=level)
+        impacts = lab.truth.impacts
+        while len(impacts) < 2 and lab.tick < max_ticks and not lab.truth.ball_lost:
+            lab.run_ticks(chunk, cameras=False)
+        if len(impacts) < 2:
+            raise RuntimeError(f"drop {i}: the ball did not bounce twice on the paddle")
+        first, second = impacts[0], impacts[1]
+        landing[i] = second.position_m[:2]
+        apex[i] = first.apex_after_m
+        restitution[i] = -first.outgoing_velocity_mps[2] / first.incoming_velocity_mps[2]
+        if progress is not None:
+            progress(i + 1)
+    return DropResult(world=params.name, seed=seed, drops=drops, height_m=params.release.height_m,
+                      landing_m=landing, apex_m=apex, restitution=restitution)

@@ -1,0 +1,52 @@
+"""Task-level learners: refine the robot's aim from its own per-hit records.
+
+Every learner proposes ``aim = target - Δaim(state)`` and learns ``Δaim`` from
+``HitRecord``s (see ``base`` for the contract). One module per learner:
+
+- ``no_learning``  ``NoLearner``, "none": aim = target.
+- ``constant``     ``ConstantCorrectionLearner``, "constant": the paper's equations 4-6.
+- ``lookup``       ``LookupTableLearner``, "lookup": a per-cell table over the paddle.
+- ``polynomial``   ``PolynomialStateLearner``, "polynomial": equation 7, quadratic surfaces.
+- ``schedule``     ``ByHitIndex``, "by_hit_index": one learner for hit 1, one for the rest.
+
+``records`` holds the data types, ``maps`` the paddle grid and the paper's Figure 5 error map,
+``registry`` the learners by name.
+"""
+
+from juggler.learning.base import Learner, NotFittedError
+from juggler.learning.constant import ConstantCorrectionLearner
+from juggler.learning.lookup import LookupTableLearner
+from juggler.learning.maps import ErrorMap, cell_edges, cell_index, mean_error_map
+from juggler.learning.no_learning import NoLearner
+from juggler.learning.polynomial import (
+    COMPONENTS,
+    TERMS,
+    PolynomialStateLearner,
+    coefficient_of_determination,
+    state_features,
+)
+from juggler.learning.records import HitRecord, HitState
+from juggler.learning.registry import LEARNERS, make_learner
+from juggler.learning.schedule import ByHitIndex
+
+__all__ = [
+    "COMPONENTS",
+    "LEARNERS",
+    "TERMS",
+    "ByHitIndex",
+    "ConstantCorrectionLearner",
+    "ErrorMap",
+    "HitRecord",
+    "HitState",
+    "Learner",
+    "LookupTableLearner",
+    "NoLearner",
+    "NotFittedError",
+    "PolynomialStateLearner",
+    "cell_edges",
+    "cell_index",
+    "coefficient_of_determination",
+    "make_learner",
+    "mean_error_map",
+    "state_features",
+]

@@ -1,0 +1,64 @@
+"""Argument checks shared by the learning modules.
+
+Every message names what was checked, the value received and what was expected, in the manner
+of scikit-learn: ``The 'trials_per_iteration' parameter must be an int >= 1. Got 0 instead.``
+"""
+
+from __future__ import annotations
+
+import numbers
+from typing import Any
+
+import numpy as np
+
+
+def int_parameter(name: str, value: Any, *, minimum: int) -> int:
+    """Return ``value`` as an int, or raise if it is not an integer ``>= minimum``.
+
+    Booleans are refused although Python counts them as ints: ``True`` for a trial count is
+    almost certainly a slip.
+    """
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ValueError(
+            f"The {name!r} parameter must be an int >= {minimum}. Got {value!r} instead."
+        )
+    return int(value)
+
+
+def positive_float_parameter(name: str, value: Any) -> float:
+    """Return ``value`` as a float, or raise if it is not a finite number ``> 0``."""
+    if (
+        isinstance(value, bool)
+        or not isinstance(value, numbers.Real)
+        or not np.isfinite(value)
+        or value <= 0
+    ):
+        raise ValueError(
+            f"The {name!r} parameter must be a finite float > 0. Got {value!r} instead."
+        )
+    return float(value)
+
+
+def finite_vector(what: str, value: Any, length: int, meaning: str = "") -> np.ndarray:
+    """Return ``value`` as a float array of shape ``(length,)``, or raise ``ValueError``.
+
+    Parameters
+    ----------
+    what
+        How the message should name the value, e.g. ``"The 'target' argument"``.
+    value
+        Anything ``numpy.array`` turns into ``length`` finite numbers.
+    length
+        Expected number of components.
+    meaning
+        Optional description of the components, e.g. ``"(x_m, y_m, apex_z_m)"``.
+    """
+    expectation = f"{length} finite numbers" + (f" {meaning}" if meaning else "")
+    try:
+        # A copy, so callers never share memory with what they passed in.
+        array = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        array = None
+    if array is None or array.shape != (length,) or not np.all(np.isfinite(array)):
+        raise ValueError(f"{what} must be {expectation}. Got {value!r} instead.")
+    return array

@@ -1,0 +1,124 @@
+"""The contract every task-level learner follows, in the manner of scikit-learn.
+
+A learner refines the robot's *task-level command*, the aim, from the robot's own per-hit
+records. For a hit it proposes
+
+    aim = target - Δaim(state)                                  (paper, eqs. 4 and 7)
+
+where ``target`` and ``aim`` are ``(x_m, y_m, apex_z_m)`` vectors (next landing point on the
+paddle and apex height, metres) and ``Δaim`` is what the learner has learned.
+
+Conventions
+-----------
+- ``__init__`` validates and stores the parameters, each under its own name, so
+  ``get_params()`` returns them; keyword-only where there is more than one.
+- Learned state lives in attributes ending in ``_``. These learners are online (``update``
+  learns from one record at a time) and some can propose before seeing any data (the paper's
+  ``Δaim_0 = 0``), so unlike scikit-learn the learned state always exists: ``__init__`` ends by
+  calling ``reset()``, which sets it to "nothing learned yet".
+- ``update``, ``fit`` and ``reset`` return ``self``; ``fit`` forgets, then learns from all
+  records given.
+- A learner that cannot propose yet raises ``NotFittedError``.
+"""
+
+from __future__ import annotations
+
+import inspect
+from abc import ABC, abstractmethod
+from collections.abc import Sequence
+from typing import Any, ClassVar, Self
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from juggler.learning._validation import finite_vector
+from juggler.learning.records import TASK_VECTOR, HitRecord, HitState
+
+
+class NotFittedError(RuntimeError):
+    """Raised when a learner is asked for an aim before it has learned enough to give one."""
+
+
+class Learner(ABC):
+    """A task-level learner: proposes aims, learns from hit records.
+
+    Subclasses set ``name`` (the short id used on the command line) and implement
+    ``propose_aim``, ``update``, ``reset`` and ``is_fitted``; ``fit`` defaults to ``reset``
+    followed by ``update`` on every record in order.
+    """
+
+    name: ClassVar[str]
+
+    @abstractmethod
+    def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:
+        """Return the aim for a hit, ``target - Δaim(state)``, shape (3,) (m).
+
+        Parameters
+        ----------
+        target
+            Desired ``(x_m, y_m, apex_z_m)`` of the hit: next landing point and apex height.
+        state
+            The robot's estimate of the hit's state.
+
+        Raises
+        ------
+        NotFittedError
+            If the learner has not learned enough to propose.
+        """
+
+    @abstractmethod
+    def update(self, record: HitRecord) -> Self:
+        """Learn from one more hit record (online); return ``self``."""
+
+    @abstractmethod
+    def reset(self) -> Self:
+        """Forget all learned state (parameters are kept); return ``self``."""
+
+    @property
+    @abstractmethod
+    def is_fitted(self) -> bool:
+        """Whether ``propose_aim`` can be called for every state."""
+
+    def fit(self, records: Sequence[HitRecord]) -> Self:
+        """Forget learned state, then learn from ``records`` in order; return ``self``."""
+        self.reset()
+        for record in records:
+            self.update(record)
+        return self
+
+    def get_params(self) -> dict[str, Any]:
+        """Return the constructor parameters by name, with their current values."""
+        signature = inspect.signature(type(self).__init__)
+        names = [name for name in signature.parameters if name != "self"]
+        return {name: getattr(self, name) for name in names}
+
+    def __repr__(self) -> str:
+        params = ", ".join(f"{key}={value!r}" for key, value in self.get_params().items())
+        return f"{type(self).__name__}({params})"
+
+    # -- helpers for subclasses -----------------------------------------------------------
+
+    @staticmethod
+    def _check_target(target: ArrayLike) -> np.ndarray:
+        return finite_vector("The 'target' argument", target, 3, TASK_VECTOR)
+
+    @staticmethod
+    def _check_state(state: HitState) -> HitState:
+        if not isinstance(state, HitState):
+            raise TypeError(
+                f"The 'state' argument must be a HitState. Got {type(state).__name__} instead."
+            )
+        return state
+
+    @staticmethod
+    def _check_record(record: HitRecord) -> HitRecord:
+        if not isinstance(record, HitRecord):
+            raise TypeError(
+                f"The 'record' argument must be a HitRecord. Got {type(record).__name__} instead."
+            )
+        return record
+
+    def _not_fitted(self, needed: str = "at least one hit") -> NotFittedError:
+        return NotFittedError(
+            f"{type(self).__name__} is not fitted yet: call fit(records) with {needed} first."
+        )

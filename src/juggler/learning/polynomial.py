@@ -1,0 +1,211 @@
+"""State-based correction by quadratic polynomials: the paper's equation 7 as it was used.
+
+For each component ``c`` of the task vector ``(x_m, y_m, apex_z_m)``, the correction is a
+second-order polynomial of the predicted contact point ``(x, y)`` on the paddle (m):
+
+    Δaim_c(x, y) = b0 + b1 x + b2 y + b3 x y + b4 x² + b5 y²          (m)
+    aim          = target - Δaim(x, y)                                  (7)
+
+fitted by ordinary least squares to the correction each recorded hit needed,
+``result - aim`` (m). Before learning ``aim = target`` and that is the paper's performance
+error; after, it is the correction used plus the error that remained (equation 6 applied per
+state), so refitting on all records keeps improving the same surface.
+
+The paper reports the fits' coefficients of determination (it calls them "fitting
+coefficients"): 24 %, 60 % and 76 % for x, y and z.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any, ClassVar, Self
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from juggler.learning._validation import finite_vector, int_parameter
+from juggler.learning.base import Learner
+from juggler.learning.records import HitRecord, HitState
+
+TERMS: tuple[str, ...] = ("1", "x", "y", "xy", "x2", "y2")
+"""Names of the polynomial's terms, in the order of ``coefficients_``'s columns."""
+
+COMPONENTS: tuple[str, ...] = ("x", "y", "z")
+"""Names of the task vector's components, in the order of ``coefficients_``'s rows."""
+
+
+def state_features(contact_xy_m: ArrayLike) -> np.ndarray:
+    """Return the terms ``(1, x, y, x y, x², y²)`` of contact points ``(x, y)`` (m).
+
+    Parameters
+    ----------
+    contact_xy_m
+        Shape ``(2,)`` for one point or ``(n, 2)`` for several.
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(6,)`` or ``(n, 6)``, columns in the order of ``TERMS``.
+    """
+    xy = np.asarray(contact_xy_m, dtype=float)
+    if xy.shape[-1:] != (2,) or xy.ndim > 2:
+        raise ValueError(
+            f"The 'contact_xy_m' argument must have shape (2,) or (n, 2). Got {xy.shape}."
+        )
+    x, y = xy[..., 0], xy[..., 1]
+    return np.stack([np.ones_like(x), x, y, x * y, x**2, y**2], axis=-1)
+
+
+def coefficient_of_determination(observed: ArrayLike, predicted: ArrayLike) -> np.ndarray:
+    """Return ``R² = 1 - SS_res / SS_tot`` for each column.
+
+    ``SS_res = sum (observed - predicted)²`` and ``SS_tot = sum (observed - mean(observed))²``
+    over the rows. A column whose observations are constant (``SS_tot`` below ``1e-24`` times
+    ``sum observed²``, i.e. spread at rounding level) has nothing to explain: its R² is 1.0 if
+    the prediction matches it to the same level and 0.0 otherwise, never NaN.
+
+    Parameters
+    ----------
+    observed, predicted
+        Shape ``(n, k)`` (or ``(n,)`` for one column).
+
+    Returns
+    -------
+    numpy.ndarray
+        Shape ``(k,)`` (or a 0-d array for one column).
+    """
+    observed = np.asarray(observed, dtype=float)
+    predicted = np.asarray(predicted, dtype=float)
+    ss_res = np.sum((observed - predicted) ** 2, axis=0)
+    ss_tot = np.sum((observed - observed.mean(axis=0)) ** 2, axis=0)
+    rounding_level = 1e-24 * np.sum(observed**2, axis=0)
+    constant = ss_tot <= rounding_level
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r2 = 1.0 - ss_res / ss_tot
+    return np.where(constant, np.where(ss_res <= rounding_level, 1.0, 0.0), r2)
+
+
+class PolynomialStateLearner(Learner):
+    """Quadratic correction surfaces over the contact point (paper, eq. 7), least squares.
+
+    ``aim = target - Δaim(x, y)`` with ``Δaim_c = coefficients_[c] · (1, x, y, xy, x², y²)``
+    (m). ``fit`` solves ``min ||F b_c - v_c||²`` for each component ``c``, where ``F`` holds
+    the records' ``state_features`` and ``v_c`` their ``result - aim``. When the contact
+    points do not determine all six terms (fewer distinct points than terms, or all on a line)
+    ``numpy.linalg.lstsq`` returns the minimum-norm solution. The surface is evaluated as is
+    outside the paddle: extrapolating a quadratic is unreliable there, but such a ball is
+    missed anyway.
+
+    Parameters
+    ----------
+    min_records
+        Records needed before fitting, ``>= 6`` (one per coefficient).
+
+    Attributes
+    ----------
+    coefficients_ : numpy.ndarray, shape (3, 6)
+        Rows ``x, y, z`` (``COMPONENTS``), columns ``TERMS``; NaN before fitting. Units: m,
+        m/m, m/m, m/m², m/m², m/m².
+    r2_ : numpy.ndarray, shape (3,)
+        Coefficient of determination of each row's fit on its training data (see
+        ``coefficient_of_determination``); NaN before fitting.
+    n_samples_ : int
+        Records the current coefficients were fitted to; 0 before fitting.
+    records_ : list of HitRecord
+        Every record learned from since the last reset, refitted on each ``update``.
+    """
+
+    name: ClassVar[str] = "polynomial"
+
+    def __init__(self, *, min_records: int = 6) -> None:
+        self.min_records = int_parameter("min_records", min_records, minimum=len(TERMS))
+        self.reset()
+
+    def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:
+        """Return ``target - Δaim(x, y)`` (m), shape (3,), at the predicted contact point."""
+        self._check_state(state)
+        return self._check_target(target) - self.correction_at(state.contact_xy_m)
+
+    def correction_at(self, contact_xy_m: ArrayLike) -> np.ndarray:
+        """Return ``Δaim(x, y)`` (m), shape (3,), for a contact point ``(x, y)`` (m).
+
+        Raises
+        ------
+        NotFittedError
+            Before the learner has been fitted to ``min_records`` records.
+        """
+        if not self.is_fitted:
+            raise self._not_fitted(f"at least {self.min_records} hits")
+        xy = finite_vector("The 'contact_xy_m' argument", contact_xy_m, 2, "(x_m, y_m)")
+        return self.coefficients_ @ state_features(xy)
+
+    def update(self, record: HitRecord) -> Self:
+        """Add ``record``; refit on all records once there are ``min_records``; return self."""
+        self.records_.append(self._check_record(record))
+        if len(self.records_) >= self.min_records:
+            self._fit_records()
+        return self
+
+    def fit(self, records: Sequence[HitRecord]) -> Self:
+        """Forget, then fit the surfaces to ``records``; return ``self``.
+
+        Raises
+        ------
+        ValueError
+            If there are fewer than ``min_records`` records (nothing is forgotten then).
+        """
+        records = [self._check_record(record) for record in records]
+        if len(records) < self.min_records:
+            raise ValueError(
+                f"PolynomialStateLearner needs at least {self.min_records} records to fit "
+                f"{len(TERMS)} coefficients per component (min_records={self.min_records}). "
+                f"Got {len(records)}."
+            )
+        self.reset()
+        self.records_ = records
+        self._fit_records()
+        return self
+
+    def reset(self) -> Self:
+        """Forget the records and the surfaces; return ``self``."""
+        self.records_: list[HitRecord] = []
+        self.coefficients_ = np.full((len(COMPONENTS), len(TERMS)), np.nan)
+        self.r2_ = np.full(len(COMPONENTS), np.nan)
+        self.n_samples_ = 0
+        return self
+
+    @property
+    def is_fitted(self) -> bool:
+        """Whether the surfaces have been fitted."""
+        return self.n_samples_ > 0
+
+    def describe(self) -> dict[str, Any]:
+        """Return the fitted surfaces as plain, JSON-ready values.
+
+        Returns
+        -------
+        dict
+            ``{"terms": [...], "coefficients": {"x": [6 floats], "y": [...], "z": [...]},
+            "r2": {"x": float, "y": float, "z": float}, "n_samples": int}``.
+        """
+        if not self.is_fitted:
+            raise self._not_fitted(f"at least {self.min_records} hits")
+        return {
+            "terms": list(TERMS),
+            "coefficients": {
+                c: [float(b) for b in row]
+                for c, row in zip(COMPONENTS, self.coefficients_, strict=True)
+            },
+            "r2": {c: float(r2) for c, r2 in zip(COMPONENTS, self.r2_, strict=True)},
+            "n_samples": int(self.n_samples_),
+        }
+
+    def _fit_records(self) -> None:
+        features = state_features([record.state.contact_xy_m for record in self.records_])
+        needed = np.array([record.correction_needed for record in self.records_])
+        # One lstsq call solves all three components: the columns of `needed` are independent
+        # right-hand sides sharing the design matrix.
+        solution, *_ = np.linalg.lstsq(features, needed, rcond=None)
+        self.coefficients_ = solution.T
+        self.r2_ = coefficient_of_determination(needed, features @ solution)
+        self.n_samples_ = len(self.records_)

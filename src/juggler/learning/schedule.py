@@ -1,0 +1,82 @@
+"""Learners scheduled by hit number: one for the first hit, another for all later hits.
+
+The paper learned the first hit (the ball dropped from 1.5 m, arriving at about 1.5 m/s) and
+the second hit (from a 1.0 m bounce, about 1.0 m/s) separately, because the errors differ with
+the incoming state, then juggled with "the learned aim for the first hit and the learned aim
+for the second hit ... generalized to all the successive hits".
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import ClassVar, Self
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from juggler.learning.base import Learner
+from juggler.learning.records import HitRecord, HitState
+
+
+class ByHitIndex(Learner):
+    """Route hit 1 to ``first`` and every later hit to ``rest``.
+
+    ``propose_aim``, ``update`` and ``fit`` use ``first`` when ``state.hit_index == 1`` and
+    ``rest`` otherwise. Passing the same learner twice is allowed and means one learner for
+    all hits. The learners are used as given, not reset, so learners trained apart (say, the
+    first hit's constant correction) can be combined.
+
+    Parameters
+    ----------
+    first
+        Learner for the first hit of the dropped ball.
+    rest
+        Learner for hits 2, 3, ...
+    """
+
+    name: ClassVar[str] = "by_hit_index"
+
+    def __init__(self, first: Learner, rest: Learner) -> None:
+        for label, learner in (("first", first), ("rest", rest)):
+            if not isinstance(learner, Learner):
+                raise TypeError(
+                    f"The {label!r} parameter must be a Learner. "
+                    f"Got {type(learner).__name__} instead."
+                )
+        self.first = first
+        self.rest = rest
+
+    def learner_for(self, state: HitState) -> Learner:
+        """Return the learner responsible for a hit in ``state``."""
+        return self.first if self._check_state(state).hit_index == 1 else self.rest
+
+    def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:
+        """Return the responsible learner's aim (m), shape (3,)."""
+        return self.learner_for(state).propose_aim(target, state)
+
+    def update(self, record: HitRecord) -> Self:
+        """Update the responsible learner with ``record``; return ``self``."""
+        self.learner_for(self._check_record(record).state).update(record)
+        return self
+
+    def fit(self, records: Sequence[HitRecord]) -> Self:
+        """Fit ``first`` to the hit-1 records and ``rest`` to the others; return ``self``."""
+        records = [self._check_record(record) for record in records]
+        if self.first is self.rest:
+            # Fitting the shared learner twice would forget the first half.
+            self.first.fit(records)
+            return self
+        self.first.fit([r for r in records if r.state.hit_index == 1])
+        self.rest.fit([r for r in records if r.state.hit_index != 1])
+        return self
+
+    def reset(self) -> Self:
+        """Reset both learners; return ``self``."""
+        self.first.reset()
+        self.rest.reset()
+        return self
+
+    @property
+    def is_fitted(self) -> bool:
+        """Whether both learners are fitted (so any hit can be proposed for)."""
+        return self.first.is_fitted and self.rest.is_fitted

@@ -1,0 +1,168 @@
+"""The lab's true cameras: pinhole (or orthographic) projection and binary image formation.
+
+Each camera is an electronically shuttered video camera whose frames are thresholded into
+binary images (white ball on black), as the paper's Datacube system did. The **true** camera
+has pose errors and, in ``lab1989``, perspective; the robot's vision model knows only the
+nominal orthographic camera.
+
+Image coordinates: pixel ``(row i, column j)`` covers ``[j, j+1) x [i, i+1)`` in continuous
+image coordinates ``(u, v)``, so a pixel's centre is at ``(j + 0.5, i + 0.5)``. The principal
+point is the image centre ``(W/2, H/2)``.
+
+Perspective:   u = cx + f X/Z,  v = cy + f Y/Z,  f = (H/2) / tan(fovy/2) = (H/2) D / (V/2)
+Orthographic:  u = cx + X/s,    v = cy + Y/s,    s = V / H  (metres per pixel)
+
+where (X, Y, Z) is the point in camera coordinates (image right, image down, forward), D the
+camera distance and V the vertical field of view at the paddle centre (m).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from juggler import geometry
+from juggler.world.params import CameraParams
+
+
+def error_rotation(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
+    """Rotation of a camera's pose error in its own frame: roll about the optical axis, pitch
+    about image-right, yaw about image-down (``R = Rz(roll) Rx(pitch) Ry(yaw)``)."""
+    return geometry.rot_z(roll_rad) @ geometry.rot_x(pitch_rad) @ geometry.rot_y(yaw_rad)
+
+
+class TrueCamera:
+    """A camera of the lab as it really is: nominal pose plus pose error, true projection."""
+
+    def __init__(self, name: str, params: CameraParams, ball_radius_m: float) -> None:
+        self.name = name
+        self.params = params
+        self.ball_radius_m = ball_radius_m
+        self.resolution_px = params.resolution_px
+        error = params.pose_error_x_camera if name == "x" else params.pose_error_y_camera
+        nominal_centre, nominal_rotation = geometry.camera_nominal_pose(name)
+        # The nominal pose is scaled to this world's camera distance and height.
+        direction = nominal_centre.copy()
+        direction[2] = 0.0
+        direction *= params.distance_m / np.linalg.norm(direction)
+        direction[2] = params.height_m
+        self.centre_m = direction + np.asarray(error[:3])
+        self.rotation = nominal_rotation @ error_rotation(*error[3:])
+        self.perspective = params.projection == "perspective"
+        half = 0.5 * params.resolution_px
+        self.principal_point_px = np.array([half, half])
+        if self.perspective:
+            self.focal_px = half * params.distance_m / (0.5 * params.field_of_view_m)
+        else:
+            self.metres_per_px = params.field_of_view_m / params.resolution_px
+
+    def to_camera(self, points_m: np.ndarray) -> np.ndarray:
+        """Paddle coordinates (..., 3) -> camera coordinates (..., 3): (right, down, forward)."""
+        return (np.asarray(points_m) - self.centre_m) @ self.rotation
+
+    def project(self, points_m: np.ndarray) -> np.ndarray:
+        """Image coordinates (u, v) in pixels of points in paddle coordinates (..., 3)."""
+        c = self.to_camera(points_m)
+        if self.perspective:
+            return self.principal_point_px + self.focal_px * c[..., :2] / c[..., 2:3]
+        return self.principal_point_px + c[..., :2] / self.metres_per_px
+
+    def render(self, ball_centre_m: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
+        """Binary image of the ball: exact ray-sphere test at each pixel centre.
+
+        A pixel's brightness is ``clip(0.5 - d, 0, 1)`` where ``d`` is the signed distance in
+        pixels from the pixel centre's ray to the ball's silhouette (an anti-aliased edge);
+        sensor noise is added and the result thresholded at 0.5, so noise flips edge pixels.
+        Only a box around the ball is computed: the background is black.
+        """
+        n = self.resolution_px
+        image = np.zeros((n, n), dtype=bool)
+        centre_c = self.to_camera(ball_centre_m)
+        if self.perspective and centre_c[2] <= self.ball_radius_m:
+            return image
+        centre_px = self.project(ball_centre_m)
+        if self.perspective:
+            radius_px = self.focal_px * self.ball_radius_m / centre_c[2]
+        else:
+            radius_px = self.ball_radius_m / self.metres_per_px
+        margin = radius_px + 3.0
+        j0 = max(int(np.floor(centre_px[0] - margin)), 0)
+        j1 = min(int(np.ceil(centre_px[0] + margin)), n)
+        i0 = max(int(np.floor(centre_px[1] - margin)), 0)
+        i1 = min(int(np.ceil(centre_px[1] + margin)), n)
+        if j0 >= j1 or i0 >= i1:
+            return image
+        # Broadcast a row of columns against a column of rows: no meshgrid, few temporaries.
+        u = np.arange(j0, j1) + (0.5 - self.principal_point_px[0])
+        v = (np.arange(i0, i1) + (0.5 - self.principal_point_px[1]))[:, None]
+        if self.perspective:
+            # Ray through a pixel centre: (a, b, 1), a = u/f, b = v/f; the ball centre C is at
+            # distance sqrt(|C|^2 - (C.r)^2) from it, with C.r = (Cx a + Cy b + Cz)/|(a, b, 1)|.
+            a, b = u / self.focal_px, v / self.focal_px
+            norm2 = a * a + b * b + 1.0
+            along = (centre_c[0] * a + centre_c[1] * b + centre_c[2]) / np.sqrt(norm2)
+            off_axis = np.sqrt(np.maximum(centre_c @ centre_c - along * along, 0.0))
+            signed_px = (off_axis - self.ball_radius_m) * self.focal_px / along
+        else:
+            s = self.metres_per_px
+            off_axis = np.hypot(u * s - centre_c[0], v * s - centre_c[1])
+            signed_px = (off_axis - self.ball_radius_m) / s
+        if rng is None or self.params.pixel_noise_std == 0.0:
+            bright = signed_px < 0.0
+        else:
+            level = np.clip(0.5 - signed_px, 0.0, 1.0)
+            level += rng.normal(0.0, self.params.pixel_noise_std, size=level.shape)
+            bright = level > 0.5
+        image[i0:i1, j0:j1] = bright
+        return image
+
+    def mjcf_attributes(self) -> dict[str, str]:
+        """Attributes of a MuJoCo ``<camera>`` with this true pose and projection.
+
+        MuJoCo cameras look along their -z axis with +y up, so their x axis is image-right
+        and their y axis is image-up (the negative of image-down).
+        """
+        right = self.rotation[:, 0]
+        up = -self.rotation[:, 1]
+        attrs = {
+            "pos": " ".join(f"{x:.9g}" for x in self.centre_m),
+            "xyaxes": " ".join(f"{x:.9g}" for x in (*right, *up)),
+        }
+        if self.perspective:
+            half = 0.5 * self.params.field_of_view_m / self.params.distance_m
+            attrs["fovy"] = f"{np.degrees(2.0 * np.arctan(half)):.9g}"
+        else:
+            attrs["projection"] = "orthographic"
+            attrs["fovy"] = f"{self.params.field_of_view_m:.9g}"
+        return attrs
+
+
+def centroid_px(image: np.ndarray) -> np.ndarray | None:
+    """Centroid (u, v) in pixels of the bright pixels, with pixel centres at ``index + 0.5``."""
+    rows, cols = np.nonzero(image)
+    if rows.size == 0:
+        return None
+    return np.array([cols.mean() + 0.5, rows.mean() + 0.5])
+
+
+class MujocoFrameRenderer:
+    """Frames from MuJoCo's OpenGL renderer (segmentation), thresholded to the ball's pixels.
+
+    Optional and slow next to the analytic rasterizer; it needs an OpenGL context
+    (``MUJOCO_GL=egl`` on a headless machine).
+    """
+
+    def __init__(self, model, resolution_px: int, ball_geom_id: int) -> None:
+        import mujoco
+
+        self._mujoco = mujoco
+        self.renderer = mujoco.Renderer(model, resolution_px, resolution_px)
+        self.renderer.enable_segmentation_rendering()
+        self.ball_geom_id = ball_geom_id
+
+    def render(self, data, camera_name: str) -> np.ndarray:
+        self.renderer.update_scene(data, camera=camera_name)
+        seg = self.renderer.render()
+        return (seg[..., 0] == self.ball_geom_id) & (seg[..., 1] == self._mujoco.mjtObj.mjOBJ_GEOM)
+
+    def close(self) -> None:
+        self.renderer.close()

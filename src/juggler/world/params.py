@@ -1,0 +1,324 @@
+"""World parameters: every imperfection of the simulated lab is a named, documented field.
+
+A world file is TOML. It names a built-in world to start from and overrides any parameter::
+
+    base = "lab1989"          # or "ideal"
+    [ball]
+    mass_kg = 0.07
+    [cameras]
+    latency_s = 0.02
+
+The dataclass defaults below describe the **ideal** world: the lab exactly as the robot's
+simple models assume it (orthographic cameras without pose error, no drag, no spin, no
+latency, no noise, nominal geometry). The ``lab1989`` file lists each way the real lab
+differs, with the reason for its value.
+
+Every field carries its unit, its meaning and its allowed range; bad input raises
+:class:`WorldFileError` with a one-line message naming the file, the key, the value and what
+was expected.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from juggler import geometry
+
+BUILTIN_WORLDS = ("ideal", "lab1989")
+DEFAULT_WORLD = "lab1989"
+
+
+class WorldFileError(ValueError):
+    """A world file or world name is wrong; the message is one line and names the problem."""
+
+
+def param(
+    default: Any,
+    *,
+    unit: str,
+    doc: str,
+    low: float | None = None,
+    high: float | None = None,
+    choices: tuple[str, ...] | None = None,
+    length: int | None = None,
+) -> Any:
+    """A dataclass field with its documentation and allowed range (inclusive bounds)."""
+    meta = {"unit": unit, "doc": doc, "low": low, "high": high, "choices": choices,
+            "length": length}
+    return field(default=default, metadata=meta)
+
+
+@dataclass(frozen=True)
+class SimulationParams:
+    timestep_s: float = param(0.00025, unit="s", low=1e-5, high=0.002,
+                              doc="MuJoCo physics step; a ball contact must span >= ~10 steps")
+    control_period_s: float = param(0.001, unit="s", low=1e-4, high=0.01,
+                                    doc="joint servo tick; a whole number of physics steps")
+
+
+@dataclass(frozen=True)
+class BallParams:
+    diameter_m: float = param(geometry.BALL_DIAMETER_M, unit="m", low=0.02, high=0.2,
+                              doc="platform tennis ball diameter")
+    mass_kg: float = param(0.01, unit="kg", low=0.001, high=1.0,
+                           doc="ball mass; a real platform tennis ball is ~0.07 kg, the ideal "
+                               "world's is light so that the paddle acts as the infinitely "
+                               "heavy bat the robot's restitution model assumes")
+    drag_coefficient: float = param(0.0, unit="1", low=0.0, high=2.0,
+                                    doc="quadratic drag Cd: F = 1/2 rho Cd A v^2 (0 = no drag)")
+    magnus_coefficient: float = param(0.0, unit="1", low=0.0, high=2.0,
+                                      doc="MuJoCo fluid Magnus lift coefficient (0 = none)")
+
+
+@dataclass(frozen=True)
+class PaddleParams:
+    size_m: float = param(geometry.PADDLE_SIZE_M, unit="m", low=0.1, high=1.0,
+                          doc="side of the square paddle")
+    thickness_m: float = param(0.03, unit="m", low=0.005, high=0.1, doc="paddle thickness")
+    mass_kg: float = param(1.2, unit="kg", low=0.1, high=20.0, doc="paddle mass")
+    restitution: float = param(geometry.RESTITUTION, unit="1", low=0.3, high=0.95,
+                               doc="coefficient of restitution of the ball on the paddle")
+    restitution_std: float = param(0.0, unit="1", low=0.0, high=0.1,
+                                   doc="per-impact standard deviation of the restitution")
+    surface_tilt_std_rad: float = param(
+        0.0, unit="rad", low=0.0, high=0.1,
+        doc="per-impact random tilt of the contact normal (paddle and ball irregularity)")
+    friction: float = param(0.0, unit="1", low=0.0, high=2.0,
+                            doc="ball-paddle sliding friction; > 0 makes oblique hits spin the "
+                                "ball (0 = frictionless)")
+    contact_stiffness: float = param(1e5, unit="1/s^2", low=5e4, high=1e7,
+                                     doc="contact spring stiffness per unit mass (solref -k)")
+
+
+@dataclass(frozen=True)
+class ArmParams:
+    link_length_m: float = param(geometry.LINK_LENGTH_M, unit="m", low=0.6, high=0.9,
+                                 doc="distance from the joint-3 axis to the paddle centre")
+    link_mass_kg: float = param(6.0, unit="kg", low=0.1, high=50.0,
+                                doc="mass of the link from joint 3 to the paddle")
+    joint_zero_offset_rad: tuple[float, float, float] = param(
+        (0.0, 0.0, 0.0), unit="rad", low=-0.2, high=0.2, length=3,
+        doc="true joint angle minus encoder reading, joints 1-3 (uncalibrated zeros)")
+    armature_kgm2: tuple[float, float, float] = param(
+        (0.5, 0.02, 2.0), unit="kg m^2", low=0.0, high=10.0, length=3,
+        doc="rotor inertia of each direct-drive motor, joints 1-3")
+    friction_loss_nm: tuple[float, float, float] = param(
+        (0.0, 0.0, 0.0), unit="N m", low=0.0, high=50.0, length=3,
+        doc="dry friction of each joint")
+    torque_limit_nm: tuple[float, float, float] = param(
+        (300.0, 60.0, 250.0), unit="N m", low=1.0, high=5000.0, length=3,
+        doc="motor torque limit of each joint")
+    servo_kp_nm_per_rad: tuple[float, float, float] = param(
+        (3000.0, 400.0, 3000.0), unit="N m/rad", low=0.0, high=1e6, length=3,
+        doc="servo position gain of each joint")
+    servo_kv_nms_per_rad: tuple[float, float, float] = param(
+        (150.0, 8.0, 200.0), unit="N m s/rad", low=0.0, high=1e5, length=3,
+        doc="servo velocity gain of each joint")
+
+
+@dataclass(frozen=True)
+class ReleaseParams:
+    height_m: float = param(geometry.RELEASE_HEIGHT_M, unit="m", low=0.2, high=3.0,
+                            doc="height of the ball centre above the paddle at release")
+    position_std_m: float = param(0.0, unit="m", low=0.0, high=0.1,
+                                  doc="horizontal release jitter of the solenoid (per axis)")
+    velocity_std_mps: float = param(0.0, unit="m/s", low=0.0, high=1.0,
+                                    doc="release velocity jitter (per axis)")
+
+
+@dataclass(frozen=True)
+class AirParams:
+    density_kgpm3: float = param(0.0, unit="kg/m^3", low=0.0, high=2.0,
+                                 doc="air density (0 = vacuum)")
+    viscosity_pas: float = param(0.0, unit="Pa s", low=0.0, high=1e-3, doc="air viscosity")
+
+
+@dataclass(frozen=True)
+class CameraParams:
+    projection: str = param("orthographic", unit="-", choices=("orthographic", "perspective"),
+                            doc="true image formation (the robot always assumes orthographic)")
+    renderer: str = param("analytic", unit="-", choices=("analytic", "mujoco"),
+                          doc="how frames are made: analytic rasterizer or MuJoCo's OpenGL")
+    distance_m: float = param(geometry.CAMERA_DISTANCE_M, unit="m", low=1.0, high=20.0,
+                              doc="distance of each camera from the paddle centre")
+    height_m: float = param(geometry.CAMERA_HEIGHT_M, unit="m", low=-1.0, high=3.0,
+                            doc="height of the optical axis above the paddle")
+    resolution_px: int = param(geometry.CAMERA_RESOLUTION_PX, unit="px", low=32, high=2048,
+                               doc="image side (square images)")
+    field_of_view_m: float = param(geometry.CAMERA_FIELD_OF_VIEW_M, unit="m", low=0.5, high=10.0,
+                                   doc="vertical extent of the view at the paddle centre")
+    frame_rate_hz: float = param(geometry.CAMERA_FRAME_RATE_HZ, unit="Hz", low=1.0,
+                                 high=1000.0, doc="frame rate")
+    latency_s: float = param(0.0, unit="s", low=0.0, high=0.2,
+                             doc="delay from exposure to delivery of a frame")
+    timestamp_offset_s: float = param(0.0, unit="s", low=-0.1, high=0.1,
+                                      doc="error of the frame timestamp (stamp - exposure)")
+    pixel_noise_std: float = param(0.0, unit="1", low=0.0, high=1.0,
+                                   doc="sensor noise added to pixel brightness before threshold")
+    pose_error_x_camera: tuple[float, ...] = param(
+        (0.0,) * 6, unit="m, rad", low=-0.5, high=0.5, length=6,
+        doc="camera viewing along -y: position error (x, y, z) then rotation (roll, pitch, yaw)")
+    pose_error_y_camera: tuple[float, ...] = param(
+        (0.0,) * 6, unit="m, rad", low=-0.5, high=0.5, length=6,
+        doc="camera viewing along -x: position error (x, y, z) then rotation (roll, pitch, yaw)")
+
+
+@dataclass(frozen=True)
+class WorldParams:
+    name: str = "ideal"
+    simulation: SimulationParams = field(default_factory=SimulationParams)
+    ball: BallParams = field(default_factory=BallParams)
+    paddle: PaddleParams = field(default_factory=PaddleParams)
+    arm: ArmParams = field(default_factory=ArmParams)
+    release: ReleaseParams = field(default_factory=ReleaseParams)
+    air: AirParams = field(default_factory=AirParams)
+    cameras: CameraParams = field(default_factory=CameraParams)
+
+    @property
+    def ball_radius_m(self) -> float:
+        return 0.5 * self.ball.diameter_m
+
+    def to_dict(self) -> dict[str, Any]:
+        return dataclasses.asdict(self)
+
+
+SECTIONS: dict[str, type] = {
+    f.name: f.default_factory  # type: ignore[misc]
+    for f in dataclasses.fields(WorldParams)
+    if f.name != "name"
+}
+
+
+def _check_value(where: str, key: str, value: Any, f: dataclasses.Field) -> Any:
+    """Validate one TOML value against a field's type and range; return the stored value."""
+    meta = f.metadata
+    unit = f" ({meta['unit']})" if meta.get("unit") not in (None, "-", "1") else ""
+
+    def fail(expected: str) -> WorldFileError:
+        return WorldFileError(f"{where}: {key} = {value!r}: expected {expected}")
+
+    def check_number(x: Any, integer: bool) -> float | int:
+        if isinstance(x, bool) or not isinstance(x, int | float):
+            raise fail("an integer" if integer else "a number" + unit)
+        if integer and not isinstance(x, int):
+            raise fail("an integer")
+        if not math.isfinite(x):
+            raise fail("a finite number")
+        low, high = meta.get("low"), meta.get("high")
+        if (low is not None and x < low) or (high is not None and x > high):
+            raise fail(f"a value in [{low}, {high}]{unit}")
+        return int(x) if integer else float(x)
+
+    if meta.get("choices"):
+        if value not in meta["choices"]:
+            raise fail("one of " + ", ".join(repr(c) for c in meta["choices"]))
+        return value
+    if meta.get("length"):
+        n = meta["length"]
+        if not isinstance(value, list) or len(value) != n:
+            raise fail(f"a list of {n} numbers{unit}")
+        return tuple(check_number(v, False) for v in value)
+    return check_number(value, f.type in ("int", int))
+
+
+def _section_fields(cls: type) -> dict[str, dataclasses.Field]:
+    return {f.name: f for f in dataclasses.fields(cls)}
+
+
+def apply_overrides(params: WorldParams, data: dict[str, Any], source: str) -> WorldParams:
+    """Return ``params`` with the sections of a parsed TOML table applied on top."""
+    changes: dict[str, Any] = {}
+    for section, table in data.items():
+        if section in ("base", "name"):
+            continue
+        if section not in SECTIONS:
+            raise WorldFileError(
+                f"{source}: unknown key {section!r}: expected 'base', 'name' or a section "
+                f"({', '.join(SECTIONS)})")
+        if not isinstance(table, dict):
+            raise WorldFileError(f"{source}: {section} = {table!r}: expected a [{section}] table")
+        fields = _section_fields(SECTIONS[section])
+        values = {}
+        for key, value in table.items():
+            if key not in fields:
+                raise WorldFileError(
+                    f"{source}: [{section}] unknown key {key!r}: expected one of "
+                    f"{', '.join(fields)}")
+            values[key] = _check_value(f"{source}: [{section}]", key, value, fields[key])
+        changes[section] = dataclasses.replace(getattr(params, section), **values)
+    name = data.get("name", params.name)
+    if not isinstance(name, str):
+        raise WorldFileError(f"{source}: name = {name!r}: expected a string")
+    params = dataclasses.replace(params, name=name, **changes)
+    _check_consistency(params, source)
+    return params
+
+
+def _check_consistency(p: WorldParams, source: str) -> None:
+    """Checks that involve more than one field."""
+    ratio = p.simulation.control_period_s / p.simulation.timestep_s
+    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
+        raise WorldFileError(
+            f"{source}: [simulation] control_period_s = {p.simulation.control_period_s!r}: "
+            f"expected a whole multiple of timestep_s = {p.simulation.timestep_s!r}")
+    if p.release.height_m <= p.ball_radius_m:
+        raise WorldFileError(
+            f"{source}: [release] height_m = {p.release.height_m!r}: expected more than the "
+            f"ball radius {p.ball_radius_m} m")
+
+
+def _builtin_text(name: str) -> str:
+    return resources.files("juggler.world").joinpath("worlds", f"{name}.toml").read_text()
+
+
+def _parse(text: str, source: str) -> dict[str, Any]:
+    try:
+        return tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise WorldFileError(f"{source}: not valid TOML: {exc}") from None
+
+
+def load_world(spec: str | Path) -> WorldParams:
+    """Load a built-in world by name (``"ideal"``, ``"lab1989"``) or a TOML world file.
+
+    A file may say ``base = "<built-in name>"`` to start from that world (default: ideal).
+    """
+    spec_str = str(spec)
+    if spec_str in BUILTIN_WORLDS:
+        data = _parse(_builtin_text(spec_str), f"{spec_str}.toml")
+        data.setdefault("name", spec_str)
+        return apply_overrides(WorldParams(), data, f"built-in world {spec_str!r}")
+    path = Path(spec_str)
+    if path.suffix != ".toml" and not path.exists():
+        raise WorldFileError(
+            f"unknown world {spec_str!r}: expected one of {', '.join(BUILTIN_WORLDS)} "
+            "or a path to a .toml world file")
+    if not path.is_file():
+        raise WorldFileError(f"{spec_str}: world file not found")
+    data = _parse(path.read_text(), spec_str)
+    base = data.get("base", "ideal")
+    if base not in BUILTIN_WORLDS:
+        raise WorldFileError(
+            f"{spec_str}: base = {base!r}: expected one of {', '.join(BUILTIN_WORLDS)}")
+    params = load_world(base)
+    data.setdefault("name", path.stem)
+    return apply_overrides(params, data, spec_str)
+
+
+def describe_parameters() -> list[dict[str, Any]]:
+    """Every world parameter with its section, unit, default (ideal), range and meaning."""
+    rows = []
+    for section, cls in SECTIONS.items():
+        for f in dataclasses.fields(cls):
+            m = f.metadata
+            rows.append({
+                "key": f"{section}.{f.name}", "unit": m["unit"], "default": f.default,
+                "low": m["low"], "high": m["high"], "choices": m["choices"], "doc": m["doc"],
+            })
+    return rows
