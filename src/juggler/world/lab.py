@@ -326,7 +326,9 @@ class Lab:
         if self._pending:
             return min(tick for tick, _ in self._pending)
         t = self._next_exposure * self._frame_period_s + self.params.cameras.latency_s
-        return max(math.ceil(t / self.control_period_s - 1e-9), self._next_capture_tick)
+        # Exposures are taken on the tick after their instant, so never less than one tick.
+        return max(math.ceil(t / self.control_period_s - 1e-9), self._next_capture_tick,
+                   self.tick + 1)
 
     # ------------------------------------------------------------------ encoders
     def read_encoders(self) -> EncoderReading:

@@ -98,8 +98,11 @@ def build_mjcf(params: WorldParams, cameras: list[TrueCamera]) -> str:
   <option timestep="{p.simulation.timestep_s:.9g}" integrator="implicitfast"
           gravity="0 0 {-geometry.GRAVITY_MPS2:.9g}"
           density="{p.air.density_kgpm3:.9g}" viscosity="{p.air.viscosity_pas:.9g}"/>
-  <visual><global offwidth="{max(640, p.cameras.resolution_px)}"
-                  offheight="{max(480, p.cameras.resolution_px)}"/></visual>
+  <visual>
+    <quality numslices="128" numstacks="64"/>
+    <global offwidth="{max(640, p.cameras.resolution_px)}"
+            offheight="{max(480, p.cameras.resolution_px)}"/>
+  </visual>
   <default><geom contype="0" conaffinity="0"/></default>
   <worldbody>
     <light pos="0 0 4" dir="0 0 -1"/>

@@ -56,7 +56,7 @@ def param(
 
 @dataclass(frozen=True)
 class SimulationParams:
-    timestep_s: float = param(0.00025, unit="s", low=1e-5, high=0.002,
+    timestep_s: float = param(0.0001, unit="s", low=1e-5, high=0.002,
                               doc="MuJoCo physics step; a ball contact must span >= ~10 steps")
     control_period_s: float = param(0.001, unit="s", low=1e-4, high=0.01,
                                     doc="joint servo tick; a whole number of physics steps")
@@ -92,7 +92,7 @@ class PaddleParams:
     friction: float = param(0.0, unit="1", low=0.0, high=2.0,
                             doc="ball-paddle sliding friction; > 0 makes oblique hits spin the "
                                 "ball (0 = frictionless)")
-    contact_stiffness: float = param(1e5, unit="1/s^2", low=5e4, high=1e7,
+    contact_stiffness: float = param(3e5, unit="1/s^2", low=5e4, high=1e7,
                                      doc="contact spring stiffness per unit mass (solref -k)")
 
 
@@ -301,7 +301,11 @@ def load_world(spec: str | Path) -> WorldParams:
             "or a path to a .toml world file")
     if not path.is_file():
         raise WorldFileError(f"{spec_str}: world file not found")
-    data = _parse(path.read_text(), spec_str)
+    try:
+        text = path.read_bytes().decode("utf-8")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise WorldFileError(f"{spec_str}: cannot read world file: {exc}") from None
+    data = _parse(text, spec_str)
     base = data.get("base", "ideal")
     if base not in BUILTIN_WORLDS:
         raise WorldFileError(

@@ -1,0 +1,67 @@
+"""Vision: binary images -> ball position (x, y, z, t) in paddle coordinates.
+
+The paper's vision model: threshold the image, average the locations of the bright pixels
+(the centroid), and map the two cameras' centroids into paddle coordinates with an
+**orthographic** projection. Each nominal camera ``c`` with centre ``o_c`` and axes
+(right ``r_c``, down ``d_c``) gives two linear equations in the ball position ``p``:
+
+    r_c . (p - o_c) = s (u_c - u0),    d_c . (p - o_c) = s (v_c - v0)
+
+with ``s`` metres per pixel and ``(u0, v0)`` the image centre. The four equations of the two
+cameras are solved by least squares, ``p = A^+ b`` (A is constant, so A^+ is precomputed).
+The true cameras have perspective and pose errors; this model does not know.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from juggler import geometry
+from juggler.interface import CameraFrame
+from juggler.robot.config import RobotConfig
+
+
+def centroid_px(image: np.ndarray) -> np.ndarray | None:
+    """Centroid (u, v) of the bright pixels; a pixel (i, j) is centred at (j + 0.5, i + 0.5)."""
+    rows, cols = np.nonzero(image)
+    if rows.size == 0:
+        return None
+    return np.array([cols.mean() + 0.5, rows.mean() + 0.5])
+
+
+class Vision:
+    """The robot's orthographic two-camera vision model."""
+
+    def __init__(self, config: RobotConfig) -> None:
+        self.metres_per_px = config.camera_field_of_view_m / config.camera_resolution_px
+        self.image_centre_px = np.full(2, 0.5 * config.camera_resolution_px)
+        rows, offsets = [], []
+        for name in geometry.CAMERAS:
+            centre, axes = geometry.camera_nominal_pose(name)
+            for k in (0, 1):
+                rows.append(axes[:, k])
+                offsets.append(axes[:, k] @ centre)
+        self._pinv = np.linalg.pinv(np.array(rows))
+        self._offsets = np.array(offsets)
+        self._waiting: dict[float, dict[str, np.ndarray | None]] = {}
+
+    def locate(self, centroids: dict[str, np.ndarray]) -> np.ndarray:
+        """Ball position (3,) from the two cameras' centroids (u, v) in pixels."""
+        b = np.concatenate([(centroids[name] - self.image_centre_px) * self.metres_per_px
+                            for name in geometry.CAMERAS]) + self._offsets
+        return self._pinv @ b
+
+    def add_frame(self, frame: CameraFrame) -> tuple[float, np.ndarray] | None:
+        """Take one frame; when both cameras' frames of an instant are in, return
+        ``(timestamp_s, position_m)`` (None if the ball was not seen in both)."""
+        slot = self._waiting.setdefault(frame.timestamp_s, {})
+        slot[frame.camera] = centroid_px(frame.image)
+        if len(slot) < len(geometry.CAMERAS):
+            return None
+        del self._waiting[frame.timestamp_s]
+        if any(c is None for c in slot.values()):
+            return None
+        return frame.timestamp_s, self.locate(slot)  # type: ignore[arg-type]
+
+    def reset(self) -> None:
+        self._waiting.clear()

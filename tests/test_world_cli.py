@@ -1,0 +1,102 @@
+"""The ``juggler`` command on bad world input: one line naming the problem, exit status 2."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner, Result
+
+from juggler.cli import main
+
+
+def _drop(world: str) -> Result:
+    return CliRunner().invoke(main, ["drop", "--drops", "1", "--world", world])
+
+
+def _assert_one_line_error(result: Result, *fragments: str) -> str:
+    assert result.exit_code == 2, (result.exit_code, result.output, result.exception)
+    assert isinstance(result.exception, SystemExit)  # not an uncaught error
+    assert "Traceback" not in result.output
+    assert result.stdout == ""
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, lines
+    line = lines[0]
+    assert line.startswith("juggler: error: ")
+    for fragment in fragments:
+        assert fragment in line, f"{fragment!r} not in {line!r}"
+    return line
+
+
+# (name, file text, fragments the message must name besides the file)
+WORLD_FILE_ERRORS = [
+    ("unknown_top_level_key", 'base = "lab1989"\ngravity = 9.81\n', ["'gravity'"]),
+    ("unknown_section_key", "[ball]\nmass = 0.07\n", ["[ball]", "'mass'", "mass_kg"]),
+    ("wrong_type", '[ball]\nmass_kg = "heavy"\n', ["[ball]", "mass_kg", "'heavy'", "number"]),
+    ("out_of_range", "[ball]\nmass_kg = 5.0\n",
+     ["[ball]", "mass_kg", "5.0", "[0.001, 1.0]", "kg"]),
+    ("not_an_integer", "[cameras]\nresolution_px = 256.5\n",
+     ["[cameras]", "resolution_px", "256.5", "integer"]),
+    ("not_finite", "[ball]\nmass_kg = nan\n", ["[ball]", "mass_kg", "nan", "finite"]),
+    ("wrong_list_length", "[arm]\njoint_zero_offset_rad = [0.0, 0.1]\n",
+     ["[arm]", "joint_zero_offset_rad", "[0.0, 0.1]", "3"]),
+    ("wrong_list_element", '[arm]\njoint_zero_offset_rad = [0.0, "a", 0.0]\n',
+     ["[arm]", "joint_zero_offset_rad", "'a'", "number"]),
+    ("bad_choice", '[cameras]\nprojection = "fisheye"\n',
+     ["[cameras]", "projection", "'fisheye'", "'orthographic'", "'perspective'"]),
+    ("unknown_base", 'base = "lab2000"\n', ["base", "'lab2000'", "ideal", "lab1989"]),
+    ("section_not_a_table", "ball = 3\n", ["ball", "3", "table"]),
+    ("name_not_a_string", "name = 3\n", ["name", "3", "string"]),
+    ("inconsistent_periods", "[simulation]\ncontrol_period_s = 0.00105\n",
+     ["[simulation]", "control_period_s", "0.00105", "timestep_s"]),
+    ("invalid_toml", "[ball\nmass_kg = 0.07\n", ["not valid TOML", "line 1"]),
+]
+
+
+@pytest.mark.parametrize(("case", "text", "fragments"), WORLD_FILE_ERRORS,
+                         ids=[c[0] for c in WORLD_FILE_ERRORS])
+def test_cli_world_file_error_is_one_line_exit_2(tmp_path: Path, case: str, text: str,
+                                                 fragments: list[str]) -> None:
+    path = tmp_path / f"{case}.toml"
+    path.write_text(text)
+    _assert_one_line_error(_drop(str(path)), str(path), *fragments)
+
+
+def test_cli_missing_world_file_is_one_line_exit_2(tmp_path: Path) -> None:
+    path = tmp_path / "absent.toml"
+    _assert_one_line_error(_drop(str(path)), str(path), "not found")
+
+
+def test_cli_unknown_world_name_is_one_line_exit_2() -> None:
+    _assert_one_line_error(_drop("lab2000"), "unknown world", "'lab2000'", "ideal", "lab1989")
+
+
+def test_cli_world_file_not_utf8_is_one_line_exit_2(tmp_path: Path) -> None:
+    path = tmp_path / "utf16.toml"
+    path.write_bytes("[ball]\nmass_kg = 0.07\n".encode("utf-16"))
+    _assert_one_line_error(_drop(str(path)), str(path))
+
+
+def test_cli_world_file_error_in_real_process(tmp_path: Path) -> None:
+    """The same through a real ``juggler`` process: stderr has one line, no traceback."""
+    path = tmp_path / "range.toml"
+    path.write_text('base = "lab1989"\n[cameras]\nlatency_s = 0.5\n')
+    proc = subprocess.run([sys.executable, "-m", "juggler.cli", "drop", "--drops", "1",
+                           "--world", str(path)], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    assert proc.stdout == ""
+    assert proc.stderr.strip().splitlines() == [
+        f"juggler: error: {path}: [cameras]: latency_s = 0.5: expected a value in "
+        "[0.0, 0.2] (s)"]
+
+
+def test_cli_valid_world_file_runs(tmp_path: Path) -> None:
+    """A correct file passes the same path (the error tests fail for the right reason)."""
+    path = tmp_path / "good.toml"
+    path.write_text('base = "ideal"\n[ball]\nmass_kg = 0.02\n')
+    result = CliRunner().invoke(main, ["drop", "--drops", "1", "--world", str(path), "--json"])
+    assert result.exit_code == 0, result.output
+    assert '"world": "good"' in result.stdout

@@ -1,0 +1,50 @@
+"""Seeds: the same seed gives the same numbers, another seed others; the ideal world has none."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+from click.testing import CliRunner
+
+from juggler.cli import main
+
+DROP_5 = ["drop", "--world", "lab1989", "--drops", "5", "--json"]
+
+
+def _drop_json(*args: str) -> dict:
+    result = CliRunner().invoke(main, list(args))
+    assert result.exit_code == 0, (result.output, result.exception)
+    return json.loads(result.stdout)
+
+
+@pytest.fixture(scope="module")
+def seed3() -> dict:
+    return _drop_json(*DROP_5, "--seed", "3")
+
+
+def test_determinism_same_seed_same_json(seed3: dict) -> None:
+    """Two runs with seed 3, one of them in a fresh process, print identical JSON."""
+    assert _drop_json(*DROP_5, "--seed", "3") == seed3
+    proc = subprocess.run([sys.executable, "-m", "juggler.cli", *DROP_5, "--seed", "3"],
+                          capture_output=True, text=True, timeout=120, check=True)
+    assert json.loads(proc.stdout) == seed3
+
+
+def test_determinism_other_seed_other_numbers(seed3: dict) -> None:
+    other = _drop_json(*DROP_5, "--seed", "4")
+    assert other["seed"] == 4
+    for key in ("landing_mean_m", "landing_std_m", "apex_mean_m", "apex_std_m",
+                "restitution_mean", "restitution_std"):
+        assert other[key] != seed3[key], key
+    assert seed3["landing_std_m"][0] > 0.01  # lab1989 is noisy: the comparison means something
+
+
+def test_determinism_ideal_every_drop_the_same() -> None:
+    """No noise in the ideal world: every drop lands and rises alike."""
+    summary = _drop_json("drop", "--world", "ideal", "--drops", "5", "--seed", "3", "--json")
+    sx, sy = summary["landing_std_m"]
+    assert max(sx, sy, summary["apex_std_m"], summary["restitution_std"]) < 1e-6
+    assert summary["apex_mean_m"] > 0.5  # it did bounce
