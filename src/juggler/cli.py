@@ -105,6 +105,55 @@ def drop(world: str, height: float | None, drops: int, seed: int, as_json: bool)
 
 
 @main.command()
+@world_option
+@click.option("--runs", type=int, default=20, show_default=True, help="Juggling runs.")
+@click.option("--max-hits", "max_hits", type=int, default=100, show_default=True,
+              help="End a run after this many successful hits.")
+@click.option("--learner", type=click.Choice(["none"]), default="none", show_default=True,
+              help="Learner choosing the aims (the target itself for 'none').")
+@seed_option
+@json_option
+@friendly_errors
+def juggle(world: str, runs: int, max_hits: int, learner: str, seed: int,
+           as_json: bool) -> None:
+    """Juggle: runs from the solenoid drop to the first miss; hits per run."""
+    from juggler.experiments.juggle import juggle as run_juggle
+    from juggler.experiments.juggle import summarize
+    from juggler.learning import make_learner
+
+    if runs < 1:
+        raise InputError(f"--runs must be >= 1, got {runs}")
+    if max_hits < 1:
+        raise InputError(f"--max-hits must be >= 1, got {max_hits}")
+    params = load_world(world)
+    with progress_bar("juggling", runs, enabled=not as_json) as bar:
+        task = bar.add_task("runs", total=runs)
+        results = run_juggle(params, lambda: make_learner(learner), runs=runs,
+                             max_hits=max_hits, seed=seed,
+                             progress=lambda n: bar.update(task, completed=n))
+    summary = summarize(params.name, seed, results)
+    summary["learner"] = learner
+    summary["max_hits_per_run"] = max_hits
+    if as_json:
+        emit_json(summary)
+        return
+    table = Table(title=f"Juggling: {params.name}, learner {learner}, {runs} runs, seed {seed}")
+    table.add_column("run", justify="right")
+    table.add_column("hits", justify="right")
+    table.add_column("mean error x, y, z (m)", justify="right")
+    for i, run in enumerate(summary["runs"]):
+        err = run["mean_error_m"]
+        table.add_row(str(i + 1), str(run["hits"]),
+                      "-" if err is None else ", ".join(f"{e:+.3f}" for e in err))
+    out = Console()
+    out.print(table)
+    rms = summary["landing_error_rms_m"]
+    out.print(f"hits per run: mean {summary['mean_hits']:.2f}, min {summary['min_hits']}, "
+              f"max {summary['max_hits']}; landing error RMS "
+              f"{'-' if rms is None else f'{rms:.3f} m'} (robot's own measurement)")
+
+
+@main.command()
 @click.option("--world", "world", default=None,
               help="Also show this world's values (built-in name or TOML file).")
 @json_option
@@ -138,10 +187,13 @@ def params(world: str | None, as_json: bool) -> None:
 @friendly_errors
 def bench(world: str, repeats: int, as_json: bool) -> None:
     """Speed of the world (and closed loop) against bare mujoco.mj_step on the same model."""
-    from juggler.experiments.bench import bench_median, bench_world
+    from juggler.experiments.bench import bench_closed_loop, bench_median, bench_world
 
     params = load_world(world)
-    result = {"world": bench_median(bench_world, repeats, params=params)}
+    loop = bench_median(bench_closed_loop, repeats, params=params)
+    result = {**{k: loop[k] for k in ("hits_per_s", "bare_physics_hits_per_s", "ratio")},
+              "closed_loop": loop,
+              "world": bench_median(bench_world, repeats, params=params)}
     if as_json:
         emit_json(result)
         return
@@ -150,6 +202,9 @@ def bench(world: str, repeats: int, as_json: bool) -> None:
     table.add_column("juggler (s)", justify="right")
     table.add_column("bare mj_step (s)", justify="right")
     table.add_column("ratio", justify="right")
+    table.add_row(f"closed loop: {loop['hits']} hits in {loop['runs']} runs",
+                  f"{loop['closed_loop_s']:.3f}", f"{loop['bare_mj_step_s']:.3f}",
+                  f"{loop['ratio']:.2f}")
     w = result["world"]
     table.add_row("world: free flight + 2 cameras", f"{w['world_s']:.3f}",
                   f"{w['bare_mj_step_s']:.3f}", f"{w['ratio']:.2f}")

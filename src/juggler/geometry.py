@@ -50,7 +50,7 @@ PADDLE_SIZE_M = 0.46
 """Side of the square paddle (m)."""
 BALL_DIAMETER_M = 0.064
 """Nominal platform tennis ball diameter (m)."""
-RESTITUTION = 0.75
+RESTITUTION = 0.72
 """Nominal (estimated) coefficient of restitution of the ball on the paddle."""
 RELEASE_HEIGHT_M = 1.5
 """Height of the ball centre above the paddle when the solenoid releases it (m)."""

@@ -60,3 +60,42 @@ def bench_median(fn, repeats: int = 3, **kwargs) -> dict:
     result["ratio_min_max"] = [float(np.min([r["ratio"] for r in runs])),
                                float(np.max([r["ratio"] for r in runs]))]
     return result
+
+
+def bench_closed_loop(params: WorldParams, *, runs: int = 10, max_hits: int = 30,
+                      seed: int = 0) -> dict:
+    """The whole robot juggling (vision, estimation, planning, control, physics) vs bare
+    ``mj_step`` for the same number of physics steps on the same model, from the same drops
+    (there the ball bounces on the still paddle, so contacts are simulated too)."""
+    from juggler.experiments.juggle import run_once
+    from juggler.learning import NoLearner
+
+    lab = Lab(params)
+    seeds = np.random.SeedSequence(seed).spawn(runs)
+    hits = 0
+    steps = []
+    loop_s = 0.0
+    for child in seeds:
+        t0 = time.perf_counter()
+        result = run_once(lab, NoLearner(), seed=child, max_hits=max_hits)
+        loop_s += time.perf_counter() - t0
+        hits += result.hits
+        steps.append(lab.tick * lab.steps_per_tick)
+    m, d = lab.model, lab.data
+    bare_s = 0.0
+    for child, n in zip(seeds, steps, strict=True):
+        lab.reset(child)
+        t0 = time.perf_counter()
+        mujoco.mj_step(m, d, n)
+        bare_s += time.perf_counter() - t0
+    return {
+        "world": params.name,
+        "runs": runs,
+        "hits": hits,
+        "physics_steps": int(sum(steps)),
+        "closed_loop_s": loop_s,
+        "bare_mj_step_s": bare_s,
+        "hits_per_s": hits / loop_s,
+        "bare_physics_hits_per_s": hits / bare_s,
+        "ratio": bare_s / loop_s,
+    }

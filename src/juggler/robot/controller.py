@@ -40,6 +40,8 @@ from juggler.robot.vision import Vision
 
 CONTACT_ITERATIONS = 4
 """Re-find the contact point on the posed paddle this many times (converges in 2-3)."""
+MAX_CONTACT_SHIFT_S = 0.1
+"""A posed paddle meets the ball at most this long before or after the flat-plane landing."""
 LOST_BELOW_M = -0.15
 """The robot gives up when it sees the ball this far below the paddle plane."""
 
@@ -150,7 +152,11 @@ class JugglingController:
             self._measure_previous(fit, landing.position_m)
             if len(self.hits) >= max_hits:
                 break
-            plan = self._plan(fit, landing, now)
+            try:
+                plan = self._plan(fit, landing, now)
+            except ValueError as exc:  # the models have no answer for this ball
+                self.hits.append(HitLog(self._unplannable(fit, landing, str(exc))))
+                break
             self.hits.append(HitLog(plan))
             flight = Flight(since_s=plan.time_s + self.config.post_hit_guard_s)
         else:
@@ -177,10 +183,8 @@ class JugglingController:
     def _plan(self, fit: BallisticFit, landing, now_s: float) -> HitPlan:
         cfg = self.config
         r = cfg.ball_radius_m
-        index = len(self.hits) + 1
-        state = HitState(hit_index=index,
-                         contact_xy_m=(float(landing.position_m[0]), float(landing.position_m[1])),
-                         incoming_velocity_mps=tuple(float(v) for v in landing.velocity_mps))
+        state = self._state(landing)
+        index = state.hit_index
         aim = np.asarray(self.learner.propose_aim(self.target, state), dtype=float)
         t_c, p_c, v_in = landing.time_s, landing.position_m, landing.velocity_mps
         normal = np.array([0.0, 0.0, 1.0])
@@ -191,8 +195,8 @@ class JugglingController:
             q2, q3 = self.kinematics.joint_angles(normal)
             centre, _ = self.kinematics.paddle_pose(q2, q3)
             t_new = self._contact_time(fit, centre, normal, r)
-            if t_new is None:
-                break
+            if t_new is None or abs(t_new - landing.time_s) > MAX_CONTACT_SHIFT_S:
+                break  # no sensible meeting point: keep the last estimate
             t_c, p_c, v_in = t_new, fit.position_at(t_new), fit.velocity_at(t_new)
         out = self.inverse.outgoing_velocity(p_c, aim)
         motion = self.restitution.paddle_motion(v_in, out.velocity_mps)
@@ -205,6 +209,20 @@ class JugglingController:
                        outgoing_mps=out.velocity_mps, joints_rad=q_hit, joint3_rate_radps=qd3)
         self._execute(plan, now_s)
         return plan
+
+    def _unplannable(self, fit: BallisticFit, landing, note: str) -> HitPlan:
+        state = self._state(landing)
+        nan = np.full(3, np.nan)
+        return HitPlan(hit_index=state.hit_index, time_s=landing.time_s, state=state,
+                       target=self.target.copy(), aim=self.target.copy(),
+                       contact_m=landing.position_m, incoming_mps=landing.velocity_mps,
+                       outgoing_mps=nan, joints_rad=nan, joint3_rate_radps=math.nan,
+                       executed=False, note=note)
+
+    def _state(self, landing) -> HitState:
+        return HitState(hit_index=len(self.hits) + 1,
+                        contact_xy_m=(float(landing.position_m[0]), float(landing.position_m[1])),
+                        incoming_velocity_mps=tuple(float(v) for v in landing.velocity_mps))
 
     @staticmethod
     def _contact_time(fit: BallisticFit, centre: np.ndarray, normal: np.ndarray,
