@@ -106,6 +106,54 @@ def drop(world: str, height: float | None, drops: int, seed: int, as_json: bool)
 
 @main.command()
 @world_option
+@seed_option
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="juggler-out",
+              show_default=True, help="Folder for report.md, figures, results.json, hits.csv.")
+@click.option("--runs", type=click.IntRange(min=1), default=20, show_default=True,
+              help="Juggling runs per condition.")
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
+              show_default=True, help="End a juggling run after this many hits.")
+@json_option
+@friendly_errors
+def reproduce(world: str, seed: int, out_dir: str, runs: int, max_hits: int,
+              as_json: bool) -> None:
+    """Run the paper's whole protocol and write the report (the main job)."""
+    from juggler.experiments.protocol import Protocol, ProtocolConfig
+    from juggler.experiments.report import write_report
+
+    params = load_world(world)
+    config = ProtocolConfig(juggling_runs=runs, max_hits=max_hits)
+    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), console=console, disable=as_json) as bar:
+        tasks: dict[str, int] = {}
+
+        def progress(stage: str, done: int, total: int) -> None:
+            if stage not in tasks:
+                tasks[stage] = bar.add_task(stage, total=total)
+            bar.update(tasks[stage], completed=done)
+
+        protocol = Protocol(params, seed=seed, config=config, progress=progress)
+        results = protocol.run()
+    paths = write_report(results, protocol.rows, out_dir)
+    if as_json:
+        emit_json(results)
+        return
+    out = Console()
+    j = results["juggling"]
+    table = Table(title=f"juggler reproduce: {params.name}, seed {seed}")
+    for col in ("condition", "mean hits", "min", "max", "paper mean"):
+        table.add_column(col)
+    for name, paper in (("none", "2"), ("constant", "8"), ("state_based", "21")):
+        table.add_row(name, f"{j[name]['mean']:.2f}", str(j[name]["min"]), str(j[name]["max"]),
+                      paper)
+    out.print(table)
+    passed = sum(c["passed"] for c in results["checks"])
+    out.print(f"checks passed: {passed} of {len(results['checks'])}; "
+              f"report: {paths['report']} ({results['elapsed_s']:.0f} s)")
+
+
+@main.command()
+@world_option
 @click.option("--runs", type=int, default=20, show_default=True, help="Juggling runs.")
 @click.option("--max-hits", "max_hits", type=int, default=100, show_default=True,
               help="End a run after this many successful hits.")
