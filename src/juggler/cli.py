@@ -109,20 +109,22 @@ def drop(world: str, height: float | None, drops: int, seed: int, as_json: bool)
 @seed_option
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="juggler-out",
               show_default=True, help="Folder for report.md, figures, results.json, hits.csv.")
+@click.option("--drops", type=click.IntRange(min=2), default=200, show_default=True,
+              help="Drops of the bounce-variability test.")
 @click.option("--runs", type=click.IntRange(min=1), default=20, show_default=True,
               help="Juggling runs per condition.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
               show_default=True, help="End a juggling run after this many hits.")
 @json_option
 @friendly_errors
-def reproduce(world: str, seed: int, out_dir: str, runs: int, max_hits: int,
+def reproduce(world: str, seed: int, out_dir: str, drops: int, runs: int, max_hits: int,
               as_json: bool) -> None:
     """Run the paper's whole protocol and write the report (the main job)."""
     from juggler.experiments.protocol import Protocol, ProtocolConfig
     from juggler.experiments.report import write_report
 
     params = load_world(world)
-    config = ProtocolConfig(juggling_runs=runs, max_hits=max_hits)
+    config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits)
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), console=console, disable=as_json) as bar:
         tasks: dict[str, int] = {}

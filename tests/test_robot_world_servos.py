@@ -1,0 +1,227 @@
+"""Trajectory + dynamics + the ideal world's joint servos: the planned hit is what the arm does.
+
+A hit is planned with ``plan_hit`` (three-phase quintic, the controller's phase durations and
+ready pose), turned into servo references with feed-forward torques by
+``FeedforwardDynamics.schedule`` exactly as the controller does, and played into the ideal
+world's servos. The ball is parked out of reach so that only the arm is measured.
+
+Measured at the hit (tick of t_hit = 0.4 s), over the four hitting states below: joint angles
+within 1.85 mrad (joint 3; it trails the reference by about 0.46 ms, ~rate x half a tick,
+because a tick's reference is applied through the tick and the encoders are read at its end;
+joints 1 and 2 within 0.04 mrad), joint-3 rate within 0.072 %; over the whole swing the
+angle error stays within 3.2 mrad. The bounds are set just above these.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+import pytest
+
+from juggler.interface import ServoSchedule
+from juggler.learning import Learner
+from juggler.robot.config import RobotConfig
+from juggler.robot.controller import JugglingController
+from juggler.robot.dynamics import FeedforwardDynamics
+from juggler.robot.trajectory import JointLimits, PlanInfeasible, plan_hit
+from juggler.world.lab import Lab
+from juggler.world.params import load_world
+
+CONFIG = RobotConfig()
+READY = np.array(CONFIG.ready_pose_rad)
+T_HIT_S = 0.4
+# (q_hit (q1, q2, q3) rad, joint-3 rate rad/s): a centre hit (the juggling loop's, ~0.9 rad/s),
+# a rolled hit, a pitched one and a hard fast one.
+HITS = [
+    ((0.0, 0.0, -0.002), 0.93),
+    ((0.0, 0.33, 0.0), 1.28),
+    ((0.0, 0.0, -0.29), 1.19),
+    ((0.0, 0.3, 0.2), 4.0),
+]
+
+ANGLE_AT_HIT_RAD = 0.002  # measured max 1.85 mrad (joint 3 of the 4 rad/s hit)
+RATE_AT_HIT_REL = 0.001  # measured max 0.072 %
+ANGLE_ALONG_SWING_RAD = 0.0035  # measured max 3.2 mrad
+
+
+@pytest.fixture(scope="module")
+def lab() -> Lab:
+    return Lab(load_world("ideal"))
+
+
+def _controller_limits() -> list[JointLimits]:
+    v, a = CONFIG.joint_velocity_limit_radps, CONFIG.joint_acceleration_limit_radps2
+    return [JointLimits((-0.01, 0.01), v, a), JointLimits(CONFIG.joint2_range_rad, v, a),
+            JointLimits(CONFIG.joint3_range_rad, v, a)]
+
+
+def _play(lab: Lab, q_hit, qd3: float) -> dict[str, np.ndarray]:
+    """Plan, schedule and run one hit; return the planned and measured joint states per tick."""
+    lab.reset(0, arm_positions_rad=CONFIG.ready_pose_rad)
+    lab.data.qpos[lab.ball_qpos:lab.ball_qpos + 3] = (3.0, 3.0, 1.5)  # out of the paddle's way
+    mujoco.mj_forward(lab.model, lab.data)
+    port, dt = lab.port, lab.port.control_period_s
+    dynamics = FeedforwardDynamics(CONFIG)
+    trajectory = plan_hit(q_start=READY, q_hit=np.array(q_hit), qd_hit=np.array([0.0, 0.0, qd3]),
+                          q_end=READY, t_hit_s=T_HIT_S, speedup_s=CONFIG.speedup_s,
+                          contact_s=CONFIG.contact_s, slowdown_s=CONFIG.slowdown_s,
+                          limits=_controller_limits())
+    port.schedule(dynamics.hold(port.tick, READY))
+    port.advance(50)
+    # As the controller does: rows from the next tick to one past the end of the slow-down.
+    first = max(port.tick + 1, math.ceil(trajectory.t_start_s / dt))
+    last = math.floor(trajectory.t_end_s / dt) + 1
+    ticks = np.arange(first, last + 1)
+    q, qd, qdd = trajectory.evaluate(ticks * dt)
+    port.schedule(dynamics.schedule(first, q, qd, qdd))
+    measured_q, measured_qd, planned_q = [], [], []
+    hit_tick = round(T_HIT_S / dt)
+    at_hit = None
+    while port.tick < last + 50:
+        port.advance(1)
+        reading = port.read_encoders()
+        measured_q.append(reading.positions_rad)
+        measured_qd.append(reading.velocities_radps)
+        planned_q.append(trajectory.evaluate(port.tick * dt)[0])
+        if port.tick == hit_tick:
+            at_hit = reading
+    assert at_hit is not None
+    return {"q_hit": at_hit.positions_rad, "qd_hit": at_hit.velocities_radps,
+            "q": np.array(measured_q), "qd": np.array(measured_qd), "plan_q": np.array(planned_q)}
+
+
+@pytest.fixture(scope="module")
+def played(lab: Lab) -> list[dict[str, np.ndarray]]:
+    return [_play(lab, q_hit, qd3) for q_hit, qd3 in HITS]
+
+
+@pytest.mark.parametrize("case", range(len(HITS)))
+def test_servos_track_hit_angles_within_2mrad(played, case: int) -> None:
+    """Joint angles at t_hit within 2 mrad of the plan (measured max 1.85 mrad)."""
+    q_hit, _ = HITS[case]
+    error = np.abs(played[case]["q_hit"] - np.array(q_hit))
+    assert error.max() < ANGLE_AT_HIT_RAD, error
+
+
+@pytest.mark.parametrize("case", range(len(HITS)))
+def test_servos_track_joint3_hit_rate_within_0p1_percent(played, case: int) -> None:
+    """Joint-3 rate at t_hit within 0.1 % of the plan (measured max 0.072 %), joints 1-2
+    near rest (< 0.01 rad/s)."""
+    _, qd3 = HITS[case]
+    qd = played[case]["qd_hit"]
+    assert abs(qd[2] / qd3 - 1.0) < RATE_AT_HIT_REL, qd
+    assert np.abs(qd[:2]).max() < 0.01
+
+
+def test_servos_track_whole_swing_and_return_to_ready(played) -> None:
+    """Through speed-up, contact and slow-down the arm stays within 3.5 mrad of the plan
+    (measured max 3.2 mrad) and ends at rest at the ready pose."""
+    for run in played:
+        error = np.abs(run["q"] - run["plan_q"]).max()
+        assert error < ANGLE_ALONG_SWING_RAD, error
+        np.testing.assert_allclose(run["q"][-1], READY, atol=2e-4)
+        assert np.abs(run["qd"][-1]).max() < 0.01
+
+
+def test_servos_error_at_hit_is_the_half_tick_lag(played) -> None:
+    """The joint-3 angle error at the hit is the servo lag, not a model error: it scales with
+    the rate, -(0.3 .. 0.6) ms x rate, for every case."""
+    for (q_hit, qd3), run in zip(HITS, played, strict=True):
+        lag_s = -(run["q_hit"][2] - q_hit[2]) / qd3
+        assert 0.0003 < lag_s < 0.0006, lag_s
+
+
+def test_plan_hit_outside_joint_limits_raises_plan_infeasible() -> None:
+    """With the controller's limits: joint 2 rolled past 0.6 rad, or joint 3 driven past its
+    8 rad/s, is refused with the joint and the quantity named."""
+    common = dict(q_start=READY, q_end=READY, t_hit_s=T_HIT_S, speedup_s=CONFIG.speedup_s,
+                  contact_s=CONFIG.contact_s, slowdown_s=CONFIG.slowdown_s,
+                  limits=_controller_limits())
+    with pytest.raises(PlanInfeasible) as position:
+        plan_hit(q_hit=np.array([0.0, 0.7, 0.0]), qd_hit=np.array([0.0, 0.0, 1.0]), **common)
+    assert (position.value.joint, position.value.quantity) == (1, "position")
+    assert position.value.limit == 0.6 and position.value.value > 0.6
+    with pytest.raises(PlanInfeasible) as velocity:
+        plan_hit(q_hit=np.array([0.0, 0.0, 0.0]), qd_hit=np.array([0.0, 0.0, 9.0]), **common)
+    assert (velocity.value.joint, velocity.value.quantity) == (2, "velocity")
+
+
+class FixedAim(Learner):
+    """Always aims at one point, whatever the target."""
+
+    name = "fixed"
+
+    def __init__(self, aim: tuple[float, float, float]) -> None:
+        self.aim = aim
+        self.reset()
+
+    def propose_aim(self, target, state) -> np.ndarray:
+        return np.array(self.aim, dtype=float)
+
+    def update(self, record):
+        return self
+
+    def reset(self):
+        return self
+
+    @property
+    def is_fitted(self) -> bool:
+        return True
+
+
+class RecordingPort:
+    """Passes everything to the lab's port and keeps every schedule sent."""
+
+    def __init__(self, port) -> None:
+        self._port = port
+        self.schedules: list[ServoSchedule] = []
+
+    control_period_s = property(lambda self: self._port.control_period_s)
+    tick = property(lambda self: self._port.tick)
+
+    def read_encoders(self):
+        return self._port.read_encoders()
+
+    def schedule(self, schedule: ServoSchedule) -> None:
+        self.schedules.append(schedule)
+        self._port.schedule(schedule)
+
+    def advance(self, n_ticks: int):
+        return self._port.advance(n_ticks)
+
+    def advance_until_frame(self, max_ticks: int):
+        return self._port.advance_until_frame(max_ticks)
+
+
+def test_controller_reports_infeasible_plan_without_executing(lab: Lab) -> None:
+    """An aim 20 m off the paddle needs joint 2 rolled to 0.69 rad (limit 0.6): the first
+    hit's plan is reported (executed False, the limit in the note) and no swing is sent; the
+    arm stays at the ready pose and the ball bounces off the still paddle.
+
+    (The aim (3, 0, 1) m is not enough: it needs only q2 = 0.33 rad and is executed.)
+    """
+    lab.reset(0, arm_positions_rad=CONFIG.ready_pose_rad)
+    port = RecordingPort(lab.port)
+    logs = JugglingController(port, FixedAim((20.0, 0.0, 1.0)), config=CONFIG).run(max_hits=1)
+    plan = logs[0].plan
+    assert plan.executed is False
+    assert "joint 1" in plan.note and "position limit 0.6" in plan.note, plan.note
+    assert plan.joints_rad[1] > 0.6
+    assert len(port.schedules) == 1  # only the initial hold of the ready pose
+    np.testing.assert_array_equal(port.schedules[0].positions_rad, READY[None, :])
+    np.testing.assert_allclose(lab.truth.joint_positions_rad(), READY, atol=1e-3)
+    assert lab.truth.impacts, "the ball came down"
+    assert np.linalg.norm(lab.truth.impacts[0].paddle_velocity_mps) < 0.02  # paddle still
+
+
+def test_controller_executes_feasible_off_centre_aim(lab: Lab) -> None:
+    """Contrast: the aim (3, 0, 1) m rolls joint 2 to 0.33 rad, within limits, and is swung."""
+    lab.reset(0, arm_positions_rad=CONFIG.ready_pose_rad)
+    port = RecordingPort(lab.port)
+    logs = JugglingController(port, FixedAim((3.0, 0.0, 1.0)), config=CONFIG).run(max_hits=1)
+    plan = logs[0].plan
+    assert plan.executed is True and plan.note == ""
+    assert 0.3 < plan.joints_rad[1] < 0.36
+    assert len(port.schedules) == 2  # the hold, then the swing
