@@ -128,11 +128,6 @@ def test_kinematics_joint3_rate_matches_finite_difference(lab: Lab,
     assert rate * dp_dq3 @ rotation[:, 2] == pytest.approx(speed, abs=1e-7)
 
 
-@pytest.mark.xfail(strict=False, reason=(
-    "world bug: Lab._paddle_point_velocity takes mj_objectVelocity(mjOBJ_BODY), the twist at "
-    "the paddle's centre of mass (xipos, 15 mm below the surface), but adds w x (p - xpos); "
-    "the recorded Impact.paddle_velocity_mps is off tangentially by w x (xipos - xpos), "
-    "measured 0.006 m/s in y at 0.4 rad/s (-0.0068 instead of -0.0128 m/s)"))
 def test_kinematics_world_truth_paddle_point_velocity_matches_model(
         lab: Lab, kinematics: Kinematics) -> None:
     """The lab's ground-truth paddle velocity under the ball (what ``Impact`` records) is the

@@ -261,7 +261,7 @@ class Lab:
         """Velocity of the paddle point under the ball: v = v_origin + w x (p - origin)."""
         d = self.data
         twist = np.empty(6)
-        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_BODY, self.paddle_body,
+        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_XBODY, self.paddle_body,
                                  twist, 0)
         return twist[3:] + np.cross(twist[:3], ball_m - d.xpos[self.paddle_body])
 

@@ -1,0 +1,96 @@
+"""The juggling loop in the ideal world: every model in the chain, closed through the lab.
+
+With no learning (aim = target = (0, 0, 1 m)) the ideal world is the lab the robot's models
+describe, so the robot juggles indefinitely. Measured (seed 0, 15 hits, 0.6 s wall): all 15
+succeed; the robot's landing errors (its own vision) have RMS 0.0109 m (x 0, y -7 to -20 mm);
+its apex error is +24 to +40 mm (mean +33 mm: the ideal world's soft contact realises a
+restitution of ~0.733 rather than the robot's 0.72, +1.8 %); its measurements agree with
+ground truth within 1.9 mm in x, y and 0.4 mm in z.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from juggler.experiments.juggle import RunResult, juggle, run_once, summarize
+from juggler.learning import NoLearner
+from juggler.world.lab import Lab
+from juggler.world.params import load_world
+
+MAX_HITS = 15
+
+
+@pytest.fixture(scope="module")
+def lab() -> Lab:
+    return Lab(load_world("ideal"))
+
+
+@pytest.fixture(scope="module")
+def run(lab: Lab) -> RunResult:
+    return run_once(lab, NoLearner(), seed=np.random.SeedSequence(0), max_hits=MAX_HITS)
+
+
+def _successful(run: RunResult) -> list[dict]:
+    return [row for row in run.rows if row["success"]]
+
+
+def test_juggle_ideal_all_15_hits_succeed(run: RunResult, lab: Lab) -> None:
+    """15 hits, each executed and followed by a landing on the paddle (ground truth: 16
+    contacts, the ball never lost); the robot planned one more and stopped there."""
+    assert run.hits == MAX_HITS
+    rows = _successful(run)
+    assert [row["hit"] for row in rows] == list(range(1, MAX_HITS + 1))
+    assert all(row["executed"] for row in rows)
+    assert len(lab.truth.impacts) == MAX_HITS + 1
+    assert not lab.truth.ball_lost
+    for impact in lab.truth.impacts:
+        assert lab.truth.on_paddle(impact.position_m, margin_m=-0.1)  # well inside the paddle
+
+
+def test_juggle_ideal_landing_error_rms_below_2cm(run: RunResult) -> None:
+    """The robot's own measured landing errors (x, y): RMS < 0.02 m (measured 0.0109 m), and
+    the summary's figure is the same number."""
+    errors = np.array([[row["error_x_m"], row["error_y_m"]] for row in _successful(run)])
+    assert errors.shape == (MAX_HITS, 2)
+    rms = float(np.sqrt(np.mean(errors**2)))
+    assert rms < 0.02
+    assert summarize("ideal", 0, [run])["landing_error_rms_m"] == pytest.approx(rms, rel=1e-12)
+
+
+def test_juggle_ideal_apex_error_is_small(run: RunResult) -> None:
+    """Apex heights within 5 cm of the 1 m target on every hit (measured +24 to +40 mm)."""
+    z_errors = np.array([row["error_z_m"] for row in _successful(run)])
+    assert np.abs(z_errors).max() < 0.05
+
+
+def test_juggle_ideal_robot_measurements_agree_with_truth(run: RunResult) -> None:
+    """The robot's measured result of each hit (vision + forward ballistics of the next
+    flight) equals ground truth (next touch x, y; apex of the flight) within 1 cm in x, y and
+    2 cm in z (measured 1.9 mm and 0.4 mm)."""
+    for row in _successful(run):
+        for axis, tolerance in (("x", 0.01), ("y", 0.01), ("z", 0.02)):
+            measured, true = row[f"result_{axis}_m"], row[f"true_result_{axis}_m"]
+            assert measured is not None and true is not None, (row["hit"], axis)
+            assert abs(measured - true) < tolerance, (row["hit"], axis, measured, true)
+
+
+def test_juggle_ideal_hits_are_regular(run: RunResult, lab: Lab) -> None:
+    """A steady juggle: successive contacts 0.90-0.93 s apart (a 1 m apex) and the planned
+    contact time within 1 ms of the true touch."""
+    times = np.array([impact.time_s for impact in lab.truth.impacts])
+    gaps = np.diff(times)[1:]  # after the first hit
+    assert gaps.min() > 0.88 and gaps.max() < 0.95, gaps
+    for row, impact in zip(_successful(run), lab.truth.impacts, strict=False):
+        assert abs(row["time_s"] - impact.time_s) < 0.001
+
+
+@pytest.mark.slow
+def test_juggle_ideal_10_runs_reach_200_hits() -> None:
+    """The issue's target: 10 runs of up to 200 hits in the ideal world all reach 200, landing
+    error RMS < 0.02 m (robot's measurement). Measured: all 200, RMS 0.0109 m (mean error
+    (0, -0.015, +0.032) m); ~71 s (the ideal world has no noise: the runs are alike)."""
+    results = juggle(load_world("ideal"), NoLearner, runs=10, max_hits=200, seed=0)
+    assert [r.hits for r in results] == [200] * 10
+    summary = summarize("ideal", 0, results)
+    assert summary["landing_error_rms_m"] < 0.02
