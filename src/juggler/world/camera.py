@@ -21,6 +21,7 @@ from __future__ import annotations
 import numpy as np
 
 from juggler import geometry
+from juggler.robot.vision import centroid_px  # noqa: F401  (one centroid, the robot's)
 from juggler.world.params import CameraParams
 
 
@@ -134,14 +135,6 @@ class TrueCamera:
             attrs["projection"] = "orthographic"
             attrs["fovy"] = f"{self.params.field_of_view_m:.9g}"
         return attrs
-
-
-def centroid_px(image: np.ndarray) -> np.ndarray | None:
-    """Centroid (u, v) in pixels of the bright pixels, with pixel centres at ``index + 0.5``."""
-    rows, cols = np.nonzero(image)
-    if rows.size == 0:
-        return None
-    return np.array([cols.mean() + 0.5, rows.mean() + 0.5])
 
 
 class MujocoFrameRenderer:
