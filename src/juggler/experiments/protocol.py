@@ -110,12 +110,7 @@ class Protocol:
                     continue  # the robot did not see its own result: a void trial
                 results.append(record)
                 self._keep_rows("first_hit", it, run)
-            for record in results:
-                learner.update(record)
-            mean = np.mean([r.result for r in results], axis=0)
-            error = mean - np.asarray(TARGET)
-            iterations.append({"aim": aim, "result": mean.tolist(), "error": error.tolist(),
-                               "trials": k})
+            error = _learn_iteration(learner, aim, results, iterations)
             self.progress("first hit", it + 1, cfg.first_hit_max_iterations)
             if np.all(np.abs(error) < self.sigma):
                 break
@@ -150,12 +145,7 @@ class Protocol:
                     continue
                 results.append(record)
                 self._keep_rows("second_hit", it, run)
-            for record in results:
-                learner.update(record)
-            mean = np.mean([r.result for r in results], axis=0)
-            error = mean - np.asarray(TARGET)
-            iterations.append({"aim": aim, "result": mean.tolist(), "error": error.tolist(),
-                               "trials": k})
+            error = _learn_iteration(learner, aim, results, iterations)
             self.progress("second hit", it + 1, cfg.second_hit_max_iterations)
             if np.all(np.abs(error) < self.sigma):
                 if met_single or not cfg.second_hit_single_until_met:
@@ -210,6 +200,18 @@ class Protocol:
     def _keep_rows(self, condition: str, run: int, result: RunResult) -> None:
         for row in result.rows:
             self.rows.append({"condition": condition, "run": run, **row})
+
+
+def _learn_iteration(learner: ConstantCorrectionLearner, aim: list[float],
+                     results: list[HitRecord], iterations: list[dict]) -> np.ndarray:
+    """Update the learner from one iteration's trials; log the iteration; return its error."""
+    for record in results:
+        learner.update(record)
+    mean = np.mean([r.result for r in results], axis=0)
+    error = mean - np.asarray(TARGET)
+    iterations.append({"aim": aim, "result": mean.tolist(), "error": error.tolist(),
+                       "trials": len(results)})
+    return error
 
 
 def _dummy_state(hit_index: int = 1):
