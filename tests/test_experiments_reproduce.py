@@ -13,7 +13,7 @@ from juggler.cli import main
 def test_reproduce_small_budget_writes_every_output(tmp_path: Path) -> None:
     out = tmp_path / "out"
     result = CliRunner().invoke(main, ["reproduce", "--world", "lab1989", "--seed", "1",
-                                       "--drops", "10", "--runs", "2", "--max-hits", "4",
+                                       "--drops", "10", "--runs", "3", "--max-hits", "8",
                                        "--out", str(out)])
     assert result.exit_code == 0, result.output
     for name in ("report.md", "results.json", "hits.csv", "first_hit_errors.png",
@@ -22,8 +22,8 @@ def test_reproduce_small_budget_writes_every_output(tmp_path: Path) -> None:
     results = json.loads((out / "results.json").read_text())
     assert set(results["juggling"]) == {"none", "constant", "state_based"}
     for condition in results["juggling"].values():
-        assert len(condition["hits"]) == 2
-        assert all(0 <= h <= 4 for h in condition["hits"])
+        assert len(condition["hits"]) == 3
+        assert all(0 <= h <= 8 for h in condition["hits"])
     assert len(results["bounce_variability"]["landing_std_m"]) == 2
     first = results["first_hit"]["iterations"][0]
     assert first["aim"] == [0.0, 0.0, 1.0]
@@ -33,7 +33,26 @@ def test_reproduce_small_budget_writes_every_output(tmp_path: Path) -> None:
     assert set(results["state_model"]["r2"]) == {"x", "y", "z"}
     rows = (out / "hits.csv").read_text().splitlines()
     assert rows[0].startswith("condition,run,hit")
-    assert len(rows) > 1 + 2
+    assert len(rows) > 1 + 3
+
+
+def test_reproduce_too_few_practice_hits_skips_the_state_based_condition(
+        tmp_path: Path) -> None:
+    """Two runs of at most 4 hits give fewer constant-correction hits than the polynomial's
+    6 coefficients: the state-based condition is reported as not run, nothing crashes."""
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["reproduce", "--world", "lab1989", "--seed", "1",
+                                       "--drops", "10", "--runs", "2", "--max-hits", "4",
+                                       "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert "state-based model was not fitted" in result.output
+    results = json.loads((out / "results.json").read_text())
+    assert results["state_model"] is None
+    assert set(results["juggling"]) == {"none", "constant"}
+    assert "The state-based model was not fitted in this run." in (
+        out / "report.md").read_text()
+    state_checks = [c for c in results["checks"] if "state-based" in c["name"]]
+    assert state_checks and not any(c["passed"] for c in state_checks)
 
 
 def test_reproduce_rejects_impossible_options() -> None:

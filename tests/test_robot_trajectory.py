@@ -201,22 +201,22 @@ def test_plan_hit_within_limits_passes() -> None:
         (
             JointLimits(position_rad=(-1.0, 1.0), velocity_radps=3.0, acceleration_radps2=1e4),
             "velocity",
-            r"joint 1: peak \|velocity\| 4\.\d+ rad/s exceeds the velocity limit 3 rad/s",
+            r"joint 2: peak \|velocity\| 4\.\d+ rad/s exceeds the velocity limit 3 rad/s",
         ),
         (
             JointLimits(position_rad=(-1.0, 1.0), velocity_radps=10.0, acceleration_radps2=20.0),
             "acceleration",
-            r"joint 1: peak \|acceleration\| [\d.]+ rad/s\^2 exceeds the acceleration limit 20",
+            r"joint 2: peak \|acceleration\| [\d.]+ rad/s\^2 exceeds the acceleration limit 20",
         ),
         (
             JointLimits(position_rad=(-0.25, 1.0), velocity_radps=10.0, acceleration_radps2=1e4),
             "position",
-            r"joint 1: position reaches -0\.3\d* rad, below the lower position limit -0\.25 rad",
+            r"joint 2: position reaches -0\.3\d* rad, below the lower position limit -0\.25 rad",
         ),
         (
             JointLimits(position_rad=(-1.0, 0.1), velocity_radps=10.0, acceleration_radps2=1e4),
             "position",
-            r"joint 1: position reaches 0\.\d+ rad, above the upper position limit 0\.1 rad",
+            r"joint 2: position reaches 0\.\d+ rad, above the upper position limit 0\.1 rad",
         ),
     ],
 )

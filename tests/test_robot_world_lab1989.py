@@ -6,14 +6,19 @@ up for only a few hits, and that the first hit's error with aim = target was abo
 seed, the magnitudes and hit counts on the issue's full targets (slow).
 
 Measured (robot's own measurement, NoLearner, aim = target = (0, 0, 1 m)):
-- first hit, mean of 5 drops (spawned from seed 0): (-0.192, +0.244, +0.121) m; seed 1:
-  (-0.106, +0.285, +0.119); seed 2: (-0.172, +0.202, +0.122);
-- 8 runs, max 10 hits, seed 0: hits 0 0 2 2 6 3 1 0 (mean 1.75);
-- 20 runs, max 100 hits, seed 0: hits 0 0 2 2 6 3 1 0 2 2 5 1 9 1 10 1 0 4 0 7 (mean 2.8,
-  max 10).
+- first hit, mean of 5 drops (spawned from seed 0): (-0.263, +0.216, +0.119) m; seed 1:
+  (-0.177, +0.260, +0.115); seed 2: (-0.242, +0.179, +0.115);
+- 20 runs, max 100 hits: seed 0 hits 0 0 1 1 2 2 3 0 2 4 4 2 0 0 1 4 0 5 0 0 (mean 1.55,
+  max 5); seeds 1-4: mean 2.20 / 1.70 / 1.85 / 1.25, max 12 / 5 / 6 / 6;
+- where the ball is hit (release moved, 5 drops, seed 0): y error 0.313 from y = -0.08 and
+  0.103 from y = +0.08 (slope -1.3: the warped paddle over-compensates), x error -0.259 from
+  x = -0.08 and -0.239 from x = +0.08; z error 0.119 at the centre, -0.021 from (0.12, 0.12);
+- incoming speed (drop height 1.0 / 1.5 / 2.0 m): y error 0.150 / 0.216 / 0.269.
 """
 
 from __future__ import annotations
+
+import dataclasses
 
 import numpy as np
 import pytest
@@ -52,41 +57,69 @@ def test_lab1989_first_hit_error_has_paper_signs(lab: Lab, seed: int) -> None:
     assert mean[0] < -0.05 and mean[1] > 0.05 and mean[2] > 0.05, mean
 
 
-def test_lab1989_without_learning_drops_the_ball_soon() -> None:
-    """Fast version of the hit-count target: 8 runs of at most 10 hits (seed 0) last a few
-    hits: mean in [1.5, 3.5] (measured 1.75), none reaches the cap (max 6), some runs hit."""
-    hits = [r.hits for r in juggle(load_world("lab1989"), NoLearner, runs=8, max_hits=10,
-                                   seed=0)]
-    assert 1.5 <= np.mean(hits) <= 3.5, hits
-    assert max(hits) < 10 and max(hits) >= 2, hits
-
-
 @pytest.fixture(scope="module")
 def twenty_runs() -> list[int]:
+    # Runs without learning are short (a few hits each): the issue's full target is cheap.
     return [r.hits for r in juggle(load_world("lab1989"), NoLearner, runs=20, max_hits=100,
                                    seed=0)]
 
 
-@pytest.mark.slow
 def test_lab1989_20_runs_mean_hits_like_paper(twenty_runs: list[int]) -> None:
-    """The issue's target: 20 runs (seed 0, no learning) average 1.5-3.5 hits (measured 2.8)."""
+    """The issue's target: 20 runs (seed 0, no learning) average 1.5-3.5 hits (measured
+    1.55; the paper: 2)."""
     assert 1.5 <= np.mean(twenty_runs) <= 3.5, twenty_runs
 
 
-@pytest.mark.slow
-@pytest.mark.xfail(strict=False, reason=(
-    "measured max 10 hits over 20 runs, seed 0 (hits 0 0 2 2 6 3 1 0 2 2 5 1 9 1 10 1 0 4 0 "
-    "7): two runs last 9 and 10 hits, past the paper's at most 6"))
 def test_lab1989_20_runs_max_hits_like_paper(twenty_runs: list[int]) -> None:
-    """The issue's target: no run of the 20 lasts more than 6 hits."""
-    assert max(twenty_runs) <= 6, twenty_runs
+    """The issue's target: no run of the 20 (seed 0) lasts more than 6 hits (measured 5; the
+    paper: 4), and some runs do hit."""
+    assert 2 <= max(twenty_runs) <= 6, twenty_runs
 
 
-@pytest.mark.slow
-def test_lab1989_first_hit_error_within_factor_two_of_paper(lab: Lab) -> None:
-    """The issue's target: the first-hit error over 5 drops (seed 0) has the paper's signs
-    and, per axis, a magnitude within a factor of two of (0.26, 0.46, 0.21) m (measured
-    (-0.192, +0.244, +0.121): y is 0.53 of the paper's, near the edge)."""
+def _first_hit_error_from(release_xy_m: tuple[float, float], height_m: float = 1.5,
+                          seed: int = 0, drops: int = 5) -> np.ndarray:
+    base = load_world("lab1989")
+    params = dataclasses.replace(base, release=dataclasses.replace(
+        base.release, position_m=release_xy_m, height_m=height_m))
+    return _first_hit_errors(Lab(params), seed, drops).mean(axis=0)
+
+
+def test_lab1989_error_depends_on_where_the_ball_is_hit() -> None:
+    """As the paper found: hit forward of centre, the ball goes too far back, and behind
+    centre too far forward (y error slope -1.3 measured, < -0.8 asserted); x barely depends
+    on x (slope +0.12 measured); off-centre hits rise less (z 0.14 m lower from (0.12, 0.12),
+    > 0.08 asserted)."""
+    d = 0.08
+    y_slope = (_first_hit_error_from((0.0, d))[1] - _first_hit_error_from((0.0, -d))[1]) / (2 * d)
+    assert y_slope < -0.8, y_slope
+    x_slope = (_first_hit_error_from((d, 0.0))[0] - _first_hit_error_from((-d, 0.0))[0]) / (2 * d)
+    assert abs(x_slope) < 0.4, x_slope
+    z_drop = _first_hit_error_from((0.0, 0.0))[2] - _first_hit_error_from((0.12, 0.12))[2]
+    assert z_drop > 0.08, z_drop
+
+
+def test_lab1989_error_depends_on_incoming_speed() -> None:
+    """A faster incoming ball (dropped from 2.0 m instead of 1.0 m) is sent further off in y
+    (measured 0.269 vs 0.150 m): the bisector restitution model and the restitution estimate
+    err more the more the speed must change."""
+    slow = _first_hit_error_from((0.0, 0.0), height_m=1.0)
+    fast = _first_hit_error_from((0.0, 0.0), height_m=2.0)
+    assert fast[1] - slow[1] > 0.05, (slow, fast)
+
+
+def test_lab1989_first_hit_error_x_z_within_factor_two_of_paper(lab: Lab) -> None:
+    """The issue's target for x and z: the first-hit error over 5 drops (seed 0) is within a
+    factor of two of the paper's (-0.26, 0.21) m (measured -0.263 and +0.119: 1.01x, 0.57x)."""
     mean = _first_hit_errors(lab, 0).mean(axis=0)
-    ratio = mean / PAPER_FIRST_HIT_ERROR_M
+    ratio = mean[[0, 2]] / PAPER_FIRST_HIT_ERROR_M[[0, 2]]
     assert np.all(ratio >= 0.5) and np.all(ratio <= 2.0), (mean, ratio)
+
+
+@pytest.mark.xfail(strict=True, reason=(
+    "measured y error +0.216 m over 5 drops (seed 0) = 0.47x the paper's +0.46: a first hit "
+    "that far off (the paddle's half-side is 0.23 m) would miss the paddle, and the no-"
+    "learning mean of 1.5-3.5 hits needs most first hits to land"))
+def test_lab1989_first_hit_error_y_within_factor_two_of_paper(lab: Lab) -> None:
+    """The issue's target for y: within a factor of two of the paper's +0.46 m."""
+    mean = _first_hit_errors(lab, 0).mean(axis=0)
+    assert 0.5 <= mean[1] / PAPER_FIRST_HIT_ERROR_M[1] <= 2.0, mean

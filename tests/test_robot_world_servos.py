@@ -6,12 +6,11 @@ ready pose), turned into servo references with feed-forward torques by
 world's servos. The ball is parked out of reach so that only the arm is measured.
 
 Measured at the hit (tick of t_hit = 0.4 s), over the four hitting states below: joint angles
-within 1.87 mrad (joint 3, which trails the plan by 0.20-0.47 ms x its rate, less than a
+within 0.74 mrad (joint 3, which trails the plan by 0.20-0.46 ms x its rate, less than a
 tick of motion: a tick's reference is held through the tick and the encoders are read at its
-end; joints 1 and 2 within 0.14 mrad), joint-3 rate within 0.077 %; over the whole swing the
-angle error stays within 1.57 mrad for the three hits whose torques the motors can give (the
-4 rad/s hit saturates joint 3 in its slow-down: see SATURATES). The bounds are set just above
-these.
+end; joints 1 and 2 within 0.14 mrad), joint-3 rate within 0.089 %; over the whole swing the
+angle error stays within 1.58 mrad. A hit past joint 3's motor (4 rad/s) is refused by the
+planner's per-joint acceleration limit. The bounds are set just above these.
 """
 
 from __future__ import annotations
@@ -35,17 +34,20 @@ CONFIG = RobotConfig()
 READY = np.array(CONFIG.ready_pose_rad)
 T_HIT_S = 0.4
 # (q_hit (q1, q2, q3) rad, joint-3 rate rad/s): a centre hit (the juggling loop's, ~0.9 rad/s),
-# a rolled hit, a pitched one and a hard fast one.
+# a rolled hit, a pitched one and a hard one near joint 3's acceleration limit (62 of 65
+# rad/s^2).
 HITS = [
     ((0.0, 0.0, -0.002), 0.93),
     ((0.0, 0.33, 0.0), 1.28),
     ((0.0, 0.0, -0.29), 1.19),
-    ((0.0, 0.3, 0.2), 4.0),
+    ((0.0, 0.3, 0.1), 1.6),
 ]
+# Past joint 3's motor: needs ~130 rad/s^2, ~450 N m against 250 N m (refused by the planner).
+TOO_HARD_HIT = ((0.0, 0.3, 0.2), 4.0)
 
-ANGLE_AT_HIT_RAD = 0.002  # measured max 1.87 mrad (joint 3 of the 4 rad/s hit)
-RATE_AT_HIT_REL = 0.001  # measured max 0.077 %
-ANGLE_ALONG_SWING_RAD = 0.002  # measured max 1.57 mrad (the three hits the motors can follow)
+ANGLE_AT_HIT_RAD = 0.001  # measured max 0.74 mrad (joint 3 of the 1.6 rad/s hit)
+RATE_AT_HIT_REL = 0.001  # measured max 0.089 %
+ANGLE_ALONG_SWING_RAD = 0.002  # measured max 1.58 mrad
 CONFIG_DT_S = 0.001  # the ideal world's control period
 
 
@@ -56,8 +58,8 @@ def lab() -> Lab:
 
 def _controller_limits() -> list[JointLimits]:
     v, a = CONFIG.joint_velocity_limit_radps, CONFIG.joint_acceleration_limit_radps2
-    return [JointLimits((-0.01, 0.01), v, a), JointLimits(CONFIG.joint2_range_rad, v, a),
-            JointLimits(CONFIG.joint3_range_rad, v, a)]
+    return [JointLimits((-0.01, 0.01), v, a[0]), JointLimits(CONFIG.joint2_range_rad, v, a[1]),
+            JointLimits(CONFIG.joint3_range_rad, v, a[2])]
 
 
 def _play(lab: Lab, q_hit, qd3: float) -> dict[str, np.ndarray]:
@@ -102,7 +104,7 @@ def played(lab: Lab) -> list[dict[str, np.ndarray]]:
 
 @pytest.mark.parametrize("case", range(len(HITS)))
 def test_servos_track_hit_angles_within_2mrad(played, case: int) -> None:
-    """Joint angles at t_hit within 2 mrad of the plan (measured max 1.87 mrad)."""
+    """Joint angles at t_hit within 1 mrad of the plan (measured max 0.74 mrad)."""
     q_hit, _ = HITS[case]
     error = np.abs(played[case]["q_hit"] - np.array(q_hit))
     assert error.max() < ANGLE_AT_HIT_RAD, error
@@ -110,24 +112,18 @@ def test_servos_track_hit_angles_within_2mrad(played, case: int) -> None:
 
 @pytest.mark.parametrize("case", range(len(HITS)))
 def test_servos_track_joint3_hit_rate_within_0p1_percent(played, case: int) -> None:
-    """Joint-3 rate at t_hit within 0.1 % of the plan (measured max 0.077 %), joints 1-2
-    near rest (< 0.01 rad/s; measured max 0.0065 rad/s)."""
+    """Joint-3 rate at t_hit within 0.1 % of the plan (measured max 0.089 %), joints 1-2
+    near rest (< 0.01 rad/s; measured max 0.0016 rad/s)."""
     _, qd3 = HITS[case]
     qd = played[case]["qd_hit"]
     assert abs(qd[2] / qd3 - 1.0) < RATE_AT_HIT_REL, qd
     assert np.abs(qd[:2]).max() < 0.01
 
 
-SATURATES = pytest.mark.xfail(strict=False, reason=(
-    "the planner admits it (peak joint-3 acceleration 130 rad/s^2 < the configured 250) but "
-    "joint 3 needs ~450 N m against its 250 N m motor limit (nominal inertia 3.29 kg m^2): the "
-    "slow-down saturates, measured max tracking error 0.116 rad"))
-
-
-@pytest.mark.parametrize("case", [0, 1, 2, pytest.param(3, marks=SATURATES)])
+@pytest.mark.parametrize("case", range(len(HITS)))
 def test_servos_track_whole_swing_and_return_to_ready(played, case: int) -> None:
     """Through speed-up, contact and slow-down the arm stays within 2 mrad of the plan
-    (measured max 1.57 mrad) and ends at rest at the ready pose."""
+    (measured max 1.58 mrad) and ends at rest at the ready pose."""
     run = played[case]
     error = np.abs(run["q"] - run["plan_q"]).max()
     assert error < ANGLE_ALONG_SWING_RAD, error
@@ -138,12 +134,26 @@ def test_servos_track_whole_swing_and_return_to_ready(played, case: int) -> None
 @pytest.mark.parametrize("case", range(len(HITS)))
 def test_servos_joint3_error_at_hit_within_one_tick_of_motion(played, case: int) -> None:
     """The joint-3 angle error at the hit is less than one tick's worth of motion at the
-    hitting rate (the reference of a tick is applied through it): measured 0.20-0.47 ms x
+    hitting rate (the reference of a tick is applied through it): measured 0.20-0.46 ms x
     rate, the arm trailing the plan."""
     q_hit, qd3 = HITS[case]
     dt = CONFIG_DT_S
     error = played[case]["q_hit"][2] - q_hit[2]
     assert -qd3 * dt < error < 0.0, error
+
+
+def test_plan_past_joint3_motor_is_refused() -> None:
+    """A 4 rad/s hit from the ready pose needs ~130 rad/s^2 of joint 3, ~450 N m against its
+    250 N m motor: the controller's limits (65 rad/s^2 for joint 3) refuse it, naming joint 3,
+    instead of letting the servo saturate (0.116 rad off the plan when it was allowed)."""
+    q_hit, qd3 = TOO_HARD_HIT
+    with pytest.raises(PlanInfeasible) as refused:
+        plan_hit(q_start=READY, q_hit=np.array(q_hit), qd_hit=np.array([0.0, 0.0, qd3]),
+                 q_end=READY, t_hit_s=T_HIT_S, speedup_s=CONFIG.speedup_s,
+                 contact_s=CONFIG.contact_s, slowdown_s=CONFIG.slowdown_s,
+                 limits=_controller_limits())
+    assert (refused.value.joint, refused.value.quantity) == (2, "acceleration")
+    assert "joint 3" in str(refused.value) and refused.value.limit == 65.0
 
 
 def test_plan_hit_outside_joint_limits_raises_plan_infeasible() -> None:
@@ -220,7 +230,7 @@ def test_controller_reports_infeasible_plan_without_executing(lab: Lab) -> None:
     logs = JugglingController(port, FixedAim((20.0, 0.0, 1.0)), config=CONFIG).run(max_hits=1)
     plan = logs[0].plan
     assert plan.executed is False
-    assert "joint 1" in plan.note and "position limit 0.6" in plan.note, plan.note
+    assert "joint 2" in plan.note and "position limit 0.6" in plan.note, plan.note
     assert plan.joints_rad[1] > 0.6
     assert len(port.schedules) == 1  # only the initial hold of the ready pose
     np.testing.assert_array_equal(port.schedules[0].positions_rad, READY[None, :])

@@ -146,9 +146,15 @@ def reproduce(world: str, seed: int, out_dir: str, drops: int, runs: int, max_hi
     for col in ("condition", "mean hits", "min", "max", "paper mean"):
         table.add_column(col)
     for name, paper in (("none", "2"), ("constant", "8"), ("state_based", "21")):
-        table.add_row(name, f"{j[name]['mean']:.2f}", str(j[name]["min"]), str(j[name]["max"]),
-                      paper)
+        if name in j:
+            table.add_row(name, f"{j[name]['mean']:.2f}", str(j[name]["min"]),
+                          str(j[name]["max"]), paper)
+        else:
+            table.add_row(name, "not run", "-", "-", paper)
     out.print(table)
+    if results.get("state_model") is None:
+        out.print("The state-based model was not fitted: the constant-correction runs gave "
+                  "fewer practice hits than its 6 coefficients (raise --runs or --max-hits).")
     passed = sum(c["passed"] for c in results["checks"])
     out.print(f"checks passed: {passed} of {len(results['checks'])}; "
               f"report: {paths['report']} ({results['elapsed_s']:.0f} s)")

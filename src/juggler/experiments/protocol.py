@@ -4,7 +4,8 @@
 2. First hit: target (0, 0, 1.0), constant correction (equations 4-6), 5 drops averaged per
    iteration, until every error component is below the bounce variability.
 3. Second hit: from the first hit's learned aim; single trials until the criterion is met,
-   then 3-trial averages until it is met again.
+   then 3-trial averages until it is met again (averages also after 8 single trials that did
+   not meet it: one trial is as noisy as the bounce).
 4. Juggling with the learned aims (first-hit aim for hit 1, second-hit aim for the rest).
 5. State-based polynomial Δaim(x, y) fitted to those hits (equation 7); juggling with it.
 Plus the no-learning baseline. Every number the robot learns from is its own measurement;
@@ -31,6 +32,7 @@ from juggler.learning import (
     PolynomialStateLearner,
     mean_error_map,
 )
+from juggler.robot.config import RobotConfig
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams
 
@@ -45,6 +47,9 @@ class ProtocolConfig:
     first_hit_trials: int = 5
     first_hit_max_iterations: int = 8
     second_hit_single_until_met: bool = True
+    # Single trials are as noisy as the bounce itself: after this many without meeting the
+    # criterion, average ``second_hit_averaged_trials`` trials per iteration anyway.
+    second_hit_single_max_iterations: int = 8
     second_hit_averaged_trials: int = 3
     second_hit_max_iterations: int = 20
     juggling_runs: int = 20
@@ -130,7 +135,8 @@ class Protocol:
         iterations = []
         met_single = False
         for it in range(cfg.second_hit_max_iterations):
-            k = cfg.second_hit_averaged_trials if met_single else 1
+            averaging = met_single or it >= cfg.second_hit_single_max_iterations
+            k = cfg.second_hit_averaged_trials if averaging else 1
             learner.set_trials_per_iteration(k)
             aim = learner.propose_aim(TARGET, _dummy_state(2)).tolist()
             results: list[HitRecord] = []
@@ -148,7 +154,7 @@ class Protocol:
             error = _learn_iteration(learner, aim, results, iterations)
             self.progress("second hit", it + 1, cfg.second_hit_max_iterations)
             if np.all(np.abs(error) < self.sigma):
-                if met_single or not cfg.second_hit_single_until_met:
+                if averaging or not cfg.second_hit_single_until_met:
                     break
                 met_single = True
         converged = bool(np.all(np.abs(np.asarray(iterations[-1]["error"])) < self.sigma))
@@ -183,15 +189,23 @@ class Protocol:
                                            rest=_fixed(self.second_correction)))
         juggling["constant"] = _stats(constant_runs)
         records = _records(constant_runs, from_hit=2)
-        state_model = PolynomialStateLearner().fit(records)
-        results["state_model"] = state_model.describe()
-        state_runs = self.juggling(
-            "state_based", lambda: ByHitIndex(first=_fixed(self.first_correction),
-                                              rest=_refit(state_model, records)))
-        juggling["state_based"] = _stats(state_runs)
+        state_model = PolynomialStateLearner()
+        if len(records) >= state_model.min_records:
+            state_model.fit(records)
+            results["state_model"] = state_model.describe()
+            results["state_model"]["rim_hits_excluded"] = (
+                len(_records(constant_runs, from_hit=2, face_only=False)) - len(records))
+            state_runs = self.juggling(
+                "state_based", lambda: ByHitIndex(first=_fixed(self.first_correction),
+                                                  rest=_refit(state_model, records)))
+            juggling["state_based"] = _stats(state_runs)
+            after = _map(_records(state_runs, from_hit=2))
+        else:
+            # Too few practice hits to fit 6 coefficients: the condition cannot be run.
+            results["state_model"] = None
+            after = {}
         results["juggling"] = juggling
-        after = _records(state_runs, from_hit=2)
-        results["error_maps"] = {"before": _map(records), "after": _map(after),
+        results["error_maps"] = {"before": _map(records), "after": after,
                                  "edges_m": mean_error_map(records).edges_m.tolist()}
         results["elapsed_s"] = time.perf_counter() - started
         results["checks"] = checks(results, self.sigma)
@@ -226,13 +240,19 @@ def _refit(model: PolynomialStateLearner, records: list[HitRecord]) -> Polynomia
     return PolynomialStateLearner(min_records=model.min_records).fit(records)
 
 
-def _records(runs: list[RunResult], *, from_hit: int) -> list[HitRecord]:
+def _records(runs: list[RunResult], *, from_hit: int,
+             face_only: bool = True) -> list[HitRecord]:
+    """The robot's records of executed hits from ``from_hit`` on; with ``face_only``, only
+    those whose predicted contact has the whole ball on the paddle's face (rim hits are not
+    practice: see :meth:`HitState.on_paddle_face`)."""
+    cfg = RobotConfig()
     out = []
     for run in runs:
         for log in run.logs:
             if log.plan.hit_index >= from_hit and log.plan.executed:
                 record = log.record()
-                if record is not None:
+                if record is not None and (not face_only or record.state.on_paddle_face(
+                        cfg.paddle_half_size_m, cfg.ball_radius_m)):
                     out.append(record)
     return out
 
@@ -279,7 +299,9 @@ def checks(results: dict, sigma: np.ndarray) -> list[dict]:
         f"{np.round(e_second, 3).tolist()} vs sigma {np.round(sigma, 3).tolist()}",
         bool(np.any(np.abs(e_second) > sigma)))
     j = results["juggling"]
-    none, const, state = j["none"]["mean"], j["constant"]["mean"], j["state_based"]["mean"]
+    none, const = j["none"]["mean"], j["constant"]["mean"]
+    # Not run (too few practice hits to fit): counts as no hits, so the checks fail.
+    state = j["state_based"]["mean"] if "state_based" in j else 0.0
     add("ordering of mean hits", "none < constant < state-based",
         f"{none:.2f} < {const:.2f} < {state:.2f}", none < const < state)
     add("constant at least 2x none", ">= 2x", f"{const / max(none, 1e-9):.2f}x",

@@ -373,8 +373,11 @@ def _state_model_section(model: Mapping | None) -> str:
     if not model:
         lines += ["", "The state-based model was not fitted in this run.", ""]
     else:
+        excluded = model.get("rim_hits_excluded")
+        rim = (f"; {_int(excluded)} hits predicted over the paddle's rim were left out, the "
+               "flat-paddle models do not cover them" if excluded else "")
         lines += ["", f"Fitted to {_int(model.get('n_samples'))} hits (the paper: "
-                  f"{paper.STATE_MODEL_SAMPLES}).", ""]
+                  f"{paper.STATE_MODEL_SAMPLES}){rim}.", ""]
     rows = []
     run_terms = list((model or {}).get("terms") or terms)
     coefficients = (model or {}).get("coefficients") or {}

@@ -75,6 +75,13 @@ class HitState:
             ),
         )
 
+    def on_paddle_face(self, half_size_m: float, ball_radius_m: float) -> bool:
+        """Whether the whole ball is predicted to land on the paddle's face:
+        ``|x|, |y| <= half_size - ball_radius``. A ball over the edge hits the rim, where the
+        robot's flat-paddle models say nothing, so such hits are not practice to learn from."""
+        limit = half_size_m - ball_radius_m
+        return abs(self.contact_xy_m[0]) <= limit and abs(self.contact_xy_m[1]) <= limit
+
     @property
     def contact_xy(self) -> np.ndarray:
         """Predicted contact point as an array of shape (2,) (m)."""

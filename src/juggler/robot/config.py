@@ -33,7 +33,10 @@ class RobotConfig:
     slowdown_s: float = 0.20
     ready_pose_rad: tuple[float, float, float] = (0.0, 0.0, -0.08)
     joint_velocity_limit_radps: float = 8.0
-    joint_acceleration_limit_radps2: float = 250.0
+    # Per joint: what each direct-drive motor can give with margin. Joint 3 lifts the whole
+    # link: (250 N m - 24 N m gravity) / 3.29 kg m^2 = 69 rad/s^2 at its rated torque, less a
+    # margin for friction and the feedback's share; joints 1 and 2 are far from theirs.
+    joint_acceleration_limit_radps2: tuple[float, float, float] = (250.0, 250.0, 65.0)
     joint2_range_rad: tuple[float, float] = (-0.6, 0.6)
     joint3_range_rad: tuple[float, float] = (-0.6, 0.6)
     # Planning: commit to a hit this long before the predicted contact (s), using at least

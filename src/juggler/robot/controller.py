@@ -110,11 +110,11 @@ class JugglingController:
         self.dynamics = FeedforwardDynamics(config)
         v, a = config.joint_velocity_limit_radps, config.joint_acceleration_limit_radps2
         self.limits = [JointLimits(position_rad=(-0.01, 0.01), velocity_radps=v,
-                                   acceleration_radps2=a),
+                                   acceleration_radps2=a[0]),
                        JointLimits(position_rad=config.joint2_range_rad, velocity_radps=v,
-                                   acceleration_radps2=a),
+                                   acceleration_radps2=a[1]),
                        JointLimits(position_rad=config.joint3_range_rad, velocity_radps=v,
-                                   acceleration_radps2=a)]
+                                   acceleration_radps2=a[2])]
         self.ready = np.asarray(config.ready_pose_rad, dtype=float)
         self.lead_s = config.speedup_s + 0.5 * config.contact_s + config.planning_margin_s
         self.hits: list[HitLog] = []

@@ -132,7 +132,8 @@ class PlanInfeasible(ValueError):
     Attributes
     ----------
     joint : int
-        Index of the offending joint (column of the plan).
+        Index of the offending joint (column of the plan, from 0); the message numbers the
+        joints from 1, as the paper does (column 2 is joint 3).
     quantity : str
         ``"position"``, ``"velocity"`` or ``"acceleration"``.
     value : float
@@ -381,7 +382,7 @@ def _check_limits(plan: HitTrajectory, limits: Sequence[JointLimits]) -> None:
         lower, upper = limit.position_rad
         if low[j] < lower:
             raise PlanInfeasible(
-                f"joint {j}: position reaches {low[j]:.6g} rad, below the lower position limit "
+                f"joint {j + 1}: position reaches {low[j]:.6g} rad, below the lower position limit "
                 f"{lower:.6g} rad.",
                 joint=j,
                 quantity="position",
@@ -390,8 +391,8 @@ def _check_limits(plan: HitTrajectory, limits: Sequence[JointLimits]) -> None:
             )
         if high[j] > upper:
             raise PlanInfeasible(
-                f"joint {j}: position reaches {high[j]:.6g} rad, above the upper position limit "
-                f"{upper:.6g} rad.",
+                f"joint {j + 1}: position reaches {high[j]:.6g} rad, above the upper position "
+                f"limit {upper:.6g} rad.",
                 joint=j,
                 quantity="position",
                 value=float(high[j]),
@@ -399,7 +400,7 @@ def _check_limits(plan: HitTrajectory, limits: Sequence[JointLimits]) -> None:
             )
         if peak_velocity[j] > limit.velocity_radps:
             raise PlanInfeasible(
-                f"joint {j}: peak |velocity| {peak_velocity[j]:.6g} rad/s exceeds the velocity "
+                f"joint {j + 1}: peak |velocity| {peak_velocity[j]:.6g} rad/s exceeds the velocity "
                 f"limit {limit.velocity_radps:.6g} rad/s.",
                 joint=j,
                 quantity="velocity",
@@ -408,8 +409,8 @@ def _check_limits(plan: HitTrajectory, limits: Sequence[JointLimits]) -> None:
             )
         if peak_acceleration[j] > limit.acceleration_radps2:
             raise PlanInfeasible(
-                f"joint {j}: peak |acceleration| {peak_acceleration[j]:.6g} rad/s^2 exceeds the "
-                f"acceleration limit {limit.acceleration_radps2:.6g} rad/s^2.",
+                f"joint {j + 1}: peak |acceleration| {peak_acceleration[j]:.6g} rad/s^2 exceeds "
+                f"the acceleration limit {limit.acceleration_radps2:.6g} rad/s^2.",
                 joint=j,
                 quantity="acceleration",
                 value=float(peak_acceleration[j]),

@@ -47,8 +47,9 @@ class Impact:
     outgoing_velocity_mps: np.ndarray | None = None
     end_time_s: float | None = None
     apex_after_m: float | None = None  # highest ball-centre height of the following flight
-    restitution: float = math.nan  # this impact's drawn coefficient
-    tilt_rad: tuple[float, float] = (0.0, 0.0)  # this impact's drawn surface tilt (about x, y)
+    restitution: float = math.nan  # this impact's coefficient (drawn, less the rim's loss)
+    # This impact's surface tilt about x and y: the drawn one plus the warp's local slope.
+    tilt_rad: tuple[float, float] = (0.0, 0.0)
 
 
 @dataclass
@@ -89,6 +90,11 @@ class Lab:
         # The per-impact surface tilt rotates the paddle geom within its body; MuJoCo's
         # compiler marked it as sharing a frame with the body and would skip geom_quat.
         m.geom_sameframe[self.paddle_geom] = 0
+        self._paddle_geom_pos = m.geom_pos[self.paddle_geom].copy()
+        paddle = params.paddle
+        self._curvature = np.asarray(paddle.surface_curvature_per_m, dtype=float)
+        # A warped paddle or one with a dead rim: the contact is re-shaped as the ball comes.
+        self._shaped = bool(np.any(self._curvature != 0.0) or paddle.restitution_edge_loss > 0.0)
         self.zero_offset_rad = np.asarray(params.arm.joint_zero_offset_rad, dtype=float)
         self._mj_renderer: MujocoFrameRenderer | None = None
         self.port = LabPort(self)
@@ -111,7 +117,8 @@ class Lab:
         mujoco.mj_resetData(m, d)
         q_true = np.asarray(arm_positions_rad, dtype=float) + self.zero_offset_rad
         d.qpos[self.arm_qpos] = q_true
-        release = np.array([*release_rng.normal(0.0, p.release.position_std_m, 2),
+        release = np.array([*(np.asarray(p.release.position_m)
+                              + release_rng.normal(0.0, p.release.position_std_m, 2)),
                             p.release.height_m])
         b = self.ball_qpos
         d.qpos[b:b + 3] = release
@@ -140,18 +147,57 @@ class Lab:
         """Draw the next impact's restitution and contact-normal tilt (applied to the model)."""
         p = self.params.paddle
         rng = self._impact_rng
-        e = float(np.clip(rng.normal(p.restitution, p.restitution_std), 0.3, 0.95))
-        tilt = rng.normal(0.0, p.surface_tilt_std_rad, 2)
-        self.model.pair_solref[self.pair, 1] = -restitution_damping(e, p.contact_stiffness)
+        self._drawn_restitution = float(np.clip(rng.normal(p.restitution, p.restitution_std),
+                                                0.3, 0.95))
+        self._drawn_tilt = rng.normal(0.0, p.surface_tilt_std_rad, 2)
+        self._apply_contact(0.0, 0.0)
+
+    def _apply_contact(self, x_m: float, y_m: float) -> None:
+        """Set the contact for a touch at (x, y) on the paddle (paddle body frame, m).
+
+        The surface there is the tangent plane of the (possibly warped) paddle: its normal is
+        tilted from the paddle's by the random tilt plus the warp's slope,
+
+            about x: t_x + atan(c_y y),   about y: t_y - atan(c_x x),
+
+        and the plane passes through the warped surface point (x, y, (c_x x^2 + c_y y^2) / 2).
+        The restitution is the drawn one less the rim's loss, e - loss (x^2 + y^2) / half^2.
+        """
+        p = self.params.paddle
+        m = self.model
+        cx, cy = self._curvature
+        half = 0.5 * p.size_m
+        e = max(self._drawn_restitution - p.restitution_edge_loss * (x_m * x_m + y_m * y_m)
+                / (half * half), 0.05)
+        m.pair_solref[self.pair, 1] = -restitution_damping(e, p.contact_stiffness)
+        rotvec = np.array([self._drawn_tilt[0] + math.atan(cy * y_m),
+                           self._drawn_tilt[1] - math.atan(cx * x_m), 0.0])
+        angle = float(np.linalg.norm(rotvec))
         quat = np.empty(4)
-        rotvec = np.array([tilt[0], tilt[1], 0.0])
-        mujoco.mju_axisAngle2Quat(quat, rotvec / max(np.linalg.norm(rotvec), 1e-300),
-                                  float(np.linalg.norm(rotvec)))
+        mujoco.mju_axisAngle2Quat(quat, rotvec / max(angle, 1e-300), angle)
         out = np.empty(4)
         mujoco.mju_mulQuat(out, quat, self._paddle_quat)
-        self.model.geom_quat[self.paddle_geom] = out
+        m.geom_quat[self.paddle_geom] = out
+        if self._shaped:
+            # Move the box along its normal so that its top face is the tangent plane.
+            rotation = np.empty(9)
+            mujoco.mju_quat2Mat(rotation, out)
+            normal = rotation.reshape(3, 3)[:, 2]
+            surface = np.array([x_m, y_m, 0.5 * (cx * x_m * x_m + cy * y_m * y_m)])
+            shift = float(normal @ (surface - self._paddle_geom_pos)) - 0.5 * p.thickness_m
+            m.geom_pos[self.paddle_geom] = self._paddle_geom_pos + shift * normal
         self._next_restitution = e
-        self._next_tilt = (float(tilt[0]), float(tilt[1]))
+        self._next_tilt = (float(rotvec[0]), float(rotvec[1]))
+
+    def _shape_contact(self) -> None:
+        """Shape the contact for where the approaching ball is over the paddle."""
+        d = self.data
+        body = self.paddle_body
+        b = self.ball_qpos
+        local = d.xmat[body].reshape(3, 3).T @ (d.qpos[b:b + 3] - d.xpos[body])
+        half = 0.5 * self.params.paddle.size_m
+        self._apply_contact(min(max(float(local[0]), -half), half),
+                            min(max(float(local[1]), -half), half))
 
     # ------------------------------------------------------------------ time
     @property
@@ -191,6 +237,7 @@ class Lab:
         z_index = self.ball_qpos + 2
         near = NEAR_PADDLE_M
         capture = self._next_capture_tick if cameras else math.inf
+        shaped = self._shaped
         apex = self._apex_m
         in_contact = self._in_contact
         tick = self.tick
@@ -211,6 +258,8 @@ class Lab:
                 # Near the paddle keep the last free-flight state: a contact is first seen a
                 # tick after it began, when the ball has already slowed.
                 self._pre_contact = (tick, *self._ball_state())
+                if shaped:
+                    self._shape_contact()
             if tick >= capture:
                 self.tick = tick
                 self._expose()

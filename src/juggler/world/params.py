@@ -94,6 +94,14 @@ class PaddleParams:
                                 "ball (0 = frictionless)")
     contact_stiffness: float = param(3e5, unit="1/s^2", low=5e4, high=1e7,
                                      doc="contact spring stiffness per unit mass (solref -k)")
+    surface_curvature_per_m: tuple[float, float] = param(
+        (0.0, 0.0), unit="1/m", low=-2.0, high=2.0, length=2,
+        doc="curvature of the paddle surface along x and along y (height c x^2 / 2): > 0 is "
+            "concave (edges high), < 0 convex, 0 flat; the local normal tilts by atan(c x)")
+    restitution_edge_loss: float = param(
+        0.0, unit="1", low=0.0, high=0.5,
+        doc="drop of the restitution at the middle of a paddle edge (half the side from the "
+            "centre), growing with the squared distance from the centre mount")
 
 
 @dataclass(frozen=True)
@@ -126,6 +134,9 @@ class ArmParams:
 class ReleaseParams:
     height_m: float = param(geometry.RELEASE_HEIGHT_M, unit="m", low=0.2, high=3.0,
                             doc="height of the ball centre above the paddle at release")
+    position_m: tuple[float, float] = param(
+        (0.0, 0.0), unit="m", low=-0.2, high=0.2, length=2,
+        doc="where the solenoid holds the ball over the paddle: (x, y) in paddle coordinates")
     position_std_m: float = param(0.0, unit="m", low=0.0, high=0.1,
                                   doc="horizontal release jitter of the solenoid (per axis)")
     velocity_std_mps: float = param(0.0, unit="m/s", low=0.0, high=1.0,
@@ -267,6 +278,12 @@ def _check_consistency(p: WorldParams, source: str) -> None:
         raise WorldFileError(
             f"{source}: [simulation] control_period_s = {p.simulation.control_period_s!r}: "
             f"expected a whole multiple of timestep_s = {p.simulation.timestep_s!r}")
+    paddle = p.paddle
+    if paddle.restitution - 2.0 * paddle.restitution_edge_loss < 0.3:
+        raise WorldFileError(
+            f"{source}: [paddle] restitution_edge_loss = {paddle.restitution_edge_loss!r}: "
+            f"expected at most (restitution - 0.3) / 2 = "
+            f"{(paddle.restitution - 0.3) / 2:.3g}, so that the corners still bounce")
     if p.release.height_m <= p.ball_radius_m:
         raise WorldFileError(
             f"{source}: [release] height_m = {p.release.height_m!r}: expected more than the "
