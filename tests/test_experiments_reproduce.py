@@ -59,3 +59,26 @@ def test_reproduce_rejects_impossible_options() -> None:
     result = CliRunner().invoke(main, ["reproduce", "--world", "lab3000"])
     assert result.exit_code == 2
     assert "unknown world" in result.output
+
+
+def test_reproduce_other_seeds_tabulated(tmp_path: Path) -> None:
+    """--other-seeds runs the protocol again per seed; the report tabulates each seed's means
+    and checks beside this run's."""
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["reproduce", "--seed", "1", "--drops", "10", "--runs",
+                                       "2", "--max-hits", "4", "--other-seeds", "2",
+                                       "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    results = json.loads((out / "results.json").read_text())
+    [other] = results["other_seeds"]
+    assert other["seed"] == 2 and other["checks"] == 7
+    assert 0.0 <= other["none_mean"] <= 4.0 and 0.0 <= other["constant_mean"] <= 4.0
+    assert "| 2 | " in (out / "report.md").read_text()
+
+
+def test_reproduce_rejects_bad_other_seeds() -> None:
+    for bad in ("1,x", "1,1", "0", "-3"):
+        result = CliRunner().invoke(main, ["reproduce", "--seed", "0", "--other-seeds", bad])
+        assert result.exit_code == 2, (bad, result.output)
+        assert "--other-seeds" in result.output, result.output
+        assert "Traceback" not in result.output

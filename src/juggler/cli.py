@@ -104,6 +104,33 @@ def drop(world: str, height: float | None, drops: int, seed: int, as_json: bool)
     Console().print(table)
 
 
+def _seed_list(text: str, seed: int) -> list[int]:
+    """``"1,2,3"`` -> [1, 2, 3]; a one-line error for anything else or a repeated seed."""
+    if not text.strip():
+        return []
+    try:
+        seeds = [int(part) for part in text.split(",")]
+    except ValueError:
+        raise click.BadParameter(f"{text!r}: expected comma-separated integers, e.g. 1,2,3",
+                                 param_hint="'--other-seeds'") from None
+    if any(s < 0 for s in seeds):
+        raise click.BadParameter(f"{text!r}: seeds must be >= 0", param_hint="'--other-seeds'")
+    if len(set(seeds)) != len(seeds) or seed in seeds:
+        raise click.BadParameter(f"{text!r}: each seed once, and not the main --seed {seed}",
+                                 param_hint="'--other-seeds'")
+    return seeds
+
+
+def _seed_summary(results: dict) -> dict:
+    """What the report's other-seeds table shows of one whole protocol run."""
+    juggling = results["juggling"]
+    return {"seed": results["seed"],
+            **{f"{c}_mean": juggling[c]["mean"] if c in juggling else None
+               for c in ("none", "constant", "state_based")},
+            "checks_passed": sum(c["passed"] for c in results["checks"]),
+            "checks": len(results["checks"])}
+
+
 @main.command()
 @world_option
 @seed_option
@@ -115,15 +142,19 @@ def drop(world: str, height: float | None, drops: int, seed: int, as_json: bool)
               help="Juggling runs per condition.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
               show_default=True, help="End a juggling run after this many hits.")
+@click.option("--other-seeds", "other_seeds", default="", metavar="S1,S2,...",
+              help="Also run the whole protocol with these seeds and tabulate their juggling "
+                   "means and checks beside this run's (about 2 min each).")
 @json_option
 @friendly_errors
 def reproduce(world: str, seed: int, out_dir: str, drops: int, runs: int, max_hits: int,
-              as_json: bool) -> None:
+              other_seeds: str, as_json: bool) -> None:
     """Run the paper's whole protocol and write the report (the main job)."""
     from juggler.experiments.protocol import Protocol, ProtocolConfig
     from juggler.experiments.report import write_report
 
     params = load_world(world)
+    extra_seeds = _seed_list(other_seeds, seed)
     config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits)
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), console=console, disable=as_json) as bar:
@@ -136,6 +167,15 @@ def reproduce(world: str, seed: int, out_dir: str, drops: int, runs: int, max_hi
 
         protocol = Protocol(params, seed=seed, config=config, progress=progress)
         results = protocol.run()
+        others = []
+        for other in extra_seeds:
+            stage = f"other seeds ({other})"
+            progress(stage, 0, 1)
+            run = Protocol(params, seed=other, config=config).run()
+            progress(stage, 1, 1)
+            others.append(_seed_summary(run))
+        if others:
+            results["other_seeds"] = others
     paths = write_report(results, protocol.rows, out_dir)
     if as_json:
         emit_json(results)

@@ -349,16 +349,27 @@ def _other_seeds(results: Mapping) -> list[str]:
     juggling = results.get("juggling") or {}
     keys = ("none_mean", "constant_mean", "state_based_mean")
     this = {k: _mean_of(juggling, k.removesuffix("_mean")) for k in keys}
+    checks = results.get("checks") or []
+    this["checks_passed"] = sum(bool(c.get("passed")) for c in checks)
+    this["checks"] = len(checks)
     rows_data = [(f"{_int(results.get('seed'))} (this run)", this)]
     rows_data += [(_int(o.get("seed")), o) for o in others]
-    rows = [[seed, *(_num(_finite_or_none(d.get(k)), 2) for k in keys)] for seed, d in rows_data]
+
+    def passed(d: Mapping) -> str:
+        if d.get("checks") is None:
+            return _DASH
+        return f"{_int(d.get('checks_passed'))} of {_int(d.get('checks'))}"
+
+    rows = [[seed, *(_num(_finite_or_none(d.get(k)), 2) for k in keys), passed(d)]
+            for seed, d in rows_data]
     means = []
     for k in keys:
         vals = [v for _, d in rows_data if (v := _finite_or_none(d.get(k))) is not None]
         means.append(_num(float(np.mean(vals)), 2) if vals else _DASH)
-    rows.append(["**mean over seeds**", *means])
+    rows.append(["**mean over seeds**", *means, ""])
     return ["", "### The same protocol with other seeds", "",
-            *_table(["seed", "no learning", "constant", "state-based"], rows, align="lrrr"),
+            *_table(["seed", "no learning", "constant", "state-based", "checks passed"], rows,
+                    align="lrrrr"),
             "", "Compare: the ordering of the three conditions should hold for every seed, not "
             "only for the seed reported above."]
 
