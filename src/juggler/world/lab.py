@@ -7,6 +7,11 @@ A :class:`Lab` owns one MuJoCo model and offers two faces:
 - ``lab.truth`` (:class:`juggler.world.ground_truth.GroundTruth`): simulator ground truth, for
   evaluation only.
 
+The paddle may be bowed (``surface_curvature_per_m``) and deader at its rim
+(``restitution_edge_loss``): while the ball comes down, each tick re-shapes the contact to the
+tangent plane and restitution of the paddle point under it, so that MuJoCo's flat box collides
+as the warped plate would.
+
 Randomness: ``reset(seed)`` spawns independent generators (``numpy.random.SeedSequence``) for
 the solenoid, the impacts and each camera's sensor noise, so the same seed gives the same
 numbers bit for bit.
