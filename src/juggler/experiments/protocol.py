@@ -188,18 +188,18 @@ class Protocol:
             "constant", lambda: ByHitIndex(first=_fixed(self.first_correction),
                                            rest=_fixed(self.second_correction)))
         juggling["constant"] = _stats(constant_runs)
-        records = _records(constant_runs, from_hit=2)
+        practice = _records(constant_runs, from_hit=2)
+        records = _on_paddle_face(practice)
         state_model = PolynomialStateLearner()
         if len(records) >= state_model.min_records:
             state_model.fit(records)
             results["state_model"] = state_model.describe()
-            results["state_model"]["rim_hits_excluded"] = (
-                len(_records(constant_runs, from_hit=2, face_only=False)) - len(records))
+            results["state_model"]["rim_hits_excluded"] = len(practice) - len(records)
             state_runs = self.juggling(
                 "state_based", lambda: ByHitIndex(first=_fixed(self.first_correction),
                                                   rest=_refit(state_model, records)))
             juggling["state_based"] = _stats(state_runs)
-            after = _map(_records(state_runs, from_hit=2))
+            after = _map(_on_paddle_face(_records(state_runs, from_hit=2)))
         else:
             # Too few practice hits to fit 6 coefficients: the condition cannot be run.
             results["state_model"] = None
@@ -240,21 +240,24 @@ def _refit(model: PolynomialStateLearner, records: list[HitRecord]) -> Polynomia
     return PolynomialStateLearner(min_records=model.min_records).fit(records)
 
 
-def _records(runs: list[RunResult], *, from_hit: int,
-             face_only: bool = True) -> list[HitRecord]:
-    """The robot's records of executed hits from ``from_hit`` on; with ``face_only``, only
-    those whose predicted contact has the whole ball on the paddle's face (rim hits are not
-    practice: see :meth:`HitState.on_paddle_face`)."""
-    cfg = RobotConfig()
+def _records(runs: list[RunResult], *, from_hit: int) -> list[HitRecord]:
+    """The robot's records of executed hits from ``from_hit`` on."""
     out = []
     for run in runs:
         for log in run.logs:
             if log.plan.hit_index >= from_hit and log.plan.executed:
                 record = log.record()
-                if record is not None and (not face_only or record.state.on_paddle_face(
-                        cfg.paddle_half_size_m, cfg.ball_radius_m)):
+                if record is not None:
                     out.append(record)
     return out
+
+
+def _on_paddle_face(records: list[HitRecord]) -> list[HitRecord]:
+    """The records whose predicted contact has the whole ball on the paddle's face (rim hits
+    are not practice: see :meth:`HitState.on_paddle_face`)."""
+    cfg = RobotConfig()
+    return [r for r in records
+            if r.state.on_paddle_face(cfg.paddle_half_size_m, cfg.ball_radius_m)]
 
 
 def _map(records: list[HitRecord]) -> dict:
