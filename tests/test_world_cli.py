@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -100,3 +101,46 @@ def test_cli_valid_world_file_runs(tmp_path: Path) -> None:
     result = CliRunner().invoke(main, ["drop", "--drops", "1", "--world", str(path), "--json"])
     assert result.exit_code == 0, result.output
     assert '"world": "good"' in result.stdout
+
+
+# (--set argument, fragments the one-line message must name)
+SETTING_ERRORS = [
+    ("ball.mass=0.06", ["--set ball.mass=0.06", "'mass'", "mass_kg"]),
+    ("ball.mass_kg=5", ["--set ball.mass_kg=5", "mass_kg", "[0.001, 1.0]", "kg"]),
+    ("ball.mass_kg=heavy", ["mass_kg", "'heavy'", "number"]),
+    ("ball.mass_kg=", ["mass_kg", "''", "number"]),
+    ("mass_kg=0.06", ["--set mass_kg=0.06", "SECTION.KEY=VALUE"]),
+    ("ball.mass_kg", ["--set ball.mass_kg", "SECTION.KEY=VALUE"]),
+    ("base.name=ideal", ["unknown section", "'base'", "ball", "cameras"]),
+    ("cameras.projection=fisheye", ["projection", "'fisheye'", "'perspective'"]),
+    ("arm.joint_zero_offset_rad=[0, 0.1]", ["joint_zero_offset_rad", "3"]),
+    ("ball.mass_kg=0.07\n[ball]", ["on one line"]),
+    ("ball.mass_kg=0.07 x = 1", ["mass_kg"]),
+    ("paddle.restitution_edge_loss=0.3", ["restitution_edge_loss", "0.3", "corners"]),
+]
+
+
+@pytest.mark.parametrize(("setting", "fragments"), SETTING_ERRORS,
+                         ids=[c[0].replace("\n", "\\n") for c in SETTING_ERRORS])
+def test_cli_bad_setting_is_one_line_exit_2(setting: str, fragments: list[str]) -> None:
+    result = CliRunner().invoke(main, ["drop", "--drops", "1", "--set", setting])
+    _assert_one_line_error(result, *fragments)
+
+
+def test_cli_setting_changes_the_run_and_names_it() -> None:
+    """``--set release.height_m=1.0`` drops from 1.0 m, and the JSON names the change."""
+    result = CliRunner().invoke(main, ["drop", "--drops", "1", "--world", "ideal", "--json",
+                                       "--set", "release.height_m=1.0"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["world"] == "ideal (release.height_m=1.0)"
+    assert summary["height_m"] == 1.0
+
+
+def test_cli_world_name_with_quotes_runs(tmp_path: Path) -> None:
+    """A world name is free text: quotes and angle brackets do not break the MuJoCo model."""
+    path = tmp_path / "named.toml"
+    path.write_text('base = "ideal"\nname = "my \\"best\\" <lab>"\n')
+    result = CliRunner().invoke(main, ["drop", "--drops", "1", "--world", str(path), "--json"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["world"] == 'my "best" <lab>'

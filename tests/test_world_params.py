@@ -12,6 +12,7 @@ from juggler.world.params import (
     SECTIONS,
     WorldFileError,
     WorldParams,
+    apply_settings,
     describe_parameters,
     load_world,
 )
@@ -50,6 +51,22 @@ def test_params_user_file_overrides_only_its_value(tmp_path: Path) -> None:
     assert user.cameras.latency_s == 0.05
     assert user.name == "slow_camera"
     assert lab.cameras.latency_s != 0.05
+
+
+def test_params_settings_change_only_their_values_and_rename_the_world() -> None:
+    """``--set`` values are read as TOML (numbers, lists) or as a bare word; each changes its
+    one parameter, and the name says what was changed."""
+    lab = load_world("lab1989")
+    settings = ("arm.joint_zero_offset_rad=[0, -0.02, -0.03]", "cameras.projection=orthographic",
+                "ball.mass_kg = 0.06")
+    user = apply_settings(lab, settings)
+    changed = {k for k, v in _flat(user).items() if _flat(lab)[k] != v}
+    assert changed == {"arm.joint_zero_offset_rad", "cameras.projection", "ball.mass_kg"}
+    assert user.arm.joint_zero_offset_rad == (0.0, -0.02, -0.03)
+    assert user.cameras.projection == "orthographic"
+    assert user.ball.mass_kg == 0.06
+    assert user.name == "lab1989 (" + ", ".join(settings) + ")"
+    assert apply_settings(lab, ()) == lab
 
 
 def test_params_file_base_defaults_to_ideal(tmp_path: Path) -> None:

@@ -17,7 +17,14 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from juggler.world.params import DEFAULT_WORLD, WorldFileError, describe_parameters, load_world
+from juggler.world.params import (
+    DEFAULT_WORLD,
+    WorldFileError,
+    WorldParams,
+    apply_settings,
+    describe_parameters,
+    load_world,
+)
 
 console = Console(stderr=True)
 
@@ -56,10 +63,19 @@ def emit_json(obj: Any) -> None:
 world_option = click.option(
     "--world", "world", default=DEFAULT_WORLD, show_default=True,
     help="Built-in world (ideal, lab1989) or a TOML world file.")
+set_option = click.option(
+    "--set", "settings", multiple=True, metavar="SECTION.KEY=VALUE",
+    help="Change one world parameter for this run, e.g. --set cameras.latency_s=0.02 "
+         "(repeatable; `juggler params` lists the keys).")
 seed_option = click.option("--seed", type=int, default=0, show_default=True,
                            help="Seed of every random draw of the run.")
 json_option = click.option("--json", "as_json", is_flag=True,
                            help="Print one JSON object instead of a table.")
+
+
+def _world(world: str, settings: tuple[str, ...]) -> WorldParams:
+    """The world to run: a built-in name or a TOML file, then the ``--set`` changes."""
+    return apply_settings(load_world(world), settings)
 
 
 @click.group(context_settings={"help_option_names": ["-h", "--help"]})
@@ -70,17 +86,19 @@ def main() -> None:
 
 @main.command()
 @world_option
+@set_option
 @click.option("--height", type=click.FloatRange(min=0.1, max=3.0), default=None,
               help="Release height of the ball centre above the paddle (m) [world's: 1.5].")
 @click.option("--drops", type=click.IntRange(min=1), default=200, show_default=True)
 @seed_option
 @json_option
 @friendly_errors
-def drop(world: str, height: float | None, drops: int, seed: int, as_json: bool) -> None:
+def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int, seed: int,
+         as_json: bool) -> None:
     """Drop the ball onto the still paddle: the paper's bounce variability."""
     from juggler.experiments.drop import drop_test
 
-    params = load_world(world)
+    params = _world(world, settings)
     with progress_bar("dropping", drops, enabled=not as_json) as bar:
         task = bar.add_task("drops", total=drops)
         result = drop_test(params, drops=drops, height_m=height, seed=seed,
@@ -133,6 +151,7 @@ def _seed_summary(results: dict) -> dict:
 
 @main.command()
 @world_option
+@set_option
 @seed_option
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="juggler-out",
               show_default=True, help="Folder for report.md, figures, results.json, hits.csv.")
@@ -147,13 +166,13 @@ def _seed_summary(results: dict) -> dict:
                    "means and checks beside this run's (about 2 min each).")
 @json_option
 @friendly_errors
-def reproduce(world: str, seed: int, out_dir: str, drops: int, runs: int, max_hits: int,
-              other_seeds: str, as_json: bool) -> None:
+def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, drops: int,
+              runs: int, max_hits: int, other_seeds: str, as_json: bool) -> None:
     """Run the paper's whole protocol and write the report (the main job)."""
     from juggler.experiments.protocol import Protocol, ProtocolConfig
     from juggler.experiments.report import write_report
 
-    params = load_world(world)
+    params = _world(world, settings)
     extra_seeds = _seed_list(other_seeds, seed)
     config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits)
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
@@ -202,6 +221,7 @@ def reproduce(world: str, seed: int, out_dir: str, drops: int, runs: int, max_hi
 
 @main.command()
 @world_option
+@set_option
 @click.option("--runs", type=int, default=20, show_default=True, help="Juggling runs.")
 @click.option("--max-hits", "max_hits", type=int, default=100, show_default=True,
               help="End a run after this many successful hits.")
@@ -210,8 +230,8 @@ def reproduce(world: str, seed: int, out_dir: str, drops: int, runs: int, max_hi
 @seed_option
 @json_option
 @friendly_errors
-def juggle(world: str, runs: int, max_hits: int, learner: str, seed: int,
-           as_json: bool) -> None:
+def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, learner: str,
+           seed: int, as_json: bool) -> None:
     """Juggle: runs from the solenoid drop to the first miss; hits per run."""
     from juggler.experiments.juggle import juggle as run_juggle
     from juggler.experiments.juggle import summarize
@@ -221,7 +241,7 @@ def juggle(world: str, runs: int, max_hits: int, learner: str, seed: int,
         raise InputError(f"--runs must be >= 1, got {runs}")
     if max_hits < 1:
         raise InputError(f"--max-hits must be >= 1, got {max_hits}")
-    params = load_world(world)
+    params = _world(world, settings)
     with progress_bar("juggling", runs, enabled=not as_json) as bar:
         task = bar.add_task("runs", total=runs)
         results = run_juggle(params, lambda: make_learner(learner), runs=runs,
@@ -252,40 +272,46 @@ def juggle(world: str, runs: int, max_hits: int, learner: str, seed: int,
 @main.command()
 @click.option("--world", "world", default=None,
               help="Also show this world's values (built-in name or TOML file).")
+@set_option
 @json_option
 @friendly_errors
-def params(world: str | None, as_json: bool) -> None:
+def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
     """List every world parameter: meaning, unit, ideal default, allowed range."""
     rows = describe_parameters()
+    if settings and world is None:
+        world = DEFAULT_WORLD  # the values the settings change are the default world's
+    label = None
     if world is not None:
-        values = load_world(world).to_dict()
+        chosen = _world(world, settings)
+        label, values = chosen.name, chosen.to_dict()
         for row in rows:
             section, key = row["key"].split(".")
-            row[world] = values[section][key]
+            row[label] = values[section][key]
     if as_json:
         emit_json(rows)
         return
     table = Table(title="World parameters (defaults = the ideal world)")
-    for col in ("key", "unit", "default", *([world] if world else []), "range", "meaning"):
+    for col in ("key", "unit", "default", *([label] if label else []), "range", "meaning"):
         table.add_column(col)
     for row in rows:
         rng = (" | ".join(row["choices"]) if row["choices"]
                else f"[{row['low']}, {row['high']}]")
-        extra = [str(row[world])] if world else []
+        extra = [str(row[label])] if label else []
         table.add_row(row["key"], row["unit"], str(row["default"]), *extra, rng, row["doc"])
     Console(width=200).print(table)
 
 
 @main.command()
 @world_option
+@set_option
 @click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True)
 @json_option
 @friendly_errors
-def bench(world: str, repeats: int, as_json: bool) -> None:
+def bench(world: str, settings: tuple[str, ...], repeats: int, as_json: bool) -> None:
     """Speed of the world (and closed loop) against bare mujoco.mj_step on the same model."""
     from juggler.experiments.bench import bench_closed_loop, bench_median, bench_world
 
-    params = load_world(world)
+    params = _world(world, settings)
     loop = bench_median(bench_closed_loop, repeats, params=params)
     result = {**{k: loop[k] for k in ("hits_per_s", "bare_physics_hits_per_s", "ratio")},
               "closed_loop": loop,

@@ -21,6 +21,7 @@ Each joint has a position, a velocity and a motor actuator: together the joint s
 from __future__ import annotations
 
 import math
+from xml.sax.saxutils import quoteattr
 
 from juggler import geometry
 from juggler.world.camera import TrueCamera
@@ -93,7 +94,7 @@ def build_mjcf(params: WorldParams, cameras: list[TrueCamera]) -> str:
         camera_xml.append(f'<camera name="camera_{cam.name}" mode="fixed" {attrs}/>')
 
     link_length = arm.link_length_m
-    return f"""<mujoco model="juggler-{p.name}">
+    return f"""<mujoco model={quoteattr("juggler-" + p.name)}>
   <compiler angle="radian" autolimits="true"/>
   <option timestep="{p.simulation.timestep_s:.9g}" integrator="implicitfast"
           gravity="0 0 {-geometry.GRAVITY_MPS2:.9g}"

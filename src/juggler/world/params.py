@@ -8,6 +8,9 @@ A world file is TOML. It names a built-in world to start from and overrides any 
     [cameras]
     latency_s = 0.02
 
+On the command line, ``--set SECTION.KEY=VALUE`` (:func:`apply_settings`) changes one value of
+the chosen world the same way, e.g. ``--set cameras.latency_s=0.02``.
+
 The dataclass defaults below describe the **ideal** world: the lab exactly as the robot's
 simple models assume it (orthographic cameras without pose error, no drag, no spin, no
 latency, no noise, nominal geometry). The ``lab1989`` file lists each way the real lab
@@ -23,6 +26,7 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -268,6 +272,38 @@ def apply_overrides(params: WorldParams, data: dict[str, Any], source: str) -> W
         raise WorldFileError(f"{source}: name = {name!r}: expected a string")
     params = dataclasses.replace(params, name=name, **changes)
     _check_consistency(params, source)
+    return params
+
+
+def apply_settings(params: WorldParams, settings: Sequence[str]) -> WorldParams:
+    """Return ``params`` with command-line settings ``SECTION.KEY=VALUE`` applied in order.
+
+    The value is read as TOML (``0.07``, ``[0, -0.02, -0.03]``, ``"perspective"``); a bare
+    word that is not TOML is taken as a string, so ``cameras.projection=orthographic`` works.
+    Each setting is checked like a line of a world file. The world's name gains the settings,
+    so every report and JSON output says which world was really run.
+    """
+    for setting in settings:
+        if not setting.isprintable():
+            raise WorldFileError(f"--set {setting!r}: expected SECTION.KEY=VALUE on one line")
+        source = f"--set {setting}"
+        key, equals, text = setting.partition("=")
+        section, dot, name = key.strip().partition(".")
+        if not equals or not dot or not section or not name:
+            raise WorldFileError(f"{source}: expected SECTION.KEY=VALUE, e.g. ball.mass_kg=0.07")
+        if section not in SECTIONS:
+            raise WorldFileError(
+                f"{source}: unknown section {section!r}: expected one of {', '.join(SECTIONS)}")
+        try:
+            parsed = tomllib.loads(f"value = {text.strip()}")
+        except tomllib.TOMLDecodeError:
+            parsed = {"value": text.strip()}
+        if set(parsed) != {"value"}:
+            raise WorldFileError(f"{source}: expected a single value after '='")
+        value = parsed["value"]
+        params = apply_overrides(params, {section: {name: value}}, source)
+    if settings:
+        params = dataclasses.replace(params, name=f"{params.name} ({', '.join(settings)})")
     return params
 
 
