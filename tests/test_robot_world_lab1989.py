@@ -6,14 +6,16 @@ up for only a few hits, and that the first hit's error with aim = target was abo
 seed, the magnitudes and hit counts on the issue's full targets (slow).
 
 Measured (robot's own measurement, NoLearner, aim = target = (0, 0, 1 m)):
-- first hit, mean of 5 drops (spawned from seed 0): (-0.263, +0.216, +0.119) m; seed 1:
-  (-0.177, +0.260, +0.115); seed 2: (-0.242, +0.179, +0.115);
-- 20 runs, max 100 hits: seed 0 hits 0 0 1 1 2 2 3 0 2 4 4 2 0 0 1 4 0 5 0 0 (mean 1.55,
-  max 5); seeds 1-4: mean 2.20 / 1.70 / 1.85 / 1.25, max 12 / 5 / 6 / 6;
-- where the ball is hit (release moved, 5 drops, seed 0): y error 0.313 from y = -0.08 and
-  0.103 from y = +0.08 (slope -1.3: the warped paddle over-compensates), x error -0.259 from
-  x = -0.08 and -0.239 from x = +0.08; z error 0.119 at the centre, -0.021 from (0.12, 0.12);
-- incoming speed (drop height 1.0 / 1.5 / 2.0 m): y error 0.150 / 0.216 / 0.269.
+- first hit, mean of 5 drops (spawned from seed 0): (-0.246, +0.241, +0.119) m, i.e. 0.95x,
+  0.52x, 0.57x the paper's; seed 1: (-0.160, +0.285, +0.114); seed 2: (-0.224, +0.203,
+  +0.111); over seeds 0-7 (40 drops) (-0.216, +0.246, +0.119) = 0.83x, 0.53x, 0.56x;
+- 20 runs, max 100 hits: seed 0 hits 0 0 1 1 3 1 1 0 2 4 4 1 1 1 2 1 0 6 0 1 (mean 1.50,
+  max 6: both at the target's bounds); seeds 1-4: mean 1.80 / 1.30 / 2.35 / 1.10, max
+  12 / 6 / 12 / 6 (the paper's one sample: mean 2, max 4);
+- where the ball is hit (release moved, 5 drops, seed 0): y error 0.335 from y = -0.08 and
+  0.128 from y = +0.08 (slope -1.3: the warped paddle over-compensates), x error -0.242 from
+  x = -0.08 and -0.222 from x = +0.08; z error 0.119 at the centre, -0.040 from (0.12, 0.12);
+- incoming speed (drop height 1.0 / 1.5 / 2.0 m): y error 0.171 / 0.241 / 0.296.
 """
 
 from __future__ import annotations
@@ -52,7 +54,7 @@ def _first_hit_errors(lab: Lab, seed: int, drops: int = 5) -> np.ndarray:
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_lab1989_first_hit_error_has_paper_signs(lab: Lab, seed: int) -> None:
     """Mean first-hit error over 5 drops: x < 0, y > 0, z > 0 as in the paper (measured
-    seed 0: (-0.192, +0.244, +0.121) m), and each mean at least 5 cm off (a real error)."""
+    seed 0: (-0.246, +0.241, +0.119) m), and each mean at least 5 cm off (a real error)."""
     mean = _first_hit_errors(lab, seed).mean(axis=0)
     assert mean[0] < -0.05 and mean[1] > 0.05 and mean[2] > 0.05, mean
 
@@ -66,12 +68,12 @@ def twenty_runs() -> list[int]:
 
 def test_lab1989_20_runs_mean_hits_like_paper(twenty_runs: list[int]) -> None:
     """The issue's target: 20 runs (seed 0, no learning) average 1.5-3.5 hits (measured
-    1.55; the paper: 2)."""
+    1.50; the paper: 2)."""
     assert 1.5 <= np.mean(twenty_runs) <= 3.5, twenty_runs
 
 
 def test_lab1989_20_runs_max_hits_like_paper(twenty_runs: list[int]) -> None:
-    """The issue's target: no run of the 20 (seed 0) lasts more than 6 hits (measured 5; the
+    """The issue's target: no run of the 20 (seed 0) lasts more than 6 hits (measured 6; the
     paper: 4), and some runs do hit."""
     assert 2 <= max(twenty_runs) <= 6, twenty_runs
 
@@ -87,7 +89,7 @@ def _first_hit_error_from(release_xy_m: tuple[float, float], height_m: float = 1
 def test_lab1989_error_depends_on_where_the_ball_is_hit() -> None:
     """As the paper found: hit forward of centre, the ball goes too far back, and behind
     centre too far forward (y error slope -1.3 measured, < -0.8 asserted); x barely depends
-    on x (slope +0.12 measured); off-centre hits rise less (z 0.14 m lower from (0.12, 0.12),
+    on x (slope +0.12 measured); off-centre hits rise less (z 0.16 m lower from (0.12, 0.12),
     > 0.08 asserted)."""
     d = 0.08
     y_slope = (_first_hit_error_from((0.0, d))[1] - _first_hit_error_from((0.0, -d))[1]) / (2 * d)
@@ -100,26 +102,17 @@ def test_lab1989_error_depends_on_where_the_ball_is_hit() -> None:
 
 def test_lab1989_error_depends_on_incoming_speed() -> None:
     """A faster incoming ball (dropped from 2.0 m instead of 1.0 m) is sent further off in y
-    (measured 0.269 vs 0.150 m): the bisector restitution model and the restitution estimate
+    (measured 0.296 vs 0.171 m): the bisector restitution model and the restitution estimate
     err more the more the speed must change."""
     slow = _first_hit_error_from((0.0, 0.0), height_m=1.0)
     fast = _first_hit_error_from((0.0, 0.0), height_m=2.0)
     assert fast[1] - slow[1] > 0.05, (slow, fast)
 
 
-def test_lab1989_first_hit_error_x_z_within_factor_two_of_paper(lab: Lab) -> None:
-    """The issue's target for x and z: the first-hit error over 5 drops (seed 0) is within a
-    factor of two of the paper's (-0.26, 0.21) m (measured -0.263 and +0.119: 1.01x, 0.57x)."""
+def test_lab1989_first_hit_error_within_factor_two_of_paper(lab: Lab) -> None:
+    """The issue's target: the first-hit error over 5 drops (seed 0) is within a factor of two
+    of the paper's (-0.26, +0.46, +0.21) m in every component (measured (-0.246, +0.241,
+    +0.119): 0.95x, 0.52x, 0.57x)."""
     mean = _first_hit_errors(lab, 0).mean(axis=0)
-    ratio = mean[[0, 2]] / PAPER_FIRST_HIT_ERROR_M[[0, 2]]
+    ratio = mean / PAPER_FIRST_HIT_ERROR_M
     assert np.all(ratio >= 0.5) and np.all(ratio <= 2.0), (mean, ratio)
-
-
-@pytest.mark.xfail(strict=True, reason=(
-    "measured y error +0.216 m over 5 drops (seed 0) = 0.47x the paper's +0.46: a first hit "
-    "that far off (the paddle's half-side is 0.23 m) would miss the paddle, and the no-"
-    "learning mean of 1.5-3.5 hits needs most first hits to land"))
-def test_lab1989_first_hit_error_y_within_factor_two_of_paper(lab: Lab) -> None:
-    """The issue's target for y: within a factor of two of the paper's +0.46 m."""
-    mean = _first_hit_errors(lab, 0).mean(axis=0)
-    assert 0.5 <= mean[1] / PAPER_FIRST_HIT_ERROR_M[1] <= 2.0, mean
