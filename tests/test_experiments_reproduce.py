@@ -73,6 +73,8 @@ def test_reproduce_other_seeds_tabulated(tmp_path: Path) -> None:
     [other] = results["other_seeds"]
     assert other["seed"] == 2 and other["checks"] == 7
     assert 0.0 <= other["none_mean"] <= 4.0 and 0.0 <= other["constant_mean"] <= 4.0
+    assert len(other["first_hit_error"]) == 3 and other["first_hit_iterations"] >= 1
+    assert len(other["failed_checks"]) == 7 - other["checks_passed"]
     assert "| 2 | " in (out / "report.md").read_text()
 
 

@@ -88,8 +88,10 @@ def make_results() -> dict:
              "measured": "not within 1σ", "passed": False},
         ],
         "other_seeds": [
-            {"seed": 8, "none_mean": 1.9, "constant_mean": 7.5, "state_based_mean": 19.0,
-             "checks_passed": 6, "checks": 7},
+            {"seed": 8, "first_hit_error": [-0.21, 0.25, 0.12], "first_hit_iterations": 4,
+             "none_mean": 1.9, "constant_mean": 7.5, "state_based_mean": 19.0,
+             "state_r2": [0.1, 0.55, 0.9], "checks_passed": 6, "checks": 7,
+             "failed_checks": ["constant at least 2x none"]},
         ],
     }
 
@@ -183,8 +185,10 @@ def test_report_juggling_table(written):
     assert "| no learning | 6 | 2.17 | 1 | 4 | – | ~2 | – | 4 |" in jug
     assert "| constant correction | 6 | 8.67 | 3 | 23 | 20 | 8 | 3 | 23 |" in jug
     assert "| state-based polynomial | 6 | 25.83 | 7 | 70 | – | 21 | 7 | 70 |" in jug
-    assert "| 7 (this run) | 2.17 | 8.67 | 25.83 | 2 of 3 |" in jug
-    assert "| 8 | 1.90 | 7.50 | 19.00 | 6 of 7 |" in jug
+    assert ("| 7 (this run) | (-0.24, 0.44, 0.20) | 3 | 2.17 | 8.67 | 25.83 | 0.27, 0.55, 0.81 "
+            "| 2 of 3 (failed: second hit converges) |") in jug
+    assert ("| 8 | (-0.21, 0.25, 0.12) | 4 | 1.90 | 7.50 | 19.00 | 0.10, 0.55, 0.90 "
+            "| 6 of 7 (failed: constant at least 2x none) |") in jug
 
 
 def test_report_state_model_table(written):

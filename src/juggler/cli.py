@@ -139,16 +139,6 @@ def _seed_list(text: str, seed: int) -> list[int]:
     return seeds
 
 
-def _seed_summary(results: dict) -> dict:
-    """What the report's other-seeds table shows of one whole protocol run."""
-    juggling = results["juggling"]
-    return {"seed": results["seed"],
-            **{f"{c}_mean": juggling[c]["mean"] if c in juggling else None
-               for c in ("none", "constant", "state_based")},
-            "checks_passed": sum(c["passed"] for c in results["checks"]),
-            "checks": len(results["checks"])}
-
-
 @main.command()
 @world_option
 @set_option
@@ -170,7 +160,7 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
               runs: int, max_hits: int, other_seeds: str, as_json: bool) -> None:
     """Run the paper's whole protocol and write the report (the main job)."""
     from juggler.experiments.protocol import Protocol, ProtocolConfig
-    from juggler.experiments.report import write_report
+    from juggler.experiments.report import seed_summary, write_report
 
     params = _world(world, settings)
     extra_seeds = _seed_list(other_seeds, seed)
@@ -192,7 +182,7 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
             progress(stage, 0, 1)
             run = Protocol(params, seed=other, config=config).run()
             progress(stage, 1, 1)
-            others.append(_seed_summary(run))
+            others.append(seed_summary(run))
         if others:
             results["other_seeds"] = others
     paths = write_report(results, protocol.rows, out_dir)

@@ -342,34 +342,56 @@ def _juggling_section(results: Mapping, figures: Mapping[str, str]) -> str:
     return "\n".join(lines)
 
 
+def seed_summary(results: Mapping) -> dict:
+    """One protocol run in a row of the other-seeds table: the first hit before learning, the
+    three juggling means, the state model's R², and which checks failed."""
+    juggling = results.get("juggling") or {}
+    first = results.get("first_hit") or {}
+    iterations = first.get("iterations") or []
+    model = results.get("state_model") or {}
+    r2 = model.get("r2") or {}
+    checks = results.get("checks") or []
+    return {
+        "seed": results.get("seed"),
+        "first_hit_error": iterations[0].get("error") if iterations else None,
+        "first_hit_iterations": len(iterations) if iterations else None,
+        **{f"{c}_mean": _mean_of(juggling, c) for c in ("none", "constant", "state_based")},
+        "state_r2": [r2.get(a) for a in "xyz"] if r2 else None,
+        "checks_passed": sum(bool(c.get("passed")) for c in checks),
+        "checks": len(checks),
+        "failed_checks": [c.get("name") for c in checks if not c.get("passed")],
+    }
+
+
 def _other_seeds(results: Mapping) -> list[str]:
     others = results.get("other_seeds") or []
     if not others:
         return []
-    juggling = results.get("juggling") or {}
     keys = ("none_mean", "constant_mean", "state_based_mean")
-    this = {k: _mean_of(juggling, k.removesuffix("_mean")) for k in keys}
-    checks = results.get("checks") or []
-    this["checks_passed"] = sum(bool(c.get("passed")) for c in checks)
-    this["checks"] = len(checks)
-    rows_data = [(f"{_int(results.get('seed'))} (this run)", this)]
+    rows_data = [(f"{_int(results.get('seed'))} (this run)", seed_summary(results))]
     rows_data += [(_int(o.get("seed")), o) for o in others]
 
     def passed(d: Mapping) -> str:
         if d.get("checks") is None:
             return _DASH
-        return f"{_int(d.get('checks_passed'))} of {_int(d.get('checks'))}"
+        text = f"{_int(d.get('checks_passed'))} of {_int(d.get('checks'))}"
+        failed = d.get("failed_checks")
+        return text + (f" (failed: {'; '.join(map(str, failed))})" if failed else "")
 
-    rows = [[seed, *(_num(_finite_or_none(d.get(k)), 2) for k in keys), passed(d)]
+    rows = [[seed, _vec(d.get("first_hit_error"), 2), _int(d.get("first_hit_iterations")),
+             *(_num(_finite_or_none(d.get(k)), 2) for k in keys),
+             ", ".join(_num(v, 2) for v in d["state_r2"]) if d.get("state_r2") else _DASH,
+             passed(d)]
             for seed, d in rows_data]
     means = []
     for k in keys:
         vals = [v for _, d in rows_data if (v := _finite_or_none(d.get(k))) is not None]
         means.append(_num(float(np.mean(vals)), 2) if vals else _DASH)
-    rows.append(["**mean over seeds**", *means, ""])
+    rows.append(["**mean over seeds**", "", "", *means, "", ""])
     return ["", "### The same protocol with other seeds", "",
-            *_table(["seed", "no learning", "constant", "state-based", "checks passed"], rows,
-                    align="lrrrr"),
+            *_table(["seed", "first-hit error before learning", "first-hit iterations",
+                     "no learning", "constant", "state-based", "R² x, y, z", "checks passed"],
+                    rows, align="llrrrrll"),
             "", "Compare: the ordering of the three conditions should hold for every seed, not "
             "only for the seed reported above."]
 
