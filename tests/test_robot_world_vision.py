@@ -107,3 +107,20 @@ def test_vision_add_frame_pairs_both_cameras_of_an_instant(ideal_lab: Lab,
     dt = ideal_lab.truth.time_s - t
     at_exposure = true_p - v * dt
     assert np.linalg.norm(p - at_exposure) < 0.003
+
+
+def test_centroid_is_the_mean_of_the_bright_pixels_to_the_last_bit() -> None:
+    """The counting centroid equals the mean of the bright pixels' indices exactly (so a faster
+    centroid changes no result), and an empty image has none."""
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        image = np.zeros((256, 256), dtype=bool)
+        i, j = rng.integers(0, 250, 2)
+        h, w = rng.integers(1, 40, 2)
+        block = image[i:i + h, j:j + w]
+        block[...] = rng.random(block.shape) < 0.8
+        block[0, 0] = True
+        rows, cols = np.nonzero(image)
+        expected = np.array([cols.mean() + 0.5, rows.mean() + 0.5])
+        assert np.array_equal(centroid_px(image), expected)
+    assert centroid_px(np.zeros((256, 256), dtype=bool)) is None

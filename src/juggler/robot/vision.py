@@ -22,11 +22,21 @@ from juggler.robot.config import RobotConfig
 
 
 def centroid_px(image: np.ndarray) -> np.ndarray | None:
-    """Centroid (u, v) of the bright pixels; a pixel (i, j) is centred at (j + 0.5, i + 0.5)."""
-    rows, cols = np.nonzero(image)
-    if rows.size == 0:
+    """Centroid (u, v) of the bright pixels; a pixel (i, j) is centred at (j + 0.5, i + 0.5).
+
+    u = sum_j j n_j / N + 0.5 with n_j the bright pixels of column j and N all of them (and v
+    alike over rows). The sums are of whole numbers, exact, so this equals the mean of the
+    bright pixels' indices to the last bit; counting per row and column is twice as fast as
+    listing the pixels.
+    """
+    per_row = np.count_nonzero(image, axis=1)
+    total = int(per_row.sum())
+    if total == 0:
         return None
-    return np.array([cols.mean() + 0.5, rows.mean() + 0.5])
+    per_col = np.count_nonzero(image, axis=0)
+    u = int(per_col @ np.arange(per_col.size)) / total + 0.5
+    v = int(per_row @ np.arange(per_row.size)) / total + 0.5
+    return np.array([u, v])
 
 
 class Vision:

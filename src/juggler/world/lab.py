@@ -200,6 +200,8 @@ class Lab:
         body = self.paddle_body
         b = self.ball_qpos
         local = d.xmat[body].reshape(3, 3).T @ (d.qpos[b:b + 3] - d.xpos[body])
+        if local[2] < 0.0:
+            return  # below the paddle's plane: past it (a miss), it cannot meet the face
         half = 0.5 * self.params.paddle.size_m
         self._apply_contact(min(max(float(local[0]), -half), half),
                             min(max(float(local[1]), -half), half))
