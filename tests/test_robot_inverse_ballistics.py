@@ -73,11 +73,14 @@ def test_inverse_ballistics_rejects_apex_below_landing_height() -> None:
 
 def test_inverse_ballistics_rejects_bad_inputs() -> None:
     model = InverseBallistics()
-    with pytest.raises(ValueError, match=r"contact_position_m must have shape \(3,\), got shape"):
+    with pytest.raises(ValueError,
+                       match=r"contact_position_m must be 3 finite numbers\. .*\(shape \(2,\)\)"):
         model.outgoing_velocity([0.0, 0.0], [0.0, 0.0, 1.0])
-    with pytest.raises(ValueError, match=r"aim must have shape \(3,\)"):
+    with pytest.raises(ValueError,
+                       match=r"aim must be 3 finite numbers\. Got .* \(shape \(1, 3\)\)"):
         model.outgoing_velocity([0.0, 0.0, 0.0], [[0.0, 0.0, 1.0]])
-    with pytest.raises(ValueError, match="must be finite"):
+    with pytest.raises(ValueError,
+                       match=r"contact_position_m must be 3 finite .*\(not finite\)"):
         model.outgoing_velocity([0.0, np.nan, 0.0], [0.0, 0.0, 1.0])
     with pytest.raises(ValueError, match="'gravity_mps2' parameter must be a finite number > 0"):
         InverseBallistics(gravity_mps2=-9.81)

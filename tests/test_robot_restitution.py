@@ -107,9 +107,11 @@ def test_restitution_rejects_ball_not_moving_down() -> None:
 
 def test_restitution_rejects_bad_vectors() -> None:
     model = RestitutionModel()
-    with pytest.raises(ValueError, match=r"incoming_velocity_mps must have shape \(3,\)"):
+    with pytest.raises(ValueError,
+                       match=r"incoming_velocity_mps must be 3 finite numbers\. Got .* \(shape "):
         model.paddle_motion([0.0, -1.0], [0.0, 0.0, 1.0])
-    with pytest.raises(ValueError, match="outgoing_velocity_mps must be finite"):
+    with pytest.raises(ValueError,
+                       match=r"outgoing_velocity_mps must be 3 finite .*\(not finite\)"):
         model.paddle_motion([0.0, 0.0, -1.0], [0.0, np.inf, 1.0])
     with pytest.raises(ValueError, match="normal must be a non-zero vector"):
         model.outgoing_velocity([0.0, 0.0, -1.0], [0.0, 0.0, 0.0], 0.0)

@@ -234,9 +234,11 @@ def test_plan_hit_infeasible_names_joint_and_limit(
 def test_plan_hit_rejects_bad_arguments() -> None:
     with pytest.raises(ValueError, match=r"qd_hit must have the same length as q_hit \(2\)"):
         _plan(qd_hit=[1.0])
-    with pytest.raises(ValueError, match=r"q_start must have shape \(n,\)"):
+    with pytest.raises(ValueError,
+                       match=r"q_start must be a non-empty vector .*\(shape \(\)\)"):
         _plan(q_start=0.0)
-    with pytest.raises(ValueError, match="q_end must be finite"):
+    with pytest.raises(ValueError,
+                       match=r"q_end must be a non-empty vector .*\(not finite\)"):
         _plan(q_end=[0.0, np.nan])
     with pytest.raises(ValueError, match="speedup_s must be a finite number > 0, got 0.0"):
         _plan(speedup_s=0.0)

@@ -31,8 +31,8 @@ from typing import Any, ClassVar, Self
 import numpy as np
 from numpy.typing import ArrayLike
 
-from juggler.learning._validation import finite_vector
 from juggler.learning.records import TASK_VECTOR, HitRecord, HitState
+from juggler.validation import finite_vector
 
 
 class NotFittedError(RuntimeError):

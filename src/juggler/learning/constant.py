@@ -18,9 +18,9 @@ from typing import ClassVar, Self
 import numpy as np
 from numpy.typing import ArrayLike
 
-from juggler.learning._validation import finite_vector, int_parameter
 from juggler.learning.base import Learner
 from juggler.learning.records import TASK_VECTOR, HitRecord, HitState
+from juggler.validation import finite_vector, int_parameter
 
 
 class ConstantCorrectionLearner(Learner):

@@ -18,10 +18,10 @@ from typing import ClassVar, Self
 import numpy as np
 from numpy.typing import ArrayLike
 
-from juggler.learning._validation import int_parameter, positive_float_parameter
 from juggler.learning.base import Learner
 from juggler.learning.maps import cell_index, mean_error_map
 from juggler.learning.records import HitRecord, HitState
+from juggler.validation import int_parameter, positive_float_parameter
 
 
 class LookupTableLearner(Learner):

@@ -20,8 +20,8 @@ from typing import Literal, NamedTuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from juggler.learning._validation import finite_vector, int_parameter, positive_float_parameter
 from juggler.learning.records import HitRecord
+from juggler.validation import finite_vector, int_parameter, positive_float_parameter
 
 MapQuantity = Literal["error", "correction_needed"]
 """Which per-record vector a map averages: ``result - target`` or ``result - aim``."""

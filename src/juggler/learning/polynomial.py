@@ -23,9 +23,9 @@ from typing import Any, ClassVar, Self
 import numpy as np
 from numpy.typing import ArrayLike
 
-from juggler.learning._validation import finite_vector, int_parameter
 from juggler.learning.base import Learner
 from juggler.learning.records import HitRecord, HitState
+from juggler.validation import finite_vector, int_parameter
 
 TERMS: tuple[str, ...] = ("1", "x", "y", "xy", "x2", "y2")
 """Names of the polynomial's terms, in the order of ``coefficients_``'s columns."""

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from juggler.learning._validation import finite_vector
+from juggler.validation import finite_vector
 
 TASK_VECTOR = "(x_m, y_m, apex_z_m)"
 """Layout of target, aim and result: next landing x and y on the paddle, and apex height."""

@@ -18,7 +18,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from juggler.geometry import GRAVITY_MPS2
+from juggler.geometry import BALL_DIAMETER_M, GRAVITY_MPS2
 
 __all__ = ["BallisticFit", "ForwardBallistics", "Landing"]
 
@@ -165,7 +165,7 @@ class ForwardBallistics:
         self,
         *,
         gravity_mps2: float = GRAVITY_MPS2,
-        contact_height_m: float = 0.032,
+        contact_height_m: float = 0.5 * BALL_DIAMETER_M,
         min_samples: int = 3,
     ) -> None:
         if not (np.isfinite(gravity_mps2) and gravity_mps2 > 0.0):

@@ -16,7 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from juggler.geometry import GRAVITY_MPS2
+from juggler.geometry import BALL_DIAMETER_M, GRAVITY_MPS2
+from juggler.validation import finite_vector
 
 __all__ = ["InverseBallistics", "OutgoingFlight"]
 
@@ -53,7 +54,7 @@ class InverseBallistics:
     """
 
     def __init__(
-        self, *, gravity_mps2: float = GRAVITY_MPS2, landing_height_m: float = 0.032
+        self, *, gravity_mps2: float = GRAVITY_MPS2, landing_height_m: float = 0.5 * BALL_DIAMETER_M
     ) -> None:
         if not (np.isfinite(gravity_mps2) and gravity_mps2 > 0.0):
             raise ValueError(
@@ -101,16 +102,8 @@ class InverseBallistics:
             If a shape is wrong, a value is not finite, or the apex is not above both the
             contact height and the landing height.
         """
-        c = np.asarray(contact_position_m, dtype=float)
-        a = np.asarray(aim, dtype=float)
-        if c.shape != (3,):
-            raise ValueError(f"contact_position_m must have shape (3,), got shape {c.shape}.")
-        if a.shape != (3,):
-            raise ValueError(f"aim must have shape (3,), got shape {a.shape}.")
-        if not (np.isfinite(c).all() and np.isfinite(a).all()):
-            raise ValueError(
-                f"contact_position_m and aim must be finite, got {c.tolist()} and {a.tolist()}."
-            )
+        c = finite_vector("contact_position_m", contact_position_m, 3)
+        a = finite_vector("aim", aim, 3)
         x_c, y_c, z_c = float(c[0]), float(c[1]), float(c[2])
         x_land, y_land, apex_z = float(a[0]), float(a[1]), float(a[2])
         if not apex_z > z_c:

@@ -25,6 +25,9 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from juggler import geometry
+from juggler.validation import finite_vector
+
 __all__ = ["PaddleMotion", "RestitutionModel"]
 
 
@@ -52,12 +55,7 @@ class PaddleMotion:
 
 def _vector3(value: ArrayLike, name: str) -> np.ndarray:
     """``value`` as a finite float array of shape (3,), or a ValueError naming ``name``."""
-    v = np.asarray(value, dtype=float)
-    if v.shape != (3,):
-        raise ValueError(f"{name} must have shape (3,), got shape {v.shape}.")
-    if not np.isfinite(v).all():
-        raise ValueError(f"{name} must be finite, got {v.tolist()}.")
-    return v
+    return finite_vector(name, value, 3)
 
 
 def _norm3(v: np.ndarray) -> float:
@@ -74,7 +72,7 @@ class RestitutionModel:
         Estimated coefficient of restitution ``e`` of ball on paddle, ``0 < e <= 1``.
     """
 
-    def __init__(self, *, coefficient: float = 0.78) -> None:
+    def __init__(self, *, coefficient: float = geometry.RESTITUTION) -> None:
         if not (np.isfinite(coefficient) and 0.0 < coefficient <= 1.0):
             raise ValueError(
                 f"The 'coefficient' parameter must be in (0, 1]. Got {coefficient!r} instead."

@@ -18,6 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from juggler.validation import finite_vector
+
 __all__ = [
     "HitTrajectory",
     "JointLimits",
@@ -366,12 +368,7 @@ class HitTrajectory:
 
 
 def _joint_vector(value: ArrayLike, name: str) -> np.ndarray:
-    v = np.asarray(value, dtype=float)
-    if v.ndim != 1 or v.shape[0] == 0:
-        raise ValueError(f"{name} must have shape (n,) with n >= 1, got shape {v.shape}.")
-    if not np.isfinite(v).all():
-        raise ValueError(f"{name} must be finite, got {v.tolist()}.")
-    return v
+    return finite_vector(name, value)
 
 
 def _check_limits(plan: HitTrajectory, limits: Sequence[JointLimits]) -> None:

@@ -1,4 +1,4 @@
-"""Argument checks shared by the learning modules.
+"""Argument checks shared by the world, the robot and the learners: one of each kind.
 
 Every message names what was checked, the value received and what was expected, in the manner
 of scikit-learn: ``The 'trials_per_iteration' parameter must be an int >= 1. Got 0 instead.``
@@ -39,26 +39,36 @@ def positive_float_parameter(name: str, value: Any) -> float:
     return float(value)
 
 
-def finite_vector(what: str, value: Any, length: int, meaning: str = "") -> np.ndarray:
-    """Return ``value`` as a float array of shape ``(length,)``, or raise ``ValueError``.
+def finite_vector(what: str, value: Any, length: int | None = None,
+                  meaning: str = "") -> np.ndarray:
+    """Return ``value`` as a new float array of shape ``(length,)``, or raise ``ValueError``.
+
+    The one "finite vector of n numbers" check of the package: world parameters, the robot's
+    models and the learners all use it, so every such message reads the same way.
 
     Parameters
     ----------
     what
-        How the message should name the value, e.g. ``"The 'target' argument"``.
+        How the message should name the value, e.g. ``"The 'target' argument"`` or
+        ``"q_start"``.
     value
         Anything ``numpy.array`` turns into ``length`` finite numbers.
     length
-        Expected number of components.
+        Expected number of components; ``None`` accepts any non-empty vector.
     meaning
         Optional description of the components, e.g. ``"(x_m, y_m, apex_z_m)"``.
     """
-    expectation = f"{length} finite numbers" + (f" {meaning}" if meaning else "")
+    count = "a non-empty vector of" if length is None else str(length)
+    expectation = f"{count} finite numbers" + (f" {meaning}" if meaning else "")
     try:
         # A copy, so callers never share memory with what they passed in.
         array = np.array(value, dtype=float)
     except (TypeError, ValueError):
         array = None
-    if array is None or array.shape != (length,) or not np.all(np.isfinite(array)):
-        raise ValueError(f"{what} must be {expectation}. Got {value!r} instead.")
+    if array is None or array.ndim != 1 or array.size == 0 or (
+            length is not None and array.shape != (length,)):
+        shape = "no array" if array is None else f"shape {array.shape}"
+        raise ValueError(f"{what} must be {expectation}. Got {value!r} ({shape}) instead.")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{what} must be {expectation}. Got {value!r} (not finite) instead.")
     return array
