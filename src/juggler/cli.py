@@ -159,8 +159,11 @@ def _seed_list(text: str, seed: int) -> list[int]:
 def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, drops: int,
               runs: int, max_hits: int, other_seeds: str, as_json: bool) -> None:
     """Run the paper's whole protocol and write the report (the main job)."""
-    from juggler.experiments.protocol import Protocol, ProtocolConfig
-    from juggler.experiments.report import seed_summary, write_report
+    import dataclasses
+
+    from juggler.experiments import paper
+    from juggler.experiments.protocol import CONDITIONS, Protocol, ProtocolConfig
+    from juggler.experiments.report import write_report
 
     params = _world(world, settings)
     extra_seeds = _seed_list(other_seeds, seed)
@@ -172,7 +175,9 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
         def progress(stage: str, done: int, total: int) -> None:
             if stage not in tasks:
                 tasks[stage] = bar.add_task(stage, total=total)
-            bar.update(tasks[stage], completed=done)
+            bar.update(tasks[stage], total=total, completed=done)
+            if done >= total:
+                bar.stop_task(tasks[stage])  # a stage that ended early: full, clock stopped
 
         protocol = Protocol(params, seed=seed, config=config, progress=progress)
         results = protocol.run()
@@ -180,33 +185,35 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
         for other in extra_seeds:
             stage = f"other seeds ({other})"
             progress(stage, 0, 1)
-            run = Protocol(params, seed=other, config=config).run()
+            others.append(Protocol(params, seed=other, config=config).run().summary())
             progress(stage, 1, 1)
-            others.append(seed_summary(run))
-        if others:
-            results["other_seeds"] = others
-    paths = write_report(results, protocol.rows, out_dir)
+        results = dataclasses.replace(results, other_seeds=tuple(others))
+    paths = write_report(results.to_dict(), protocol.rows, out_dir)
     if as_json:
-        emit_json(results)
+        emit_json(results.to_dict())
         return
     out = Console()
-    j = results["juggling"]
     table = Table(title=f"juggler reproduce: {params.name}, seed {seed}")
-    for col in ("condition", "mean hits", "min", "max", "paper mean"):
+    for col in ("condition", "mean hits (95 % CI)", "median", "min", "max", "capped",
+                "paper mean"):
         table.add_column(col)
-    for name, paper in (("none", "2"), ("constant", "8"), ("state_based", "21")):
-        if name in j:
-            table.add_row(name, f"{j[name]['mean']:.2f}", str(j[name]["min"]),
-                          str(j[name]["max"]), paper)
-        else:
-            table.add_row(name, "not run", "-", "-", paper)
+    for name in CONDITIONS:
+        paper_mean = f"{paper.JUGGLING[name].mean:g}"
+        stats = results.juggling.get(name)
+        if stats is None:
+            table.add_row(name, "not run", "-", "-", "-", "-", paper_mean)
+            continue
+        ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})"
+        table.add_row(name, f"{stats.mean:.2f}{ci}", f"{stats.median:g}", str(stats.min),
+                      str(stats.max), f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}",
+                      paper_mean)
     out.print(table)
-    if results.get("state_model") is None:
+    if results.state_model is None:
         out.print("The state-based model was not fitted: the constant-correction runs gave "
                   "fewer practice hits than its 6 coefficients (raise --runs or --max-hits).")
-    passed = sum(c["passed"] for c in results["checks"])
-    out.print(f"checks passed: {passed} of {len(results['checks'])}; "
-              f"report: {paths['report']} ({results['elapsed_s']:.0f} s)")
+    passed = sum(c.passed for c in results.checks)
+    out.print(f"checks passed: {passed} of {len(results.checks)}; "
+              f"report: {paths['report']} ({results.elapsed_s:.0f} s)")
 
 
 @main.command()

@@ -67,7 +67,7 @@ def bench_closed_loop(params: WorldParams, *, runs: int = 10, max_hits: int = 30
     """The whole robot juggling (vision, estimation, planning, control, physics) vs bare
     ``mj_step`` for the same number of physics steps on the same model, from the same drops
     (there the ball bounces on the still paddle, so contacts are simulated too)."""
-    from juggler.experiments.juggle import run_once
+    from juggler.experiments.runner import run_episode
     from juggler.learning import NoLearner
 
     lab = Lab(params)
@@ -77,7 +77,7 @@ def bench_closed_loop(params: WorldParams, *, runs: int = 10, max_hits: int = 30
     loop_s = 0.0
     for child in seeds:
         t0 = time.perf_counter()
-        result = run_once(lab, NoLearner(), seed=child, max_hits=max_hits)
+        result = run_episode(lab, NoLearner(), seed=child, max_hits=max_hits)
         loop_s += time.perf_counter() - t0
         hits += result.hits
         steps.append(lab.tick * lab.steps_per_tick)

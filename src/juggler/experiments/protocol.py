@@ -10,38 +10,60 @@
 5. State-based polynomial Δaim(x, y) fitted to those hits (equation 7); juggling with it.
 Plus the no-learning baseline. Every number the robot learns from is its own measurement;
 ground truth only referees (a run ends at the first miss) and is reported beside.
+
+Seeds: ``SeedSequence(seed)`` has one child per stage (drop test, first hit, second hit, and
+one per juggling condition); a learning stage draws one grandchild per trial, as many as its
+trials need, and a juggling condition one per run.
 """
 
 from __future__ import annotations
 
+import itertools
 import time
-from collections.abc import Callable
-from dataclasses import dataclass
+from collections.abc import Callable, Iterator
+from dataclasses import asdict, dataclass, field, fields
+from typing import Any
 
 import numpy as np
 
 import juggler
 from juggler.experiments.drop import drop_test
-from juggler.experiments.juggle import TARGET, RunResult, run_once
+from juggler.experiments.results import RunLengthStats, RunResult, Vec3, run_length_stats
+from juggler.experiments.runner import run_episode
 from juggler.learning import (
     ByHitIndex,
     ConstantCorrectionLearner,
+    ErrorMap,
     HitRecord,
+    HitState,
     Learner,
     NoLearner,
     PolynomialStateLearner,
     mean_error_map,
 )
 from juggler.robot.config import RobotConfig
+from juggler.task import COMPONENTS, TARGET
+from juggler.validation import int_parameter
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams
 
-CONDITIONS = ("none", "constant", "state_based")
+CONDITIONS: tuple[str, ...] = ("none", "constant", "state_based")
+"""The juggling conditions, in the paper's order: no learning, the learned constant first- and
+second-hit aims, the state-based polynomial."""
+
+VOID_TRIALS_PER_TRIAL = 3
+"""A learning iteration gives up after this many void trials (the robot saw no result of the
+hit, or the first hit missed before the second) per trial it needs: a world where most trials
+are void cannot be learned this way, and the protocol says so instead of drawing forever."""
+
+
+class ProtocolError(RuntimeError):
+    """The protocol cannot go on in this world (one line, naming the stage and why)."""
 
 
 @dataclass(frozen=True)
 class ProtocolConfig:
-    """Sizes of the protocol's steps (the paper's where it gives them)."""
+    """Sizes of the protocol's steps (the paper's where it gives them); checked when built."""
 
     drops: int = 200
     first_hit_trials: int = 5
@@ -55,8 +77,190 @@ class ProtocolConfig:
     juggling_runs: int = 20
     max_hits: int = 100
 
+    def __post_init__(self) -> None:
+        minimum = {"drops": 2}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.type in ("bool", bool):
+                if not isinstance(value, bool):
+                    raise ValueError(f"The {f.name!r} parameter must be a bool. Got {value!r}.")
+            else:
+                int_parameter(f.name, value, minimum=minimum.get(f.name, 1))
 
+
+# -------------------------------------------------------------------------------- results
+@dataclass(frozen=True)
+class BounceVariability:
+    """The drop test: std of the next landing x, y and of the bounce apex (m)."""
+
+    drops: int
+    landing_std_m: tuple[float, float]
+    apex_std_m: float
+
+    @property
+    def sigma_m(self) -> np.ndarray:
+        """The learning criterion (σx, σy, σz) (m)."""
+        return np.array([*self.landing_std_m, self.apex_std_m])
+
+
+@dataclass(frozen=True)
+class LearningIteration:
+    """One iteration of constant-correction learning: the aim used, the mean measured result
+    of its trials and the error ``result - target`` (m)."""
+
+    aim: Vec3
+    result: Vec3
+    error: Vec3
+    trials: int
+
+
+@dataclass(frozen=True)
+class LearningStage:
+    """A learning stage (first or second hit): its iterations and the aim it learned."""
+
+    iterations: tuple[LearningIteration, ...]
+    learned_aim: Vec3
+    converged: bool
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"iterations": [asdict(it) for it in self.iterations],
+                "learned_aim": list(self.learned_aim), "converged": self.converged}
+
+
+@dataclass(frozen=True)
+class StateModel:
+    """The fitted state-based polynomial (see ``PolynomialStateLearner.describe``)."""
+
+    terms: tuple[str, ...]
+    coefficients: dict[str, tuple[float, ...]]
+    r2: dict[str, float]
+    n_samples: int
+    rim_hits_excluded: int
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"terms": list(self.terms),
+                "coefficients": {c: list(v) for c, v in self.coefficients.items()},
+                "r2": dict(self.r2), "n_samples": self.n_samples,
+                "rim_hits_excluded": self.rim_hits_excluded}
+
+
+@dataclass(frozen=True)
+class ErrorMaps:
+    """The paper's Figure 5: mean error per paddle cell before learning (the constant runs)
+    and after (the state-based runs); None where there were no hits to map."""
+
+    before: ErrorMap | None
+    after: ErrorMap | None
+    edges_m: tuple[float, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        def cells(m: ErrorMap | None) -> dict[str, Any]:
+            if m is None:
+                return {}
+            out: dict[str, Any] = {c: [[None if np.isnan(v) else float(v) for v in row]
+                                       for row in m.mean[..., k]]
+                                   for k, c in enumerate(COMPONENTS)}
+            out["count"] = m.count.astype(int).tolist()
+            return out
+
+        return {"before": cells(self.before), "after": cells(self.after),
+                "edges_m": list(self.edges_m)}
+
+
+@dataclass(frozen=True)
+class Check:
+    """One of the paper's observations restated as a check on this run."""
+
+    name: str
+    target: str
+    measured: str
+    passed: bool
+
+
+@dataclass(frozen=True)
+class SeedSummary:
+    """One protocol run in a row of the other-seeds table."""
+
+    seed: int
+    first_hit_error: Vec3
+    first_hit_iterations: int
+    none_mean: float | None
+    constant_mean: float | None
+    state_based_mean: float | None
+    state_r2: tuple[float, float, float] | None
+    checks_passed: int
+    checks: int
+    failed_checks: tuple[str, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["first_hit_error"] = list(self.first_hit_error)
+        out["state_r2"] = None if self.state_r2 is None else list(self.state_r2)
+        out["failed_checks"] = list(self.failed_checks)
+        return out
+
+
+@dataclass(frozen=True)
+class ProtocolResults:
+    """Everything one run of the protocol measured; ``to_dict`` is ``results.json``."""
+
+    world: str
+    world_version: int
+    world_hash: str
+    seed: int
+    juggler_version: str
+    target: Vec3
+    bounce_variability: BounceVariability
+    first_hit: LearningStage
+    second_hit: LearningStage
+    state_model: StateModel | None
+    juggling: dict[str, RunLengthStats]
+    error_maps: ErrorMaps
+    elapsed_s: float
+    checks: tuple[Check, ...]
+    other_seeds: tuple[SeedSummary, ...] = field(default=())
+
+    @property
+    def sigma_m(self) -> np.ndarray:
+        return self.bounce_variability.sigma_m
+
+    def summary(self) -> SeedSummary:
+        """This run as a row of the other-seeds table."""
+        model = self.state_model
+        means = {c: (self.juggling[c].mean if c in self.juggling else None) for c in CONDITIONS}
+        return SeedSummary(
+            seed=self.seed, first_hit_error=self.first_hit.iterations[0].error,
+            first_hit_iterations=len(self.first_hit.iterations),
+            none_mean=means["none"], constant_mean=means["constant"],
+            state_based_mean=means["state_based"],
+            state_r2=None if model is None else tuple(model.r2[c] for c in COMPONENTS),
+            checks_passed=sum(c.passed for c in self.checks), checks=len(self.checks),
+            failed_checks=tuple(c.name for c in self.checks if not c.passed))
+
+    def to_dict(self) -> dict[str, Any]:
+        out: dict[str, Any] = {
+            "world": self.world, "world_version": self.world_version,
+            "world_hash": self.world_hash, "seed": self.seed,
+            "juggler_version": self.juggler_version, "target": list(self.target),
+            "bounce_variability": {"drops": self.bounce_variability.drops,
+                                   "landing_std_m": list(self.bounce_variability.landing_std_m),
+                                   "apex_std_m": self.bounce_variability.apex_std_m},
+            "first_hit": self.first_hit.to_dict(),
+            "second_hit": self.second_hit.to_dict(),
+            "state_model": None if self.state_model is None else self.state_model.to_dict(),
+            "juggling": {c: s.to_dict() for c, s in self.juggling.items()},
+            "error_maps": self.error_maps.to_dict(),
+            "elapsed_s": self.elapsed_s,
+            "checks": [asdict(c) for c in self.checks],
+        }
+        if self.other_seeds:
+            out["other_seeds"] = [s.to_dict() for s in self.other_seeds]
+        return out
+
+
+# -------------------------------------------------------------------------------- protocol
 Progress = Callable[[str, int, int], None]
+"""``progress(stage, done, total)``; a stage that ends early reports ``done == total``."""
 
 
 def _noop(stage: str, done: int, total: int) -> None:
@@ -66,6 +270,12 @@ def _noop(stage: str, done: int, total: int) -> None:
 def _fixed(correction: np.ndarray) -> ConstantCorrectionLearner:
     """A constant-correction learner frozen at a learned correction (never updated)."""
     return ConstantCorrectionLearner(initial_correction=tuple(float(c) for c in correction))
+
+
+def _children(seq: np.random.SeedSequence) -> Iterator[np.random.SeedSequence]:
+    """The children of ``seq`` one at a time, as many as asked for (the same as ``spawn``)."""
+    while True:
+        yield seq.spawn(1)[0]
 
 
 class Protocol:
@@ -84,83 +294,96 @@ class Protocol:
         self.rows: list[dict] = []
 
     # ------------------------------------------------------------------ stages
-    def bounce_variability(self) -> dict:
+    def bounce_variability(self) -> BounceVariability:
         cfg = self.config
         result = drop_test(self.params, drops=cfg.drops,
                            seed=int(self._drop_seed.generate_state(1)[0]),
                            progress=lambda n: self.progress("drop test", n, cfg.drops))
         summary = result.summary()
-        self.sigma = np.array([*summary["landing_std_m"], summary["apex_std_m"]])
-        return {"drops": cfg.drops, "landing_std_m": summary["landing_std_m"],
-                "apex_std_m": summary["apex_std_m"]}
+        bounce = BounceVariability(drops=cfg.drops,
+                                   landing_std_m=tuple(summary["landing_std_m"]),
+                                   apex_std_m=summary["apex_std_m"])
+        self.sigma = bounce.sigma_m
+        return bounce
 
     def _trial(self, learner: Learner, seed: np.random.SeedSequence,
                max_hits: int) -> RunResult:
-        return run_once(self.lab, learner, seed=seed, max_hits=max_hits)
+        return run_episode(self.lab, learner, seed=seed, max_hits=max_hits)
 
-    def first_hit(self) -> dict:
+    def _iteration_records(self, stage: str, iteration: int, trials: int,
+                           seeds: Iterator[np.random.SeedSequence], make_policy,
+                           hit: int) -> list[HitRecord]:
+        """``trials`` records of hit ``hit`` (1 or 2), skipping void trials."""
+        records: list[HitRecord] = []
+        budget = trials * (1 + VOID_TRIALS_PER_TRIAL)
+        for attempt in itertools.count(1):
+            if len(records) == trials:
+                return records
+            if attempt > budget:
+                raise ProtocolError(
+                    f"{stage}, iteration {iteration + 1}: {attempt - 1 - len(records)} of "
+                    f"{attempt - 1} trials were void (no measured result of hit {hit}); "
+                    f"giving up after {VOID_TRIALS_PER_TRIAL} void trials per trial needed")
+            run = self._trial(make_policy(), next(seeds), max_hits=hit)
+            record = run.rows[hit - 1].record() if len(run.rows) >= hit else None
+            if record is None:
+                continue  # not executed, missed before it, or its result unseen: void
+            records.append(record)
+            self._keep_rows(stage.replace(" ", "_"), iteration, run)
+        raise AssertionError("unreachable")
+
+    def first_hit(self) -> LearningStage:
         """Constant correction of the first hit, ``first_hit_trials`` drops per iteration."""
         cfg = self.config
         k = cfg.first_hit_trials
         learner = ConstantCorrectionLearner(trials_per_iteration=k)
-        seeds = iter(self._first_seed.spawn(cfg.first_hit_max_iterations * k * 4))
-        iterations = []
+        seeds = _children(self._first_seed)
+        iterations: list[LearningIteration] = []
         for it in range(cfg.first_hit_max_iterations):
-            aim = learner.propose_aim(TARGET, _dummy_state()).tolist()
-            results = []
-            while len(results) < k:
-                run = self._trial(_fixed(learner.correction_), next(seeds), max_hits=1)
-                record = run.logs[0].record() if run.logs else None
-                if record is None or not run.logs[0].plan.executed:
-                    continue  # the robot did not see its own result: a void trial
-                results.append(record)
-                self._keep_rows("first_hit", it, run)
-            error = _learn_iteration(learner, aim, results, iterations)
+            aim = learner.propose_aim(TARGET, _nominal_state(1))
+            correction = learner.correction_.copy()
+            records = self._iteration_records("first hit", it, k, seeds,
+                                              lambda c=correction: _fixed(c), hit=1)
+            error = _learn_iteration(learner, aim, records, iterations)
             self.progress("first hit", it + 1, cfg.first_hit_max_iterations)
             if np.all(np.abs(error) < self.sigma):
                 break
-        converged = bool(np.all(np.abs(np.asarray(iterations[-1]["error"])) < self.sigma))
+        self.progress("first hit", len(iterations), len(iterations))
+        stage = _stage(iterations, self.sigma)
         # The learned aim is the one that met the criterion (the last one tried).
-        self.first_correction = np.asarray(TARGET) - np.asarray(iterations[-1]["aim"])
-        return {"iterations": iterations, "learned_aim": iterations[-1]["aim"],
-                "converged": converged}
+        self.first_correction = np.asarray(TARGET) - np.asarray(stage.learned_aim)
+        return stage
 
-    def second_hit(self) -> dict:
+    def second_hit(self) -> LearningStage:
         """Constant correction of the second hit, from the first hit's learned aim."""
         cfg = self.config
         learner = ConstantCorrectionLearner(
             trials_per_iteration=1,
             initial_correction=tuple(float(c) for c in self.first_correction))
-        seeds = iter(self._second_seed.spawn(cfg.second_hit_max_iterations * 3 * 6))
-        iterations = []
+        seeds = _children(self._second_seed)
+        iterations: list[LearningIteration] = []
         met_single = False
         for it in range(cfg.second_hit_max_iterations):
             averaging = met_single or it >= cfg.second_hit_single_max_iterations
             k = cfg.second_hit_averaged_trials if averaging else 1
             learner.set_trials_per_iteration(k)
-            aim = learner.propose_aim(TARGET, _dummy_state(2)).tolist()
-            results: list[HitRecord] = []
-            while len(results) < k:
-                policy = ByHitIndex(first=_fixed(self.first_correction),
-                                    rest=_fixed(learner.correction_))
-                run = self._trial(policy, next(seeds), max_hits=2)
-                if len(run.logs) < 2 or not run.logs[1].plan.executed:
-                    continue  # the first hit missed: no second hit to learn from
-                record = run.logs[1].record()
-                if record is None:
-                    continue
-                results.append(record)
-                self._keep_rows("second_hit", it, run)
-            error = _learn_iteration(learner, aim, results, iterations)
+            aim = learner.propose_aim(TARGET, _nominal_state(2))
+            correction = learner.correction_.copy()
+
+            def policy(c=correction) -> ByHitIndex:
+                return ByHitIndex(first=_fixed(self.first_correction), rest=_fixed(c))
+
+            records = self._iteration_records("second hit", it, k, seeds, policy, hit=2)
+            error = _learn_iteration(learner, aim, records, iterations)
             self.progress("second hit", it + 1, cfg.second_hit_max_iterations)
             if np.all(np.abs(error) < self.sigma):
                 if averaging or not cfg.second_hit_single_until_met:
                     break
                 met_single = True
-        converged = bool(np.all(np.abs(np.asarray(iterations[-1]["error"])) < self.sigma))
-        self.second_correction = np.asarray(TARGET) - np.asarray(iterations[-1]["aim"])
-        return {"iterations": iterations, "learned_aim": iterations[-1]["aim"],
-                "converged": converged}
+        self.progress("second hit", len(iterations), len(iterations))
+        stage = _stage(iterations, self.sigma)
+        self.second_correction = np.asarray(TARGET) - np.asarray(stage.learned_aim)
+        return stage
 
     def juggling(self, condition: str, make_policy: Callable[[], Learner]) -> list[RunResult]:
         cfg = self.config
@@ -173,64 +396,81 @@ class Protocol:
             self.progress(f"juggling: {condition}", i + 1, cfg.juggling_runs)
         return runs
 
+    def _stats(self, condition: str, runs: list[RunResult]) -> RunLengthStats:
+        return run_length_stats([r.hits for r in runs], max_hits=self.config.max_hits,
+                                seed=self._juggle_seeds[CONDITIONS.index(condition)])
+
     # ------------------------------------------------------------------ the whole
-    def run(self) -> dict:
+    def run(self) -> ProtocolResults:
         started = time.perf_counter()
-        results: dict = {"world": self.params.name, "seed": self.seed,
-                         "juggler_version": juggler.__version__}
-        results["bounce_variability"] = self.bounce_variability()
-        results["first_hit"] = self.first_hit()
-        results["second_hit"] = self.second_hit()
-        juggling = {}
-        none_runs = self.juggling("none", NoLearner)
-        juggling["none"] = _stats(none_runs)
+        bounce = self.bounce_variability()
+        first = self.first_hit()
+        second = self.second_hit()
+        juggling: dict[str, RunLengthStats] = {}
+        juggling["none"] = self._stats("none", self.juggling("none", NoLearner))
         constant_runs = self.juggling(
             "constant", lambda: ByHitIndex(first=_fixed(self.first_correction),
                                            rest=_fixed(self.second_correction)))
-        juggling["constant"] = _stats(constant_runs)
+        juggling["constant"] = self._stats("constant", constant_runs)
         practice = _records(constant_runs, from_hit=2)
         records = _on_paddle_face(practice)
         state_model = PolynomialStateLearner()
+        after = None
+        model = None
         if len(records) >= state_model.min_records:
             state_model.fit(records)
-            results["state_model"] = state_model.describe()
-            results["state_model"]["rim_hits_excluded"] = len(practice) - len(records)
+            described = state_model.describe()
+            model = StateModel(terms=tuple(described["terms"]),
+                               coefficients={c: tuple(v) for c, v in
+                                             described["coefficients"].items()},
+                               r2=described["r2"], n_samples=described["n_samples"],
+                               rim_hits_excluded=len(practice) - len(records))
             state_runs = self.juggling(
                 "state_based", lambda: ByHitIndex(first=_fixed(self.first_correction),
                                                   rest=_refit(state_model, records)))
-            juggling["state_based"] = _stats(state_runs)
-            after = _map(_on_paddle_face(_records(state_runs, from_hit=2)))
-        else:
-            # Too few practice hits to fit 6 coefficients: the condition cannot be run.
-            results["state_model"] = None
-            after = {}
-        results["juggling"] = juggling
-        results["error_maps"] = {"before": _map(records), "after": after,
-                                 "edges_m": mean_error_map(records).edges_m.tolist()}
-        results["elapsed_s"] = time.perf_counter() - started
-        results["checks"] = checks(results, self.sigma)
-        return results
+            juggling["state_based"] = self._stats("state_based", state_runs)
+            mapped = _on_paddle_face(_records(state_runs, from_hit=2))
+            after = mean_error_map(mapped) if mapped else None
+        # else: too few practice hits to fit 6 coefficients: the condition cannot be run.
+        before = mean_error_map(records) if records else None
+        maps = ErrorMaps(before=before, after=after,
+                         edges_m=tuple(float(e) for e in mean_error_map([]).edges_m))
+        params = self.params
+        return ProtocolResults(
+            world=params.name, world_version=getattr(params, "version", 1),  # TODO(merge)
+            world_hash=getattr(params, "parameter_hash", lambda: "")(), seed=self.seed,
+            juggler_version=juggler.__version__, target=TARGET,
+            bounce_variability=bounce, first_hit=first, second_hit=second,
+            state_model=model, juggling=juggling, error_maps=maps,
+            elapsed_s=time.perf_counter() - started,
+            checks=checks(first=first, second=second, juggling=juggling, sigma=self.sigma))
 
     def _keep_rows(self, condition: str, run: int, result: RunResult) -> None:
         for row in result.rows:
-            self.rows.append({"condition": condition, "run": run, **row})
+            self.rows.append({"condition": condition, "run": run, **row.row()})
 
 
-def _learn_iteration(learner: ConstantCorrectionLearner, aim: list[float],
-                     results: list[HitRecord], iterations: list[dict]) -> np.ndarray:
+def _learn_iteration(learner: ConstantCorrectionLearner, aim: np.ndarray,
+                     records: list[HitRecord],
+                     iterations: list[LearningIteration]) -> np.ndarray:
     """Update the learner from one iteration's trials; log the iteration; return its error."""
-    for record in results:
+    for record in records:
         learner.update(record)
-    mean = np.mean([r.result for r in results], axis=0)
+    mean = np.mean([r.result for r in records], axis=0)
     error = mean - np.asarray(TARGET)
-    iterations.append({"aim": aim, "result": mean.tolist(), "error": error.tolist(),
-                       "trials": len(results)})
+    iterations.append(LearningIteration(aim=tuple(aim.tolist()), result=tuple(mean.tolist()),
+                                        error=tuple(error.tolist()), trials=len(records)))
     return error
 
 
-def _dummy_state(hit_index: int = 1):
-    from juggler.learning import HitState
+def _stage(iterations: list[LearningIteration], sigma: np.ndarray) -> LearningStage:
+    converged = bool(np.all(np.abs(np.asarray(iterations[-1].error)) < sigma))
+    return LearningStage(iterations=tuple(iterations), learned_aim=iterations[-1].aim,
+                         converged=converged)
 
+
+def _nominal_state(hit_index: int) -> HitState:
+    """A state for learners that ignore it (the constant correction): hit ``hit_index``."""
     return HitState(hit_index=hit_index, contact_xy_m=(0.0, 0.0),
                     incoming_velocity_mps=(0.0, 0.0, -5.0))
 
@@ -242,14 +482,7 @@ def _refit(model: PolynomialStateLearner, records: list[HitRecord]) -> Polynomia
 
 def _records(runs: list[RunResult], *, from_hit: int) -> list[HitRecord]:
     """The robot's records of executed hits from ``from_hit`` on."""
-    out = []
-    for run in runs:
-        for log in run.logs:
-            if log.plan.hit_index >= from_hit and log.plan.executed:
-                record = log.record()
-                if record is not None:
-                    out.append(record)
-    return out
+    return [record for run in runs for record in run.records(from_hit=from_hit)]
 
 
 def _on_paddle_face(records: list[HitRecord]) -> list[HitRecord]:
@@ -260,51 +493,31 @@ def _on_paddle_face(records: list[HitRecord]) -> list[HitRecord]:
             if r.state.on_paddle_face(cfg.paddle_half_size_m, cfg.ball_radius_m)]
 
 
-def _map(records: list[HitRecord]) -> dict:
-    """The paper's Figure 5: mean error per paddle cell, [ix][iy], None where empty."""
-    if not records:
-        return {}
-    m = mean_error_map(records)
-
-    def cells(values: np.ndarray) -> list:
-        return [[None if np.isnan(v) else float(v) for v in row] for row in values]
-
-    return {"x": cells(m.mean[..., 0]), "y": cells(m.mean[..., 1]), "z": cells(m.mean[..., 2]),
-            "count": m.count.astype(int).tolist()}
-
-
-def _stats(runs: list[RunResult]) -> dict:
-    hits = [r.hits for r in runs]
-    return {"hits": hits, "mean": float(np.mean(hits)), "min": int(np.min(hits)),
-            "max": int(np.max(hits))}
-
-
-def checks(results: dict, sigma: np.ndarray) -> list[dict]:
-    """The issue's targets on this run, each with its measured figure and verdict."""
+def checks(*, first: LearningStage, second: LearningStage,
+           juggling: dict[str, RunLengthStats], sigma: np.ndarray) -> tuple[Check, ...]:
+    """The paper's observations (DESIGN.md, section 4) restated as checks on this run: the
+    same signs, orderings and rough ratios, not the paper's digits."""
     out = []
 
     def add(name: str, target: str, measured: str, passed: bool) -> None:
-        out.append({"name": name, "target": target, "measured": measured,
-                    "passed": bool(passed)})
+        out.append(Check(name=name, target=target, measured=measured, passed=bool(passed)))
 
-    first = results["first_hit"]
-    n_first = len(first["iterations"])
+    n_first = len(first.iterations)
     add("first hit converges", "<= 6 iterations", f"{n_first} iterations "
-        f"({'converged' if first['converged'] else 'not converged'})",
-        first["converged"] and n_first <= 6)
-    e0 = np.asarray(first["iterations"][0]["error"])
-    learned = np.asarray(first["learned_aim"]) - np.asarray(TARGET)
+        f"({'converged' if first.converged else 'not converged'})",
+        first.converged and n_first <= 6)
+    e0 = np.asarray(first.iterations[0].error)
+    learned = np.asarray(first.learned_aim) - np.asarray(TARGET)
     add("learned first-hit aim opposes the initial error", "sign(aim - target) = -sign(error)",
         f"error {np.round(e0, 3).tolist()}, aim - target {np.round(learned, 3).tolist()}",
         bool(np.all(np.sign(learned) == -np.sign(e0))))
-    e_second = np.asarray(results["second_hit"]["iterations"][0]["error"])
+    e_second = np.asarray(second.iterations[0].error)
     add("first-hit aim does not transfer to the second hit", "first second-hit error > sigma",
         f"{np.round(e_second, 3).tolist()} vs sigma {np.round(sigma, 3).tolist()}",
         bool(np.any(np.abs(e_second) > sigma)))
-    j = results["juggling"]
-    none, const = j["none"]["mean"], j["constant"]["mean"]
+    none, const = juggling["none"].mean, juggling["constant"].mean
     # Not run (too few practice hits to fit): counts as no hits, so the checks fail.
-    state = j["state_based"]["mean"] if "state_based" in j else 0.0
+    state = juggling["state_based"].mean if "state_based" in juggling else 0.0
     add("ordering of mean hits", "none < constant < state-based",
         f"{none:.2f} < {const:.2f} < {state:.2f}", none < const < state)
     add("constant at least 2x none", ">= 2x", f"{const / max(none, 1e-9):.2f}x",
@@ -312,4 +525,4 @@ def checks(results: dict, sigma: np.ndarray) -> list[dict]:
     add("state-based at least 2x constant", ">= 2x", f"{state / max(const, 1e-9):.2f}x",
         state >= 2 * const)
     add("state-based mean hits", ">= 15", f"{state:.2f}", state >= 15)
-    return out
+    return tuple(out)

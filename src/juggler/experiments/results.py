@@ -1,0 +1,226 @@
+"""Typed results of the experiments: a hit, a run, run-length statistics.
+
+Every experiment reports through these frozen dataclasses, and every JSON it prints is made
+from them (``to_dict``). Run-length statistics are computed in one place,
+:func:`run_length_stats`: mean, median, min, max, a 95 % confidence interval of the mean and
+how many runs reached the cap (a capped run is a lower bound on what the robot would have
+done).
+
+A hit joins what the robot knew and measured (its state estimate, aim and result) with what
+ground truth says about it (whether the ball came down on the paddle, where, and how high it
+rose). The ground-truth columns are for evaluation only; learners see
+:meth:`HitResult.record`, which holds none of them.
+"""
+
+from __future__ import annotations
+
+import warnings
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from juggler import task
+from juggler.learning.records import HitRecord, HitState
+
+Vec3 = tuple[float, float, float]
+OptionalVec3 = tuple[float | None, float | None, float | None]
+
+BOOTSTRAP_RESAMPLES = 9999
+"""Resamples of the bootstrap confidence interval (scipy's default)."""
+BOOTSTRAP_STREAM = 0xB007
+"""The bootstrap's generator is the child ``spawn_key=(BOOTSTRAP_STREAM,)`` of the run's seed:
+its own stream, apart from the runs' (children 0, 1, 2, ...)."""
+
+
+@dataclass(frozen=True)
+class HitResult:
+    """One hit: the robot's own record beside ground truth.
+
+    Attributes
+    ----------
+    hit
+        1 for the first hit of the dropped ball, 2 for the next, ...
+    time_s
+        The robot's planned contact time (s since the drop).
+    executed
+        Whether the swing was run (False: refused or not plannable; ``note`` says why).
+    success
+        Ground truth: the ball came down on the paddle after this hit.
+    state, target, aim, result
+        The robot's state estimate, the task target, the aim it used and the result it
+        measured (``None`` if it saw too little of the flight), ``(x_m, y_m, apex_z_m)``.
+    true_result
+        Ground truth of the same: next landing x, y and apex of the flight after the hit
+        (``None`` where it did not happen).
+    aimed_at_target
+        The learner could not propose yet (``NotFittedError``), so the aim was the target.
+    note
+        Why a swing was not executed, else empty.
+    """
+
+    hit: int
+    time_s: float
+    executed: bool
+    success: bool
+    state: HitState
+    target: Vec3
+    aim: Vec3
+    result: Vec3 | None
+    true_result: OptionalVec3
+    aimed_at_target: bool = False
+    note: str = ""
+
+    @property
+    def error(self) -> np.ndarray | None:
+        """The robot's measured error ``result - target`` (m), or None without a result."""
+        if self.result is None:
+            return None
+        return np.subtract(self.result, self.target)
+
+    def record(self) -> HitRecord | None:
+        """The learner's view of this hit: state, target, aim, measured result; None if the
+        swing was not executed or its result not measured (nothing to learn from)."""
+        if not self.executed or self.result is None:
+            return None
+        return HitRecord(state=self.state, target=self.target, aim=self.aim, result=self.result)
+
+    def row(self) -> dict[str, Any]:
+        """The hit as one flat row (``hits.csv``, ``--json``): robot columns, then truth."""
+        s = self.state
+        row: dict[str, Any] = {
+            "hit": self.hit, "time_s": self.time_s, "executed": self.executed,
+            "success": self.success,
+            "state_x_m": s.contact_xy_m[0], "state_y_m": s.contact_xy_m[1],
+            "state_vx_mps": s.incoming_velocity_mps[0],
+            "state_vy_mps": s.incoming_velocity_mps[1],
+            "state_vz_mps": s.incoming_velocity_mps[2],
+        }
+        for axis, value in zip(task.COMPONENTS, self.aim, strict=True):
+            row[f"aim_{axis}_m"] = value
+        for i, axis in enumerate(task.COMPONENTS):
+            row[f"result_{axis}_m"] = None if self.result is None else self.result[i]
+            row[f"error_{axis}_m"] = (None if self.result is None
+                                      else self.result[i] - self.target[i])
+        for axis, value in zip(task.COMPONENTS, self.true_result, strict=True):
+            row[f"true_result_{axis}_m"] = value
+        return row
+
+
+@dataclass(frozen=True)
+class RunResult:
+    """One juggling run, from the solenoid drop to the first miss or the cap.
+
+    ``hits`` counts successful hits (ground truth: hit k succeeds when the ball comes down on
+    the paddle after it); ``rows`` has every hit the robot planned, in order.
+    """
+
+    hits: int
+    max_hits: int
+    rows: tuple[HitResult, ...]
+
+    @property
+    def capped(self) -> bool:
+        """Whether the run was stopped by the cap rather than by a miss."""
+        return self.hits >= self.max_hits
+
+    def records(self, *, from_hit: int = 1) -> list[HitRecord]:
+        """The learner's records of this run's executed, measured hits from ``from_hit`` on."""
+        out = []
+        for row in self.rows:
+            if row.hit >= from_hit and (record := row.record()) is not None:
+                out.append(record)
+        return out
+
+
+@dataclass(frozen=True)
+class RunLengthStats:
+    """Hits per run over several runs, with the uncertainty of the mean.
+
+    ``ci95`` is a 95 % bootstrap confidence interval of the mean (BCa, ``scipy.stats``), None
+    for a single run; ``capped_runs`` counts runs that reached ``max_hits`` (the cap): their
+    true lengths are longer, so with capped runs the mean is a lower bound.
+    """
+
+    hits: tuple[int, ...]
+    max_hits: int
+    mean: float
+    median: float
+    min: int
+    max: int
+    ci95: tuple[float, float] | None
+    capped_runs: int
+
+    @property
+    def runs(self) -> int:
+        return len(self.hits)
+
+    def to_dict(self) -> dict[str, Any]:
+        """``hits``, ``mean``, ``min``, ``max`` (as before), then ``median``, ``ci95``,
+        ``capped_runs`` and the cap ``max_hits_per_run``."""
+        return {"hits": list(self.hits), "mean": self.mean, "min": self.min, "max": self.max,
+                "median": self.median,
+                "ci95": None if self.ci95 is None else list(self.ci95),
+                "capped_runs": self.capped_runs, "max_hits_per_run": self.max_hits}
+
+    def describe(self) -> str:
+        """One line for people: mean with its interval, median, range and capped runs."""
+        ci = "" if self.ci95 is None else f" (95 % CI {self.ci95[0]:.2f}-{self.ci95[1]:.2f})"
+        capped = (f"; {self.capped_runs} of {self.runs} runs reached the cap of "
+                  f"{self.max_hits}, so the mean is a lower bound" if self.capped_runs else "")
+        return (f"mean {self.mean:.2f}{ci}, median {self.median:g}, min {self.min}, "
+                f"max {self.max}, {self.runs} runs{capped}")
+
+
+def run_length_stats(hits: Iterable[int], *, max_hits: int,
+                     seed: int | np.random.SeedSequence) -> RunLengthStats:
+    """Statistics of run lengths; the bootstrap draws from a child of ``seed``.
+
+    Parameters
+    ----------
+    hits
+        Successful hits of each run (at least one run).
+    max_hits
+        The cap the runs had: a run with ``hits >= max_hits`` is counted as capped.
+    seed
+        The experiment's seed; the bootstrap resamples with the generator of its child
+        ``BOOTSTRAP_STREAM``, so the same seed and runs give the same interval.
+    """
+    values = np.array(list(hits), dtype=int)
+    if values.size == 0:
+        raise ValueError("run_length_stats needs at least one run, got none")
+    return RunLengthStats(hits=tuple(int(h) for h in values), max_hits=int(max_hits),
+                          mean=float(values.mean()), median=float(np.median(values)),
+                          min=int(values.min()), max=int(values.max()),
+                          ci95=mean_confidence_interval(values, seed=seed),
+                          capped_runs=int(np.sum(values >= max_hits)))
+
+
+def mean_confidence_interval(values: Sequence[float], *, seed: int | np.random.SeedSequence,
+                             confidence: float = 0.95) -> tuple[float, float] | None:
+    """Bootstrap (BCa) confidence interval of the mean; None for fewer than two values.
+
+    When every value is the same the interval is that value (the bootstrap has nothing to
+    resample); BCa can also fail on tiny samples with ties, then the percentile interval is
+    used.
+    """
+    from scipy.stats import bootstrap
+
+    data = np.asarray(values, dtype=float)
+    if data.size < 2:
+        return None
+    if np.all(data == data[0]):
+        return float(data[0]), float(data[0])
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    stream = np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, BOOTSTRAP_STREAM))
+    for method in ("BCa", "percentile"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # BCa's degenerate-sample warning: we fall back
+            interval = bootstrap((data,), np.mean, confidence_level=confidence,
+                                 n_resamples=BOOTSTRAP_RESAMPLES, method=method,
+                                 rng=np.random.default_rng(stream)).confidence_interval
+        low, high = float(interval.low), float(interval.high)
+        if np.isfinite(low) and np.isfinite(high):
+            return low, high
+    return None

@@ -1,0 +1,269 @@
+"""The episode runner: learner <-> robot <-> referee, one hit per step.
+
+Every consumer drives the robot through this module: the ``juggle``, ``practice`` and
+``evaluate`` commands, the paper's protocol, the Gymnasium environment and the video. One
+run (an *episode*) goes::
+
+    drop the ball  ->  robot watches  ->  hit due: learner proposes the aim  ->  robot swings
+         ^                                                                           |
+         +------ robot measures the result; learner updates (online) <--------------+
+
+until the **referee** says the run is over. The referee is the only part that reads ground
+truth, and only to decide that: the ball is lost (fell past the paddle), or hit ``max_hits``
+has come down on the paddle (the run is capped). The robot also stops by itself when it sees
+the ball fall past the paddle.
+
+When the run is over, its hits are paired with ground truth's impacts **by time**, not by
+position in the list: each hit takes the impact nearest its planned contact time (within
+``PAIRING_WINDOW_S``), so an extra contact the world logged (the ball chattering, a split
+contact) cannot shift the rows.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from juggler import task
+from juggler.experiments.results import HitResult, RunResult
+from juggler.learning import Learner, NotFittedError
+from juggler.robot.config import RobotConfig
+from juggler.robot.controller import HitLog, HitObservation, HitPlan, JugglingController
+from juggler.world.ground_truth import GroundTruth
+from juggler.world.lab import Impact, Lab
+
+RUN_TIMEOUT_PER_HIT_S = 3.0
+"""A run ends after this much simulated time per allowed hit (a hit cycle takes ~0.9 s): a
+ball that the robot neither hits nor loses (say, resting on the paddle) cannot hang a run."""
+PAIRING_WINDOW_S = 0.1
+"""A hit is paired with the impact nearest its planned contact time, if closer than this.
+Consecutive contacts of real hits are at least a flight (> 0.25 s, the planning lead) apart;
+an unexecuted swing leaves the paddle lower, so the ball touches some 10-20 ms late."""
+
+SeedLike = int | np.random.SeedSequence
+
+
+class Referee:
+    """Ground truth's verdict on a run: over when the ball is lost, or when hit ``max_hits``
+    has come down on the paddle (the ``max_hits + 1``-th contact)."""
+
+    def __init__(self, truth: GroundTruth, max_hits: int) -> None:
+        self._truth = truth
+        self.max_hits = max_hits
+
+    def run_over(self) -> bool:
+        truth = self._truth
+        return truth.ball_lost or len(truth.impacts) > self.max_hits
+
+    def successful_hits(self) -> int:
+        """Hits that came down on the paddle: every contact after the drop's, up to the cap."""
+        return min(max(len(self._truth.impacts) - 1, 0), self.max_hits)
+
+
+def choose_aim(learner: Learner, target: np.ndarray, state) -> tuple[np.ndarray, bool]:
+    """The learner's aim for a hit; the target itself while it cannot propose yet.
+
+    Returns ``(aim, aimed_at_target)``, the second True when the learner raised
+    ``NotFittedError``.
+    """
+    try:
+        return np.asarray(learner.propose_aim(target, state), dtype=float), False
+    except NotFittedError:
+        return np.array(target, dtype=float), True
+
+
+class Episode:
+    """One juggling run, stepped one hit at a time.
+
+    ``next_hit()`` lets time pass until the robot must decide its next hit and returns the
+    robot's observation (its state estimate and the previous hit's measured result), or None
+    once the run is over; ``hit(aim)`` executes the swing. ``take_measured()`` hands over the
+    hits whose results were measured since it was last called (for online learning), and
+    ``result()`` pairs the finished run with ground truth.
+
+    Parameters
+    ----------
+    lab
+        The world; it is reset for this run.
+    seed
+        The run's seed (its release, impacts and cameras draw from it).
+    max_hits
+        The cap: the run ends once this many hits have come down on the paddle.
+    config, target
+        The robot's configuration and the task target.
+    on_frame
+        Called with the episode after every camera frame (the video renders from it).
+    """
+
+    def __init__(self, lab: Lab, *, seed: SeedLike, max_hits: int,
+                 config: RobotConfig | None = None, target: ArrayLike = task.TARGET,
+                 on_frame: Callable[[Episode], None] | None = None) -> None:
+        if max_hits < 1:
+            raise ValueError(f"max_hits must be >= 1, got {max_hits}")
+        self.lab = lab
+        self.config = config or RobotConfig()
+        self.target = np.asarray(target, dtype=float)
+        self.max_hits = max_hits
+        lab.reset(seed, arm_positions_rad=self.config.ready_pose_rad)
+        self.robot = JugglingController(lab.port, config=self.config, target=self.target)
+        self.robot.start()
+        self.referee = Referee(lab.truth, max_hits)
+        self._end_tick = lab.tick + round(RUN_TIMEOUT_PER_HIT_S * (max_hits + 2)
+                                          / lab.control_period_s)
+        self._on_frame = on_frame
+        self._measured: list[HitLog] = []
+        self._aimed_at_target: list[bool] = []
+        self._aborted = False  # a hit could not be planned: the run ends at once
+        self._stopping = False  # no more swings: let the last hit's ball come down
+        self.over = False
+        self.observation: HitObservation | None = None
+
+    # ------------------------------------------------------------------ stepping
+    def next_hit(self) -> HitObservation | None:
+        """Let time pass until the next hit is due; its observation, or None if the run ended.
+
+        The run ends when the referee says so, when the robot sees the ball fall past the
+        paddle, when the robot has planned the hit that referees the cap (hit
+        ``max_hits + 1``), after a hit that could not be planned, or at the time-out; then
+        the robot measures its last hit (not at the time-out).
+        """
+        if self.over:
+            return None
+        robot, lab = self.robot, self.lab
+        while lab.tick < self._end_tick:
+            if self._aborted:
+                return self._end(measure_last=True)
+            seen = robot.watch()
+            if self._on_frame is not None:
+                self._on_frame(self)
+            if seen is not None and seen.previous is not None:
+                self._measured.append(seen.previous)
+            if self.referee.run_over() or robot.lost:
+                return self._end(measure_last=True)
+            if seen is None or self._stopping:
+                continue
+            if len(robot.hits) >= self.max_hits + 1:
+                return self._end(measure_last=True)
+            self.observation = seen
+            return seen
+        return self._end(measure_last=False)  # timed out: the last hit stays unmeasured
+
+    def hit(self, aim: ArrayLike, *, aimed_at_target: bool = False) -> HitPlan:
+        """Swing at the due ball with ``aim`` (x_m, y_m, apex_z_m); the robot's plan.
+
+        A plan that cannot be made (an aim the models have no answer for) ends the run.
+        """
+        if self.over or self.observation is None:
+            raise RuntimeError("no hit is due: call next_hit() first")
+        self.observation = None
+        plan = self.robot.hit(aim)
+        self._aimed_at_target.append(aimed_at_target)
+        if not plan.plannable:
+            self._aborted = True
+        return plan
+
+    def stop(self) -> None:
+        """Swing no more: the run ends once the last hit's ball has come down on the paddle
+        (or is lost), so that ground truth can judge that hit. Counts it as the cap."""
+        self._stopping = True
+        self.observation = None
+        self.referee.max_hits = min(self.referee.max_hits, len(self.robot.hits))
+
+    def take_measured(self) -> list[HitLog]:
+        """Hits measured since the last call, in order (the previous hit at each step, and
+        the last hit when the run ends)."""
+        measured, self._measured = self._measured, []
+        return measured
+
+    def _end(self, *, measure_last: bool) -> None:
+        self.over = True
+        self.observation = None
+        if measure_last:
+            last = self.robot.finish()
+            if last is not None:
+                self._measured.append(last)
+        return None
+
+    # ------------------------------------------------------------------ the verdict
+    def result(self) -> RunResult:
+        """The finished run: successful hits, and every planned hit beside ground truth."""
+        if not self.over:
+            raise RuntimeError("the run is not over: step it with next_hit() until it is None")
+        hits = self.referee.successful_hits()
+        impacts = self.lab.truth.impacts
+        rows = []
+        for k, log in enumerate(self.robot.hits):
+            aimed = self._aimed_at_target[k] if k < len(self._aimed_at_target) else False
+            rows.append(_hit_result(log, impacts, success=k < hits, aimed_at_target=aimed))
+        return RunResult(hits=hits, max_hits=self.referee.max_hits, rows=tuple(rows))
+
+
+def _paired_impact(time_s: float, impacts: list[Impact]) -> int | None:
+    """Index of the impact nearest ``time_s``, if within ``PAIRING_WINDOW_S``."""
+    if not impacts:
+        return None
+    gaps = [abs(impact.time_s - time_s) for impact in impacts]
+    best = int(np.argmin(gaps))
+    return best if gaps[best] <= PAIRING_WINDOW_S else None
+
+
+def _hit_result(log: HitLog, impacts: list[Impact], *, success: bool,
+                aimed_at_target: bool) -> HitResult:
+    plan = log.plan
+    j = _paired_impact(plan.time_s, impacts)
+    true_x = true_y = true_z = None
+    if j is not None:
+        apex = impacts[j].apex_after_m
+        true_z = None if apex is None else float(apex)
+        if j + 1 < len(impacts):
+            true_x, true_y = (float(v) for v in impacts[j + 1].position_m[:2])
+    result = None if log.result is None else tuple(float(v) for v in log.result)
+    return HitResult(hit=plan.hit_index, time_s=float(plan.time_s), executed=plan.executed,
+                     success=success, state=plan.state,
+                     target=tuple(float(v) for v in plan.target),
+                     aim=tuple(float(v) for v in plan.aim), result=result,
+                     true_result=(true_x, true_y, true_z), aimed_at_target=aimed_at_target,
+                     note=plan.note)
+
+
+@dataclass(frozen=True)
+class LearnerPolicy:
+    """How a run uses its learner: ``online`` updates it after every measured, executed hit
+    (practice); otherwise it is frozen (evaluation)."""
+
+    learner: Learner
+    online: bool = False
+
+    def learn(self, logs: list[HitLog]) -> int:
+        """Update the learner from the measured hits (if online); the number it learned from."""
+        if not self.online:
+            return 0
+        learned = 0
+        for log in logs:
+            record = log.record()
+            if log.plan.executed and record is not None:
+                self.learner.update(record)
+                learned += 1
+        return learned
+
+
+def run_episode(lab: Lab, learner: Learner, *, seed: SeedLike, max_hits: int,
+                online_learning: bool = False, config: RobotConfig | None = None,
+                target: ArrayLike = task.TARGET,
+                on_frame: Callable[[Episode], None] | None = None) -> RunResult:
+    """One run in ``lab`` with ``learner`` choosing the aims; updated after each measured hit
+    when ``online_learning``."""
+    episode = Episode(lab, seed=seed, max_hits=max_hits, config=config, target=target,
+                      on_frame=on_frame)
+    policy = LearnerPolicy(learner, online=online_learning)
+    while True:
+        seen = episode.next_hit()
+        policy.learn(episode.take_measured())
+        if seen is None:
+            break
+        aim, fallback = choose_aim(learner, episode.target, seen.state)
+        episode.hit(aim, aimed_at_target=fallback)
+    return episode.result()
