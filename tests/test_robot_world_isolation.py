@@ -14,8 +14,9 @@ import dataclasses
 import numpy as np
 import pytest
 
+from juggler import task
 from juggler.interface import CameraFrame, EncoderReading, RobotPort
-from juggler.learning import HitRecord, HitState, NoLearner
+from juggler.learning import HitRecord, HitState
 from juggler.robot.config import RobotConfig
 from juggler.robot.controller import HitLog, HitPlan, JugglingController
 from juggler.world.ground_truth import GroundTruth
@@ -88,7 +89,7 @@ def strict_run(lab: Lab) -> tuple[list[HitLog], set[str]]:
     config = RobotConfig()
     lab.reset(0, arm_positions_rad=config.ready_pose_rad)
     port = StrictPort(lab.port)
-    controller = JugglingController(port, NoLearner(), config=config)
+    controller = JugglingController(port, config=config)
     with pytest.MonkeyPatch.context() as patch:
         for name in [n for n in dir(GroundTruth) if not n.startswith("_")]:
             def trap(self, name=name):
@@ -96,11 +97,16 @@ def strict_run(lab: Lab) -> tuple[list[HitLog], set[str]]:
             patch.setattr(GroundTruth, name, property(trap))
         with pytest.raises(RobotReachedTooFar):  # the trap works
             _ = lab.truth.impacts
-        logs = controller.run(max_hits=HITS, timeout_s=10.0)
-    # The robot stops once it has measured its last hit, before that ball comes down: let it
-    # come down so that ground truth has the last hit's landing and apex too.
+        controller.start()
+        for _ in range(HITS):
+            assert controller.observe() is not None, "the robot lost the ball"
+            controller.hit(task.TARGET)
+        # The next observation measures the last hit, before that ball comes down.
+        last = controller.observe()
+        assert last is not None and last.previous is controller.hits[-1]
+    # Let it come down so that ground truth has the last hit's landing and apex too.
     lab.port.advance(500)
-    return logs, StrictPort.used(port)
+    return list(controller.hits), StrictPort.used(port)
 
 
 def test_isolation_strict_port_refuses_everything_else(lab: Lab) -> None:
@@ -146,7 +152,7 @@ def test_isolation_robot_results_are_its_measurements(strict_run, lab: Lab) -> N
 
 HIT_PLAN_FIELDS = {"hit_index", "time_s", "state", "target", "aim", "contact_m",
                    "incoming_mps", "outgoing_mps", "joints_rad", "joint3_rate_radps",
-                   "executed", "note"}
+                   "executed", "plannable", "note"}
 
 
 def test_isolation_hit_log_fields_are_robot_side() -> None:

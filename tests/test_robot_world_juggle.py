@@ -13,7 +13,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from juggler.experiments.juggle import RunResult, juggle, run_once, summarize
+from juggler.experiments.juggle import juggle, summarize
+from juggler.experiments.results import HitResult, RunResult
+from juggler.experiments.runner import run_episode
 from juggler.learning import NoLearner
 from juggler.world.lab import Lab
 from juggler.world.params import load_world
@@ -28,11 +30,11 @@ def lab() -> Lab:
 
 @pytest.fixture(scope="module")
 def run(lab: Lab) -> RunResult:
-    return run_once(lab, NoLearner(), seed=np.random.SeedSequence(0), max_hits=MAX_HITS)
+    return run_episode(lab, NoLearner(), seed=np.random.SeedSequence(0), max_hits=MAX_HITS)
 
 
-def _successful(run: RunResult) -> list[dict]:
-    return [row for row in run.rows if row["success"]]
+def _successful(run: RunResult) -> list[HitResult]:
+    return [row for row in run.rows if row.success]
 
 
 def test_juggle_ideal_all_15_hits_succeed(run: RunResult, lab: Lab) -> None:
@@ -40,8 +42,8 @@ def test_juggle_ideal_all_15_hits_succeed(run: RunResult, lab: Lab) -> None:
     contacts, the ball never lost); the robot planned one more and stopped there."""
     assert run.hits == MAX_HITS
     rows = _successful(run)
-    assert [row["hit"] for row in rows] == list(range(1, MAX_HITS + 1))
-    assert all(row["executed"] for row in rows)
+    assert [row.hit for row in rows] == list(range(1, MAX_HITS + 1))
+    assert all(row.executed for row in rows)
     assert len(lab.truth.impacts) == MAX_HITS + 1
     assert not lab.truth.ball_lost
     for impact in lab.truth.impacts:
@@ -51,7 +53,7 @@ def test_juggle_ideal_all_15_hits_succeed(run: RunResult, lab: Lab) -> None:
 def test_juggle_ideal_landing_error_rms_below_2cm(run: RunResult) -> None:
     """The robot's own measured landing errors (x, y): RMS < 0.02 m (measured 0.0109 m), and
     the summary's figure is the same number."""
-    errors = np.array([[row["error_x_m"], row["error_y_m"]] for row in _successful(run)])
+    errors = np.array([row.error[:2] for row in _successful(run)])
     assert errors.shape == (MAX_HITS, 2)
     rms = float(np.sqrt(np.mean(errors**2)))
     assert rms < 0.02
@@ -60,7 +62,7 @@ def test_juggle_ideal_landing_error_rms_below_2cm(run: RunResult) -> None:
 
 def test_juggle_ideal_apex_error_is_small(run: RunResult) -> None:
     """Apex heights within 5 cm of the 1 m target on every hit (measured +24 to +40 mm)."""
-    z_errors = np.array([row["error_z_m"] for row in _successful(run)])
+    z_errors = np.array([row.error[2] for row in _successful(run)])
     assert np.abs(z_errors).max() < 0.05
 
 
@@ -69,10 +71,11 @@ def test_juggle_ideal_robot_measurements_agree_with_truth(run: RunResult) -> Non
     flight) equals ground truth (next touch x, y; apex of the flight) within 1 cm in x, y and
     2 cm in z (measured 1.9 mm and 0.4 mm)."""
     for row in _successful(run):
-        for axis, tolerance in (("x", 0.01), ("y", 0.01), ("z", 0.02)):
-            measured, true = row[f"result_{axis}_m"], row[f"true_result_{axis}_m"]
-            assert measured is not None and true is not None, (row["hit"], axis)
-            assert abs(measured - true) < tolerance, (row["hit"], axis, measured, true)
+        assert row.result is not None, row.hit
+        for axis, tolerance in enumerate((0.01, 0.01, 0.02)):
+            measured, true = row.result[axis], row.true_result[axis]
+            assert true is not None, (row.hit, axis)
+            assert abs(measured - true) < tolerance, (row.hit, axis, measured, true)
 
 
 def test_juggle_ideal_hits_are_regular(run: RunResult, lab: Lab) -> None:
@@ -82,12 +85,13 @@ def test_juggle_ideal_hits_are_regular(run: RunResult, lab: Lab) -> None:
     gaps = np.diff(times)[1:]  # after the first hit
     assert gaps.min() > 0.88 and gaps.max() < 0.95, gaps
     for row, impact in zip(_successful(run), lab.truth.impacts, strict=False):
-        assert abs(row["time_s"] - impact.time_s) < 0.001
+        assert abs(row.time_s - impact.time_s) < 0.001
 
 
 @pytest.mark.slow
 def test_juggle_ideal_10_runs_reach_200_hits() -> None:
-    """The issue's target: 10 runs of up to 200 hits in the ideal world all reach 200, landing
+    """The ideal world's acceptance target (a noise-free world must juggle indefinitely, so
+    every run reaches the cap): 10 runs of up to 200 hits all reach 200, landing
     error RMS < 0.02 m (robot's measurement). Measured: all 200, RMS 0.0109 m (mean error
     (0, -0.015, +0.032) m); ~71 s (the ideal world has no noise: the runs are alike)."""
     results = juggle(load_world("ideal"), NoLearner, runs=10, max_hits=200, seed=0)

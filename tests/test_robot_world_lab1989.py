@@ -3,7 +3,10 @@
 The paper (Aboaf, Drucker & Atkeson 1989) reports that before learning the robot kept the ball
 up for only a few hits, and that the first hit's error with aim = target was about
 (-0.26, +0.46, +0.21) m in (x, y, apex z). These tests check that shape: the signs on every
-seed, the magnitudes and hit counts on the issue's full targets (slow).
+seed, and the magnitudes and hit counts against lab1989's calibration targets: the paper's
+figures (DESIGN.md section 4) within a factor of two for the first-hit error, and a band
+around the paper's run lengths without learning (mean ~2, max 4) wide enough for the
+run-to-run spread of 20 runs.
 
 Measured (robot's own measurement, NoLearner, aim = target = (0, 0, 1 m)):
 - first hit, mean of 5 drops (spawned from seed 0): (-0.246, +0.241, +0.119) m, i.e. 0.95x,
@@ -25,7 +28,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from juggler.experiments.juggle import juggle, run_once
+from juggler.experiments.juggle import juggle
+from juggler.experiments.runner import run_episode
 from juggler.learning import NoLearner
 from juggler.world.lab import Lab
 from juggler.world.params import load_world
@@ -42,12 +46,12 @@ def _first_hit_errors(lab: Lab, seed: int, drops: int = 5) -> np.ndarray:
     """The robot's measured error of the first hit (aim = target) for each spawned drop."""
     errors = []
     for child in np.random.SeedSequence(seed).spawn(drops):
-        result = run_once(lab, NoLearner(), seed=child, max_hits=1)
+        result = run_episode(lab, NoLearner(), seed=child, max_hits=1)
         row = result.rows[0]
-        assert row["hit"] == 1 and row["executed"], row
-        assert row["error_x_m"] is not None, "the robot did not see its first hit's flight"
-        assert row["aim_x_m"] == 0.0 and row["aim_z_m"] == 1.0  # aim = target
-        errors.append([row[f"error_{a}_m"] for a in "xyz"])
+        assert row.hit == 1 and row.executed, row
+        assert row.error is not None, "the robot did not see its first hit's flight"
+        assert row.aim == row.target == (0.0, 0.0, 1.0)  # aim = target
+        errors.append(row.error)
     return np.array(errors)
 
 
@@ -61,19 +65,19 @@ def test_lab1989_first_hit_error_has_paper_signs(lab: Lab, seed: int) -> None:
 
 @pytest.fixture(scope="module")
 def twenty_runs() -> list[int]:
-    # Runs without learning are short (a few hits each): the issue's full target is cheap.
+    # Runs without learning are short (a few hits each): the full 20-run target is cheap.
     return [r.hits for r in juggle(load_world("lab1989"), NoLearner, runs=20, max_hits=100,
                                    seed=0)]
 
 
 def test_lab1989_20_runs_mean_hits_like_paper(twenty_runs: list[int]) -> None:
-    """The issue's target: 20 runs (seed 0, no learning) average 1.5-3.5 hits (measured
+    """Calibration target: 20 runs (seed 0, no learning) average 1.5-3.5 hits (measured
     1.50; the paper: 2)."""
     assert 1.5 <= np.mean(twenty_runs) <= 3.5, twenty_runs
 
 
 def test_lab1989_20_runs_max_hits_like_paper(twenty_runs: list[int]) -> None:
-    """The issue's target: no run of the 20 (seed 0) lasts more than 6 hits (measured 6; the
+    """Calibration target: no run of the 20 (seed 0) lasts more than 6 hits (measured 6; the
     paper: 4), and some runs do hit."""
     assert 2 <= max(twenty_runs) <= 6, twenty_runs
 
@@ -110,7 +114,7 @@ def test_lab1989_error_depends_on_incoming_speed() -> None:
 
 
 def test_lab1989_first_hit_error_within_factor_two_of_paper(lab: Lab) -> None:
-    """The issue's target: the first-hit error over 5 drops (seed 0) is within a factor of two
+    """Calibration target: the first-hit error over 5 drops (seed 0) is within a factor of two
     of the paper's (-0.26, +0.46, +0.21) m in every component (measured (-0.246, +0.241,
     +0.119): 0.95x, 0.52x, 0.57x)."""
     mean = _first_hit_errors(lab, 0).mean(axis=0)

@@ -22,7 +22,6 @@ import numpy as np
 import pytest
 
 from juggler.interface import ServoSchedule
-from juggler.learning import Learner
 from juggler.robot.config import RobotConfig
 from juggler.robot.controller import JugglingController
 from juggler.robot.dynamics import FeedforwardDynamics
@@ -171,29 +170,6 @@ def test_plan_hit_outside_joint_limits_raises_plan_infeasible() -> None:
     assert (velocity.value.joint, velocity.value.quantity) == (2, "velocity")
 
 
-class FixedAim(Learner):
-    """Always aims at one point, whatever the target."""
-
-    name = "fixed"
-
-    def __init__(self, aim: tuple[float, float, float]) -> None:
-        self.aim = aim
-        self.reset()
-
-    def propose_aim(self, target, state) -> np.ndarray:
-        return np.array(self.aim, dtype=float)
-
-    def update(self, record):
-        return self
-
-    def reset(self):
-        return self
-
-    @property
-    def is_fitted(self) -> bool:
-        return True
-
-
 class RecordingPort:
     """Passes everything to the lab's port and keeps every schedule sent."""
 
@@ -218,6 +194,16 @@ class RecordingPort:
         return self._port.advance_until_frame(max_ticks)
 
 
+def _first_hit(lab: Lab, port: RecordingPort, *, aim: tuple[float, float, float]):
+    """Drive the robot through its first hit with a fixed aim; let that ball come down."""
+    robot = JugglingController(port, config=CONFIG)
+    robot.start()
+    assert robot.observe() is not None, "the first hit never came due"
+    plan = robot.hit(aim)
+    lab.port.advance(round(0.3 / lab.control_period_s))  # past the contact
+    return plan
+
+
 def test_controller_reports_infeasible_plan_without_executing(lab: Lab) -> None:
     """An aim 20 m off the paddle needs joint 2 rolled to 0.69 rad (limit 0.6): the first
     hit's plan is reported (executed False, the limit in the note) and no swing is sent; the
@@ -227,8 +213,7 @@ def test_controller_reports_infeasible_plan_without_executing(lab: Lab) -> None:
     """
     lab.reset(0, arm_positions_rad=CONFIG.ready_pose_rad)
     port = RecordingPort(lab.port)
-    logs = JugglingController(port, FixedAim((20.0, 0.0, 1.0)), config=CONFIG).run(max_hits=1)
-    plan = logs[0].plan
+    plan = _first_hit(lab, port, aim=(20.0, 0.0, 1.0))
     assert plan.executed is False
     assert "joint 2" in plan.note and "position limit 0.6" in plan.note, plan.note
     assert plan.joints_rad[1] > 0.6
@@ -243,8 +228,7 @@ def test_controller_executes_feasible_off_centre_aim(lab: Lab) -> None:
     """Contrast: the aim (3, 0, 1) m rolls joint 2 to 0.33 rad, within limits, and is swung."""
     lab.reset(0, arm_positions_rad=CONFIG.ready_pose_rad)
     port = RecordingPort(lab.port)
-    logs = JugglingController(port, FixedAim((3.0, 0.0, 1.0)), config=CONFIG).run(max_hits=1)
-    plan = logs[0].plan
+    plan = _first_hit(lab, port, aim=(3.0, 0.0, 1.0))
     assert plan.executed is True and plan.note == ""
     assert 0.3 < plan.joints_rad[1] < 0.36
     assert len(port.schedules) == 2  # the hold, then the swing

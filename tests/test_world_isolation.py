@@ -14,7 +14,8 @@ from juggler.world.lab import Lab, LabPort
 from juggler.world.params import load_world
 
 PACKAGE_DIR = Path(juggler.__file__).parent
-ROBOT_ALLOWED = ("juggler.interface", "juggler.geometry", "juggler.learning", "juggler.robot")
+ROBOT_ALLOWED = ("juggler.interface", "juggler.geometry", "juggler.task", "juggler.validation",
+                 "juggler.learning", "juggler.robot")
 """The juggler modules the robot may import (with their submodules)."""
 DYNAMIC_IMPORTS = {"import_module", "__import__", "find_spec", "spec_from_file_location"}
 
