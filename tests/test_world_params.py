@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import dataclasses
+import tomllib
+from importlib import resources
 from pathlib import Path
 
 import pytest
@@ -10,8 +12,13 @@ import pytest
 from juggler.world.params import (
     BUILTIN_WORLDS,
     SECTIONS,
+    ArmParams,
+    PaddleParams,
+    SimulationParams,
     WorldFileError,
+    WorldParameterError,
     WorldParams,
+    apply_overrides,
     apply_settings,
     describe_parameters,
     load_world,
@@ -36,7 +43,7 @@ def _toml(params_dict: dict, base: str) -> str:
 
 
 def _flat(params: WorldParams) -> dict[str, object]:
-    return {f"{s}.{k}": v for s, table in params.to_dict().items() if s != "name"
+    return {f"{s}.{k}": v for s, table in params.to_dict().items() if s in SECTIONS
             for k, v in table.items()}
 
 
@@ -133,3 +140,119 @@ def test_params_load_world_errors_are_one_line(tmp_path: Path) -> None:
     message = str(info.value)
     assert "\n" not in message
     assert str(path) in message and "restitution" in message and "1.5" in message
+
+
+# One bad value per line: (section, key, value as a world file gives it, the same value built
+# in Python). The check made on construction and the loader's must say the same thing.
+BAD_VALUES = [
+    ("paddle", "restitution", 1.5, 1.5),
+    ("paddle", "restitution", True, True),
+    ("paddle", "restitution", float("nan"), float("nan")),
+    ("cameras", "resolution_px", 64.5, 64.5),
+    ("cameras", "projection", "fisheye", "fisheye"),
+    ("arm", "joint_zero_offset_rad", [0.0, 0.0], (0.0, 0.0)),
+    ("arm", "joint_zero_offset_rad", [0.0, "a", 0.0], (0.0, "a", 0.0)),
+    ("arm", "joint_zero_offset_rad", [0.0, float("inf"), 0.0], (0.0, float("inf"), 0.0)),
+    ("arm", "joint_zero_offset_rad", [0.0, 0.5, 0.0], (0.0, 0.5, 0.0)),
+    ("simulation", "control_period_s", 0.00105, 0.00105),
+]
+
+
+@pytest.mark.parametrize(("section", "key", "toml_value", "value"), BAD_VALUES,
+                         ids=[f"{s}.{k}={v!r}" for s, k, v, _ in BAD_VALUES])
+def test_params_construction_checks_like_the_loader(section: str, key: str, toml_value: object,
+                                                    value: object) -> None:
+    """A section built in Python (or by dataclasses.replace) refuses a bad value with the
+    loader's message, less the file's name in front."""
+    with pytest.raises(WorldFileError) as from_file:
+        apply_overrides(WorldParams(), {section: {key: toml_value}}, "w.toml")
+    with pytest.raises(WorldParameterError) as built:
+        SECTIONS[section](**{key: value})
+    with pytest.raises(WorldParameterError) as replaced:
+        dataclasses.replace(getattr(WorldParams(), section), **{key: value})
+    assert not isinstance(built.value, WorldFileError)
+    expected = str(from_file.value).removeprefix("w.toml: ")
+    if isinstance(toml_value, list):
+        expected = expected.replace(repr(toml_value), repr(value))  # a tuple shows as one
+    assert str(built.value) == expected
+    assert str(replaced.value) == expected
+
+
+def test_params_construction_checks_across_fields() -> None:
+    """Limits that depend on another parameter are checked on construction too, with the
+    loader's messages."""
+    with pytest.raises(WorldParameterError, match=r"^\[paddle\] restitution_edge_loss = 0.3: "
+                       r"expected at most \(restitution - 0.3\) / 2 = 0.2, so"):
+        PaddleParams(restitution=0.7, restitution_edge_loss=0.3)
+    with pytest.raises(WorldParameterError, match=r"^\[simulation\] control_period_s = 0.001: "
+                       r"expected a whole multiple of timestep_s = 0.0003$"):
+        SimulationParams(timestep_s=0.0003)
+    with pytest.raises(WorldParameterError, match=r"^name = 3: expected a string$"):
+        WorldParams(name=3)  # type: ignore[arg-type]
+    with pytest.raises(WorldParameterError, match="'version' parameter must be an int >= 1"):
+        WorldParams(version=0)
+
+
+def test_params_construction_normalises_values() -> None:
+    """Numbers are stored as floats and vectors as tuples, however they were given, so equal
+    worlds compare (and hash) equal."""
+    arm = ArmParams(joint_zero_offset_rad=[0, -0.02, 0], link_mass_kg=6)  # type: ignore[arg-type]
+    assert arm.joint_zero_offset_rad == (0.0, -0.02, 0.0)
+    assert type(arm.link_mass_kg) is float
+    assert all(type(x) is float for x in arm.joint_zero_offset_rad)
+
+
+def test_params_dependent_limits_are_described() -> None:
+    """``juggler params`` shows the limits that depend on other parameters."""
+    limits = {row["key"]: row["limit"] for row in describe_parameters() if row["limit"]}
+    assert limits == {
+        "simulation.control_period_s": "a whole multiple of simulation.timestep_s",
+        "paddle.restitution_edge_loss": "at most (paddle.restitution - 0.3) / 2",
+        "release.height_m": "more than the ball radius, ball.diameter_m / 2",
+    }
+
+
+@pytest.mark.parametrize("world", BUILTIN_WORLDS)
+def test_params_builtin_worlds_state_their_version(world: str) -> None:
+    text = resources.files("juggler.world").joinpath("worlds", f"{world}.toml").read_text()
+    assert tomllib.loads(text)["version"] == load_world(world).version == 1
+
+
+def test_params_version_read_from_file_and_defaults_to_one(tmp_path: Path) -> None:
+    """A file's version is its own: stated, it is read; not stated, it is 1 whatever the base."""
+    stated = tmp_path / "stated.toml"
+    stated.write_text('base = "lab1989"\nversion = 3\n[ball]\nmass_kg = 0.06\n')
+    assert load_world(stated).version == 3
+    silent = tmp_path / "silent.toml"
+    silent.write_text('base = "lab1989"\n')
+    assert load_world(silent).version == 1
+    bad = tmp_path / "bad.toml"
+    bad.write_text("version = 0\n")
+    with pytest.raises(WorldFileError, match=r"bad.toml: The 'version' parameter must be"):
+        load_world(bad)
+    assert apply_settings(load_world(stated), ["ball.mass_kg=0.07"]).version == 3
+
+
+def test_params_hash_ignores_name_and_version_and_follows_every_parameter() -> None:
+    """The hash is the same for the same parameters (whatever the name and version, and for
+    values given as ints or lists) and changes when any one parameter changes."""
+    lab = load_world("lab1989")
+    digest = lab.parameter_hash()
+    assert len(digest) == 64 and int(digest, 16) >= 0
+    assert dataclasses.replace(lab, name="other", version=7).parameter_hash() == digest
+    again = apply_overrides(WorldParams(), {s: dataclasses.asdict(getattr(lab, s))
+                                            for s in SECTIONS}, "copy")
+    assert again.parameter_hash() == digest
+    assert apply_settings(lab, ["ball.mass_kg=0.0700001"]).parameter_hash() != digest
+    assert apply_settings(lab, ["cameras.renderer=mujoco"]).parameter_hash() != digest
+    assert load_world("ideal").parameter_hash() != digest
+
+
+IDEAL_HASH = "243ca0bc83b43d881e8afa956687a0b9183f7f1d2d0ed5f484eed5c3bda1bc6b"
+"""The ideal world's parameter hash, written down when it was introduced."""
+
+
+def test_params_hash_is_stable_across_processes() -> None:
+    """The hash does not depend on the process (no salted ``hash()``, no dict order): results
+    hashed today compare with results hashed later. A new parameter changes it, on purpose."""
+    assert WorldParams().parameter_hash() == IDEAL_HASH

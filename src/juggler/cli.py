@@ -19,7 +19,7 @@ from rich.table import Table
 
 from juggler.world.params import (
     DEFAULT_WORLD,
-    WorldFileError,
+    WorldParameterError,
     WorldParams,
     apply_settings,
     describe_parameters,
@@ -45,7 +45,7 @@ def friendly_errors(fn: Callable) -> Callable:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         try:
             return fn(*args, **kwargs)
-        except (WorldFileError, InputError) as exc:
+        except (WorldParameterError, InputError) as exc:
             _fail(str(exc))
 
     return wrapper
@@ -293,6 +293,8 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
     for row in rows:
         rng = (" | ".join(row["choices"]) if row["choices"]
                else f"[{row['low']}, {row['high']}]")
+        if row["limit"]:
+            rng += f"; {row['limit']}"
         extra = [str(row[label])] if label else []
         table.add_row(row["key"], row["unit"], str(row["default"]), *extra, rng, row["doc"])
     Console(width=200).print(table)

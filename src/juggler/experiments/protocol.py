@@ -437,8 +437,8 @@ class Protocol:
                          edges_m=tuple(float(e) for e in mean_error_map([]).edges_m))
         params = self.params
         return ProtocolResults(
-            world=params.name, world_version=getattr(params, "version", 1),  # TODO(merge)
-            world_hash=getattr(params, "parameter_hash", lambda: "")(), seed=self.seed,
+            world=params.name, world_version=params.version,
+            world_hash=params.parameter_hash(), seed=self.seed,
             juggler_version=juggler.__version__, target=TARGET,
             bounce_variability=bounce, first_hit=first, second_hit=second,
             state_model=model, juggling=juggling, error_maps=maps,

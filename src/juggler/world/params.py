@@ -16,29 +16,54 @@ simple models assume it (orthographic cameras without pose error, no drag, no sp
 latency, no noise, nominal geometry). The ``lab1989`` file lists each way the real lab
 differs, with the reason for its value.
 
-Every field carries its unit, its meaning and its allowed range; bad input raises
-:class:`WorldFileError` with a one-line message naming the file, the key, the value and what
-was expected.
+Every field carries its unit, its meaning and its allowed range. Each section checks its
+fields when it is built (``__post_init__``), so a world made in Python or with
+``dataclasses.replace`` is checked like a file: bad values raise :class:`WorldParameterError`
+with a one-line message naming the key, the value and what was expected; the loader raises the
+same message as :class:`WorldFileError`, prefixed with the file (or ``--set``) it came from.
+
+A world file may state ``version = N``: the revision of that world's definition, which
+results carry beside :meth:`WorldParams.parameter_hash`. A file's version is its own, not its
+base's; a user file that does not state one is version 1. The built-in worlds always state
+theirs.
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import hashlib
+import json
 import math
 import tomllib
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
 
 from juggler import geometry
+from juggler.validation import finite_vector, int_parameter
 
 BUILTIN_WORLDS = ("ideal", "lab1989")
 DEFAULT_WORLD = "lab1989"
 
 
-class WorldFileError(ValueError):
+RESTITUTION_RANGE = (0.3, 0.95)
+"""Allowed coefficient of restitution of the ball on the paddle. Below 0.3 a ball dropped from
+1.5 m rises less than 0.14 m (h e^2), no juggling; above 0.95 is livelier than any ball and
+paddle of the paper's kind (a platform tennis ball bounces at about 0.75-0.8)."""
+WHOLE_NUMBER_TOLERANCE = 1e-9
+"""How far a ratio of two times may be from a whole number and count as one: far above the
+rounding error of dividing decimal times (~1e-16 relative), far below any real mismatch."""
+
+
+class WorldParameterError(ValueError):
+    """A world parameter is wrong; the message is one line, names the key, the value and what
+    was expected."""
+
+
+class WorldFileError(WorldParameterError):
     """A world file or world name is wrong; the message is one line and names the problem."""
 
 
@@ -51,23 +76,103 @@ def param(
     high: float | None = None,
     choices: tuple[str, ...] | None = None,
     length: int | None = None,
+    limit: str | None = None,
 ) -> Any:
-    """A dataclass field with its documentation and allowed range (inclusive bounds)."""
+    """A dataclass field with its documentation and allowed range (inclusive bounds).
+
+    ``limit`` states a further bound that depends on other parameters (checked by the
+    section's or the world's ``__post_init__``), as ``juggler params`` shows it.
+    """
     meta = {"unit": unit, "doc": doc, "low": low, "high": high, "choices": choices,
-            "length": length}
+            "length": length, "limit": limit}
     return field(default=default, metadata=meta)
 
 
+def _checked_value(section: str, f: dataclasses.Field, value: Any) -> Any:
+    """Validate one value against a field's type and range; return the value as stored
+    (floats as float, vectors as tuples of floats).
+
+    Raises :class:`WorldParameterError` ``[section]: key = value: expected ...``, with the
+    value as it was given (a TOML list shows as a list).
+    """
+    meta = f.metadata
+    unit = f" ({meta['unit']})" if meta.get("unit") not in (None, "-", "1") else ""
+
+    def fail(expected: str) -> WorldParameterError:
+        return WorldParameterError(f"[{section}]: {f.name} = {value!r}: expected {expected}")
+
+    def in_range(x: float) -> None:
+        low, high = meta.get("low"), meta.get("high")
+        if (low is not None and x < low) or (high is not None and x > high):
+            raise fail(f"a value in [{low}, {high}]{unit}")
+
+    def is_number(x: Any) -> bool:
+        return not isinstance(x, bool) and isinstance(x, int | float)
+
+    if meta.get("choices"):
+        if value not in meta["choices"]:
+            raise fail("one of " + ", ".join(repr(c) for c in meta["choices"]))
+        return value
+    if meta.get("length"):
+        n = meta["length"]
+        if not isinstance(value, list | tuple) or len(value) != n:
+            raise fail(f"a list of {n} numbers{unit}")
+        if not all(is_number(x) for x in value):
+            raise fail("a number" + unit)
+        try:
+            vector = finite_vector(f.name, value, n)
+        except ValueError:
+            raise fail("a finite number") from None
+        for x in vector:
+            in_range(x)
+        return tuple(float(x) for x in vector)
+    integer = f.type in ("int", int)
+    if not is_number(value):
+        raise fail("an integer" if integer else "a number" + unit)
+    if integer and not isinstance(value, int):
+        raise fail("an integer")
+    if not math.isfinite(value):
+        raise fail("a finite number")
+    in_range(value)
+    return int(value) if integer else float(value)
+
+
+class _Section:
+    """Base of the parameter sections: every field is checked (and normalised) when built."""
+
+    SECTION = ""
+    """The section's name in a world file, ``[SECTION]``."""
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):  # type: ignore[arg-type]
+            # Frozen dataclass: normalise in place while it is being built.
+            object.__setattr__(self, f.name,
+                               _checked_value(self.SECTION, f, getattr(self, f.name)))
+
+
 @dataclass(frozen=True)
-class SimulationParams:
+class SimulationParams(_Section):
+    SECTION = 'simulation'
+
     timestep_s: float = param(0.0001, unit="s", low=1e-5, high=0.002,
                               doc="MuJoCo physics step; a ball contact must span >= ~10 steps")
     control_period_s: float = param(0.001, unit="s", low=1e-4, high=0.01,
-                                    doc="joint servo tick; a whole number of physics steps")
+                                    doc="joint servo tick; a whole number of physics steps",
+                                    limit="a whole multiple of simulation.timestep_s")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        ratio = self.control_period_s / self.timestep_s
+        if abs(ratio - round(ratio)) > WHOLE_NUMBER_TOLERANCE or round(ratio) < 1:
+            raise WorldParameterError(
+                f"[simulation] control_period_s = {self.control_period_s!r}: "
+                f"expected a whole multiple of timestep_s = {self.timestep_s!r}")
 
 
 @dataclass(frozen=True)
-class BallParams:
+class BallParams(_Section):
+    SECTION = 'ball'
+
     diameter_m: float = param(geometry.BALL_DIAMETER_M, unit="m", low=0.02, high=0.2,
                               doc="platform tennis ball diameter")
     mass_kg: float = param(0.01, unit="kg", low=0.001, high=1.0,
@@ -81,12 +186,15 @@ class BallParams:
 
 
 @dataclass(frozen=True)
-class PaddleParams:
+class PaddleParams(_Section):
+    SECTION = 'paddle'
+
     size_m: float = param(geometry.PADDLE_SIZE_M, unit="m", low=0.1, high=1.0,
                           doc="side of the square paddle")
     thickness_m: float = param(0.03, unit="m", low=0.005, high=0.1, doc="paddle thickness")
     mass_kg: float = param(1.2, unit="kg", low=0.1, high=20.0, doc="paddle mass")
-    restitution: float = param(geometry.RESTITUTION, unit="1", low=0.3, high=0.95,
+    restitution: float = param(geometry.RESTITUTION, unit="1", low=RESTITUTION_RANGE[0],
+                               high=RESTITUTION_RANGE[1],
                                doc="coefficient of restitution of the ball on the paddle")
     restitution_std: float = param(0.0, unit="1", low=0.0, high=0.1,
                                    doc="per-impact standard deviation of the restitution")
@@ -105,11 +213,25 @@ class PaddleParams:
     restitution_edge_loss: float = param(
         0.0, unit="1", low=0.0, high=0.5,
         doc="drop of the restitution at the middle of a paddle edge (half the side from the "
-            "centre), growing with the squared distance from the centre mount")
+            "centre), growing with the squared distance from the centre mount",
+        limit=f"at most (paddle.restitution - {RESTITUTION_RANGE[0]}) / 2")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        # A corner is sqrt(2) half-sides out: the loss there is twice the edge's. It must
+        # still bounce within the allowed range of a restitution.
+        low = RESTITUTION_RANGE[0]
+        if self.restitution - 2.0 * self.restitution_edge_loss < low:
+            raise WorldParameterError(
+                f"[paddle] restitution_edge_loss = {self.restitution_edge_loss!r}: "
+                f"expected at most (restitution - {low}) / 2 = "
+                f"{(self.restitution - low) / 2:.3g}, so that the corners still bounce")
 
 
 @dataclass(frozen=True)
-class ArmParams:
+class ArmParams(_Section):
+    SECTION = 'arm'
+
     link_length_m: float = param(geometry.LINK_LENGTH_M, unit="m", low=0.6, high=0.9,
                                  doc="distance from the joint-3 axis to the paddle centre")
     link_mass_kg: float = param(6.0, unit="kg", low=0.1, high=50.0,
@@ -135,9 +257,12 @@ class ArmParams:
 
 
 @dataclass(frozen=True)
-class ReleaseParams:
+class ReleaseParams(_Section):
+    SECTION = 'release'
+
     height_m: float = param(geometry.RELEASE_HEIGHT_M, unit="m", low=0.2, high=3.0,
-                            doc="height of the ball centre above the paddle at release")
+                            doc="height of the ball centre above the paddle at release",
+                            limit="more than the ball radius, ball.diameter_m / 2")
     position_m: tuple[float, float] = param(
         (0.0, 0.0), unit="m", low=-0.2, high=0.2, length=2,
         doc="where the solenoid holds the ball over the paddle: (x, y) in paddle coordinates")
@@ -148,14 +273,18 @@ class ReleaseParams:
 
 
 @dataclass(frozen=True)
-class AirParams:
+class AirParams(_Section):
+    SECTION = 'air'
+
     density_kgpm3: float = param(0.0, unit="kg/m^3", low=0.0, high=2.0,
                                  doc="air density (0 = vacuum)")
     viscosity_pas: float = param(0.0, unit="Pa s", low=0.0, high=1e-3, doc="air viscosity")
 
 
 @dataclass(frozen=True)
-class CameraParams:
+class CameraParams(_Section):
+    SECTION = 'cameras'
+
     projection: str = param("orthographic", unit="-", choices=("orthographic", "perspective"),
                             doc="true image formation (the robot always assumes orthographic)")
     renderer: str = param("analytic", unit="-", choices=("analytic", "mujoco"),
@@ -186,7 +315,13 @@ class CameraParams:
 
 @dataclass(frozen=True)
 class WorldParams:
+    """A whole world: its name, the revision of its definition and every section.
+
+    Built from the sections' checked values; checks that span sections are made here.
+    """
+
     name: str = "ideal"
+    version: int = 1
     simulation: SimulationParams = field(default_factory=SimulationParams)
     ball: BallParams = field(default_factory=BallParams)
     paddle: PaddleParams = field(default_factory=PaddleParams)
@@ -195,6 +330,18 @@ class WorldParams:
     air: AirParams = field(default_factory=AirParams)
     cameras: CameraParams = field(default_factory=CameraParams)
 
+    def __post_init__(self) -> None:
+        if not isinstance(self.name, str):
+            raise WorldParameterError(f"name = {self.name!r}: expected a string")
+        try:
+            int_parameter("version", self.version, minimum=1)
+        except ValueError as exc:
+            raise WorldParameterError(str(exc)) from None
+        if self.release.height_m <= self.ball_radius_m:
+            raise WorldParameterError(
+                f"[release] height_m = {self.release.height_m!r}: expected more than the "
+                f"ball radius {self.ball_radius_m} m")
+
     @property
     def ball_radius_m(self) -> float:
         return 0.5 * self.ball.diameter_m
@@ -202,77 +349,60 @@ class WorldParams:
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
+    def parameter_hash(self) -> str:
+        """SHA-256 (hex) of every parameter but ``name`` and ``version``, as canonical JSON
+        (keys sorted, no spaces, floats by their shortest round-trip repr): two worlds hash
+        alike exactly when they simulate alike, whatever they are called."""
+        values = {k: v for k, v in self.to_dict().items() if k not in ("name", "version")}
+        text = json.dumps(values, sort_keys=True, separators=(",", ":"), allow_nan=False)
+        return hashlib.sha256(text.encode("utf-8")).hexdigest()
+
 
 SECTIONS: dict[str, type] = {
     f.name: f.default_factory  # type: ignore[misc]
     for f in dataclasses.fields(WorldParams)
-    if f.name != "name"
+    if f.name not in ("name", "version")
 }
 
 
-def _check_value(where: str, key: str, value: Any, f: dataclasses.Field) -> Any:
-    """Validate one TOML value against a field's type and range; return the stored value."""
-    meta = f.metadata
-    unit = f" ({meta['unit']})" if meta.get("unit") not in (None, "-", "1") else ""
-
-    def fail(expected: str) -> WorldFileError:
-        return WorldFileError(f"{where}: {key} = {value!r}: expected {expected}")
-
-    def check_number(x: Any, integer: bool) -> float | int:
-        if isinstance(x, bool) or not isinstance(x, int | float):
-            raise fail("an integer" if integer else "a number" + unit)
-        if integer and not isinstance(x, int):
-            raise fail("an integer")
-        if not math.isfinite(x):
-            raise fail("a finite number")
-        low, high = meta.get("low"), meta.get("high")
-        if (low is not None and x < low) or (high is not None and x > high):
-            raise fail(f"a value in [{low}, {high}]{unit}")
-        return int(x) if integer else float(x)
-
-    if meta.get("choices"):
-        if value not in meta["choices"]:
-            raise fail("one of " + ", ".join(repr(c) for c in meta["choices"]))
-        return value
-    if meta.get("length"):
-        n = meta["length"]
-        if not isinstance(value, list) or len(value) != n:
-            raise fail(f"a list of {n} numbers{unit}")
-        return tuple(check_number(v, False) for v in value)
-    return check_number(value, f.type in ("int", int))
-
-
-def _section_fields(cls: type) -> dict[str, dataclasses.Field]:
-    return {f.name: f for f in dataclasses.fields(cls)}
+@contextlib.contextmanager
+def _from_source(source: str) -> Iterator[None]:
+    """Report a parameter's own check as coming from ``source`` (a file or ``--set``)."""
+    try:
+        yield
+    except WorldFileError:
+        raise
+    except WorldParameterError as exc:
+        raise WorldFileError(f"{source}: {exc}") from None
 
 
 def apply_overrides(params: WorldParams, data: dict[str, Any], source: str) -> WorldParams:
-    """Return ``params`` with the sections of a parsed TOML table applied on top."""
+    """Return ``params`` with the sections of a parsed TOML table applied on top.
+
+    The table's structure (sections, keys) is checked here; its values by the sections
+    themselves as they are rebuilt, their messages prefixed with ``source``.
+    """
     changes: dict[str, Any] = {}
-    for section, table in data.items():
-        if section in ("base", "name"):
-            continue
-        if section not in SECTIONS:
-            raise WorldFileError(
-                f"{source}: unknown key {section!r}: expected 'base', 'name' or a section "
-                f"({', '.join(SECTIONS)})")
-        if not isinstance(table, dict):
-            raise WorldFileError(f"{source}: {section} = {table!r}: expected a [{section}] table")
-        fields = _section_fields(SECTIONS[section])
-        values = {}
-        for key, value in table.items():
-            if key not in fields:
+    with _from_source(source):
+        for section, table in data.items():
+            if section in ("base", "name", "version"):
+                continue
+            if section not in SECTIONS:
                 raise WorldFileError(
-                    f"{source}: [{section}] unknown key {key!r}: expected one of "
-                    f"{', '.join(fields)}")
-            values[key] = _check_value(f"{source}: [{section}]", key, value, fields[key])
-        changes[section] = dataclasses.replace(getattr(params, section), **values)
-    name = data.get("name", params.name)
-    if not isinstance(name, str):
-        raise WorldFileError(f"{source}: name = {name!r}: expected a string")
-    params = dataclasses.replace(params, name=name, **changes)
-    _check_consistency(params, source)
-    return params
+                    f"{source}: unknown key {section!r}: expected 'base', 'name', 'version' or "
+                    f"a section ({', '.join(SECTIONS)})")
+            if not isinstance(table, dict):
+                raise WorldFileError(
+                    f"{source}: {section} = {table!r}: expected a [{section}] table")
+            fields = [f.name for f in dataclasses.fields(SECTIONS[section])]
+            for key in table:
+                if key not in fields:
+                    raise WorldFileError(
+                        f"{source}: [{section}] unknown key {key!r}: expected one of "
+                        f"{', '.join(fields)}")
+            changes[section] = dataclasses.replace(getattr(params, section), **table)
+        return dataclasses.replace(params, name=data.get("name", params.name),
+                                   version=data.get("version", params.version), **changes)
 
 
 def apply_settings(params: WorldParams, settings: Sequence[str]) -> WorldParams:
@@ -305,25 +435,6 @@ def apply_settings(params: WorldParams, settings: Sequence[str]) -> WorldParams:
     if settings:
         params = dataclasses.replace(params, name=f"{params.name} ({', '.join(settings)})")
     return params
-
-
-def _check_consistency(p: WorldParams, source: str) -> None:
-    """Checks that involve more than one field."""
-    ratio = p.simulation.control_period_s / p.simulation.timestep_s
-    if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
-        raise WorldFileError(
-            f"{source}: [simulation] control_period_s = {p.simulation.control_period_s!r}: "
-            f"expected a whole multiple of timestep_s = {p.simulation.timestep_s!r}")
-    paddle = p.paddle
-    if paddle.restitution - 2.0 * paddle.restitution_edge_loss < 0.3:
-        raise WorldFileError(
-            f"{source}: [paddle] restitution_edge_loss = {paddle.restitution_edge_loss!r}: "
-            f"expected at most (restitution - 0.3) / 2 = "
-            f"{(paddle.restitution - 0.3) / 2:.3g}, so that the corners still bounce")
-    if p.release.height_m <= p.ball_radius_m:
-        raise WorldFileError(
-            f"{source}: [release] height_m = {p.release.height_m!r}: expected more than the "
-            f"ball radius {p.ball_radius_m} m")
 
 
 def _builtin_text(name: str) -> str:
@@ -365,17 +476,20 @@ def load_world(spec: str | Path) -> WorldParams:
             f"{spec_str}: base = {base!r}: expected one of {', '.join(BUILTIN_WORLDS)}")
     params = load_world(base)
     data.setdefault("name", path.stem)
+    data.setdefault("version", 1)  # the file's own revision, not its base's
     return apply_overrides(params, data, spec_str)
 
 
 def describe_parameters() -> list[dict[str, Any]]:
-    """Every world parameter with its section, unit, default (ideal), range and meaning."""
+    """Every world parameter with its section, unit, default (ideal), range, the limit it has
+    from other parameters (or None) and meaning."""
     rows = []
     for section, cls in SECTIONS.items():
         for f in dataclasses.fields(cls):
             m = f.metadata
             rows.append({
                 "key": f"{section}.{f.name}", "unit": m["unit"], "default": f.default,
-                "low": m["low"], "high": m["high"], "choices": m["choices"], "doc": m["doc"],
+                "low": m["low"], "high": m["high"], "choices": m["choices"],
+                "limit": m["limit"], "doc": m["doc"],
             })
     return rows
