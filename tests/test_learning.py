@@ -14,6 +14,7 @@ from juggler.learning import (
     HitRecord,
     HitState,
     Learner,
+    LearnerSpecError,
     LookupTableLearner,
     NoLearner,
     NotFittedError,
@@ -129,7 +130,7 @@ def test_make_learner_unknown_name_lists_valid_names() -> None:
 
 
 def test_make_learner_unknown_parameter_lists_accepted_ones() -> None:
-    with pytest.raises(TypeError, match="takes no parameter alpha.*trials_per_iteration"):
+    with pytest.raises(LearnerSpecError, match="takes no parameter alpha.*trials_per_iteration"):
         make_learner("constant", alpha=1.0)
 
 
@@ -248,5 +249,6 @@ def test_by_hit_index_keeps_pretrained_learners_and_needs_both_fitted() -> None:
 
 
 def test_by_hit_index_rejects_parameters_that_are_not_learners() -> None:
-    with pytest.raises(TypeError, match="The 'rest' parameter must be a Learner. Got str"):
-        ByHitIndex(NoLearner(), "constant")  # type: ignore[arg-type]
+    with pytest.raises(TypeError, match="The 'rest' parameter must be a Learner or a "
+                                        "learner's name. Got int"):
+        ByHitIndex(NoLearner(), 5)  # type: ignore[arg-type]

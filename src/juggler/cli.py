@@ -216,41 +216,47 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
               f"report: {paths['report']} ({results.elapsed_s:.0f} s)")
 
 
-@main.command()
-@world_option
-@set_option
-@click.option("--runs", type=int, default=20, show_default=True, help="Juggling runs.")
-@click.option("--max-hits", "max_hits", type=int, default=100, show_default=True,
-              help="End a run after this many successful hits.")
-@click.option("--learner", type=click.Choice(["none"]), default="none", show_default=True,
-              help="Learner choosing the aims (the target itself for 'none').")
-@seed_option
-@json_option
-@friendly_errors
-def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, learner: str,
-           seed: int, as_json: bool) -> None:
-    """Juggle: runs from the solenoid drop to the first miss; hits per run."""
-    from juggler.experiments.juggle import juggle as run_juggle
-    from juggler.experiments.juggle import summarize
-    from juggler.learning import make_learner
+def _learner_help() -> str:
+    from juggler.learning import LEARNERS
 
-    if runs < 1:
-        raise InputError(f"--runs must be >= 1, got {runs}")
-    if max_hits < 1:
-        raise InputError(f"--max-hits must be >= 1, got {max_hits}")
-    params = _world(world, settings)
-    with progress_bar("juggling", runs, enabled=not as_json) as bar:
-        task = bar.add_task("runs", total=runs)
-        results = run_juggle(params, lambda: make_learner(learner), runs=runs,
-                             max_hits=max_hits, seed=seed,
-                             progress=lambda n: bar.update(task, completed=n))
-    summary = summarize(params.name, seed, results)
-    summary["learner"] = learner
-    summary["max_hits_per_run"] = max_hits
-    if as_json:
-        emit_json(summary)
-        return
-    table = Table(title=f"Juggling: {params.name}, learner {learner}, {runs} runs, seed {seed}")
+    return ("Learner choosing the aims: " + ", ".join(LEARNERS)
+            + "; or your own class as module:Class or path/to/file.py:Class.")
+
+
+learner_option = click.option("--learner", "learner_spec", default="none", show_default=True,
+                              metavar="NAME", help=_learner_help())
+param_option = click.option(
+    "--param", "learner_params", multiple=True, metavar="KEY=VALUE",
+    help="A learner parameter (repeatable), e.g. --param min_records=10; values are read as "
+         "TOML (numbers, true, [0.1, 0, 0]), bare words as text.")
+
+
+def _learner_factory(spec: str, params: tuple[str, ...]) -> Callable[[], Any]:
+    """A factory of fresh learners; builds one now so that a bad name or parameter fails
+    before any work."""
+    from juggler.learning import LearnerSpecError, make_learner, parse_params
+
+    try:
+        kwargs = parse_params(params)
+        make_learner(spec, **kwargs)
+    except LearnerSpecError as exc:
+        raise InputError(str(exc)) from None
+    return lambda: make_learner(spec, **kwargs)
+
+
+def _run_length_line(summary: dict[str, Any]) -> str:
+    ci = summary["ci95"]
+    ci_text = "" if ci is None else f" (95 % CI {ci[0]:.2f}-{ci[1]:.2f})"
+    capped = summary["capped_runs"]
+    cap_text = (f"; {capped} of {len(summary['runs'])} runs reached the cap of "
+                f"{summary['max_hits_per_run']} (a lower bound)" if capped else "")
+    return (f"hits per run: mean {summary['mean_hits']:.2f}{ci_text}, median "
+            f"{summary['median_hits']:g}, min {summary['min_hits']}, max "
+            f"{summary['max_hits']}{cap_text}")
+
+
+def _print_juggle_summary(summary: dict[str, Any], title: str) -> None:
+    table = Table(title=title)
     table.add_column("run", justify="right")
     table.add_column("hits", justify="right")
     table.add_column("mean error x, y, z (m)", justify="right")
@@ -261,9 +267,140 @@ def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, lear
     out = Console()
     out.print(table)
     rms = summary["landing_error_rms_m"]
-    out.print(f"hits per run: mean {summary['mean_hits']:.2f}, min {summary['min_hits']}, "
-              f"max {summary['max_hits']}; landing error RMS "
+    out.print(f"{_run_length_line(summary)}; landing error RMS "
               f"{'-' if rms is None else f'{rms:.3f} m'} (robot's own measurement)")
+
+
+@main.command()
+@world_option
+@set_option
+@click.option("--runs", type=click.IntRange(min=1), default=20, show_default=True,
+              help="Juggling runs.")
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
+              show_default=True, help="End a run after this many successful hits (the cap).")
+@learner_option
+@param_option
+@click.option("--learn", is_flag=True,
+              help="Update each run's fresh learner after every measured hit (online); "
+                   "without it the learner is used as built (a learner that needs data aims "
+                   "at the target).")
+@seed_option
+@json_option
+@friendly_errors
+def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, learner_spec: str,
+           learner_params: tuple[str, ...], learn: bool, seed: int, as_json: bool) -> None:
+    """Juggle: runs from the solenoid drop to the first miss; hits per run."""
+    from juggler.experiments.juggle import juggle as run_juggle
+    from juggler.experiments.juggle import summarize
+
+    params = _world(world, settings)
+    make = _learner_factory(learner_spec, learner_params)
+    with progress_bar("juggling", runs, enabled=not as_json) as bar:
+        task = bar.add_task("runs", total=runs)
+        results = run_juggle(params, make, runs=runs, max_hits=max_hits, seed=seed,
+                             online_learning=learn,
+                             progress=lambda n: bar.update(task, completed=n))
+    summary = summarize(params.name, seed, results)
+    summary["learner"] = learner_spec
+    summary["learner_params"] = _describe(make())["params"]
+    summary["online_learning"] = learn
+    summary["max_hits_per_run"] = max_hits
+    if as_json:
+        emit_json(summary)
+        return
+    _print_juggle_summary(summary, f"Juggling: {params.name}, learner {learner_spec}, "
+                                   f"{runs} runs, seed {seed}")
+
+
+def _describe(learner: Any) -> dict[str, Any]:
+    from juggler.learning import describe_learner
+
+    return describe_learner(learner)
+
+
+@main.command()
+@world_option
+@set_option
+@learner_option
+@param_option
+@click.option("--hits", type=click.IntRange(min=1), required=True,
+              help="Practise until the learner has learned from this many measured hits.")
+@seed_option
+@click.option("--store", "store_path", type=click.Path(dir_okay=False), required=True,
+              help="Experience store (SQLite) that every hit is written to as it happens.")
+@click.option("--resume", is_flag=True,
+              help="Continue the interrupted session in --store (same world, learner, seed).")
+@click.option("--max-runs", "max_runs", type=click.IntRange(min=1), default=None,
+              help="Give up after this many runs [default: 10 x --hits].")
+@json_option
+@friendly_errors
+def practice(world: str, settings: tuple[str, ...], learner_spec: str,
+             learner_params: tuple[str, ...], hits: int, seed: int, store_path: str,
+             resume: bool, max_runs: int | None, as_json: bool) -> None:
+    """Practise while juggling: learn after every hit, store every hit, relaunch after a miss."""
+    from juggler.experiments.practice import practice as run_practice
+    from juggler.experiments.store import ExperienceStore, StoreError
+
+    params = _world(world, settings)
+    make = _learner_factory(learner_spec, learner_params)
+    try:
+        ExperienceStore.check_writable(store_path)
+        with progress_bar("practising", hits, enabled=not as_json) as bar:
+            task = bar.add_task("hits learned", total=hits)
+            summary = run_practice(params, make(), hits=hits, seed=seed,
+                                   store_path=store_path, resume=resume, max_runs=max_runs,
+                                   progress=lambda n, total: bar.update(task, completed=n))
+    except StoreError as exc:
+        raise InputError(str(exc)) from None
+    if as_json:
+        emit_json(summary.to_dict())
+        return
+    out = Console()
+    goal = ("reached" if summary.reached_goal
+            else f"NOT reached: stopped after {summary.runs} runs (--max-runs)")
+    out.print(f"practice: {summary.world} v{summary.world_version}, learner "
+              f"{learner_spec}, seed {seed}: learned from {summary.hits_learned} of "
+              f"{summary.hits_goal} hits ({goal}) in {summary.runs} runs, "
+              f"{summary.elapsed_s:.0f} s")
+    out.print(f"aimed at the target while the learner could not propose yet: "
+              f"{summary.aimed_at_target_hits} hits")
+    if summary.mean_hits is not None:
+        ci = summary.ci95
+        ci_text = "" if ci is None else f" (95 % CI {ci[0]:.2f}-{ci[1]:.2f})"
+        out.print(f"hits per run over the {summary.complete_runs} runs that ended by a miss: "
+                  f"mean {summary.mean_hits:.2f}{ci_text}, median {summary.median_hits:g}")
+    out.print(f"store: {summary.store}: {summary.hits_stored} hits, records sha256 "
+              f"{summary.records_sha256[:16]}...")
+
+
+@main.command()
+@click.option("--store", "store_path", type=click.Path(dir_okay=False), required=True,
+              help="Experience store of a practice session.")
+@click.option("--runs", type=click.IntRange(min=1), default=20, show_default=True)
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
+              show_default=True, help="End a run after this many successful hits (the cap).")
+@seed_option
+@json_option
+@friendly_errors
+def evaluate(store_path: str, runs: int, max_hits: int, seed: int, as_json: bool) -> None:
+    """Fit the session's learner on its stored hits and juggle with learning frozen."""
+    from juggler.experiments.practice import evaluate as run_evaluate
+    from juggler.experiments.store import StoreError
+
+    try:
+        with progress_bar("evaluating", runs, enabled=not as_json) as bar:
+            task = bar.add_task("runs", total=runs)
+            summary = run_evaluate(store_path, runs=runs, max_hits=max_hits, seed=seed,
+                                   progress=lambda n: bar.update(task, completed=n))
+    except StoreError as exc:
+        raise InputError(str(exc)) from None
+    if as_json:
+        emit_json(summary)
+        return
+    _print_juggle_summary(summary, f"Evaluate {store_path}: {summary['world']}, learner "
+                                   f"{summary['learner']['learner']} fitted on "
+                                   f"{summary['fitted_on_hits']} hits, {runs} runs, "
+                                   f"seed {seed}")
 
 
 @main.command()

@@ -13,10 +13,11 @@ truth, and only to decide that: the ball is lost (fell past the paddle), or hit 
 has come down on the paddle (the run is capped). The robot also stops by itself when it sees
 the ball fall past the paddle.
 
-When the run is over, its hits are paired with ground truth's impacts **by time**, not by
-position in the list: each hit takes the impact nearest its planned contact time (within
-``PAIRING_WINDOW_S``), so an extra contact the world logged (the ball chattering, a split
-contact) cannot shift the rows.
+When the run is over, its hits are paired with ground truth's contacts **by time**, not by
+position in the list: each hit takes the contact nearest its planned contact time (within
+``PAIRING_WINDOW_S``), and impacts closer together than that are one contact, so an extra
+impact the world logged (the ball chattering, a split contact) can neither shift the rows nor
+count as a hit.
 """
 
 from __future__ import annotations
@@ -48,19 +49,35 @@ SeedLike = int | np.random.SeedSequence
 
 class Referee:
     """Ground truth's verdict on a run: over when the ball is lost, or when hit ``max_hits``
-    has come down on the paddle (the ``max_hits + 1``-th contact)."""
+    has come down on the paddle (the ``max_hits + 1``-th contact).
+
+    Contacts are counted as distinct when more than ``PAIRING_WINDOW_S`` apart, so a contact
+    the world logs twice (the ball chattering on the paddle) counts once.
+    """
 
     def __init__(self, truth: GroundTruth, max_hits: int) -> None:
         self._truth = truth
         self.max_hits = max_hits
+        self._seen = 0  # impacts looked at so far
+        self._contacts = 0
+        self._last_contact_s = -np.inf
+
+    def contacts(self) -> int:
+        """Distinct contacts of the ball with the paddle so far (the drop's included)."""
+        impacts = self._truth.impacts
+        for impact in impacts[self._seen:]:
+            if impact.time_s - self._last_contact_s > PAIRING_WINDOW_S:
+                self._contacts += 1
+                self._last_contact_s = impact.time_s
+        self._seen = len(impacts)
+        return self._contacts
 
     def run_over(self) -> bool:
-        truth = self._truth
-        return truth.ball_lost or len(truth.impacts) > self.max_hits
+        return self._truth.ball_lost or self.contacts() > self.max_hits
 
     def successful_hits(self) -> int:
         """Hits that came down on the paddle: every contact after the drop's, up to the cap."""
-        return min(max(len(self._truth.impacts) - 1, 0), self.max_hits)
+        return min(max(self.contacts() - 1, 0), self.max_hits)
 
 
 def choose_aim(learner: Learner, target: np.ndarray, state) -> tuple[np.ndarray, bool]:
@@ -115,6 +132,7 @@ class Episode:
                                           / lab.control_period_s)
         self._on_frame = on_frame
         self._measured: list[HitLog] = []
+        self._settled = 0  # hits handed over by take_settled()
         self._aimed_at_target: list[bool] = []
         self._aborted = False  # a hit could not be planned: the run ends at once
         self._stopping = False  # no more swings: let the last hit's ball come down
@@ -178,6 +196,27 @@ class Episode:
         measured, self._measured = self._measured, []
         return measured
 
+    def take_settled(self) -> list[HitResult]:
+        """Hits whose outcome ground truth has settled since the last call, in order.
+
+        While the run goes on, hit k is settled once hit k+1's contact is more than
+        ``PAIRING_WINDOW_S`` past: hit k's ball came down then, after its apex. Once the run
+        is over, every hit is. Together they are ``result().rows``, so an experience store
+        can write each hit as it happens.
+        """
+        hits = self.robot.hits
+        upto = len(hits)
+        if not self.over:
+            now_s = self.lab.tick * self.lab.control_period_s
+            upto = self._settled
+            while (upto + 1 < len(hits)
+                   and hits[upto + 1].plan.time_s + PAIRING_WINDOW_S < now_s):
+                upto += 1
+        successful = self.referee.successful_hits()
+        rows = [self._row(k, successful) for k in range(self._settled, upto)]
+        self._settled = max(self._settled, upto)
+        return rows
+
     def _end(self, *, measure_last: bool) -> None:
         self.over = True
         self.observation = None
@@ -193,33 +232,51 @@ class Episode:
         if not self.over:
             raise RuntimeError("the run is not over: step it with next_hit() until it is None")
         hits = self.referee.successful_hits()
-        impacts = self.lab.truth.impacts
-        rows = []
-        for k, log in enumerate(self.robot.hits):
-            aimed = self._aimed_at_target[k] if k < len(self._aimed_at_target) else False
-            rows.append(_hit_result(log, impacts, success=k < hits, aimed_at_target=aimed))
-        return RunResult(hits=hits, max_hits=self.referee.max_hits, rows=tuple(rows))
+        rows = tuple(self._row(k, hits) for k in range(len(self.robot.hits)))
+        return RunResult(hits=hits, max_hits=self.referee.max_hits, rows=rows)
+
+    def _row(self, k: int, successful_hits: int) -> HitResult:
+        """Hit ``k`` (from 0) beside ground truth; it succeeded if it is among the first
+        ``successful_hits``."""
+        aimed = self._aimed_at_target[k] if k < len(self._aimed_at_target) else False
+        return _hit_result(self.robot.hits[k], self.lab.truth.impacts,
+                           success=k < successful_hits, aimed_at_target=aimed)
 
 
-def _paired_impact(time_s: float, impacts: list[Impact]) -> int | None:
-    """Index of the impact nearest ``time_s``, if within ``PAIRING_WINDOW_S``."""
-    if not impacts:
+def contacts(impacts: list[Impact]) -> list[list[Impact]]:
+    """The impacts grouped into contacts: an impact within ``PAIRING_WINDOW_S`` of the start
+    of the contact before it belongs to that contact (the world logged it twice)."""
+    grouped: list[list[Impact]] = []
+    for impact in impacts:
+        if grouped and impact.time_s - grouped[-1][0].time_s <= PAIRING_WINDOW_S:
+            grouped[-1].append(impact)
+        else:
+            grouped.append([impact])
+    return grouped
+
+
+def _paired_contact(time_s: float, grouped: list[list[Impact]]) -> int | None:
+    """Index of the contact nearest ``time_s``, if it starts within ``PAIRING_WINDOW_S``."""
+    if not grouped:
         return None
-    gaps = [abs(impact.time_s - time_s) for impact in impacts]
+    gaps = [abs(contact[0].time_s - time_s) for contact in grouped]
     best = int(np.argmin(gaps))
     return best if gaps[best] <= PAIRING_WINDOW_S else None
 
 
 def _hit_result(log: HitLog, impacts: list[Impact], *, success: bool,
                 aimed_at_target: bool) -> HitResult:
+    """A hit beside ground truth: its contact (paired by time), the apex of the flight after
+    that contact's last impact, and where the next contact began."""
     plan = log.plan
-    j = _paired_impact(plan.time_s, impacts)
+    grouped = contacts(impacts)
+    j = _paired_contact(plan.time_s, grouped)
     true_x = true_y = true_z = None
     if j is not None:
-        apex = impacts[j].apex_after_m
+        apex = grouped[j][-1].apex_after_m
         true_z = None if apex is None else float(apex)
-        if j + 1 < len(impacts):
-            true_x, true_y = (float(v) for v in impacts[j + 1].position_m[:2])
+        if j + 1 < len(grouped):
+            true_x, true_y = (float(v) for v in grouped[j + 1][0].position_m[:2])
     result = None if log.result is None else tuple(float(v) for v in log.result)
     return HitResult(hit=plan.hit_index, time_s=float(plan.time_s), executed=plan.executed,
                      success=success, state=plan.state,

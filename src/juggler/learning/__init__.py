@@ -10,7 +10,7 @@ Every learner proposes ``aim = target - Δaim(state)`` and learns ``Δaim`` from
 - ``schedule``     ``ByHitIndex``, "by_hit_index": one learner for hit 1, one for the rest.
 
 ``records`` holds the data types, ``maps`` the paddle grid and the paper's Figure 5 error map,
-``registry`` the learners by name.
+``registry`` the learners by name or import path.
 """
 
 from juggler.learning.base import Learner, NotFittedError
@@ -26,7 +26,15 @@ from juggler.learning.polynomial import (
     state_features,
 )
 from juggler.learning.records import HitRecord, HitState
-from juggler.learning.registry import LEARNERS, make_learner
+from juggler.learning.registry import (
+    LEARNERS,
+    LearnerSpecError,
+    describe_learner,
+    learner_class,
+    learner_from_description,
+    make_learner,
+    parse_params,
+)
 from juggler.learning.schedule import ByHitIndex
 
 __all__ = [
@@ -39,6 +47,7 @@ __all__ = [
     "HitRecord",
     "HitState",
     "Learner",
+    "LearnerSpecError",
     "LookupTableLearner",
     "NoLearner",
     "NotFittedError",
@@ -46,7 +55,11 @@ __all__ = [
     "cell_edges",
     "cell_index",
     "coefficient_of_determination",
+    "describe_learner",
+    "learner_class",
+    "learner_from_description",
     "make_learner",
     "mean_error_map",
+    "parse_params",
     "state_features",
 ]

@@ -1,9 +1,30 @@
-"""Learners by name: the ids the command line and experiment configs use."""
+"""Learners by name or by import path: what the command line and stored sessions use.
+
+``LEARNERS`` is the one list of the built-in learners: the command line's choices, the
+contract tests and the docs derive from it. A learner is named by
+
+- its registered name, ``"polynomial"``;
+- an import path, ``"my_package.my_module:MyLearner"``;
+- a Python file and a class in it, ``"path/to/my_learner.py:MyLearner"``.
+
+Any class that follows the learner contract (:class:`juggler.learning.base.Learner`: a
+subclass, or a class with the same methods) can be used. Parameters are given by keyword;
+:func:`describe_learner` turns a learner back into plain JSON (its spec and parameters), which
+:func:`learner_from_description` rebuilds, so a stored practice session can be refitted.
+"""
 
 from __future__ import annotations
 
+import importlib
+import importlib.util
 import inspect
+import sys
+import tomllib
+from collections.abc import Iterable
+from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from juggler.learning.base import Learner
 from juggler.learning.constant import ConstantCorrectionLearner
@@ -22,28 +43,162 @@ LEARNERS: dict[str, type[Learner]] = {
         ByHitIndex,
     )
 }
-"""Every learner class, keyed by its ``name``."""
+"""Every built-in learner class, keyed by its ``name``."""
+
+CONTRACT = ("propose_aim", "update", "reset", "fit", "is_fitted")
+"""What a learner class must have (``fit`` comes with subclassing ``Learner``)."""
 
 
-def make_learner(name: str, **params: Any) -> Learner:
-    """Build the learner called ``name`` with constructor parameters ``params``.
+class LearnerSpecError(ValueError):
+    """A learner name, import path or parameter that cannot be used (one-line message)."""
+
+
+def learner_class(spec: str) -> type:
+    """The learner class named by ``spec``: a registered name, ``module:Class`` or
+    ``file.py:Class``.
 
     Raises
     ------
-    ValueError
-        If ``name`` is not a learner's name; the message lists the valid names.
-    TypeError
-        If a parameter is not one the learner takes; the message lists those it takes.
+    LearnerSpecError
+        If no such learner exists, the module or file cannot be imported, or the class does
+        not follow the learner contract; the message says which.
     """
-    if name not in LEARNERS:
+    if spec in LEARNERS:
+        return LEARNERS[spec]
+    if ":" not in spec:
         valid = ", ".join(repr(known) for known in LEARNERS)
-        raise ValueError(f"Unknown learner {name!r}. Valid names: {valid}.")
-    cls = LEARNERS[name]
-    accepted = [p for p in inspect.signature(cls.__init__).parameters if p != "self"]
+        raise LearnerSpecError(f"Unknown learner {spec!r}. Valid names: {valid}; or give "
+                               "your own class as module:Class or path/to/file.py:Class.")
+    where, _, class_name = spec.rpartition(":")
+    module = _import_learner_module(where, spec)
+    cls = getattr(module, class_name, None)
+    if not isinstance(cls, type):
+        raise LearnerSpecError(f"Learner {spec!r}: {where} has no class {class_name!r}.")
+    missing = [member for member in CONTRACT if not hasattr(cls, member)]
+    if missing:
+        raise LearnerSpecError(f"Learner {spec!r} does not follow the learner contract: it "
+                               f"has no {', '.join(missing)} (subclass "
+                               "juggler.learning.Learner).")
+    if inspect.isabstract(cls):
+        abstract = ", ".join(sorted(cls.__abstractmethods__))
+        raise LearnerSpecError(f"Learner {spec!r} leaves abstract: {abstract}.")
+    return cls
+
+
+def _import_learner_module(where: str, spec: str):
+    if where.endswith(".py"):
+        path = Path(where)
+        if not path.is_file():
+            raise LearnerSpecError(f"Learner {spec!r}: no file {where}.")
+        name = f"_juggler_user_learner_{path.stem}"
+        loader_spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(loader_spec)
+        sys.modules[name] = module  # dataclasses and pickling look the module up by name
+        try:
+            loader_spec.loader.exec_module(module)
+        except Exception as exc:
+            raise LearnerSpecError(f"Learner {spec!r}: importing {where} failed: "
+                                   f"{type(exc).__name__}: {exc}") from exc
+        return module
+    if str(Path.cwd()) not in sys.path and "" not in sys.path:
+        sys.path.insert(0, str(Path.cwd()))  # a module beside the user, as `python -m` would
+    try:
+        return importlib.import_module(where)
+    except Exception as exc:
+        raise LearnerSpecError(f"Learner {spec!r}: cannot import {where}: "
+                               f"{type(exc).__name__}: {exc}") from exc
+
+
+def make_learner(spec: str, **params: Any) -> Learner:
+    """Build the learner named by ``spec`` with constructor parameters ``params``.
+
+    Raises
+    ------
+    LearnerSpecError
+        If ``spec`` names no learner (the message lists the valid names), or a parameter is
+        one the learner does not take (the message lists those it takes) or has a bad value.
+    """
+    cls = learner_class(spec)
+    accepted = [p for p in inspect.signature(cls.__init__).parameters
+                if p not in ("self", "args", "kwargs")]
     unknown = sorted(set(params) - set(accepted))
     if unknown:
-        raise TypeError(
-            f"Learner {name!r} ({cls.__name__}) takes no parameter {', '.join(unknown)}. "
+        raise LearnerSpecError(
+            f"Learner {spec!r} ({cls.__name__}) takes no parameter {', '.join(unknown)}. "
             f"It takes: {', '.join(accepted) or 'no parameters'}."
         )
-    return cls(**params)
+    try:
+        return cls(**params)
+    except (TypeError, ValueError) as exc:
+        raise LearnerSpecError(f"Learner {spec!r}: {exc}") from exc
+
+
+def parse_params(items: Iterable[str]) -> dict[str, Any]:
+    """``["k=5", "rate=0.3", "first=constant"]`` -> ``{"k": 5, "rate": 0.3, "first": ...}``.
+
+    A value is read as a TOML value (``5``, ``0.3``, ``true``, ``[0.1, 0, 0]``, ``"text"``);
+    a bare word that is not TOML (``constant``) is taken as a string.
+    """
+    params: dict[str, Any] = {}
+    for item in items:
+        key, sep, text = item.partition("=")
+        key = key.strip()
+        if not sep or not key.isidentifier():
+            raise LearnerSpecError(f"--param {item!r}: expected KEY=VALUE, e.g. "
+                                   "--param min_records=10")
+        if key in params:
+            raise LearnerSpecError(f"--param {key} given twice")
+        try:
+            params[key] = tomllib.loads(f"value = {text.strip()}")["value"]
+        except tomllib.TOMLDecodeError:
+            params[key] = text.strip()
+    return params
+
+
+def learner_spec(learner: Any) -> str:
+    """The spec that names ``learner``'s class: its registered name, else module:Class."""
+    cls = type(learner)
+    if LEARNERS.get(getattr(cls, "name", None)) is cls:
+        return cls.name
+    module = sys.modules.get(cls.__module__)
+    file = getattr(module, "__file__", None)
+    if cls.__module__.startswith("_juggler_user_learner_") and file:
+        return f"{file}:{cls.__qualname__}"
+    return f"{cls.__module__}:{cls.__qualname__}"
+
+
+def describe_learner(learner: Any) -> dict[str, Any]:
+    """``{"learner": spec, "params": {...}}`` in plain JSON types; learners inside a learner's
+    parameters (``ByHitIndex``) are described the same way."""
+    get_params = getattr(learner, "get_params", None)
+    params = get_params() if callable(get_params) else {}
+    return {"learner": learner_spec(learner),
+            "params": {key: _plain(value) for key, value in params.items()}}
+
+
+def learner_from_description(description: dict[str, Any]) -> Learner:
+    """Rebuild a (fresh, unfitted) learner from :func:`describe_learner`'s output."""
+    params = {key: (learner_from_description(value) if _is_description(value) else value)
+              for key, value in description["params"].items()}
+    return make_learner(description["learner"], **params)
+
+
+def _is_description(value: Any) -> bool:
+    return isinstance(value, dict) and set(value) == {"learner", "params"}
+
+
+def _plain(value: Any) -> Any:
+    if all(hasattr(value, member) for member in CONTRACT) and not isinstance(value, type):
+        return describe_learner(value)
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, tuple | list):
+        return [_plain(v) for v in value]
+    if isinstance(value, dict):
+        return {str(k): _plain(v) for k, v in value.items()}
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    raise LearnerSpecError(f"learner parameter value {value!r} ({type(value).__name__}) "
+                           "cannot be stored: use numbers, strings, lists or learners")

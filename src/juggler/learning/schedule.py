@@ -1,9 +1,11 @@
 """Learners scheduled by hit number: one for the first hit, another for all later hits.
 
-The paper learned the first hit (the ball dropped from 1.5 m, arriving at about 1.5 m/s) and
-the second hit (from a 1.0 m bounce, about 1.0 m/s) separately, because the errors differ with
-the incoming state, then juggled with "the learned aim for the first hit and the learned aim
-for the second hit ... generalized to all the successive hits".
+The paper learned the first hit (the ball dropped from 1.5 m) and the second hit (from a 1 m
+apex) separately, because the errors differ with the incoming state, then juggled with "the
+learned aim for the first hit and the learned aim for the second hit ... generalized to all
+the successive hits". (The paper gives the incoming speeds as 1.5 and 1.0 m/s, which its drop
+heights do not allow: falling 1.5 m and 1 m onto the paddle, the ball arrives at about
+sqrt(2 g h) = 5.4 and 4.4 m/s.)
 """
 
 from __future__ import annotations
@@ -29,22 +31,30 @@ class ByHitIndex(Learner):
     Parameters
     ----------
     first
-        Learner for the first hit of the dropped ball.
+        Learner for the first hit of the dropped ball, or a registered learner's name (built
+        with its default parameters; the command line's ``--param first=constant``).
     rest
-        Learner for hits 2, 3, ...
+        Learner for hits 2, 3, ..., or a registered learner's name. Two names give two
+        separate learners.
     """
 
     name: ClassVar[str] = "by_hit_index"
 
-    def __init__(self, first: Learner, rest: Learner) -> None:
+    def __init__(self, first: Learner | str = "none", rest: Learner | str = "none") -> None:
+        # Imported here: the registry lists this class, so it imports this module.
+        from juggler.learning.registry import make_learner
+
+        learners = []
         for label, learner in (("first", first), ("rest", rest)):
+            if isinstance(learner, str):
+                learner = make_learner(learner)
             if not isinstance(learner, Learner):
                 raise TypeError(
-                    f"The {label!r} parameter must be a Learner. "
+                    f"The {label!r} parameter must be a Learner or a learner's name. "
                     f"Got {type(learner).__name__} instead."
                 )
-        self.first = first
-        self.rest = rest
+            learners.append(learner)
+        self.first, self.rest = learners
 
     def learner_for(self, state: HitState) -> Learner:
         """Return the learner responsible for a hit in ``state``."""

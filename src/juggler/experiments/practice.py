@@ -1,0 +1,242 @@
+"""Practice while juggling (``juggler practice``) and evaluating what was learned
+(``juggler evaluate``).
+
+A practice session juggles run after run (the solenoid drops the ball again after each miss)
+with one learner, updated after every measured hit (online learning), until the learner has
+learned from ``hits`` hits. Every hit goes to an :class:`ExperienceStore` as soon as ground
+truth has settled it, one transaction per hit.
+
+Run ``r`` of a session has the seed ``SeedSequence(seed, spawn_key=(r,))`` (the ``r``-th
+child of the session's seed, as in ``juggler juggle``), so a session is a pure function of
+its world, learner and seed. That makes resuming exact: a killed session is resumed by
+replaying the learner's updates from the stored records of the finished runs, then re-running
+the interrupted run from its drop. Its hits come out as they did before the kill (the store
+checks each against what it holds) and the session goes on: no hit lost, none doubled.
+"""
+
+from __future__ import annotations
+
+import copy
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+import juggler
+from juggler.experiments.juggle import juggle, summarize
+from juggler.experiments.results import run_length_stats
+from juggler.experiments.runner import Episode, choose_aim
+from juggler.experiments.store import ExperienceStore, StoreError, hit_values
+from juggler.learning import Learner, describe_learner, learner_from_description
+from juggler.world.lab import Lab
+from juggler.world.params import WorldParams, apply_overrides
+
+IDENTITY_KEYS = ("world", "world_version", "world_hash", "learner", "seed", "juggler_version")
+"""What a resumed session must share with the store's: a store from another world, learner,
+seed or juggler version is refused."""
+RUNS_PER_HIT = 10
+"""Default bound on runs: ``RUNS_PER_HIT * hits``. A world where the robot never gets a hit
+measured (every swing refused, say) would otherwise practise forever."""
+
+
+@dataclass(frozen=True)
+class PracticeSummary:
+    """What a practice session did.
+
+    ``run_hits`` are the successful hits of each run. The last run is usually stopped by the
+    goal, not by a miss, so the run-length statistics (``mean_hits``, ``median_hits``,
+    ``ci95``) are over the runs that ended by a miss (``complete_runs``). The learner improves
+    during the session, so they mix early and late runs: ``juggler evaluate`` measures the
+    learned learner.
+    """
+
+    store: str
+    world: str
+    world_version: int
+    world_hash: str
+    learner: dict[str, Any]
+    seed: int
+    hits_goal: int
+    hits_learned: int
+    hits_stored: int
+    aimed_at_target_hits: int
+    runs: int
+    run_hits: tuple[int, ...]
+    complete_runs: int
+    mean_hits: float | None
+    median_hits: float | None
+    ci95: tuple[float, float] | None
+    reached_goal: bool
+    resumed: bool
+    records_sha256: str
+    elapsed_s: float
+
+    def to_dict(self) -> dict[str, Any]:
+        from dataclasses import asdict
+
+        out = asdict(self)
+        out["run_hits"] = list(self.run_hits)
+        out["ci95"] = None if self.ci95 is None else list(self.ci95)
+        return out
+
+
+def session_identity(params: WorldParams, learner: Learner, seed: int) -> dict[str, Any]:
+    """The session-table entries that identify a session."""
+    return {"world": params.name, "world_version": params.version,
+            "world_hash": params.parameter_hash(), "learner": describe_learner(learner),
+            "seed": seed, "juggler_version": juggler.__version__}
+
+
+def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
+             store_path: str | Path, resume: bool = False, max_runs: int | None = None,
+             progress: Callable[[int, int], None] | None = None) -> PracticeSummary:
+    """Practise in ``params`` until ``learner`` has learned from ``hits`` measured hits.
+
+    Parameters
+    ----------
+    learner
+        A fresh learner; with ``resume`` it is rebuilt from the store's description instead
+        (the given one must match it).
+    store_path
+        The experience store; must not exist unless ``resume``.
+    max_runs
+        Stop after this many runs even if the goal is not reached (default
+        ``RUNS_PER_HIT * hits``).
+    progress
+        Called with ``(hits learned, hits)`` after each hit.
+    """
+    if hits < 1:
+        raise ValueError(f"hits must be >= 1, got {hits}")
+    max_runs = RUNS_PER_HIT * hits if max_runs is None else max_runs
+    if max_runs < 1:
+        raise ValueError(f"max_runs must be >= 1, got {max_runs}")
+    started = time.perf_counter()
+    identity = session_identity(params, learner, seed)
+    if resume:
+        store = ExperienceStore.open(store_path)
+        store.check_session(identity, IDENTITY_KEYS)
+        learner = learner_from_description(identity["learner"])
+    else:
+        store = ExperienceStore.create(store_path, {**identity,
+                                                    "world_params": params.to_dict()})
+    with store:
+        store.set_session("hits_goal", hits)
+        store.set_session("max_runs", max_runs)
+        finished = store.runs()
+        # Replay the learner's updates, in the order it made them.
+        learned = 0
+        for record in store.learned_records(before_run=len(finished)):
+            learner.update(record)
+            learned += 1
+        run_lengths = [(h, cap) for _, h, cap, _ in finished]
+        aimed_at_target = sum(s.values["aimed_at_target"] for s in store.hits()
+                              if s.run < len(finished))
+        lab = Lab(params)
+        run = len(finished)
+        while learned < hits and run < max_runs:
+            outcome = _practice_run(lab, learner, store, run=run, seed=seed,
+                                    budget=hits - learned,
+                                    progress=None if progress is None else
+                                    (lambda n, base=learned: progress(base + n, hits)))
+            learned += outcome.learned
+            aimed_at_target += outcome.aimed_at_target
+            run_lengths.append((outcome.hits, outcome.max_hits))
+            run += 1
+        # Runs that ended by a miss; the others were stopped by the goal (or their cap).
+        complete = [h for h, cap in run_lengths if h < cap]
+        stats = run_length_stats(complete, max_hits=hits, seed=seed) if complete else None
+        return PracticeSummary(
+            store=str(store.path), world=params.name, world_version=params.version,
+            world_hash=identity["world_hash"], learner=identity["learner"], seed=seed,
+            hits_goal=hits, hits_learned=learned, hits_stored=store.hit_count(),
+            aimed_at_target_hits=aimed_at_target, runs=run,
+            run_hits=tuple(h for h, _ in run_lengths),
+            complete_runs=len(complete),
+            mean_hits=None if stats is None else stats.mean,
+            median_hits=None if stats is None else stats.median,
+            ci95=None if stats is None else stats.ci95,
+            reached_goal=learned >= hits, resumed=resume,
+            records_sha256=store.records_sha256(),
+            elapsed_s=time.perf_counter() - started)
+
+
+@dataclass(frozen=True)
+class _RunOutcome:
+    hits: int
+    max_hits: int
+    learned: int
+    aimed_at_target: int
+
+
+def _practice_run(lab: Lab, learner: Learner, store: ExperienceStore, *, run: int,
+                  seed: int, budget: int,
+                  progress: Callable[[int], None] | None) -> _RunOutcome:
+    """One run of a session: learn from at most ``budget`` hits, store each settled hit."""
+    episode = Episode(lab, seed=np.random.SeedSequence(seed, spawn_key=(run,)),
+                      max_hits=budget)
+    learned_hits: set[int] = set()
+    aimed_at_target = 0
+    while True:
+        seen = episode.next_hit()
+        for log in episode.take_measured():
+            record = log.record()
+            if len(learned_hits) < budget and log.plan.executed and record is not None:
+                learner.update(record)
+                learned_hits.add(log.plan.hit_index)
+                if progress is not None:
+                    progress(len(learned_hits))
+        for row in episode.take_settled():
+            store.add_hit(hit_values(run, row, learned=row.hit in learned_hits))
+        if seen is None:
+            break
+        if len(learned_hits) >= budget:
+            episode.stop()  # the goal is reached: let this ball come down, swing no more
+            continue
+        aim, fallback = choose_aim(learner, episode.target, seen.state)
+        aimed_at_target += fallback
+        episode.hit(aim, aimed_at_target=fallback)
+    result = episode.result()
+    store.end_run(run, hits=result.hits, max_hits=result.max_hits, learned=len(learned_hits))
+    return _RunOutcome(hits=result.hits, max_hits=result.max_hits, learned=len(learned_hits),
+                       aimed_at_target=aimed_at_target)
+
+
+# ---------------------------------------------------------------------- evaluation
+def stored_world(store: ExperienceStore) -> WorldParams:
+    """The session's world, rebuilt from its stored parameters and checked against its hash."""
+    session = store.session()
+    stored = dict(session["world_params"])
+    params = apply_overrides(WorldParams(), stored, f"store {store.path}")
+    if params.parameter_hash() != session["world_hash"]:
+        raise StoreError(f"store {store.path}: its world parameters do not match their hash "
+                         "(written by another juggler version?)")
+    return params
+
+
+def fitted_learner(store: ExperienceStore) -> tuple[Learner, int]:
+    """The session's learner, fitted on every record it learned from; and their number."""
+    records = store.learned_records()
+    learner = learner_from_description(store.session()["learner"])
+    learner.fit(records)
+    return learner, len(records)
+
+
+def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
+             progress: Callable[[int], None] | None = None) -> dict[str, Any]:
+    """Fit the session's learner on its stored records and juggle ``runs`` runs with learning
+    frozen; the ``juggle --json`` summary plus the store's identity."""
+    with ExperienceStore.open(store_path) as store:
+        params = stored_world(store)
+        learner, fitted_on = fitted_learner(store)
+        session = store.session()
+        digest = store.records_sha256()
+    results = juggle(params, lambda: copy.deepcopy(learner), runs=runs, max_hits=max_hits,
+                     seed=seed, progress=progress)
+    summary = summarize(params.name, seed, results)
+    summary.update(store=str(store_path), learner=session["learner"],
+                   fitted_on_hits=fitted_on, records_sha256=digest,
+                   max_hits_per_run=max_hits)
+    return summary

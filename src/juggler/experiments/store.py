@@ -1,0 +1,265 @@
+"""The experience store: every practice hit, written as it happens, in one SQLite file.
+
+Why SQLite (the standard library's ``sqlite3``) rather than Parquet: a practice session
+writes one small row at a time and must survive being killed between any two of them. SQLite
+commits each hit in its own transaction (write-ahead log, ``synchronous=FULL``), so a killed
+session leaves every committed hit intact and nothing half-written; Parquet files are written
+in row groups and would need a file per hit or a rewrite to be as safe. SQLite needs no extra
+dependency, and the file opens in ``sqlite3``, pandas (``read_sql``) or DuckDB.
+
+Tables
+------
+``session``
+    One row per key (JSON values): ``world``, ``world_version``, ``world_hash`` (SHA-256 of the
+    full world parameters), ``world_params`` (them), ``learner`` (its spec and parameters),
+    ``seed``, ``juggler_version``, ``hits_goal``, ``max_runs``.
+``hits``
+    One row per planned hit, in order (``seq``): the robot's columns (its state estimate, the
+    target, its aim, the result it measured, whether it was executed and learned from) and,
+    separately, ground truth's (``true_*``: whether the ball came down on the paddle, the next
+    landing and the apex). Learners are refitted from the robot's columns only.
+``runs``
+    One row per finished run: successful hits, its cap, and hits learned from.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import sqlite3
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from juggler.experiments.results import HitResult
+from juggler.learning.records import HitRecord, HitState
+
+SCHEMA_VERSION = 1
+
+ROBOT_COLUMNS = (
+    "run", "hit", "time_s", "executed", "learned", "aimed_at_target", "note",
+    "state_hit_index", "state_x_m", "state_y_m", "state_vx_mps", "state_vy_mps",
+    "state_vz_mps", "target_x_m", "target_y_m", "target_z_m", "aim_x_m", "aim_y_m", "aim_z_m",
+    "result_x_m", "result_y_m", "result_z_m",
+)
+"""What the robot knew and measured about each hit (and whether its learner used it)."""
+TRUTH_COLUMNS = ("true_success", "true_result_x_m", "true_result_y_m", "true_result_z_m")
+"""Ground truth about each hit: for evaluation only, never given to a learner."""
+HIT_COLUMNS = ROBOT_COLUMNS + TRUTH_COLUMNS
+
+_SCHEMA = f"""
+CREATE TABLE IF NOT EXISTS session (key TEXT PRIMARY KEY, value TEXT NOT NULL);
+CREATE TABLE IF NOT EXISTS hits (
+    seq INTEGER PRIMARY KEY,
+    {", ".join(HIT_COLUMNS)},
+    UNIQUE (run, hit)
+);
+CREATE TABLE IF NOT EXISTS runs (
+    run INTEGER PRIMARY KEY, hits INTEGER NOT NULL, max_hits INTEGER NOT NULL,
+    learned INTEGER NOT NULL
+);
+"""
+
+
+class StoreError(ValueError):
+    """A store that cannot be used as asked (one-line message naming the problem)."""
+
+
+@dataclass(frozen=True)
+class StoredHit:
+    """One row of the ``hits`` table."""
+
+    seq: int
+    values: dict[str, Any]
+
+    @property
+    def run(self) -> int:
+        return self.values["run"]
+
+    def record(self) -> HitRecord | None:
+        """The learner's record of this hit (robot columns only); None if not measured or
+        not executed."""
+        v = self.values
+        if not v["executed"] or v["result_x_m"] is None:
+            return None
+        state = HitState(v["state_hit_index"], (v["state_x_m"], v["state_y_m"]),
+                         (v["state_vx_mps"], v["state_vy_mps"], v["state_vz_mps"]))
+        return HitRecord(state=state,
+                         target=(v["target_x_m"], v["target_y_m"], v["target_z_m"]),
+                         aim=(v["aim_x_m"], v["aim_y_m"], v["aim_z_m"]),
+                         result=(v["result_x_m"], v["result_y_m"], v["result_z_m"]))
+
+
+def hit_values(run: int, row: HitResult, *, learned: bool) -> dict[str, Any]:
+    """The ``hits`` columns of one hit of run ``run`` (from 0)."""
+    s = row.state
+    result = row.result if row.result is not None else (None, None, None)
+    return dict(zip(HIT_COLUMNS, (
+        run, row.hit, row.time_s, int(row.executed), int(learned), int(row.aimed_at_target),
+        row.note, s.hit_index, *s.contact_xy_m, *s.incoming_velocity_mps, *row.target,
+        *row.aim, *result, int(row.success), *row.true_result), strict=True))
+
+
+class ExperienceStore:
+    """An open store file. Use :meth:`create` for a new session, :meth:`open` for an existing
+    one; :meth:`check_writable` before any long work."""
+
+    def __init__(self, path: Path, connection: sqlite3.Connection) -> None:
+        self.path = path
+        self._db = connection
+
+    # ------------------------------------------------------------------ opening
+    @staticmethod
+    def check_writable(path: str | Path) -> Path:
+        """Refuse, before the work starts, a store path whose folder does not exist or cannot
+        be written."""
+        path = Path(path)
+        folder = path.parent if str(path.parent) else Path(".")
+        if not folder.is_dir():
+            raise StoreError(f"store {path}: folder {folder} does not exist")
+        probe = folder / f".{path.name}.write-test"
+        try:
+            probe.write_bytes(b"")
+            probe.unlink()
+        except OSError as exc:
+            raise StoreError(f"store {path}: cannot write in {folder} "
+                             f"({exc.strerror or exc})") from None
+        if path.exists() and path.is_dir():
+            raise StoreError(f"store {path}: is a folder, expected a file")
+        return path
+
+    @classmethod
+    def create(cls, path: str | Path, session: dict[str, Any]) -> ExperienceStore:
+        """A new store holding ``session``; refuses a path that already exists."""
+        path = cls.check_writable(path)
+        if path.exists():
+            raise StoreError(f"store {path} already exists: continue its session with "
+                             "--resume, or choose another file")
+        db = cls._connect(path)
+        with db:
+            db.executescript(_SCHEMA)
+            db.executemany("INSERT INTO session VALUES (?, ?)",
+                           [(k, json.dumps(v)) for k, v in
+                            {"schema_version": SCHEMA_VERSION, **session}.items()])
+        return cls(path, db)
+
+    @classmethod
+    def open(cls, path: str | Path) -> ExperienceStore:
+        """An existing store (for resuming or evaluating)."""
+        path = Path(path)
+        if not path.is_file():
+            raise StoreError(f"store {path}: no such file")
+        try:
+            db = cls._connect(path)
+            tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"store {path}: not a juggler store ({exc})") from None
+        if not {"session", "hits", "runs"} <= tables:
+            raise StoreError(f"store {path}: not a juggler store (no session/hits/runs tables)")
+        store = cls(path, db)
+        version = store.session().get("schema_version")
+        if version != SCHEMA_VERSION:
+            raise StoreError(f"store {path}: schema version {version}, this juggler reads "
+                             f"{SCHEMA_VERSION}")
+        return store
+
+    @staticmethod
+    def _connect(path: Path) -> sqlite3.Connection:
+        db = sqlite3.connect(path, isolation_level="DEFERRED")
+        db.execute("PRAGMA journal_mode=WAL")
+        db.execute("PRAGMA synchronous=FULL")  # a committed hit survives a killed process
+        return db
+
+    def close(self) -> None:
+        self._db.close()
+
+    def __enter__(self) -> ExperienceStore:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()
+
+    # ------------------------------------------------------------------ the session
+    def session(self) -> dict[str, Any]:
+        return {k: json.loads(v) for k, v in self._db.execute("SELECT key, value FROM session")}
+
+    def set_session(self, key: str, value: Any) -> None:
+        with self._db:
+            self._db.execute("INSERT OR REPLACE INTO session VALUES (?, ?)",
+                             (key, json.dumps(value)))
+
+    def check_session(self, expected: dict[str, Any], keys: tuple[str, ...]) -> None:
+        """Refuse to continue a session whose ``keys`` differ from ``expected``, naming the
+        first mismatch."""
+        stored = self.session()
+        for key in keys:
+            if stored.get(key) != expected[key]:
+                raise StoreError(f"store {self.path} holds a session with {key} "
+                                 f"{_short(stored.get(key))}, not {_short(expected[key])}")
+
+    # ------------------------------------------------------------------ hits and runs
+    def add_hit(self, values: dict[str, Any]) -> bool:
+        """Write one hit in its own transaction; False (and nothing written) if that run's hit
+        is already stored with the same values. A stored hit that differs raises: the session
+        did not replay as it ran."""
+        stored = self._db.execute(
+            f"SELECT {', '.join(HIT_COLUMNS)} FROM hits WHERE run = ? AND hit = ?",
+            (values["run"], values["hit"])).fetchone()
+        if stored is not None:
+            if tuple(stored) != tuple(values[c] for c in HIT_COLUMNS):
+                raise StoreError(f"store {self.path}: run {values['run']} hit {values['hit']} "
+                                 "replayed differently from what was stored")
+            return False
+        with self._db:
+            self._db.execute(
+                f"INSERT INTO hits ({', '.join(HIT_COLUMNS)}) "
+                f"VALUES ({', '.join('?' * len(HIT_COLUMNS))})",
+                tuple(values[c] for c in HIT_COLUMNS))
+        return True
+
+    def end_run(self, run: int, *, hits: int, max_hits: int, learned: int) -> None:
+        with self._db:
+            self._db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?)",
+                             (run, hits, max_hits, learned))
+
+    def runs(self) -> list[tuple[int, int, int, int]]:
+        """Finished runs: ``(run, hits, max_hits, learned)``, in order."""
+        return list(self._db.execute("SELECT run, hits, max_hits, learned FROM runs "
+                                     "ORDER BY run"))
+
+    def hits(self, *, run: int | None = None) -> Iterator[StoredHit]:
+        """Stored hits in order (of one run, if given)."""
+        where, args = ("WHERE run = ?", (run,)) if run is not None else ("", ())
+        for seq, *values in self._db.execute(
+                f"SELECT seq, {', '.join(HIT_COLUMNS)} FROM hits {where} ORDER BY seq", args):
+            yield StoredHit(seq, dict(zip(HIT_COLUMNS, values, strict=True)))
+
+    def hit_count(self) -> int:
+        return self._db.execute("SELECT COUNT(*) FROM hits").fetchone()[0]
+
+    def learned_records(self, *, before_run: int | None = None) -> list[HitRecord]:
+        """The records the learner learned from, in the order it did (of runs before
+        ``before_run``, if given)."""
+        records = []
+        for stored in self.hits():
+            if before_run is not None and stored.run >= before_run:
+                break
+            if stored.values["learned"]:
+                records.append(stored.record())
+        return records
+
+    def records_sha256(self) -> str:
+        """SHA-256 of every stored hit in order, robot and ground-truth columns: two stores
+        with the same digest hold the same records."""
+        digest = hashlib.sha256()
+        for stored in self.hits():
+            row = [stored.values[c] for c in HIT_COLUMNS]
+            digest.update(json.dumps(row, separators=(",", ":")).encode())
+            digest.update(b"\n")
+        return digest.hexdigest()
+
+
+def _short(value: Any) -> str:
+    text = json.dumps(value, sort_keys=True)
+    return text if len(text) <= 80 else text[:77] + "..."

@@ -1,0 +1,185 @@
+"""Practice sessions and the experience store: every hit stored, resume after SIGKILL,
+refusals, evaluation."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import signal
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+import juggler
+from juggler.cli import main
+from juggler.experiments.practice import evaluate, practice
+from juggler.experiments.store import (
+    ROBOT_COLUMNS,
+    TRUTH_COLUMNS,
+    ExperienceStore,
+    StoreError,
+)
+from juggler.learning import describe_learner, make_learner
+from juggler.world.params import load_world
+
+HITS = 24
+SEED = 5
+
+
+@pytest.fixture(scope="module")
+def lab1989():
+    return load_world("lab1989")
+
+
+@pytest.fixture(scope="module")
+def uninterrupted(lab1989, tmp_path_factory) -> tuple[Path, dict]:
+    path = tmp_path_factory.mktemp("practice") / "whole.db"
+    summary = practice(lab1989, make_learner("polynomial"), hits=HITS, seed=SEED,
+                       store_path=path)
+    return path, summary.to_dict()
+
+
+def _hits(path: Path) -> list[tuple]:
+    with sqlite3.connect(path) as db:
+        return db.execute("SELECT * FROM hits ORDER BY seq").fetchall()
+
+
+def test_practice_learns_from_the_goal_and_stores_every_hit(uninterrupted) -> None:
+    path, summary = uninterrupted
+    assert summary["reached_goal"] and summary["hits_learned"] == HITS
+    rows = _hits(path)
+    assert summary["hits_stored"] == len(rows) >= HITS
+    with sqlite3.connect(path) as db:
+        learned, runs = db.execute("SELECT SUM(learned), COUNT(DISTINCT run) FROM hits"
+                                   ).fetchone()
+        assert learned == HITS and runs == summary["runs"] > 1  # relaunched after misses
+        stored_runs = db.execute("SELECT run, hits FROM runs ORDER BY run").fetchall()
+        session = dict(db.execute("SELECT key, value FROM session"))
+    assert [h for _, h in stored_runs] == summary["run_hits"]
+    assert json.loads(session["world"]) == "lab1989"
+    assert json.loads(session["world_version"]) == load_world("lab1989").version
+    assert json.loads(session["world_hash"]) == load_world("lab1989").parameter_hash()
+    assert json.loads(session["learner"]) == describe_learner(make_learner("polynomial"))
+    assert json.loads(session["seed"]) == SEED
+    assert json.loads(session["juggler_version"]) == juggler.__version__
+    # the polynomial needs 6 records before it proposes: until then it aims at the target
+    assert 6 <= summary["aimed_at_target_hits"] < summary["hits_stored"]
+
+
+def test_practice_is_deterministic(uninterrupted, lab1989, tmp_path) -> None:
+    _, summary = uninterrupted
+    again = practice(lab1989, make_learner("polynomial"), hits=HITS, seed=SEED,
+                     store_path=tmp_path / "again.db").to_dict()
+    assert again["records_sha256"] == summary["records_sha256"]
+    other = practice(lab1989, make_learner("polynomial"), hits=HITS, seed=SEED + 1,
+                     store_path=tmp_path / "other.db").to_dict()
+    assert other["records_sha256"] != summary["records_sha256"]
+
+
+def test_practice_resumes_after_sigkill_with_identical_records(uninterrupted,
+                                                               tmp_path) -> None:
+    """A real SIGKILL of a practising subprocess, mid-session; --resume then ends with
+    records identical to the uninterrupted session's: no hit lost, none doubled."""
+    whole_path, whole = uninterrupted
+    path = tmp_path / "killed.db"
+    command = [sys.executable, "-m", "juggler.cli", "practice", "--world", "lab1989",
+               "--learner", "polynomial", "--hits", str(HITS), "--seed", str(SEED),
+               "--store", str(path), "--json"]
+    child = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    deadline = time.monotonic() + 120
+    stored = 0
+    while time.monotonic() < deadline and child.poll() is None:
+        if path.exists():
+            try:
+                with sqlite3.connect(path, timeout=1) as db:
+                    stored = db.execute("SELECT COUNT(*) FROM hits").fetchone()[0]
+            except sqlite3.OperationalError:
+                stored = 0  # the schema is being written
+        if stored >= 6:
+            break
+        time.sleep(0.02)
+    assert child.poll() is None, "the session ended before it could be killed"
+    os.kill(child.pid, signal.SIGKILL)
+    child.wait()
+    killed_rows = _hits(path)
+    assert 6 <= len(killed_rows) < whole["hits_stored"]
+    assert killed_rows == _hits(whole_path)[:len(killed_rows)]  # what was kept is right
+    result = CliRunner().invoke(main, command[3:] + ["--resume"])
+    assert result.exit_code == 0, result.output
+    resumed = json.loads(result.output)
+    assert resumed["resumed"] is True
+    assert resumed["hits_stored"] == whole["hits_stored"]
+    assert resumed["records_sha256"] == whole["records_sha256"]
+    assert _hits(path) == _hits(whole_path)
+
+
+def test_store_refuses_another_world_learner_seed_or_version(uninterrupted, lab1989,
+                                                             tmp_path, monkeypatch) -> None:
+    path, _ = uninterrupted
+    copy = tmp_path / "copy.db"
+    with sqlite3.connect(path) as source, sqlite3.connect(copy) as target:
+        source.backup(target)
+    cases = [
+        (dict(params=load_world("ideal")), 'with world "lab1989", not "ideal"'),
+        (dict(params=dataclasses.replace(lab1989, version=2)), "with world_version 1, not 2"),
+        (dict(params=dataclasses.replace(lab1989, cameras=dataclasses.replace(
+            lab1989.cameras, latency_s=0.02))), "with world_hash"),
+        (dict(learner=make_learner("constant")), "learner"),
+        (dict(seed=SEED + 1), "seed"),
+    ]
+    for change, pattern in cases:
+        kwargs = dict(params=lab1989, learner=make_learner("polynomial"), seed=SEED) | change
+        with pytest.raises(StoreError, match=pattern):
+            practice(kwargs["params"], kwargs["learner"], hits=HITS, seed=kwargs["seed"],
+                     store_path=copy, resume=True)
+    monkeypatch.setattr(juggler, "__version__", "99.0")
+    with pytest.raises(StoreError, match="juggler_version"):
+        practice(lab1989, make_learner("polynomial"), hits=HITS, seed=SEED, store_path=copy,
+                 resume=True)
+
+
+def test_practice_cli_errors_are_one_line(uninterrupted, tmp_path) -> None:
+    path, _ = uninterrupted
+    runner = CliRunner()
+    base = ["practice", "--world", "lab1989", "--learner", "polynomial", "--hits", "3"]
+    cases = [
+        (["--store", str(path)], "already exists: continue its session with --resume"),
+        (["--store", str(tmp_path / "no" / "such" / "s.db")], "does not exist"),
+        (["--store", str(path), "--resume", "--seed", "9"], "holds a session with seed 5"),
+        (["--store", str(tmp_path / "new.db"), "--param", "bogus=1"], "takes no parameter"),
+    ]
+    for extra, message in cases:
+        result = runner.invoke(main, base + extra)
+        assert result.exit_code == 2, result.output
+        lines = result.output.strip().splitlines()
+        assert len(lines) == 1 and lines[0].startswith("juggler: error: "), result.output
+        assert message in lines[0], lines[0]
+
+
+def test_store_columns_keep_robot_and_truth_apart(uninterrupted) -> None:
+    path, _ = uninterrupted
+    assert all(not c.startswith("true_") for c in ROBOT_COLUMNS)
+    assert all(c.startswith("true_") for c in TRUTH_COLUMNS)
+    with ExperienceStore.open(path) as store:
+        records = store.learned_records()
+    assert len(records) == HITS  # rebuilt from the robot's columns alone
+
+
+def test_evaluate_fits_the_stored_learner_and_reports_run_lengths(uninterrupted) -> None:
+    path, _ = uninterrupted
+    summary = evaluate(path, runs=4, max_hits=10, seed=1)
+    assert summary["fitted_on_hits"] == HITS and summary["learner"]["learner"] == "polynomial"
+    assert len(summary["runs"]) == 4
+    for key in ("mean_hits", "median_hits", "ci95", "capped_runs"):
+        assert key in summary
+    assert summary == evaluate(path, runs=4, max_hits=10, seed=1)  # deterministic
+    result = CliRunner().invoke(main, ["evaluate", "--store", str(path), "--runs", "4",
+                                       "--max-hits", "10", "--seed", "1", "--json"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)["mean_hits"] == summary["mean_hits"]

@@ -1,0 +1,74 @@
+"""The episode runner: hits paired with ground truth by time, hits handed over as they
+settle, the referee's count of contacts."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from juggler.experiments.runner import Episode, choose_aim, contacts, run_episode
+from juggler.learning import NoLearner
+from juggler.world.ground_truth import GroundTruth
+from juggler.world.lab import Lab
+from juggler.world.params import load_world
+
+HITS = 6
+
+
+@pytest.fixture(scope="module")
+def lab() -> Lab:
+    return Lab(load_world("ideal"))
+
+
+def _stepped_episode(lab: Lab, seed: int = 0) -> tuple[Episode, list]:
+    """A NoLearner run of up to HITS hits, stepped by hand, with take_settled() called at
+    every step."""
+    episode = Episode(lab, seed=np.random.SeedSequence(seed), max_hits=HITS)
+    learner = NoLearner()
+    settled = []
+    while (seen := episode.next_hit()) is not None:
+        settled.extend(episode.take_settled())
+        episode.hit(choose_aim(learner, episode.target, seen.state)[0])
+    settled.extend(episode.take_settled())
+    return episode, settled
+
+
+def test_runner_settled_hits_are_the_result_rows(lab: Lab) -> None:
+    """Handing hits over as they settle gives exactly the rows of the finished run, and
+    during the run a hit is handed over only once its ball has come down."""
+    episode, settled = _stepped_episode(lab)
+    result = episode.result()
+    assert result.hits == HITS
+    assert tuple(settled) == result.rows
+    assert all(row.success and row.true_result[0] is not None for row in settled[:HITS])
+
+
+def test_runner_stepped_episode_equals_run_episode(lab: Lab) -> None:
+    episode, _ = _stepped_episode(lab, seed=3)
+    assert run_episode(lab, NoLearner(), seed=np.random.SeedSequence(3),
+                       max_hits=HITS) == episode.result()
+
+
+def test_runner_pairs_by_time_a_doubled_contact_changes_nothing(lab: Lab, monkeypatch) -> None:
+    """The world logs the second contact twice (a copy 3 ms later, as a chattering ball
+    would): the rows, the successful hits and the referee's contact count are unchanged."""
+    episode, _ = _stepped_episode(lab)
+    before = episode.result()
+    impacts = list(lab.truth.impacts)
+    echo = dataclasses.replace(impacts[1], time_s=impacts[1].time_s + 0.003)
+    doubled = [*impacts[:2], echo, *impacts[2:]]
+    monkeypatch.setattr(GroundTruth, "impacts", property(lambda self: doubled))
+    assert len(contacts(doubled)) == len(impacts)
+    episode.referee._seen = episode.referee._contacts = 0  # recount from the doubled log
+    episode.referee._last_contact_s = -np.inf
+    assert episode.result() == before
+
+
+def test_runner_contacts_groups_impacts_closer_than_the_window(lab: Lab) -> None:
+    _stepped_episode(lab)
+    impacts = lab.truth.impacts
+    assert [len(c) for c in contacts(impacts)] == [1] * len(impacts)
+    gaps = np.diff([i.time_s for i in impacts])
+    assert gaps.min() > 0.25  # real contacts are a flight apart

@@ -1,0 +1,173 @@
+"""The learner contract, checked on every registered learner (derived from ``LEARNERS``, so a
+new learner is covered by adding it to the registry), and learners named by import path."""
+
+from __future__ import annotations
+
+import json
+import textwrap
+
+import numpy as np
+import pytest
+
+from juggler.learning import (
+    LEARNERS,
+    HitRecord,
+    HitState,
+    Learner,
+    LearnerSpecError,
+    NotFittedError,
+    describe_learner,
+    learner_class,
+    learner_from_description,
+    make_learner,
+    parse_params,
+)
+
+TARGET = (0.0, 0.0, 1.0)
+
+
+def _records(n: int = 40) -> list[HitRecord]:
+    """Hits 1, 2, 1, 2, ... spread over the paddle with a smooth error."""
+    rng = np.random.default_rng(3)
+    records = []
+    for k, (x, y) in enumerate(rng.uniform(-0.2, 0.2, size=(n, 2))):
+        state = HitState(1 + k % 2, (x, y), (0.0, 0.0, -5.0))
+        result = (0.1 + 0.2 * x, -0.1 + 0.3 * y, 1.1 + 0.2 * x * y)
+        records.append(HitRecord(state, TARGET, TARGET, result))
+    return records
+
+
+@pytest.fixture(params=sorted(LEARNERS))
+def name(request) -> str:
+    return request.param
+
+
+def test_contract_every_learner_builds_without_parameters(name: str) -> None:
+    learner = make_learner(name)
+    assert isinstance(learner, LEARNERS[name]) and isinstance(learner, Learner)
+    assert learner.name == name
+
+
+def test_contract_update_fit_reset_return_self(name: str) -> None:
+    learner = make_learner(name)
+    records = _records()
+    assert learner.update(records[0]) is learner
+    assert learner.fit(records) is learner
+    assert learner.reset() is learner
+
+
+def test_contract_proposes_a_finite_aim_or_says_not_fitted(name: str) -> None:
+    """Before data: an aim of shape (3,) or NotFittedError; after fitting on 40 hits: an aim
+    for every state, and ``is_fitted``."""
+    learner = make_learner(name)
+    state = HitState(1, (0.05, -0.05), (0.0, 0.0, -5.0))
+    try:
+        aim = learner.propose_aim(TARGET, state)
+        assert learner.is_fitted
+    except NotFittedError:
+        assert not learner.is_fitted
+    else:
+        assert aim.shape == (3,) and np.all(np.isfinite(aim))
+    learner.fit(_records())
+    assert learner.is_fitted
+    for hit in (1, 2, 7):
+        aim = learner.propose_aim(TARGET, HitState(hit, (0.05, -0.05), (0.0, 0.0, -5.0)))
+        assert aim.shape == (3,) and np.all(np.isfinite(aim))
+
+
+def test_contract_fit_forgets_then_learns(name: str) -> None:
+    """``fit(records)`` on a used learner equals ``fit(records)`` on a fresh one."""
+    records = _records()
+    used = make_learner(name).fit(_records(12)[::-1])
+    fresh = make_learner(name)
+    used.fit(records)
+    fresh.fit(records)
+    state = HitState(2, (0.1, 0.1), (0.0, 0.0, -4.0))
+    np.testing.assert_array_equal(used.propose_aim(TARGET, state),
+                                  fresh.propose_aim(TARGET, state))
+
+
+def test_contract_description_is_json_and_rebuilds_the_learner(name: str) -> None:
+    learner = make_learner(name)
+    description = describe_learner(learner)
+    assert json.loads(json.dumps(description)) == description
+    rebuilt = learner_from_description(description)
+    assert type(rebuilt) is type(learner)
+    assert describe_learner(rebuilt) == description
+
+
+def test_by_hit_index_takes_learner_names() -> None:
+    learner = make_learner("by_hit_index", **parse_params(["first=constant",
+                                                            "rest=polynomial"]))
+    assert describe_learner(learner) == {
+        "learner": "by_hit_index",
+        "params": {"first": describe_learner(make_learner("constant")),
+                   "rest": describe_learner(make_learner("polynomial"))}}
+
+
+def test_parse_params_reads_toml_values_and_bare_words() -> None:
+    assert parse_params(["min_records=10", "rate=0.5", "flag=true", "v=[0.1, 0, 0]",
+                         "first=constant"]) == {
+        "min_records": 10, "rate": 0.5, "flag": True, "v": [0.1, 0, 0], "first": "constant"}
+    with pytest.raises(LearnerSpecError, match="expected KEY=VALUE"):
+        parse_params(["min_records"])
+    with pytest.raises(LearnerSpecError, match="given twice"):
+        parse_params(["a=1", "a=2"])
+
+
+def test_bad_parameter_value_is_one_clear_error() -> None:
+    with pytest.raises(LearnerSpecError, match="Learner 'polynomial': .*min_records"):
+        make_learner("polynomial", min_records=2)
+
+
+USER_LEARNER = textwrap.dedent('''
+    import numpy as np
+    from juggler.learning import Learner
+
+    class RunningCorrection(Learner):
+        name = "running_correction"
+        def __init__(self, rate=0.5):
+            self.rate = rate
+            self.reset()
+        def reset(self):
+            self.delta_ = np.zeros(3)
+            return self
+        def update(self, record):
+            self.delta_ += self.rate * (np.subtract(record.result, record.target))
+            return self
+        is_fitted = True
+        def propose_aim(self, target, state):
+            return np.asarray(target, dtype=float) - self.delta_
+
+    class NotALearner:
+        pass
+''')
+
+
+def test_user_learner_from_a_file_and_a_module(tmp_path, monkeypatch) -> None:
+    path = tmp_path / "my_learner.py"
+    path.write_text(USER_LEARNER)
+    learner = make_learner(f"{path}:RunningCorrection", rate=0.25)
+    learner.update(_records(1)[0])
+    assert learner.propose_aim(TARGET, _records(1)[0].state).shape == (3,)
+    description = describe_learner(learner)
+    assert description == {"learner": f"{path}:RunningCorrection", "params": {"rate": 0.25}}
+    assert type(learner_from_description(description)).__name__ == "RunningCorrection"
+    monkeypatch.syspath_prepend(str(tmp_path))
+    by_module = make_learner("my_learner:RunningCorrection")
+    assert describe_learner(by_module)["learner"] == "my_learner:RunningCorrection"
+
+
+def test_user_learner_errors_name_the_problem(tmp_path) -> None:
+    path = tmp_path / "my_learner.py"
+    path.write_text(USER_LEARNER)
+    with pytest.raises(LearnerSpecError, match="Unknown learner 'bogus'. Valid names: 'none'"):
+        learner_class("bogus")
+    with pytest.raises(LearnerSpecError, match="no file"):
+        learner_class(f"{tmp_path}/missing.py:X")
+    with pytest.raises(LearnerSpecError, match="has no class 'Missing'"):
+        learner_class(f"{path}:Missing")
+    with pytest.raises(LearnerSpecError, match="does not follow the learner contract"):
+        learner_class(f"{path}:NotALearner")
+    with pytest.raises(LearnerSpecError, match="cannot import no_such_module_here"):
+        learner_class("no_such_module_here:X")
