@@ -20,7 +20,8 @@ The scene is MuJoCo's offscreen renderer looking through a fixed free camera
 (the referee's successful hits, the number the run is scored by).
 
 Timing: one video frame every ``k = camera_rate / fps`` camera frames, so the video plays in
-real time at ``fps`` (``k`` must be a whole number). MP4 keeps that rate exactly; GIF stores
+real time at ``fps`` (``k`` must be a whole number); at the end the run's last state and
+final count are held for ``END_HOLD_S``. MP4 keeps that rate exactly; GIF stores
 frame delays in whole centiseconds, so a GIF plays in real time only when ``100 / fps`` is a
 whole number (10, 20, 25, 50 fps).
 
@@ -36,7 +37,8 @@ import subprocess
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from contextlib import ExitStack
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import mujoco
@@ -56,12 +58,17 @@ __all__ = [
     "SceneView",
     "VideoSummary",
     "check_rendering",
+    "draw_text",
     "render_run",
+    "shrink_binary",
     "view",
 ]
 
 SUFFIXES = (".mp4", ".gif")
 """Output formats of :func:`render_run`, chosen by the file's suffix."""
+
+END_HOLD_S = 1.0
+"""The video holds the run's last state (and final hit count) this long at its end (s)."""
 
 NO_DISPLAY = "no display: juggler view needs a screen; use juggler video --out run.mp4 instead"
 """The one-line error of :func:`view` where no window can be opened."""
@@ -84,16 +91,18 @@ class VideoSummary:
     path
         The video file.
     frames
-        Number of video frames written.
+        Number of frames in the file (a GIF stores a repeated frame once, shown longer).
     width, height
         Size of each video frame (px): the scene plus the camera panel, padded to even sides.
     fps
-        Playback rate (frames/s); the video lasts ``frames / fps`` seconds, the run's
-        simulated duration.
+        Playback rate (frames/s); the video lasts ``frames / fps`` seconds: the run's
+        simulated duration, then its last state held for ``END_HOLD_S``.
     hits
         The run's successful hits (ground truth's count).
     wall_s
         Wall-clock time of the whole call: simulating, rendering and encoding (s).
+    run
+        The run itself, as :func:`juggler.experiments.runner.run_episode` returns it.
     """
 
     path: Path
@@ -103,6 +112,7 @@ class VideoSummary:
     fps: float
     hits: int
     wall_s: float
+    run: RunResult = field(repr=False)
 
 
 @dataclass(frozen=True)
@@ -308,39 +318,68 @@ def _video_suffix(out: Path) -> str:
     return suffix
 
 
-def _open_writer(out: Path, suffix: str, fps: float):
-    """An object with ``append_data(frame)`` and ``close()`` writing ``out`` at ``fps``."""
+def _open_writer(out: Path, suffix: str, fps: float) -> _Mp4Writer | _GifWriter:
+    """The writer of ``out`` at ``fps``; imageio is imported here, being an optional extra."""
     try:
         import imageio.v2 as imageio
         import imageio.v3 as iio
     except ImportError as exc:
         raise RuntimeError(f"juggler video needs imageio: pip install 'juggler[video]' ({exc})"
                            ) from exc
-    if suffix == ".mp4":
-        try:
-            import imageio_ffmpeg  # noqa: F401 - only to fail early with the right advice
-        except ImportError as exc:
-            raise RuntimeError(f"MP4 needs imageio-ffmpeg: pip install 'juggler[video]' ({exc})"
-                               ) from exc
-        # macro_block_size=1: keep the frame size (the composer already makes it even)
-        # instead of imageio stretching it to a multiple of 16.
-        return imageio.get_writer(out, format="FFMPEG", mode="I", fps=fps, codec="libx264",
-                                  quality=8, macro_block_size=1, ffmpeg_log_level="error")
-    return _GifWriter(iio.imopen(out, "w", plugin="pillow"), duration_ms=1000.0 / fps)
+    if suffix == ".gif":
+        return _GifWriter(iio, out, fps)
+    try:
+        import imageio_ffmpeg  # noqa: F401 - only to fail early with the right advice
+    except ImportError as exc:
+        raise RuntimeError(f"MP4 needs imageio-ffmpeg: pip install 'juggler[video]' ({exc})"
+                           ) from exc
+    # macro_block_size=1: keep the frame size (the composer already makes it even) instead
+    # of imageio stretching it to a multiple of 16.
+    return _Mp4Writer(imageio.get_writer(out, format="FFMPEG", mode="I", fps=fps,
+                                         codec="libx264", quality=8, macro_block_size=1,
+                                         ffmpeg_log_level="error"))
+
+
+class _Mp4Writer:
+    """H.264 through imageio-ffmpeg, streamed: every frame is stored."""
+
+    def __init__(self, writer) -> None:
+        self._writer = writer
+
+    def append(self, frame: np.ndarray, repeat: int = 1) -> int:
+        """Store ``frame`` ``repeat`` times; the number of frames added to the file."""
+        for _ in range(repeat):
+            self._writer.append_data(frame)
+        return repeat
+
+    def close(self) -> None:
+        self._writer.close()
 
 
 class _GifWriter:
-    """Pillow collects the frames and writes the GIF on close; loop forever."""
+    """A looping GIF, written at close. A frame equal to the one before is not stored again:
+    the earlier one's delay grows instead (Pillow would merge them anyway, and this way the
+    count of stored frames is known)."""
 
-    def __init__(self, file, *, duration_ms: float) -> None:
-        self._file = file
-        self._duration_ms = duration_ms
+    def __init__(self, iio, out: Path, fps: float) -> None:
+        self._iio, self._out = iio, out
+        self._frame_ms = 1000.0 / fps
+        self._frames: list[np.ndarray] = []
+        self._durations_ms: list[float] = []
 
-    def append_data(self, frame: np.ndarray) -> None:
-        self._file.write(frame, duration=self._duration_ms, loop=0)
+    def append(self, frame: np.ndarray, repeat: int = 1) -> int:
+        """Add ``frame`` shown for ``repeat`` frame periods; the number of frames added."""
+        if self._frames and np.array_equal(self._frames[-1], frame):
+            self._durations_ms[-1] += repeat * self._frame_ms
+            return 0
+        self._frames.append(frame)
+        self._durations_ms.append(repeat * self._frame_ms)
+        return 1
 
     def close(self) -> None:
-        self._file.close()
+        if self._frames:
+            self._iio.imwrite(self._out, np.stack(self._frames), plugin="pillow",
+                              duration=self._durations_ms, loop=0)
 
 
 def _frame_stride(camera_rate_hz: float, fps: float) -> int:
@@ -471,43 +510,44 @@ def render_run(world: str | WorldParams, learner: Learner, *, hits: int, seed: S
     stride = _frame_stride(camera_rate_hz, fps)
     check_rendering()
 
-    lab = Lab(params)
-    renderer = _make_scene_renderer(lab, int(width), int(height))
-    camera = (scene_view or SceneView()).camera()
-    composer = _Composer(int(width), int(height))
-    tap = _FrameTap(lab.port)
-    writer = _open_writer(out, suffix, fps)
-    dt = lab.control_period_s
-    # Video frame n shows the lab at the first camera frame at or after n k / camera_rate:
-    # every k-th frame, counted by the clock (robust to a frame that comes late).
-    period_ticks = stride / (camera_rate_hz * dt)
-    state = {"frames": 0, "hits": 0}
+    with ExitStack() as cleanup:  # closed in reverse order, whatever fails
+        writer = _open_writer(out, suffix, fps)
+        cleanup.callback(writer.close)
+        lab = Lab(params)
+        cleanup.callback(lab.close)
+        renderer = _make_scene_renderer(lab, int(width), int(height))
+        cleanup.callback(renderer.close)
+        camera = (scene_view or SceneView()).camera()
+        composer = _Composer(int(width), int(height))
+        # Video frame n shows the lab at the first camera frame at or after n k / camera_rate:
+        # every k-th frame, counted by the clock (robust to a frame that comes late).
+        period_ticks = stride / (camera_rate_hz * lab.control_period_s)
+        state = {"shown": 0, "stored": 0, "hits": 0}  # frames played, frames in the file
 
-    def on_frame(episode: Episode) -> None:
-        if episode.lab.tick + 1e-6 < state["frames"] * period_ticks:
-            return
-        count = episode.referee.successful_hits()
-        scene = _render_scene(renderer, episode.lab, camera)
-        writer.append_data(composer.compose(scene, tap.latest, count))
-        state["frames"] += 1
-        if count > state["hits"]:
-            state["hits"] = count
-            if progress is not None:
-                progress(count)
+        def write(frame: np.ndarray, repeat: int = 1) -> None:
+            state["shown"] += repeat
+            state["stored"] += writer.append(frame, repeat)
 
-    original_port = lab.port
-    lab.port = tap
-    try:
+        def on_frame(episode: Episode) -> None:
+            count = episode.referee.successful_hits()
+            if count > state["hits"]:
+                state["hits"] = count
+                if progress is not None:
+                    progress(count)
+            if episode.lab.tick + 1e-6 >= state["shown"] * period_ticks:
+                write(composer.compose(_render_scene(renderer, lab, camera), tap.latest, count))
+
+        tap = _FrameTap(lab.port)
+        cleanup.callback(setattr, lab, "port", lab.port)
+        lab.port = tap
         result = run_episode(lab, learner, seed=seed, max_hits=hits,
                              online_learning=online_learning, on_frame=on_frame)
-    finally:
-        lab.port = original_port
-        writer.close()
-        renderer.close()
-        lab.close()
-    return VideoSummary(path=out, frames=state["frames"], width=composer.width,
+        # The run ends between video frames: show its end, with the final count, held.
+        final = composer.compose(_render_scene(renderer, lab, camera), tap.latest, result.hits)
+        write(final, repeat=max(1, round(END_HOLD_S * fps)))
+    return VideoSummary(path=out, frames=state["stored"], width=composer.width,
                         height=composer.height, fps=fps, hits=result.hits,
-                        wall_s=time.perf_counter() - started)
+                        wall_s=time.perf_counter() - started, run=result)
 
 
 # ---------------------------------------------------------------------- the window

@@ -1,0 +1,142 @@
+"""Videos of runs (``juggler.experiments.video``): files that read back with the frames and
+size they claim, the same run as without the video, and one-line errors where rendering or a
+window is impossible.
+
+The rendering tests need an OpenGL context (EGL headless; ``MUJOCO_GL`` is set in
+conftest.py); they skip with the reason when none can be made.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+import imageio.v2 as imageio
+import numpy as np
+import pytest
+
+from juggler.experiments import video
+from juggler.experiments.runner import run_episode
+from juggler.learning import NoLearner
+from juggler.world.lab import Lab
+from juggler.world.params import load_world
+
+# A small clip: two hits in the ideal world (~2.5 s of run), 160 x 120 scene, 10 frames/s.
+WORLD, SEED, HITS = "ideal", 3, 2
+SCENE_W, SCENE_H, FPS = 160, 120, 10.0
+# The camera panel adds two stacked images of half the scene's height beside it.
+VIDEO_SHAPE = (SCENE_H, SCENE_W + SCENE_H // 2, 3)
+
+
+@pytest.fixture(scope="module")
+def opengl() -> None:
+    try:
+        video.check_rendering()
+    except video.RenderUnavailable as exc:
+        pytest.skip(str(exc))
+
+
+def _render(out: Path, **kwargs) -> video.VideoSummary:
+    return video.render_run(WORLD, NoLearner(), hits=HITS, seed=SEED, out=out, fps=FPS,
+                            width=SCENE_W, height=SCENE_H, **kwargs)
+
+
+@pytest.fixture(scope="module")
+def mp4(opengl: None, tmp_path_factory: pytest.TempPathFactory) -> video.VideoSummary:
+    seen: list[int] = []
+    summary = _render(tmp_path_factory.mktemp("video") / "run.mp4", progress=seen.append)
+    assert seen == list(range(1, HITS + 1))  # progress: each new hit, once
+    return summary
+
+
+def _expected_frames(run) -> tuple[int, int]:
+    """Bounds on the frame count: one frame per 1/FPS of the run, the run lasting at least
+    until its last planned contact and at most one hit cycle (< 1.5 s) longer, then the
+    held end."""
+    last_contact_s = max(row.time_s for row in run.rows)
+    hold = round(video.END_HOLD_S * FPS)
+    return int(last_contact_s * FPS) + hold, int((last_contact_s + 1.5) * FPS) + 1 + hold
+
+
+def test_video_mp4_reads_back_with_its_frames_and_size(mp4: video.VideoSummary) -> None:
+    frames = [np.asarray(f) for f in imageio.get_reader(mp4.path)]
+    assert len(frames) == mp4.frames
+    assert {f.shape for f in frames} == {VIDEO_SHAPE}
+    assert (mp4.height, mp4.width) == VIDEO_SHAPE[:2]
+    assert mp4.fps == FPS and mp4.hits == HITS
+    low, high = _expected_frames(mp4.run)
+    assert low <= mp4.frames <= high
+    # The last frame shows the ball in both camera images (white pixels in the panel).
+    panel = frames[-1][:, SCENE_W + 1:]
+    assert (panel[: SCENE_H // 2].max(axis=2) > 200).any()
+    assert (panel[SCENE_H // 2 + 1:].max(axis=2) > 200).any()
+
+
+def test_video_does_not_change_the_run(mp4: video.VideoSummary) -> None:
+    """Watching through the port tap and rendering from the lab's state leave the run as it
+    is without the video: same hits, same aims, same measured results."""
+    plain = run_episode(Lab(load_world(WORLD)), NoLearner(), seed=SEED, max_hits=HITS)
+
+    def rows(run):
+        return [(r.hit, r.time_s, r.aim, r.result, r.true_result) for r in run.rows]
+
+    assert plain.hits == mp4.run.hits == HITS
+    assert rows(plain) == rows(mp4.run)
+
+
+def test_video_gif_reads_back_with_its_frames_and_size(opengl: None, tmp_path: Path) -> None:
+    summary = _render(tmp_path / "run.gif")
+    frames = imageio.mimread(summary.path)
+    assert len(frames) == summary.frames
+    assert {np.asarray(f).shape[:2] for f in frames} == {VIDEO_SHAPE[:2]}
+    assert summary.hits == HITS
+
+
+def test_video_rejects_other_suffixes(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"\.mp4 or \.gif, got .*run\.avi"):
+        video.render_run(WORLD, NoLearner(), hits=1, seed=0, out=tmp_path / "run.avi")
+    assert not (tmp_path / "run.avi").exists()
+
+
+def test_video_rejects_fps_off_the_camera_rate(tmp_path: Path) -> None:
+    with pytest.raises(ValueError, match=r"camera rate 30 Hz .* got 24"):
+        video.render_run(WORLD, NoLearner(), hits=1, seed=0, out=tmp_path / "run.mp4", fps=24)
+
+
+def test_video_without_opengl_fails_in_one_line_before_the_run(
+        tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.setattr(video, "_PROBE", "raise SystemExit('EGL: no device here')")
+    with pytest.raises(video.RenderUnavailable) as info:
+        video.render_run(WORLD, NoLearner(), hits=1, seed=0, out=tmp_path / "run.mp4")
+    message = str(info.value)
+    assert "\n" not in message
+    assert message.startswith("cannot render: no OpenGL context (set MUJOCO_GL=egl or osmesa")
+    assert message.endswith("EGL: no device here")
+    assert not (tmp_path / "run.mp4").exists()
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="display check is Linux's")
+def test_view_without_display_fails_in_one_line(monkeypatch: pytest.MonkeyPatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    with pytest.raises(video.NoDisplayError, match="^no display: juggler view needs a screen; "
+                                                   "use juggler video --out run.mp4 instead$"):
+        video.view(WORLD, NoLearner(), seed=0)
+
+
+def test_video_shrink_keeps_a_one_pixel_ball() -> None:
+    image = np.zeros((256, 256), dtype=bool)
+    image[101, 203] = True
+    small = video.shrink_binary(image, 60)
+    assert small.shape == (60, 60) and small.sum() == 1
+    assert np.argwhere(small).tolist() == [[101 * 60 // 256, 203 * 60 // 256]]
+    assert video.shrink_binary(image, 512).sum() == 4  # enlarged: each pixel 2 x 2
+
+
+def test_video_text_draws_digits_and_rejects_unknown_characters() -> None:
+    canvas = np.zeros((20, 80, 3), dtype=np.uint8)
+    video.draw_text(canvas, "HITS 10", row=1, col=1, scale=2, colour=(255, 0, 0))
+    assert canvas[..., 0].any() and not canvas[..., 1:].any()
+    assert canvas[:1].max() == 0 and canvas[16:].max() == 0  # 7 rows x 2 px from row 1
+    with pytest.raises(ValueError, match="no glyph for '%'"):
+        video.draw_text(canvas, "50%", row=0, col=0, scale=1, colour=(1, 1, 1))
