@@ -140,3 +140,67 @@ def test_video_text_draws_digits_and_rejects_unknown_characters() -> None:
     assert canvas[:1].max() == 0 and canvas[16:].max() == 0  # 7 rows x 2 px from row 1
     with pytest.raises(ValueError, match="no glyph for '%'"):
         video.draw_text(canvas, "50%", row=0, col=0, scale=1, colour=(1, 1, 1))
+
+
+def test_view_with_a_display_it_cannot_open_fails_in_one_line(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """A display variable naming no screen: GLFW's complaint, on the same line, and no
+    window attempt (that would end the process)."""
+    monkeypatch.setenv("DISPLAY", ":99")
+    monkeypatch.setattr(video, "_WINDOW_PROBE", "import sys; sys.stderr.write("
+                        "\"x.py:9: GLFWError: (65550) b'X11: Failed to open display :99'\\n\");"
+                        " sys.exit(3)")
+    with pytest.raises(video.NoDisplayError) as info:
+        video.view(WORLD, NoLearner(), seed=0)
+    assert str(info.value) == (
+        "no display: juggler view needs a screen; use juggler video --out run.mp4 instead "
+        "(GLFW: (65550) b'X11: Failed to open display :99')")
+
+
+class _FakeViewer:
+    """Stands in for mujoco.viewer's passive handle (no window here): counts syncs and
+    'closes' after ``close_after`` of them."""
+
+    def __init__(self, close_after: int | None) -> None:
+        import contextlib
+
+        import mujoco
+
+        self.cam = mujoco.MjvCamera()
+        self.close_after = close_after
+        self.syncs = 0
+        self.texts: list = []
+        self.closed = False
+        self.lock = contextlib.nullcontext
+
+    def is_running(self) -> bool:
+        return self.close_after is None or self.syncs < self.close_after
+
+    def set_texts(self, texts) -> None:
+        self.texts.append(texts)
+
+    def sync(self) -> None:
+        self.syncs += 1
+
+    def close(self) -> None:
+        self.closed = True
+
+
+@pytest.mark.parametrize("close_after", [None, 5])
+def test_view_runs_the_episode_in_the_viewer(monkeypatch: pytest.MonkeyPatch,
+                                             close_after: int | None) -> None:
+    """The run plays in the window to its end (same hits as without it), or stops when the
+    window is closed; the window is closed either way."""
+    import mujoco.viewer
+
+    fake = _FakeViewer(close_after)
+    monkeypatch.setattr(video, "_require_display", lambda: None)
+    monkeypatch.setattr(mujoco.viewer, "launch_passive", lambda model, data, **kw: fake)
+    result = video.view(WORLD, NoLearner(), seed=SEED, hits=HITS, realtime=False, linger=False)
+    assert fake.closed
+    if close_after is None:
+        assert result is not None and result.hits == HITS
+        assert fake.texts[-1][2] == f"hits {HITS}"  # the end, with the final count
+        assert fake.cam.distance == video.SceneView().distance_m
+    else:
+        assert result is None and fake.syncs == close_after

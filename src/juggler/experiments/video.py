@@ -555,14 +555,38 @@ class _ViewerClosed(Exception):
     """The user closed the viewer window: end the run."""
 
 
+_WINDOW_PROBE = """
+import sys
+import glfw
+sys.exit(0 if glfw.init() else 3)
+"""
+
+
 def _require_display() -> None:
+    """Raise :class:`NoDisplayError` unless a window can be opened here.
+
+    A display variable can name a screen that is not there; the viewer's thread then ends
+    the whole process when GLFW fails to start, so GLFW is tried in a child process first.
+    """
     if sys.platform.startswith("linux") and not (os.environ.get("DISPLAY")
                                                  or os.environ.get("WAYLAND_DISPLAY")):
         raise NoDisplayError(NO_DISPLAY)
+    try:
+        probe = subprocess.run([sys.executable, "-c", _WINDOW_PROBE], capture_output=True,
+                               text=True, timeout=60)
+    except (OSError, subprocess.TimeoutExpired) as exc:
+        raise NoDisplayError(f"{NO_DISPLAY} (the window probe did not run: {exc})") from exc
+    if probe.returncode != 0:
+        # GLFW's complaint comes as a warning, "<file>:<line>: GLFWError: (code) b'...'".
+        marker = "GLFWError: "
+        lines = [line.split(marker, 1)[1] for line in probe.stderr.splitlines()
+                 if marker in line]
+        lines = lines or probe.stderr.strip().splitlines() or [f"exit {probe.returncode}"]
+        raise NoDisplayError(f"{NO_DISPLAY} (GLFW: {lines[-1].strip()})")
 
 
 def view(world: str | WorldParams, learner: Learner, *, seed: SeedLike, hits: int = 100,
-         online_learning: bool = False, realtime: bool = True,
+         online_learning: bool = False, realtime: bool = True, linger: bool = True,
          scene_view: SceneView | None = None) -> RunResult | None:
     """Watch one juggling run in MuJoCo's interactive viewer (a window), in real time.
 
@@ -574,6 +598,8 @@ def view(world: str | WorldParams, learner: Learner, *, seed: SeedLike, hits: in
         As for :func:`render_run`.
     realtime
         Slow the simulation down to the wall clock (else run as fast as it goes).
+    linger
+        Keep the window open on the run's end, with the final count, until it is closed.
 
     Returns
     -------
@@ -583,8 +609,8 @@ def view(world: str | WorldParams, learner: Learner, *, seed: SeedLike, hits: in
     Raises
     ------
     NoDisplayError
-        No screen (no ``DISPLAY`` or ``WAYLAND_DISPLAY`` on Linux), or the viewer could not
-        open; the one-line message points to ``juggler video``.
+        No screen (no ``DISPLAY`` or ``WAYLAND_DISPLAY`` on Linux, or one GLFW cannot open),
+        or the viewer could not open; the one-line message points to ``juggler video``.
     """
     _require_display()
     if hits < 1:
@@ -605,20 +631,27 @@ def view(world: str | WorldParams, learner: Learner, *, seed: SeedLike, hits: in
         handle.cam.elevation = cam.elevation
     started = time.perf_counter()
 
+    def show(count: int) -> None:
+        handle.set_texts((None, None, f"hits {count}", f"t {lab.time_s:.1f} s"))
+        handle.sync()  # the viewer copies the lab's state; it takes its own lock
+
     def on_frame(episode: Episode) -> None:
         if not handle.is_running():
             raise _ViewerClosed
-        text = f"hits {episode.referee.successful_hits()}"
-        handle.set_texts((None, None, text, f"t {episode.lab.time_s:.1f} s"))
-        handle.sync()  # the viewer copies the lab's state; it takes its own lock
+        show(episode.referee.successful_hits())
         if realtime:
-            ahead_s = episode.lab.time_s - (time.perf_counter() - started)
+            ahead_s = lab.time_s - (time.perf_counter() - started)
             if ahead_s > 0.0:
                 time.sleep(ahead_s)
 
     try:
-        return run_episode(lab, learner, seed=seed, max_hits=hits,
-                           online_learning=online_learning, on_frame=on_frame)
+        result = run_episode(lab, learner, seed=seed, max_hits=hits,
+                             online_learning=online_learning, on_frame=on_frame)
+        if handle.is_running():
+            show(result.hits)
+        while linger and handle.is_running():
+            time.sleep(0.05)
+        return result
     except _ViewerClosed:
         return None
     finally:
