@@ -21,8 +21,9 @@ from juggler.learning import NoLearner
 from juggler.world.lab import Lab
 from juggler.world.params import load_world
 
-# A small clip: two hits in the ideal world (~2.5 s of run), 160 x 120 scene, 10 frames/s.
-WORLD, SEED, HITS = "ideal", 3, 2
+# A small clip: two hits in the default world (~2.5 s of run), 160 x 120 scene, 10 frames/s.
+# The seed is one whose run reaches the cap without learning.
+WORLD, SEED, HITS = "lab1989", 3, 2
 SCENE_W, SCENE_H, FPS = 160, 120, 10.0
 # The camera panel adds two stacked images of half the scene's height beside it.
 VIDEO_SHAPE = (SCENE_H, SCENE_W + SCENE_H // 2, 3)

@@ -304,7 +304,8 @@ class _Composer:
             if frame is not None:
                 lit = shrink_binary(frame.image, s)
                 canvas[top:top + s, w0:w0 + s][lit] = 255
-            draw_text(canvas, name, row=top + 2, col=w0 + 3, scale=1, colour=_LABEL)
+            draw_text(canvas, name, row=top + 2, col=w0 + 3, scale=max(1, self.scale // 2),
+                      colour=_LABEL)
         canvas[:2 * s, w0] = _RULE
         canvas[s, w0:w0 + s] = _RULE
         return canvas.copy()
