@@ -122,6 +122,21 @@ def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int
     Console().print(table)
 
 
+def _writable_folder(path: str, option: str) -> None:
+    """Make the output folder now and check that a file can be written in it, so that a bad
+    ``--out`` fails before the run, not after."""
+    from pathlib import Path
+
+    folder = Path(path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        probe = folder / ".juggler-write-test"
+        probe.write_bytes(b"")
+        probe.unlink()
+    except OSError as exc:
+        raise InputError(f"{option} {path}: cannot write there ({exc.strerror or exc})") from None
+
+
 def _seed_list(text: str, seed: int) -> list[int]:
     """``"1,2,3"`` -> [1, 2, 3]; a one-line error for anything else or a repeated seed."""
     if not text.strip():
@@ -167,6 +182,7 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
 
     params = _world(world, settings)
     extra_seeds = _seed_list(other_seeds, seed)
+    _writable_folder(out_dir, "--out")
     config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits)
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), console=console, disable=as_json) as bar:
@@ -401,6 +417,105 @@ def evaluate(store_path: str, runs: int, max_hits: int, seed: int, as_json: bool
                                    f"{summary['learner']['learner']} fitted on "
                                    f"{summary['fitted_on_hits']} hits, {runs} runs, "
                                    f"seed {seed}")
+
+
+def _headless_gl() -> None:
+    """MuJoCo picks its OpenGL backend when first imported: without a screen, use EGL."""
+    import os
+
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
+                 learner_params: tuple[str, ...], store_path: str | None):
+    """The world and learner of a watched run: as given, or a practice session's (its world
+    and its learner fitted on its stored hits) with ``--store``."""
+    if store_path is None:
+        return _world(world, settings), _learner_factory(learner_spec, learner_params)()
+    from juggler.experiments.practice import fitted_learner, stored_world
+    from juggler.experiments.store import ExperienceStore, StoreError
+
+    ctx = click.get_current_context()
+    given = [option for name, option in (("world", "--world"), ("learner_spec", "--learner"),
+                                         ("learner_params", "--param"))
+             if ctx.get_parameter_source(name) is not click.core.ParameterSource.DEFAULT]
+    if given:
+        raise InputError(f"--store brings its own world and learner: drop {', '.join(given)}")
+    try:
+        with ExperienceStore.open(store_path) as store:
+            params = stored_world(store)
+            learner, _ = fitted_learner(store)
+    except StoreError as exc:
+        raise InputError(str(exc)) from None
+    return apply_settings(params, settings), learner
+
+
+@main.command()
+@world_option
+@set_option
+@learner_option
+@param_option
+@click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
+              help="Watch a practice session's learner, fitted on its stored hits, in its "
+                   "world.")
+@click.option("--hits", type=click.IntRange(min=1), default=10, show_default=True,
+              help="End the run after this many successful hits.")
+@seed_option
+@click.option("--out", "out_path", type=click.Path(dir_okay=False), default="run.mp4",
+              show_default=True, help="Video file: .mp4 or .gif.")
+@click.option("--fps", type=float, default=None,
+              help="Frames per second: the camera rate divided by a whole number "
+                   "[default: the camera rate].")
+@click.option("--width", type=click.IntRange(min=16), default=480, show_default=True,
+              help="Width of the scene (px); the camera images are added beside it.")
+@click.option("--height", type=click.IntRange(min=16), default=360, show_default=True,
+              help="Height of the scene (px).")
+@click.option("--learn", is_flag=True, help="Update the learner after every measured hit.")
+@friendly_errors
+def video(world: str, settings: tuple[str, ...], learner_spec: str,
+          learner_params: tuple[str, ...], store_path: str | None, hits: int, seed: int,
+          out_path: str, fps: float | None, width: int, height: int, learn: bool) -> None:
+    """Render a run to MP4 or GIF: the scene, the two cameras' binary images, the hit count."""
+    _headless_gl()
+    params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
+    try:
+        from juggler.experiments.video import RenderUnavailable, render_run
+
+        with progress_bar("rendering", hits) as bar:
+            task = bar.add_task("hits", total=hits)
+            summary = render_run(params, learner, hits=hits, seed=seed, out=out_path,
+                                 fps=fps, width=width, height=height, online_learning=learn,
+                                 progress=lambda n: bar.update(task, completed=n))
+    except (RenderUnavailable, ValueError, RuntimeError) as exc:
+        raise InputError(str(exc)) from None
+    Console().print(f"{summary.path}: {summary.frames} frames, {summary.width}x"
+                    f"{summary.height} px at {summary.fps:g} fps; {summary.hits} hits "
+                    f"({summary.wall_s:.1f} s)")
+
+
+@main.command()
+@world_option
+@set_option
+@learner_option
+@param_option
+@click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
+              help="Watch a practice session's fitted learner in its world.")
+@click.option("--hits", type=click.IntRange(min=1), default=100, show_default=True)
+@seed_option
+@friendly_errors
+def view(world: str, settings: tuple[str, ...], learner_spec: str,
+         learner_params: tuple[str, ...], store_path: str | None, hits: int,
+         seed: int) -> None:
+    """Watch a run in MuJoCo's interactive viewer (needs a screen)."""
+    params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
+    from juggler.experiments.video import NoDisplayError
+    from juggler.experiments.video import view as open_viewer
+
+    try:
+        open_viewer(params, learner, seed=seed, hits=hits)
+    except NoDisplayError as exc:
+        raise InputError(str(exc)) from None
 
 
 @main.command()

@@ -1,0 +1,115 @@
+"""The platform's command line: any learner by name or import path, counts with their
+uncertainty, the README's own learner, and output that cannot be written refused first."""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from juggler.cli import main
+from juggler.learning import LEARNERS
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def _invoke(*args: str):
+    return CliRunner().invoke(main, list(args))
+
+
+def _one_line_error(result, message: str) -> None:
+    assert result.exit_code == 2, result.output
+    lines = result.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("juggler: error: "), result.output
+    assert message in lines[0], lines[0]
+
+
+def test_cli_learner_help_lists_the_registry() -> None:
+    text = " ".join(_invoke("juggle", "--help").output.split())
+    for name in LEARNERS:
+        assert name in text
+
+
+@pytest.mark.parametrize("name", sorted(LEARNERS))
+def test_cli_juggle_runs_every_registered_learner(name: str) -> None:
+    result = _invoke("juggle", "--world", "lab1989", "--learner", name, "--runs", "2",
+                     "--max-hits", "3", "--learn", "--json")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    assert summary["learner"] == name and summary["online_learning"] is True
+    assert len(summary["runs"]) == 2
+    for key in ("mean_hits", "median_hits", "ci95", "capped_runs", "max_hits_per_run"):
+        assert key in summary
+
+
+def test_cli_juggle_param_reaches_the_learner() -> None:
+    result = _invoke("juggle", "--learner", "polynomial", "--param", "min_records=9",
+                     "--runs", "1", "--max-hits", "2", "--json")
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.output)["learner_params"] == {"min_records": 9}
+
+
+def test_cli_juggle_reports_the_cap_and_the_interval() -> None:
+    """The ideal world keeps the ball up: every run reaches the cap, and the table says so."""
+    result = _invoke("juggle", "--world", "ideal", "--runs", "2", "--max-hits", "3")
+    assert result.exit_code == 0, result.output
+    text = " ".join(result.output.split())  # rich wraps lines to the terminal's width
+    assert "mean 3.00 (95 % CI 3.00-3.00), median 3" in text
+    assert "2 of 2 runs reached the cap of 3 (a lower bound)" in text
+
+
+def test_cli_learner_errors_are_one_line(tmp_path) -> None:
+    _one_line_error(_invoke("juggle", "--learner", "bogus"),
+                    "Unknown learner 'bogus'. Valid names: 'none'")
+    _one_line_error(_invoke("juggle", "--learner", "polynomial", "--param", "alpha=1"),
+                    "takes no parameter alpha")
+    _one_line_error(_invoke("juggle", "--learner", "polynomial", "--param", "min_records=2"),
+                    "min_records")
+    _one_line_error(_invoke("juggle", "--learner", f"{tmp_path}/none.py:X"), "no file")
+
+
+def _readme_learner() -> str:
+    match = re.search(r"```python\n(# my_learner\.py.*?)```", README.read_text(), re.S)
+    assert match, "README has no my_learner.py example"
+    return match.group(1)
+
+
+def test_cli_readme_learner_is_short_and_runs_from_the_command_line(tmp_path,
+                                                                    monkeypatch) -> None:
+    """The README's user-written learner (at most 15 lines) runs with --learner
+    my_learner.py:Class from the folder it is in, and learns (its correction moves)."""
+    code = _readme_learner()
+    assert len(code.strip().splitlines()) <= 15
+    (tmp_path / "my_learner.py").write_text(code)
+    class_name = re.search(r"^class (\w+)", code, re.M).group(1)
+    monkeypatch.chdir(tmp_path)
+    for spec in (f"my_learner.py:{class_name}", f"my_learner:{class_name}"):
+        result = _invoke("juggle", "--world", "lab1989", "--learner", spec, "--learn",
+                         "--runs", "3", "--max-hits", "5", "--json")
+        assert result.exit_code == 0, result.output
+        summary = json.loads(result.output)
+        assert summary["learner"] == spec and len(summary["runs"]) == 3
+
+
+def test_cli_reproduce_refuses_an_unwritable_out_before_running(tmp_path) -> None:
+    blocker = tmp_path / "a-file"
+    blocker.write_text("")
+    started = time.perf_counter()
+    _one_line_error(_invoke("reproduce", "--out", str(blocker / "report")), "cannot write")
+    assert time.perf_counter() - started < 5  # refused before the protocol, not after
+
+
+def test_cli_video_with_a_store_refuses_another_world(tmp_path) -> None:
+    _one_line_error(_invoke("video", "--world", "ideal", "--store", str(tmp_path / "s.db")),
+                    "--store brings its own world and learner: drop --world")
+    _one_line_error(_invoke("video", "--store", str(tmp_path / "missing.db")), "no such file")
+
+
+def test_cli_view_without_a_display_says_so_in_one_line(monkeypatch) -> None:
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    _one_line_error(_invoke("view", "--world", "ideal"), "no display: juggler view needs a screen")
