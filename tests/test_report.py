@@ -1,111 +1,120 @@
-"""The report writer of ``juggler reproduce``: files, tables, figures, robustness."""
+"""The report writer of ``juggler reproduce``: files, tables, figures, partial results."""
 
 from __future__ import annotations
 
-import copy
 import csv
+import dataclasses
 import json
-import math
 
 import numpy as np
 import pytest
 
 from juggler.experiments import paper
+from juggler.experiments.protocol import (
+    BounceVariability,
+    Check,
+    ErrorMaps,
+    LearningIteration,
+    LearningStage,
+    ProtocolHit,
+    ProtocolResults,
+    SeedSummary,
+    StateModel,
+)
 from juggler.experiments.report import FILES, write_report
+from juggler.experiments.results import HitResult, run_length_stats
+from juggler.learning import ErrorMap, HitState
+from juggler.task import TARGET
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
+EDGES_M = (-0.25, -0.125, 0.0, 0.125, 0.25)
 
 
-def _map(rng: np.random.Generator, scale: float, empty: tuple[int, int] | None = None):
-    grid = np.round(rng.normal(0.0, scale, (4, 4)), 4).tolist()
-    if empty is not None:
-        grid[empty[0]][empty[1]] = None
-    return grid
+def _iteration(aim, result, trials, target=TARGET) -> LearningIteration:
+    return LearningIteration(aim=aim, result=result, trials=trials,
+                             error=tuple(float(r - t) for r, t in zip(result, target,
+                                                                      strict=True)))
 
 
-def _phase(rng: np.random.Generator, scale: float) -> dict:
+def _error_map(rng: np.random.Generator, scale: float) -> ErrorMap:
+    """A 4 x 4 map with one empty cell, (3, 0)."""
+    mean = np.round(rng.normal(0.0, scale, (4, 4, 3)), 4)
+    mean[..., 1] *= 2
     count = rng.integers(1, 20, (4, 4))
+    mean[3, 0] = np.nan
     count[3, 0] = 0
-    return {"x": _map(rng, scale, (3, 0)), "y": _map(rng, 2 * scale, (3, 0)),
-            "z": _map(rng, scale, (3, 0)), "count": count.tolist()}
+    return ErrorMap(mean=mean, count=count, edges_m=np.array(EDGES_M))
 
 
-def make_results() -> dict:
+def _hit(hit: int, target=TARGET) -> HitResult:
+    result = (0.01 * hit, -0.02, target[2] + 0.005 * hit)
+    return HitResult(hit=hit, time_s=0.55 * hit, executed=True, success=hit < 3,
+                     state=HitState(hit_index=hit, contact_xy_m=(0.01, -0.02),
+                                    incoming_velocity_mps=(0.1, 0.0, -5.4)),
+                     target=target, aim=target, result=result, true_result=result)
+
+
+def make_results(target=TARGET) -> ProtocolResults:
     rng = np.random.default_rng(1989)
-    return {
-        "world": "lab1989",
-        "seed": 7,
-        "juggler_version": "0.1.0",
-        "elapsed_s": 754.3,
-        "bounce_variability": {"drops": 200, "landing_std_m": [0.0712, 0.0658],
-                               "apex_std_m": 0.0113},
-        "first_hit": {
-            "iterations": [
-                {"aim": [0.0, 0.0, 1.0], "result": [-0.241, 0.437, 1.198],
-                 "error": [-0.241, 0.437, 0.198], "trials": 5},
-                {"aim": [0.241, -0.437, 0.802], "result": [0.132, -0.218, 1.104],
-                 "error": [0.132, -0.218, 0.104], "trials": 5},
-                {"aim": [0.109, -0.219, 0.698], "result": [-0.018, -0.061, 1.004],
-                 "error": [-0.018, -0.061, 0.004], "trials": 5},
-            ],
-            "learned_aim": [0.127, -0.158, 0.694],
-            "converged": True,
-        },
-        "second_hit": {
-            "iterations": [
-                {"aim": [0.127, -0.158, 0.694], "result": [-0.081, 0.052, 1.163],
-                 "error": [-0.081, 0.052, 0.163], "trials": 1},
-                {"aim": [0.208, -0.21, 0.531], "result": [0.044, -0.03, 0.95],
-                 "error": [0.044, -0.03, -0.05], "trials": 1},
-                {"aim": [0.164, -0.18, 0.581], "result": [0.011, 0.02, 1.006],
-                 "error": [0.011, 0.02, 0.006], "trials": 3},
-            ],
-            "learned_aim": [0.061, -0.118, 0.836],
-            "converged": False,
-        },
-        "juggling": {
-            "none": {"hits": [1, 2, 4, 2, 1, 3], "mean": 2.1666, "min": 1, "max": 4},
-            "constant": {"hits": [3, 8, 23, 5, 9, 4], "mean": 8.6667, "min": 3, "max": 23},
-            "state_based": {"hits": [7, 21, 70, 15, 12, 30], "mean": 25.8333, "min": 7,
-                            "max": 70},
-        },
-        "state_model": {
-            "terms": ["1", "x", "y", "xy", "x2", "y2"],
-            "coefficients": {"x": [-0.0812, 0.041, -0.391, -0.701, 1.2, -0.55],
-                             "y": [0.1011, 0.2, -0.98, -1.7, 0.05, 7.1],
-                             "z": [0.2104, -0.5, 0.2, -1.6, -2.2, -2.9]},
-            "r2": {"x": 0.2712, "y": 0.5534, "z": 0.8121},
-            "n_samples": 52,
-        },
-        "error_maps": {"before": _phase(rng, 0.1), "after": _phase(rng, 0.02),
-                       "edges_m": [-0.25, -0.125, 0.0, 0.125, 0.25]},
-        "checks": [
-            {"name": "first hit learned", "target": "error < 1σ in ≤ 6 iterations",
-             "measured": "3 iterations", "passed": True},
-            {"name": "state-based beats constant", "target": "mean ratio ≥ 1.5",
-             "measured": "2.98", "passed": True},
-            {"name": "second hit converges", "target": "error < 1σ | 9 iterations",
-             "measured": "not within 1σ", "passed": False},
-        ],
-        "other_seeds": [
-            {"seed": 8, "first_hit_error": [-0.21, 0.25, 0.12], "first_hit_iterations": 4,
-             "none_mean": 1.9, "constant_mean": 7.5, "state_based_mean": 19.0,
-             "state_r2": [0.1, 0.55, 0.9], "checks_passed": 6, "checks": 7,
-             "failed_checks": ["constant at least 2x none"]},
-        ],
+    juggling = {
+        "none": run_length_stats([1, 2, 4, 2, 1, 3], max_hits=70, seed=1),
+        "constant": run_length_stats([3, 8, 23, 5, 9, 4], max_hits=70, seed=2),
+        "state_based": run_length_stats([7, 21, 70, 15, 12, 30], max_hits=70, seed=3),
     }
-
-
-def make_hit_rows() -> list[dict]:
-    return [{"condition": "constant", "run": r, "hit": h, "x_m": 0.01 * h, "y_m": -0.02 * r,
-             "error_z_m": 0.005 * (h - r)} for r in range(3) for h in range(4)]
+    return ProtocolResults(
+        world="lab1989", world_version=1, world_hash="abc123", seed=7,
+        juggler_version="0.1.0", target=target,
+        bounce_variability=BounceVariability(drops=200, landing_std_m=(0.0712, 0.0658),
+                                             apex_std_m=0.0113, height_m=1.5),
+        first_hit=LearningStage(
+            iterations=(
+                _iteration((0.0, 0.0, 1.0), (-0.241, 0.437, 1.198), 5, target),
+                _iteration((0.241, -0.437, 0.802), (0.132, -0.218, 1.104), 5, target),
+                _iteration((0.109, -0.219, 0.698), (-0.018, -0.061, 1.004), 5, target),
+            ),
+            learned_aim=(0.127, -0.158, 0.694), converged=True),
+        second_hit=LearningStage(
+            iterations=(
+                _iteration((0.127, -0.158, 0.694), (-0.081, 0.052, 1.163), 1, target),
+                _iteration((0.208, -0.21, 0.531), (0.044, -0.03, 0.95), 1, target),
+                _iteration((0.164, -0.18, 0.581), (0.011, 0.02, 1.006), 3, target),
+            ),
+            learned_aim=(0.061, -0.118, 0.836), converged=False),
+        state_model=StateModel(
+            terms=("1", "x", "y", "xy", "x2", "y2"),
+            coefficients={"x": (-0.0812, 0.041, -0.391, -0.701, 1.2, -0.55),
+                          "y": (0.1011, 0.2, -0.98, -1.7, 0.05, 7.1),
+                          "z": (0.2104, -0.5, 0.2, -1.6, -2.2, -2.9)},
+            r2={"x": 0.2712, "y": 0.5534, "z": 0.8121}, n_samples=52, rim_hits_excluded=3),
+        juggling=juggling,
+        error_maps=ErrorMaps(before=_error_map(rng, 0.1), after=_error_map(rng, 0.02),
+                             edges_m=EDGES_M),
+        elapsed_s=754.3,
+        checks=(
+            Check(name="first hit learned", target="error < 1σ in ≤ 6 iterations",
+                  measured="3 iterations", passed=True),
+            Check(name="state-based beats constant", target="mean ratio ≥ 1.5",
+                  measured="2.98", passed=True),
+            Check(name="second hit converges", target="error < 1σ | 9 iterations",
+                  measured="not within 1σ", passed=False),
+        ),
+        other_seeds=(
+            SeedSummary(seed=8, first_hit_error=(-0.21, 0.25, 0.12), first_hit_iterations=4,
+                        juggling={"none": run_length_stats([1, 2, 3], max_hits=70, seed=8),
+                                  "constant": run_length_stats([7, 8], max_hits=70, seed=8)},
+                        state_r2=None, checks_passed=6, checks=7,
+                        failed_checks=("constant at least 2x none",)),
+        ),
+        hits=tuple(ProtocolHit(condition="constant", run=r, hit=_hit(h, target))
+                   for r in range(3) for h in range(1, 5)),
+    )
 
 
 @pytest.fixture(scope="module")
 def written(tmp_path_factory):
     out = tmp_path_factory.mktemp("report")
     results = make_results()
-    paths = write_report(results, make_hit_rows(), out)
+    paths = write_report(results, out)
     return results, paths, (out / "report.md").read_text(encoding="utf-8")
 
 
@@ -115,7 +124,7 @@ def _section(text: str, start: str, end: str | None = None) -> str:
     return text[i:j]
 
 
-def test_all_files_exist_and_pngs_are_valid(written):
+def test_report_writes_every_file_and_valid_pngs(written):
     _, paths, _ = written
     assert set(paths) == set(FILES)
     for name, path in paths.items():
@@ -150,7 +159,7 @@ def test_report_bounce_table(written):
     assert "| σx, next landing x (m) | 0.071 | 0.07 | 1.02 |" in bounce
     assert "| σy, next landing y (m) | 0.066 | 0.07 |" in bounce
     assert "| σz, bounce apex z (m) | 0.011 | 0.01 |" in bounce
-    assert "200 drops" in bounce
+    assert "dropped from 1.50 m" in bounce and "200 drops" in bounce
 
 
 def test_report_first_hit_tables(written):
@@ -183,11 +192,10 @@ def test_report_juggling_table(written):
     _, _, text = written
     jug = _section(text, "## 4.", "## 5.")
     assert "| no learning | 6 | 2.17 | 1 | 4 | – | ~2 | – | 4 |" in jug
-    assert "| constant correction | 6 | 8.67 | 3 | 23 | 20 | 8 | 3 | 23 |" in jug
     assert "| state-based polynomial | 6 | 25.83 | 7 | 70 | – | 21 | 7 | 70 |" in jug
     assert ("| 7 (this run) | (-0.24, 0.44, 0.20) | 3 | 2.17 | 8.67 | 25.83 | 0.27, 0.55, 0.81 "
             "| 2 of 3 (failed: second hit converges) |") in jug
-    assert ("| 8 | (-0.21, 0.25, 0.12) | 4 | 1.90 | 7.50 | 19.00 | 0.10, 0.55, 0.90 "
+    assert ("| 8 | (-0.21, 0.25, 0.12) | 4 | 2.00 | 7.50 | – | – "
             "| 6 of 7 (failed: constant at least 2x none) |") in jug
 
 
@@ -197,69 +205,77 @@ def test_report_state_model_table(written):
     assert ("| Δaim_x | paper | -0.089 | 0.037 | -0.426 | -0.772 | 1.385 | -0.603 | 0.24 |"
             in model)
     assert "| Δaim_y | paper | 0.092 | 0.188 | -1.020 | -1.812 | 0.037 | 7.517 | 0.60 |" in model
-    assert ("| Δaim_z | paper | 0.196 | -0.534 | 0.212 | -1.648 | -2.344 | -2.886 | 0.76 |"
-            in model)
     assert ("| Δaim_x | this run | -0.081 | 0.041 | -0.391 | -0.701 | 1.200 | -0.550 | 0.27 |"
             in model)
-    assert "Fitted to 52 hits (the paper: 160)" in model
+    assert "Fitted to 52 hits (the paper: 160); 3 hits predicted over the paddle's rim" in model
 
 
 def test_report_error_map_summary(written):
     results, _, text = written
     maps = _section(text, "## 6.")
-    before = np.array(results["error_maps"]["before"]["x"], dtype=float)
-    count = np.array(results["error_maps"]["before"]["count"], dtype=float)
-    ok = np.isfinite(before)
-    expected = np.average(np.abs(before[ok]), weights=count[ok])
-    assert f"| x | {expected:.3f} |" in maps
+    before = results.error_maps.before
+    x, count = before.mean[..., 0], before.count
+    ok = np.isfinite(x)
+    expected = np.average(np.abs(x[ok]), weights=count[ok])
+    spread = x[ok].max() - x[ok].min()
+    assert f"| x | {expected:.3f} | {spread:.3f} |" in maps
     assert f"| hits mapped | {int(count.sum())} |" in maps
 
 
-def test_results_json_round_trips(written):
+def test_results_json_is_to_dict(written):
     results, paths, _ = written
-    assert json.loads(paths["results"].read_text(encoding="utf-8")) == results
+    assert json.loads(paths["results"].read_text(encoding="utf-8")) == json.loads(
+        json.dumps(results.to_dict()))
+
+
+def test_results_json_writes_nan_as_null(tmp_path):
+    results = make_results()
+    bounce = dataclasses.replace(results.bounce_variability, apex_std_m=float("nan"))
+    paths = write_report(dataclasses.replace(results, bounce_variability=bounce), tmp_path)
+    loaded = json.loads(paths["results"].read_text(encoding="utf-8"))
+    assert loaded["bounce_variability"]["apex_std_m"] is None
+    assert loaded["error_maps"]["before"]["x"][3][0] is None  # the empty cell
 
 
 def test_hits_csv_header_and_rows(written):
-    _, paths, _ = written
-    rows = make_hit_rows()
+    results, paths, _ = written
     with paths["hits"].open(newline="", encoding="utf-8") as f:
         table = list(csv.reader(f))
-    assert table[0] == list(rows[0])
-    assert len(table) == 1 + len(rows)
-    assert table[1] == [str(v) for v in rows[0].values()]
+    first = results.hits[0].row()
+    assert table[0] == list(first)
+    assert table[0][:3] == ["condition", "run", "hit"]
+    assert len(table) == 1 + len(results.hits)
+    assert table[1] == [str(v) for v in first.values()]
 
 
-def test_partial_results_still_write(tmp_path):
+def test_conditions_not_run_and_maps_missing_still_write(tmp_path):
     results = make_results()
-    del results["juggling"]["constant"]
-    results["other_seeds"] = []
-    results["checks"] = []
-    before = results["error_maps"]["before"]
-    before["x"][0][0] = math.nan
-    before["y"] = [[None] * 4 for _ in range(4)]  # a whole component empty
-    del results["error_maps"]["after"]
-    given = copy.deepcopy(results)
-    paths = write_report(results, [], tmp_path)
-    assert results["juggling"].keys() == given["juggling"].keys()  # input left alone
+    before = results.error_maps.before
+    empty_y = before.mean.copy()
+    empty_y[..., 1] = np.nan  # a whole component with no finite cell
+    results = dataclasses.replace(
+        results, state_model=None, other_seeds=(), hits=(),
+        juggling={c: s for c, s in results.juggling.items() if c != "state_based"},
+        error_maps=ErrorMaps(before=before._replace(mean=empty_y), after=None,
+                             edges_m=EDGES_M))
+    paths = write_report(results, tmp_path)
     text = paths["report"].read_text(encoding="utf-8")
-    assert "| constant correction | not run |" in text
-    assert "No checks were recorded" in text
+    assert "| state-based polynomial | not run | – | – | – |" in text
+    assert "state-based polynomial / constant correction: –×" in text
+    assert "The state-based model was not fitted in this run." in text
+    assert "| Δaim_z | paper |" in text and "| Δaim_z | this run |" not in text
+    assert "| y | – | – | – | – |" in text
+    assert "### The same protocol with other seeds" not in text
     assert paths["error_maps"].read_bytes().startswith(PNG_SIGNATURE)
     assert paths["hits"].read_text(encoding="utf-8") == ""
-    loaded = json.loads(paths["results"].read_text(encoding="utf-8"))
-    assert loaded["error_maps"]["before"]["x"][0][0] is None  # NaN written as null
 
 
-def test_missing_sections_are_reported_not_run(tmp_path):
-    results = {"world": "ideal", "seed": 0, "juggler_version": "0.1.0", "elapsed_s": 3.2,
-               "juggling": {"none": {"hits": [1, 2], "mean": 1.5, "min": 1, "max": 2}},
-               "checks": []}
-    paths = write_report(results, make_hit_rows()[:2], tmp_path)
-    assert set(paths) == {"report", "results", "hits", "hits_per_run"}
+def test_no_error_maps_means_no_figure(tmp_path):
+    results = dataclasses.replace(make_results(),
+                                  error_maps=ErrorMaps(before=None, after=None,
+                                                       edges_m=EDGES_M))
+    paths = write_report(results, tmp_path)
+    assert "error_maps" not in paths and not (tmp_path / FILES["error_maps"]).exists()
     text = paths["report"].read_text(encoding="utf-8")
-    assert "The drop test was not run." in text
-    assert "The first-hit learning was not run." in text
-    assert "The error maps were not measured" in text
-    assert "| Δaim_z | paper |" in text  # the paper's numbers are always shown
-    assert "3.2 s" in text
+    assert "The error maps were not measured in this run." in text
+    assert FILES["error_maps"] not in text

@@ -188,7 +188,7 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
             others.append(Protocol(params, seed=other, config=config).run().summary())
             progress(stage, 1, 1)
         results = dataclasses.replace(results, other_seeds=tuple(others))
-    paths = write_report(results.to_dict(), protocol.rows, out_dir)
+    paths = write_report(results, out_dir)
     if as_json:
         emit_json(results.to_dict())
         return

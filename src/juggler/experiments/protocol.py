@@ -28,7 +28,13 @@ import numpy as np
 
 import juggler
 from juggler.experiments.drop import drop_test
-from juggler.experiments.results import RunLengthStats, RunResult, Vec3, run_length_stats
+from juggler.experiments.results import (
+    HitResult,
+    RunLengthStats,
+    RunResult,
+    Vec3,
+    run_length_stats,
+)
 from juggler.experiments.runner import run_episode
 from juggler.learning import (
     ByHitIndex,
@@ -91,11 +97,13 @@ class ProtocolConfig:
 # -------------------------------------------------------------------------------- results
 @dataclass(frozen=True)
 class BounceVariability:
-    """The drop test: std of the next landing x, y and of the bounce apex (m)."""
+    """The drop test from ``height_m`` above the paddle: std of the next landing x, y and of
+    the bounce apex (m)."""
 
     drops: int
     landing_std_m: tuple[float, float]
     apex_std_m: float
+    height_m: float
 
     @property
     def sigma_m(self) -> np.ndarray:
@@ -179,25 +187,42 @@ class Check:
 
 @dataclass(frozen=True)
 class SeedSummary:
-    """One protocol run in a row of the other-seeds table."""
+    """One protocol run in a row of the other-seeds table; ``juggling`` holds the run-length
+    statistics of each condition that was run."""
 
     seed: int
     first_hit_error: Vec3
     first_hit_iterations: int
-    none_mean: float | None
-    constant_mean: float | None
-    state_based_mean: float | None
+    juggling: dict[str, RunLengthStats]
     state_r2: tuple[float, float, float] | None
     checks_passed: int
     checks: int
     failed_checks: tuple[str, ...]
 
     def to_dict(self) -> dict[str, Any]:
-        out = asdict(self)
-        out["first_hit_error"] = list(self.first_hit_error)
-        out["state_r2"] = None if self.state_r2 is None else list(self.state_r2)
-        out["failed_checks"] = list(self.failed_checks)
-        return out
+        """The row of ``results.json``'s ``other_seeds``: of the juggling, only the means
+        (``<condition>_mean``, None for a condition not run)."""
+        return {"seed": self.seed, "first_hit_error": list(self.first_hit_error),
+                "first_hit_iterations": self.first_hit_iterations,
+                **{f"{c}_mean": self.juggling[c].mean if c in self.juggling else None
+                   for c in CONDITIONS},
+                "state_r2": None if self.state_r2 is None else list(self.state_r2),
+                "checks_passed": self.checks_passed, "checks": self.checks,
+                "failed_checks": list(self.failed_checks)}
+
+
+@dataclass(frozen=True)
+class ProtocolHit:
+    """One hit the protocol made, with what it served: ``condition`` is a juggling condition,
+    or ``first_hit`` / ``second_hit`` for a learning stage, where ``run`` is the iteration."""
+
+    condition: str
+    run: int
+    hit: HitResult
+
+    def row(self) -> dict[str, Any]:
+        """One line of ``hits.csv``: condition, run, then the hit's own row."""
+        return {"condition": self.condition, "run": self.run, **self.hit.row()}
 
 
 @dataclass(frozen=True)
@@ -219,6 +244,8 @@ class ProtocolResults:
     elapsed_s: float
     checks: tuple[Check, ...]
     other_seeds: tuple[SeedSummary, ...] = field(default=())
+    # Every hit, in the order made: ``hits.csv``, not ``results.json``.
+    hits: tuple[ProtocolHit, ...] = field(default=(), repr=False)
 
     @property
     def sigma_m(self) -> np.ndarray:
@@ -227,12 +254,9 @@ class ProtocolResults:
     def summary(self) -> SeedSummary:
         """This run as a row of the other-seeds table."""
         model = self.state_model
-        means = {c: (self.juggling[c].mean if c in self.juggling else None) for c in CONDITIONS}
         return SeedSummary(
             seed=self.seed, first_hit_error=self.first_hit.iterations[0].error,
-            first_hit_iterations=len(self.first_hit.iterations),
-            none_mean=means["none"], constant_mean=means["constant"],
-            state_based_mean=means["state_based"],
+            first_hit_iterations=len(self.first_hit.iterations), juggling=dict(self.juggling),
             state_r2=None if model is None else tuple(model.r2[c] for c in COMPONENTS),
             checks_passed=sum(c.passed for c in self.checks), checks=len(self.checks),
             failed_checks=tuple(c.name for c in self.checks if not c.passed))
@@ -291,7 +315,7 @@ class Protocol:
         self.lab = Lab(params)
         (self._drop_seed, self._first_seed, self._second_seed,
          *self._juggle_seeds) = np.random.SeedSequence(seed).spawn(3 + len(CONDITIONS))
-        self.rows: list[dict] = []
+        self.hits: list[ProtocolHit] = []
 
     # ------------------------------------------------------------------ stages
     def bounce_variability(self) -> BounceVariability:
@@ -302,7 +326,8 @@ class Protocol:
         summary = result.summary()
         bounce = BounceVariability(drops=cfg.drops,
                                    landing_std_m=tuple(summary["landing_std_m"]),
-                                   apex_std_m=summary["apex_std_m"])
+                                   apex_std_m=summary["apex_std_m"],
+                                   height_m=summary["height_m"])
         self.sigma = bounce.sigma_m
         return bounce
 
@@ -329,7 +354,7 @@ class Protocol:
             if record is None:
                 continue  # not executed, missed before it, or its result unseen: void
             records.append(record)
-            self._keep_rows(stage.replace(" ", "_"), iteration, run)
+            self._keep_hits(stage.replace(" ", "_"), iteration, run)
         raise AssertionError("unreachable")
 
     def first_hit(self) -> LearningStage:
@@ -391,7 +416,7 @@ class Protocol:
         runs = []
         for i, child in enumerate(seeds):
             run = self._trial(make_policy(), child, max_hits=cfg.max_hits)
-            self._keep_rows(condition, i, run)
+            self._keep_hits(condition, i, run)
             runs.append(run)
             self.progress(f"juggling: {condition}", i + 1, cfg.juggling_runs)
         return runs
@@ -443,11 +468,12 @@ class Protocol:
             bounce_variability=bounce, first_hit=first, second_hit=second,
             state_model=model, juggling=juggling, error_maps=maps,
             elapsed_s=time.perf_counter() - started,
-            checks=checks(first=first, second=second, juggling=juggling, sigma=self.sigma))
+            checks=checks(first=first, second=second, juggling=juggling, sigma=self.sigma),
+            hits=tuple(self.hits))
 
-    def _keep_rows(self, condition: str, run: int, result: RunResult) -> None:
-        for row in result.rows:
-            self.rows.append({"condition": condition, "run": run, **row.row()})
+    def _keep_hits(self, condition: str, run: int, result: RunResult) -> None:
+        self.hits.extend(ProtocolHit(condition=condition, run=run, hit=row)
+                         for row in result.rows)
 
 
 def _learn_iteration(learner: ConstantCorrectionLearner, aim: np.ndarray,

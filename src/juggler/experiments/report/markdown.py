@@ -1,0 +1,360 @@
+"""The text of ``report.md``: one section per table of the paper, this run's numbers beside
+the paper's (``juggler.experiments.paper``), each section ending with what to compare."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+
+from juggler.experiments import paper
+from juggler.experiments.protocol import (
+    CONDITIONS,
+    BounceVariability,
+    LearningIteration,
+    LearningStage,
+    ProtocolResults,
+    SeedSummary,
+    StateModel,
+)
+from juggler.experiments.report.tables import (
+    DASH,
+    duration,
+    integer,
+    num,
+    ratio,
+    table,
+    vec,
+)
+from juggler.experiments.results import RunLengthStats
+from juggler.learning import ErrorMap
+from juggler.task import COMPONENTS
+
+_TERM_LABELS = {"1": "1", "x": "x", "y": "y", "xy": "xy", "x2": "x²", "y2": "y²"}
+
+
+def render_markdown(results: ProtocolResults, figures: Mapping[str, str]) -> str:
+    """Return the text of ``report.md``; ``figures`` maps figure names (the keys of
+    ``report.FILES``) to the relative links they are embedded by. A figure not in
+    ``figures`` is left out of its section."""
+    parts = [
+        _header_section(results),
+        _checks_section(results),
+        _bounce_section(results.bounce_variability),
+        _first_hit_section(results, figures),
+        _second_hit_section(results, figures),
+        _juggling_section(results, figures),
+        _state_model_section(results.state_model),
+        _error_maps_section(results, figures),
+        _footer_section(),
+    ]
+    return "\n\n".join(p.strip("\n") for p in parts) + "\n"
+
+
+def _header_section(results: ProtocolResults) -> str:
+    """The title, the conventions of every table, and which world, seed and version ran."""
+    return "\n".join([
+        "# Task-level learning of juggling: a reproduction of Aboaf, Drucker & Atkeson (1989)",
+        "",
+        "One run of the paper's protocol by `juggler reproduce`, every table beside the paper's "
+        "numbers. Positions in metres, paddle coordinates; the task vector is (x, y, z) = where "
+        "the ball lands next on the paddle and how high it rises; error = result − target.",
+        "",
+        *table(["world", "seed", "run time", "juggler version"],
+               [[f"`{results.world}`", str(results.seed), duration(results.elapsed_s),
+                 results.juggler_version]]),
+    ])
+
+
+def _checks_section(results: ProtocolResults) -> str:
+    """The paper's observations restated as checks on this run, each marked ✓ or ✗."""
+    checks = results.checks
+    rows = [["✓" if c.passed else "✗", c.name, c.target, c.measured] for c in checks]
+    passed = sum(c.passed for c in checks)
+    return "\n".join([
+        "## Checks", "",
+        *table(["", "check", "target", "measured"], rows, align="clll"),
+        "", f"**{passed} of {len(checks)} checks passed.** Each target restates a shape the "
+        "paper reports (signs, orderings, rough ratios), not its digits.",
+    ])
+
+
+def _bounce_section(bounce: BounceVariability) -> str:
+    """The drop test: σ of the next landing and of the bounce apex beside the paper's."""
+    labels = ("σx, next landing x (m)", "σy, next landing y (m)", "σz, bounce apex z (m)")
+    rows = [[label, num(run), num(ref, 2), num(ratio(run, ref), 2)]
+            for label, run, ref in zip(labels, bounce.sigma_m, paper.BOUNCE_STD_M, strict=True)]
+    return "\n".join([
+        "## 1. Bounce variability (drop test)", "",
+        f"The ball is dropped from {num(bounce.height_m, 2)} m onto the still, level paddle, "
+        f"{bounce.drops} drops (the paper: from {paper.DROP_HEIGHT_M} m); standard deviation "
+        "of where it lands next and of how high it bounces.",
+        "",
+        *table(["quantity", "this run", "paper", "this run / paper"], rows, align="lrrr"),
+        "", "Compare each σ with the paper's: they are the noise floor, and one σ is the "
+        "threshold below which a learned hit's error counts as converged (section 3.1).",
+    ])
+
+
+def _first_hit_section(results: ProtocolResults, figures: Mapping[str, str]) -> str:
+    """Learning the first hit: this run's iterations beside the paper's Figure 2."""
+    first = results.first_hit
+    iterations = first.iterations
+    lines = [
+        "## 2. Learning the first hit (the paper's Figures 2 and 3)", "",
+        f"The ball falls from the solenoid; target {vec(paper.TARGET, 1)}: land at the paddle "
+        "centre after "
+        "rising 1.0 m. "
+        f"Constant-correction learning (equations 4-6), {_trials_text(iterations)} trials "
+        f"averaged per iteration (the paper: {paper.FIRST_HIT_TRIALS}).",
+        "",
+        *table(
+            ["", "this run", "paper"],
+            [["iterations", str(len(iterations)), str(len(paper.FIRST_HIT_ROWS))],
+             ["error before learning (m)", vec(iterations[0].error),
+              vec(paper.FIRST_HIT_ROWS[0].error, 2)],
+             ["learned aim (m)", vec(first.learned_aim), vec(paper.FIRST_HIT_LEARNED_AIM, 2)],
+             ["converged (every error component < 1σ)", _yes_no(first.converged), "yes"]],
+            align="lll",
+        ),
+        "", "**This run**", "",
+        *_iteration_table(iterations, results.sigma_m),
+        "",
+        f"**The paper, Figure 2** ({paper.FIRST_HIT_TRIALS} trials per iteration; the last "
+        "result is restored as target + error)",
+        "",
+        *table(
+            ["iteration", "aim (m)", "result (m)", "error (m)"],
+            [[str(i), vec(r.aim, 2), vec(r.result, 2), vec(r.error, 2)]
+             for i, r in enumerate(paper.FIRST_HIT_ROWS, start=1)],
+            align="rlll",
+        ),
+        "",
+        "Compare the signs of the first error (the paper: −x, +y, +z, i.e. forward, to the "
+        "left and too high), the number of iterations until every component is within 1σ, "
+        "and the learned aim (the paper's aims backward, to the right and low).",
+    ]
+    lines += _figure_link(figures, "first_hit_errors",
+                          "x, y, z error of the first hit per learning iteration")
+    return "\n".join(lines)
+
+
+def _second_hit_section(results: ProtocolResults, figures: Mapping[str, str]) -> str:
+    """Learning the second hit from the first hit's aim: start, iterations and final aim
+    beside the paper's section 3.2."""
+    second: LearningStage = results.second_hit
+    iterations = second.iterations
+    lines = [
+        "## 3. Learning the second hit (the paper's section 3.2, Figure 4)", "",
+        "The ball comes down from the first hit's 1.0 m bounce; same target, learning starts "
+        "from the first hit's learned aim. The paper tabulates only the start and final aims "
+        f"and the number of iterations; trials per iteration here: {_trials_text(iterations)}"
+        " (the paper: 1 for seven iterations, then 3).",
+        "",
+        *table(
+            ["", "this run", "paper"],
+            [["start aim (m)", vec(iterations[0].aim), vec(paper.SECOND_HIT_START_AIM, 2)],
+             ["error at the start aim (m)", vec(iterations[0].error), DASH],
+             ["iterations", str(len(iterations)), f"~{paper.SECOND_HIT_ITERATIONS}"],
+             ["final aim (m)", vec(second.learned_aim), vec(paper.SECOND_HIT_FINAL_AIM, 2)],
+             ["converged (every error component < 1σ)", _yes_no(second.converged), "yes"]],
+            align="lll",
+        ),
+        "", "**This run**", "",
+        *_iteration_table(iterations, results.sigma_m),
+        "",
+        "Compare: the first hit's aim should not transfer (an error above 1σ at the start "
+        "aim), and the final aim should differ from the first hit's learned aim, as the "
+        "paper's (0.06, −0.12, 0.84) differs from (0.13, −0.16, 0.67).",
+    ]
+    lines += _figure_link(figures, "second_hit_errors",
+                          "x, y, z error of the second hit per learning iteration")
+    return "\n".join(lines)
+
+
+def _juggling_section(results: ProtocolResults, figures: Mapping[str, str]) -> str:
+    """Hits per run under the three conditions beside the paper's, the ratios of the means,
+    and, when other seeds were run, the same per seed."""
+    juggling = results.juggling
+    rows = []
+    for cond in CONDITIONS:
+        ref = paper.JUGGLING[cond]
+        stats = juggling.get(cond)
+        run_cells = (["not run", DASH, DASH, DASH] if stats is None else
+                     [str(stats.runs), num(stats.mean, 2), str(stats.min), str(stats.max)])
+        rows.append([paper.CONDITION_LABELS[cond], *run_cells, integer(ref.runs),
+                     ("~" if ref.approximate else "") + num(ref.mean, 0), integer(ref.min),
+                     integer(ref.max)])
+    ratios = []
+    for top, bottom in (("constant", "none"), ("state_based", "constant"),
+                        ("state_based", "none")):
+        run = ratio(_mean(juggling, top), _mean(juggling, bottom))
+        ref = ratio(paper.JUGGLING[top].mean, paper.JUGGLING[bottom].mean)
+        ratios.append(f"{paper.CONDITION_LABELS[top]} / {paper.CONDITION_LABELS[bottom]}: "
+                      f"{num(run, 1)}× (paper {num(ref, 1)}×)")
+    lines = [
+        "## 4. Juggling: consecutive hits per run (the paper's sections 3 and 4)", "",
+        "Hits per run until the ball is hit out of reach, under the three conditions: no "
+        "learning (aim = target), the learned constant first- and second-hit aims, and the "
+        "state-based polynomial correction Δaim(x, y).",
+        "",
+        *table(["condition", "runs", "mean", "min", "max", "paper runs",
+                "paper mean", "paper min", "paper max"], rows, align="lrrrrrrrr"),
+        "", "Ratios of the mean hits per run: " + "; ".join(ratios) + ".", "",
+        "Compare the ordering no learning < constant < state-based and the rough ratios of the "
+        "means (the paper: about 2 → 8 → 21), not the digits; a lone run's count is noisy, so "
+        "look at the means and the spread.",
+    ]
+    if results.other_seeds:
+        lines += _other_seeds(results.summary(), results.other_seeds)
+    lines += _figure_link(figures, "hits_per_run", "hits per run for each condition")
+    return "\n".join(lines)
+
+
+def _other_seeds(this_run: SeedSummary, others: Sequence[SeedSummary]) -> list[str]:
+    """The protocol again with other seeds: per seed, the first hit before learning, hits per
+    run of each condition, the state model's R² and the checks; then the means over seeds."""
+    summaries = [(f"{this_run.seed} (this run)", this_run),
+                 *((str(s.seed), s) for s in others)]
+    rows = []
+    for label, s in summaries:
+        failed = f" (failed: {'; '.join(s.failed_checks)})" if s.failed_checks else ""
+        rows.append([
+            label, vec(s.first_hit_error, 2), str(s.first_hit_iterations),
+            *(num(_mean(s.juggling, c), 2) for c in CONDITIONS),
+            DASH if s.state_r2 is None else ", ".join(num(v, 2) for v in s.state_r2),
+            f"{s.checks_passed} of {s.checks}{failed}",
+        ])
+    means = []
+    for cond in CONDITIONS:
+        values = [m for _, s in summaries if (m := _mean(s.juggling, cond)) is not None]
+        means.append(num(float(np.mean(values)), 2) if values else DASH)
+    rows.append(["**mean over seeds**", "", "", *means, "", ""])
+    return ["", "### The same protocol with other seeds", "",
+            *table(["seed", "first-hit error before learning", "first-hit iterations",
+                    "no learning", "constant", "state-based", "R² x, y, z", "checks passed"],
+                   rows, align="llrrrrll"),
+            "", "Compare: the ordering of the three conditions should hold for every seed, not "
+            "only for the seed reported above."]
+
+
+def _state_model_section(model: StateModel | None) -> str:
+    """The fitted polynomial Δaim(x, y): coefficients and R² per component beside the
+    paper's (the paper's rows are shown also when the model was not fitted)."""
+    terms = paper.STATE_MODEL_TERMS
+    lines = ["## 5. The state-based correction Δaim(x, y) (the paper's section 4)", "",
+             "Δaim_c(x, y) = b₀ + b_x·x + b_y·y + b_xy·xy + b_x²·x² + b_y²·y², fitted by "
+             "least squares per component c to the errors of the constant-correction runs, "
+             "(x, y) the point on the paddle the ball is hit from (m).", ""]
+    if model is None:
+        lines += ["The state-based model was not fitted in this run.", ""]
+    else:
+        rim = (f"; {model.rim_hits_excluded} hits predicted over the paddle's rim were left "
+               "out, the flat-paddle models do not cover them" if model.rim_hits_excluded
+               else "")
+        lines += [f"Fitted to {model.n_samples} hits (the paper: "
+                  f"{paper.STATE_MODEL_SAMPLES}){rim}.", ""]
+    rows = []
+    for c in COMPONENTS:
+        if model is not None:
+            # Columns follow the paper's term order, whatever order the fit keeps them in.
+            by_term = dict(zip(model.terms, model.coefficients[c], strict=True))
+            rows.append([f"Δaim_{c}", "this run", *(num(by_term.get(t)) for t in terms),
+                         num(model.r2[c], 2)])
+        rows.append([f"Δaim_{c}", "paper", *(num(v) for v in paper.STATE_MODEL_COEFFICIENTS[c]),
+                     num(paper.STATE_MODEL_R2[c], 2)])
+    lines += table(["component", "source", *(_TERM_LABELS[t] for t in terms), "R²"], rows,
+                   align="ll" + "r" * (len(terms) + 1))
+    lines += ["", "Compare the R² per component (the paper: x 0.24 < y 0.60 < z 0.76, where the "
+              "ball is hit from predicts the x error least) and the constant terms; the other "
+              "coefficients reflect this world's model errors and need not match in digits."]
+    return "\n".join(lines)
+
+
+def _error_maps_section(results: ProtocolResults, figures: Mapping[str, str]) -> str:
+    """Figure 5 in numbers: per component, the count-weighted mean |cell error| and the range
+    of the cell means over the paddle, before and after learning."""
+    maps = results.error_maps
+    lines = ["## 6. Errors over the paddle before and after learning (the paper's Figure 5)", ""]
+    if maps.before is None and maps.after is None:
+        lines.append("The error maps were not measured in this run.")
+        return "\n".join(lines)
+    edges = np.asarray(maps.edges_m)
+    n = len(edges) - 1
+    lines += [f"Mean error of the hits from each of {n} × {n} cells of "
+              f"{num(float(np.mean(np.diff(edges))), 3)} m over the paddle (the paper: 16 cells "
+              f"of {paper.ERROR_MAP_CELL_M} m), before learning (constant correction) and after "
+              "(state-based). Below, the count-weighted mean |cell error| and the range of the "
+              "cell means (max − min).", ""]
+    rows = []
+    for k, c in enumerate(COMPONENTS):
+        cells = [num(v) for phase in (maps.before, maps.after) for v in _map_summary(phase, k)]
+        rows.append([c, *cells, paper.ERROR_MAP_NOTES[c]])
+    counts = [DASH if m is None else str(int(m.count.sum())) for m in (maps.before, maps.after)]
+    rows.append(["hits mapped", counts[0], "", counts[1], "",
+                 f"{paper.STATE_MODEL_SAMPLES} hits before learning"])
+    lines += table(["component", "before: mean abs (m)", "before: range (m)",
+                    "after: mean abs (m)", "after: range (m)", "the paper's reading"],
+                   rows, align="lrrrrl")
+    lines += ["", "Compare: before learning the errors should depend on where the ball is hit "
+              "(a large range); after learning they should be smaller and more uniform (the "
+              f"paper: {paper.ERROR_MAP_NOTES['after']}). Grey cells in the figure are empty."]
+    lines += _figure_link(figures, "error_maps",
+                          "x, y, z error per paddle cell before and after learning")
+    return "\n".join(lines)
+
+
+def _footer_section() -> str:
+    """Where the paper's numbers and this run's machine-readable results are."""
+    return ("---\n\nThe paper's numbers are kept in `juggler.experiments.paper`; this run's "
+            "machine-readable results are in [results.json](results.json) and every hit is a "
+            "line of [hits.csv](hits.csv).")
+
+
+def _iteration_table(iterations: Sequence[LearningIteration], sigma: np.ndarray) -> list[str]:
+    """One row per learning iteration, marking the error components outside this run's 1σ."""
+    rows = [[str(i), str(it.trials), vec(it.aim), vec(it.result), vec(it.error),
+             _within(it.error, sigma)] for i, it in enumerate(iterations, start=1)]
+    sig = ", ".join(f"σ{c} = {num(s)}" for c, s in zip(COMPONENTS, sigma, strict=True))
+    return [*table(["iteration", "trials", "aim (m)", "result (m)", "error (m)", "within 1σ"],
+                   rows, align="rrllll"),
+            "", f"1σ is this run's bounce variability ({sig} m); "
+            "\"no (…)\" names the components outside it."]
+
+
+def _within(error: Sequence[float], sigma: np.ndarray) -> str:
+    outside = [c for c, e, s in zip(COMPONENTS, error, sigma, strict=True) if abs(e) >= s]
+    return "yes" if not outside else f"no ({', '.join(outside)})"
+
+
+def _trials_text(iterations: Sequence[LearningIteration]) -> str:
+    """The trials per iteration: one number if they are all the same, else the list."""
+    trials = list(dict.fromkeys(str(it.trials) for it in iterations))
+    return trials[0] if len(trials) == 1 else ", ".join(str(it.trials) for it in iterations)
+
+
+def _yes_no(flag: bool) -> str:
+    return "yes" if flag else "no"
+
+
+def _mean(juggling: Mapping[str, RunLengthStats], condition: str) -> float | None:
+    """Mean hits per run of ``condition``, None if it was not run."""
+    return juggling[condition].mean if condition in juggling else None
+
+
+def _map_summary(phase: ErrorMap | None, k: int) -> tuple[float | None, float | None]:
+    """Count-weighted mean |cell mean| and range (max − min) of the cell means of component
+    ``k`` (m); None for a phase not mapped or a component with no finite cell."""
+    if phase is None:
+        return None, None
+    grid = phase.mean[..., k]
+    ok = np.isfinite(grid)
+    if not ok.any():
+        return None, None
+    values = grid[ok]
+    return (float(np.average(np.abs(values), weights=phase.count[ok])),
+            float(values.max() - values.min()))
+
+
+def _figure_link(figures: Mapping[str, str], name: str, alt: str) -> list[str]:
+    return [] if name not in figures else ["", f"![{alt}]({figures[name]})"]
