@@ -165,6 +165,7 @@ def test_report_bounce_table(written):
 def test_report_first_hit_tables(written):
     _, _, text = written
     first = _section(text, "## 2.", "## 3.")
+    assert "target (0.00, 0.00, 1.00): land at the paddle centre" in first
     # This run's rows.
     assert ("| 1 | 5 | (0.000, 0.000, 1.000) | (-0.241, 0.437, 1.198) | "
             "(-0.241, 0.437, 0.198) | no (x, y, z) |") in first
@@ -186,6 +187,25 @@ def test_report_second_hit_table(written):
     assert "| iterations | 3 | ~9 |" in second
     assert "| 3 | 3 | (0.164, -0.180, 0.581) |" in second
     assert "| converged (every error component < 1σ) | no | yes |" in second
+
+
+def test_report_errors_are_against_the_runs_own_target(tmp_path):
+    """A run with a target other than the paper's: the report states that target, and every
+    error shown is result − that target (the old report measured against the paper's)."""
+    target = (0.1, -0.1, 0.9)
+    results = make_results(target=target)
+    text = write_report(results, tmp_path)["report"].read_text(encoding="utf-8")
+    first = _section(text, "## 2.", "## 3.")
+    assert "target (0.10, -0.10, 0.90); the paper's (0.00, 0.00, 1.00)" in first
+    # result (-0.241, 0.437, 1.198) - target (0.1, -0.1, 0.9)
+    assert "| error before learning (m) | (-0.341, 0.537, 0.298) |" in first
+    assert "| 3 | 5 | (0.109, -0.219, 0.698) | (-0.018, -0.061, 1.004) | " \
+           "(-0.118, 0.039, 0.104) | no (x, z) |" in first
+    second = _section(text, "## 3.", "## 4.")
+    assert "| error at the start aim (m) | (-0.181, 0.152, 0.263) |" in second
+    with (tmp_path / FILES["hits"]).open(newline="", encoding="utf-8") as f:
+        for row in csv.DictReader(f):
+            assert float(row["error_z_m"]) == pytest.approx(float(row["result_z_m"]) - 0.9)
 
 
 def test_report_juggling_table(written):

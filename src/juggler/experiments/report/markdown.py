@@ -100,10 +100,12 @@ def _first_hit_section(results: ProtocolResults, figures: Mapping[str, str]) -> 
     """Learning the first hit: this run's iterations beside the paper's Figure 2."""
     first = results.first_hit
     iterations = first.iterations
+    target = vec(results.target, 2)
+    if tuple(results.target) != paper.TARGET:
+        target += f"; the paper's {vec(paper.TARGET, 2)}"
     lines = [
         "## 2. Learning the first hit (the paper's Figures 2 and 3)", "",
-        f"The ball falls from the solenoid; target {vec(paper.TARGET, 1)}: land at the paddle "
-        "centre after "
+        f"The ball falls from the solenoid; target {target}: land at the paddle centre after "
         "rising 1.0 m. "
         f"Constant-correction learning (equations 4-6), {_trials_text(iterations)} trials "
         f"averaged per iteration (the paper: {paper.FIRST_HIT_TRIALS}).",
