@@ -208,15 +208,30 @@ def test_report_errors_are_against_the_runs_own_target(tmp_path):
             assert float(row["error_z_m"]) == pytest.approx(float(row["result_z_m"]) - 0.9)
 
 
-def test_report_juggling_table(written):
-    _, _, text = written
+def test_report_juggling_table_shows_ci_median_and_capped_runs(written):
+    results, _, text = written
     jug = _section(text, "## 4.", "## 5.")
-    assert "| no learning | 6 | 2.17 | 1 | 4 | – | ~2 | – | 4 |" in jug
-    assert "| state-based polynomial | 6 | 25.83 | 7 | 70 | – | 21 | 7 | 70 |" in jug
-    assert ("| 7 (this run) | (-0.24, 0.44, 0.20) | 3 | 2.17 | 8.67 | 25.83 | 0.27, 0.55, 0.81 "
-            "| 2 of 3 (failed: second hit converges) |") in jug
-    assert ("| 8 | (-0.21, 0.25, 0.12) | 4 | 2.00 | 7.50 | – | – "
-            "| 6 of 7 (failed: constant at least 2x none) |") in jug
+    state = results.juggling["state_based"]
+    lo, hi = state.ci95
+    assert state.capped_runs == 1 and state.median == 18.0
+    assert (f"| state-based polynomial | 6 | 25.83 (95 % CI {lo:.2f}-{hi:.2f}), median 18, "
+            "1 of 6 capped at 70 | 7 | 70 | – | 21 | 7 | 70 |") in jug
+    assert "| no learning | 6 | 2.17 (95 % CI " in jug and ", median 2, 0 of 6 capped at 70 " \
+        "| 1 | 4 | – | ~2 | – | 4 |" in jug
+    assert "constant correction / no learning: 4.0× (paper 4.0×)" in jug
+
+
+def test_report_other_seeds_table(written):
+    results, _, text = written
+    jug = _section(text, "## 4.", "## 5.")
+    other = results.other_seeds[0].juggling["none"]
+    assert ("| 7 (this run) | (-0.24, 0.44, 0.20) | 3 | 2.17 (95 % CI ") in jug
+    assert "| 0.27, 0.55, 0.81 | 2 of 3 (failed: second hit converges) |" in jug
+    assert (f"| 8 | (-0.21, 0.25, 0.12) | 4 | 2.00 (95 % CI {other.ci95[0]:.2f}-"
+            f"{other.ci95[1]:.2f}), median 2, 0 of 3 capped at 70 |") in jug
+    assert "| not run | – | 6 of 7 (failed: constant at least 2x none) |" in jug
+    # Means over seeds: none (2.17 + 2.00) / 2, constant (8.67 + 7.50) / 2, state-based alone.
+    assert "| **mean over seeds** |  |  | 2.08 | 8.08 | 25.83 |  |  |" in jug
 
 
 def test_report_state_model_table(written):

@@ -5,8 +5,9 @@
 - ``report.md`` (:mod:`.markdown`): the run's world, seed, run time and version, its checks
   marked ✓/✗, and every table of the paper with this run's numbers beside the paper's
   (``juggler.experiments.paper``): bounce variability, the first hit (Figure 2), the second
-  hit (section 3.2), hits per run of the three juggling conditions, the state-based
-  polynomial and the error maps (Figure 5), with the figures embedded by relative links;
+  hit (section 3.2), hits per run of the three juggling conditions (mean, 95 % confidence
+  interval, median, runs capped), the state-based polynomial and the error maps (Figure 5),
+  with the figures embedded by relative links;
 - the figures (:mod:`.figures`): ``first_hit_errors.png`` (cf. Figure 3),
   ``second_hit_errors.png`` (cf. Figure 4), ``error_maps.png`` (cf. Figure 5) and
   ``hits_per_run.png``;

@@ -141,8 +141,8 @@ def plot_error_maps(maps: ErrorMaps, path: str | Path) -> Path:
 
 
 def plot_hits_per_run(juggling: Mapping[str, RunLengthStats], path: str | Path) -> Path:
-    """Box and strip plot of the hits per run of each condition that was run, the mean
-    marked, and the paper's mean and range beside."""
+    """Box and strip plot of the hits per run of each condition that was run, the mean with
+    its 95 % confidence interval marked, and the paper's mean and range beside."""
     path = Path(path)
     order = [c for c in CONDITIONS if c in juggling]
     rng = np.random.default_rng(0)  # jitter of the strip plot only
@@ -164,6 +164,9 @@ def plot_hits_per_run(juggling: Mapping[str, RunLengthStats], path: str | Path) 
         jitter = rng.uniform(-0.12, 0.12, hits.size)
         ax.scatter(i + jitter, hits, s=14, alpha=0.6, color="tab:blue", zorder=3,
                    label=once("one run"))
+        if stats.ci95 is not None:
+            ax.vlines(i - 0.3, *stats.ci95, color="tab:red", lw=1.5,
+                      label=once("95 % CI of the mean"))
         ax.scatter([i], [stats.mean], marker="D", s=60, color="tab:red", zorder=4,
                    label=once("mean, this run"))
         ref = paper.JUGGLING[cond]

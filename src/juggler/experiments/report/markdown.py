@@ -23,6 +23,7 @@ from juggler.experiments.report.tables import (
     integer,
     num,
     ratio,
+    run_lengths,
     table,
     vec,
 )
@@ -183,7 +184,7 @@ def _juggling_section(results: ProtocolResults, figures: Mapping[str, str]) -> s
         ref = paper.JUGGLING[cond]
         stats = juggling.get(cond)
         run_cells = (["not run", DASH, DASH, DASH] if stats is None else
-                     [str(stats.runs), num(stats.mean, 2), str(stats.min), str(stats.max)])
+                     [str(stats.runs), run_lengths(stats), str(stats.min), str(stats.max)])
         rows.append([paper.CONDITION_LABELS[cond], *run_cells, integer(ref.runs),
                      ("~" if ref.approximate else "") + num(ref.mean, 0), integer(ref.min),
                      integer(ref.max)])
@@ -198,10 +199,12 @@ def _juggling_section(results: ProtocolResults, figures: Mapping[str, str]) -> s
         "## 4. Juggling: consecutive hits per run (the paper's sections 3 and 4)", "",
         "Hits per run until the ball is hit out of reach, under the three conditions: no "
         "learning (aim = target), the learned constant first- and second-hit aims, and the "
-        "state-based polynomial correction Δaim(x, y).",
+        "state-based polynomial correction Δaim(x, y). Hits per run: the mean with its 95 % "
+        "confidence interval, the median, and the runs stopped at the cap (their true "
+        "lengths are longer, so with capped runs the mean is a lower bound).",
         "",
-        *table(["condition", "runs", "mean", "min", "max", "paper runs",
-                "paper mean", "paper min", "paper max"], rows, align="lrrrrrrrr"),
+        *table(["condition", "runs", "hits per run", "min", "max", "paper runs",
+                "paper mean", "paper min", "paper max"], rows, align="lrlrrrrrr"),
         "", "Ratios of the mean hits per run: " + "; ".join(ratios) + ".", "",
         "Compare the ordering no learning < constant < state-based and the rough ratios of the "
         "means (the paper: about 2 → 8 → 21), not the digits; a lone run's count is noisy, so "
@@ -223,7 +226,8 @@ def _other_seeds(this_run: SeedSummary, others: Sequence[SeedSummary]) -> list[s
         failed = f" (failed: {'; '.join(s.failed_checks)})" if s.failed_checks else ""
         rows.append([
             label, vec(s.first_hit_error, 2), str(s.first_hit_iterations),
-            *(num(_mean(s.juggling, c), 2) for c in CONDITIONS),
+            *(run_lengths(s.juggling[c]) if c in s.juggling else "not run"
+              for c in CONDITIONS),
             DASH if s.state_r2 is None else ", ".join(num(v, 2) for v in s.state_r2),
             f"{s.checks_passed} of {s.checks}{failed}",
         ])
@@ -234,8 +238,8 @@ def _other_seeds(this_run: SeedSummary, others: Sequence[SeedSummary]) -> list[s
     rows.append(["**mean over seeds**", "", "", *means, "", ""])
     return ["", "### The same protocol with other seeds", "",
             *table(["seed", "first-hit error before learning", "first-hit iterations",
-                    "no learning", "constant", "state-based", "R² x, y, z", "checks passed"],
-                   rows, align="llrrrrll"),
+                    *(f"{paper.CONDITION_LABELS[c]}: hits per run" for c in CONDITIONS),
+                    "R² x, y, z", "checks passed"], rows, align="llrlllll"),
             "", "Compare: the ordering of the three conditions should hold for every seed, not "
             "only for the seed reported above."]
 
