@@ -315,7 +315,7 @@ class Protocol:
         self.lab = Lab(params)
         (self._drop_seed, self._first_seed, self._second_seed,
          *self._juggle_seeds) = np.random.SeedSequence(seed).spawn(3 + len(CONDITIONS))
-        self.hits: list[ProtocolHit] = []
+        self._hits: list[ProtocolHit] = []
 
     # ------------------------------------------------------------------ stages
     def bounce_variability(self) -> BounceVariability:
@@ -469,10 +469,10 @@ class Protocol:
             state_model=model, juggling=juggling, error_maps=maps,
             elapsed_s=time.perf_counter() - started,
             checks=checks(first=first, second=second, juggling=juggling, sigma=self.sigma),
-            hits=tuple(self.hits))
+            hits=tuple(self._hits))
 
     def _keep_hits(self, condition: str, run: int, result: RunResult) -> None:
-        self.hits.extend(ProtocolHit(condition=condition, run=run, hit=row)
+        self._hits.extend(ProtocolHit(condition=condition, run=run, hit=row)
                          for row in result.rows)
 
 

@@ -12,7 +12,6 @@ from juggler.experiments.protocol import (
     CONDITIONS,
     BounceVariability,
     LearningIteration,
-    LearningStage,
     ProtocolResults,
     SeedSummary,
     StateModel,
@@ -145,7 +144,7 @@ def _first_hit_section(results: ProtocolResults, figures: Mapping[str, str]) -> 
 def _second_hit_section(results: ProtocolResults, figures: Mapping[str, str]) -> str:
     """Learning the second hit from the first hit's aim: start, iterations and final aim
     beside the paper's section 3.2."""
-    second: LearningStage = results.second_hit
+    second = results.second_hit
     iterations = second.iterations
     lines = [
         "## 3. Learning the second hit (the paper's section 3.2, Figure 4)", "",
