@@ -11,3 +11,25 @@ from __future__ import annotations
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
+
+import pytest  # noqa: E402
+
+from juggler.world.lab import Lab  # noqa: E402
+from juggler.world.params import load_world  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def lab(request) -> Lab:
+    """A lab of the test module's world, its ``WORLD`` ("ideal" if it names none), built once
+    per module (every test resets it with its own seed)."""
+    return Lab(load_world(getattr(request.module, "WORLD", "ideal")))
+
+
+@pytest.fixture(scope="module")
+def ideal_lab() -> Lab:
+    return Lab(load_world("ideal"))
+
+
+@pytest.fixture(scope="module")
+def lab1989_lab() -> Lab:
+    return Lab(load_world("lab1989"))

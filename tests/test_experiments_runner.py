@@ -6,20 +6,13 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
-import pytest
 
 from juggler.experiments.runner import Episode, choose_aim, contacts, run_episode
 from juggler.learning import NoLearner
 from juggler.world.ground_truth import GroundTruth
 from juggler.world.lab import Lab
-from juggler.world.params import load_world
 
 HITS = 6
-
-
-@pytest.fixture(scope="module")
-def lab() -> Lab:
-    return Lab(load_world("ideal"))
 
 
 def _stepped_episode(lab: Lab, seed: int = 0) -> tuple[Episode, list]:

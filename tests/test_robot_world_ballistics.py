@@ -23,7 +23,6 @@ from juggler.robot.forward_ballistics import ForwardBallistics
 from juggler.robot.inverse_ballistics import InverseBallistics
 from juggler.robot.vision import Vision
 from juggler.world.lab import Impact, Lab
-from juggler.world.params import load_world
 
 CONFIG = RobotConfig()
 R = CONFIG.ball_radius_m
@@ -37,11 +36,6 @@ FLIGHTS = [
     ("toss_offset", (0.1, 0.05, 1.2), (-0.25, 0.15, 0.5)),
     ("toss_high", (-0.2, -0.1, 1.0), (0.2, 0.2, 2.0)),
 ]
-
-
-@pytest.fixture(scope="module")
-def lab() -> Lab:
-    return Lab(load_world("ideal"))
 
 
 @pytest.fixture(scope="module")

@@ -21,7 +21,6 @@ from juggler.robot.config import RobotConfig
 from juggler.robot.controller import HitLog, HitPlan, JugglingController
 from juggler.world.ground_truth import GroundTruth
 from juggler.world.lab import Lab
-from juggler.world.params import load_world
 
 PORT_MEMBERS = frozenset({"control_period_s", "tick", "read_encoders", "schedule", "advance",
                           "advance_until_frame"})
@@ -76,11 +75,6 @@ def _checked_frames(method):
         assert all(type(f) is CameraFrame and f.image.dtype == bool for f in frames)
         return frames
     return call
-
-
-@pytest.fixture(scope="module")
-def lab() -> Lab:
-    return Lab(load_world("ideal"))
 
 
 @pytest.fixture(scope="module")

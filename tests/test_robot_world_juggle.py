@@ -24,11 +24,6 @@ MAX_HITS = 15
 
 
 @pytest.fixture(scope="module")
-def lab() -> Lab:
-    return Lab(load_world("ideal"))
-
-
-@pytest.fixture(scope="module")
 def run(lab: Lab) -> RunResult:
     return run_episode(lab, NoLearner(), seed=np.random.SeedSequence(0), max_hits=MAX_HITS)
 

@@ -14,17 +14,11 @@ import pytest
 
 from juggler.robot.kinematics import Kinematics
 from juggler.world.lab import Lab
-from juggler.world.params import load_world
 
 # (q2, q3) in rad: level, each joint alone, both, and near the planner's limits (+-0.6).
 POSES = [(0.0, 0.0), (0.2, 0.0), (0.0, -0.3), (0.33, 0.12), (-0.45, 0.5), (0.59, -0.59)]
 # Paddle-surface points in paddle-body coordinates (x, y on the top surface).
 SURFACE_POINTS = [(0.0, 0.0), (0.1, -0.05), (-0.2, 0.2), (0.15, 0.22)]
-
-
-@pytest.fixture(scope="module")
-def lab() -> Lab:
-    return Lab(load_world("ideal"))
 
 
 @pytest.fixture(scope="module")

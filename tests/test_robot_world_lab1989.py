@@ -34,12 +34,8 @@ from juggler.learning import NoLearner
 from juggler.world.lab import Lab
 from juggler.world.params import load_world
 
+WORLD = "lab1989"  # the conftest `lab` fixture builds this world
 PAPER_FIRST_HIT_ERROR_M = np.array([-0.26, 0.46, 0.21])
-
-
-@pytest.fixture(scope="module")
-def lab() -> Lab:
-    return Lab(load_world("lab1989"))
 
 
 def _first_hit_errors(lab: Lab, seed: int, drops: int = 5) -> np.ndarray:

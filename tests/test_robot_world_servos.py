@@ -27,7 +27,6 @@ from juggler.robot.controller import JugglingController
 from juggler.robot.dynamics import FeedforwardDynamics
 from juggler.robot.trajectory import JointLimits, PlanInfeasible, plan_hit
 from juggler.world.lab import Lab
-from juggler.world.params import load_world
 
 CONFIG = RobotConfig()
 READY = np.array(CONFIG.ready_pose_rad)
@@ -48,11 +47,6 @@ ANGLE_AT_HIT_RAD = 0.001  # measured max 0.74 mrad (joint 3 of the 1.6 rad/s hit
 RATE_AT_HIT_REL = 0.001  # measured max 0.089 %
 ANGLE_ALONG_SWING_RAD = 0.002  # measured max 1.58 mrad
 CONFIG_DT_S = 0.001  # the ideal world's control period
-
-
-@pytest.fixture(scope="module")
-def lab() -> Lab:
-    return Lab(load_world("ideal"))
 
 
 def _controller_limits() -> list[JointLimits]:

@@ -25,7 +25,6 @@ import pytest
 from juggler.robot.config import RobotConfig
 from juggler.robot.vision import Vision, centroid_px
 from juggler.world.lab import Lab
-from juggler.world.params import load_world
 
 GRID = np.array(list(itertools.product(np.linspace(-0.5, 0.5, 5), np.linspace(-0.5, 0.5, 5),
                                        np.linspace(0.0, 1.6, 5))))
@@ -34,16 +33,6 @@ GRID = np.array(list(itertools.product(np.linspace(-0.5, 0.5, 5), np.linspace(-0
 @pytest.fixture(scope="module")
 def vision() -> Vision:
     return Vision(RobotConfig())
-
-
-@pytest.fixture(scope="module")
-def ideal_lab() -> Lab:
-    return Lab(load_world("ideal"))
-
-
-@pytest.fixture(scope="module")
-def lab1989() -> Lab:
-    return Lab(load_world("lab1989"))
 
 
 def _located_errors(lab: Lab, vision: Vision, points: np.ndarray) -> np.ndarray:
@@ -75,12 +64,12 @@ def test_vision_ideal_world_error_is_below_one_pixel_everywhere(ideal_lab: Lab,
     assert errors.max() < pixel / 3.0, f"max error {errors.max() * 1e3:.2f} mm"
 
 
-def test_vision_lab1989_perspective_and_pose_errors_exceed_5mm(lab1989: Lab,
+def test_vision_lab1989_perspective_and_pose_errors_exceed_5mm(lab1989_lab: Lab,
                                                                vision: Vision) -> None:
     """The robot's orthographic model is wrong in lab1989: the error exceeds 5 mm somewhere
     (measured max 122 mm, median 48 mm over the grid) and is much larger than in the ideal
     world, yet still bounded (the ball is found within 0.2 m)."""
-    errors = _located_errors(lab1989, vision, GRID)
+    errors = _located_errors(lab1989_lab, vision, GRID)
     assert errors.max() > 0.005
     assert np.median(errors) > 0.02
     assert errors.max() < 0.2
