@@ -10,6 +10,7 @@ import pytest
 from click.testing import CliRunner
 
 from juggler.cli import main
+from juggler.world.params import BUILTIN_WORLDS
 
 DROP_5 = ["drop", "--world", "lab1989", "--drops", "5", "--json"]
 
@@ -48,3 +49,20 @@ def test_determinism_ideal_every_drop_the_same() -> None:
     sx, sy = summary["landing_std_m"]
     assert max(sx, sy, summary["apex_std_m"], summary["restitution_std"]) < 1e-6
     assert summary["apex_mean_m"] > 0.5  # it did bounce
+
+
+@pytest.mark.parametrize("world", BUILTIN_WORLDS)
+def test_determinism_closed_loop_every_builtin_world(world: str) -> None:
+    """Juggling (robot, learner and referee in the loop) with the same seed prints the same
+    JSON, in this process and in a fresh one, in every built-in world; another seed differs
+    where the world has noise."""
+    args = ["juggle", "--world", world, "--runs", "2", "--max-hits", "4",
+            "--learner", "constant", "--learn", "--json"]
+    first = _drop_json(*args, "--seed", "3")
+    assert _drop_json(*args, "--seed", "3") == first
+    proc = subprocess.run([sys.executable, "-m", "juggler.cli", *args, "--seed", "3"],
+                          capture_output=True, text=True, timeout=120, check=True)
+    assert json.loads(proc.stdout) == first
+    other = _drop_json(*args, "--seed", "4")
+    if world != "ideal":
+        assert other["runs"] != first["runs"]
