@@ -30,6 +30,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from juggler.learning.polynomial import TERMS
+
 Vec3 = tuple[float, float, float]
 
 PADDLE_SIDE_M = 0.46
@@ -108,9 +110,9 @@ CONDITION_LABELS: dict[str, str] = {
 }
 """Readable names of the juggling conditions."""
 
-STATE_MODEL_TERMS: tuple[str, ...] = ("1", "x", "y", "xy", "x2", "y2")
+STATE_MODEL_TERMS: tuple[str, ...] = TERMS
 """Terms of the second-order polynomial Δaim(x, y), in the order of the coefficients;
-section 4."""
+section 4 (the polynomial learner's, ``juggler.learning.polynomial.TERMS``)."""
 
 STATE_MODEL_COEFFICIENTS: dict[str, tuple[float, ...]] = {
     "x": (-0.089, 0.037, -0.426, -0.772, 1.385, -0.603),

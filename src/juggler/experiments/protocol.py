@@ -27,6 +27,7 @@ from typing import Any
 import numpy as np
 
 import juggler
+from juggler.experiments import paper
 from juggler.experiments.drop import drop_test
 from juggler.experiments.results import (
     HitResult,
@@ -53,9 +54,9 @@ from juggler.validation import int_parameter
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams
 
-CONDITIONS: tuple[str, ...] = ("none", "constant", "state_based")
-"""The juggling conditions, in the paper's order: no learning, the learned constant first- and
-second-hit aims, the state-based polynomial."""
+CONDITIONS: tuple[str, ...] = tuple(paper.JUGGLING)
+"""The juggling conditions, the paper's, in its order: no learning, the learned constant first-
+and second-hit aims, the state-based polynomial."""
 
 VOID_TRIALS_PER_TRIAL = 3
 """A learning iteration gives up after this many void trials (the robot saw no result of the

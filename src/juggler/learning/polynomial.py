@@ -25,13 +25,13 @@ from numpy.typing import ArrayLike
 
 from juggler.learning.base import Learner
 from juggler.learning.records import HitRecord, HitState
+from juggler.task import COMPONENTS
 from juggler.validation import finite_vector, int_parameter
 
 TERMS: tuple[str, ...] = ("1", "x", "y", "xy", "x2", "y2")
 """Names of the polynomial's terms, in the order of ``coefficients_``'s columns."""
 
-COMPONENTS: tuple[str, ...] = ("x", "y", "z")
-"""Names of the task vector's components, in the order of ``coefficients_``'s rows."""
+# COMPONENTS (juggler.task): the task vector's components, the rows of ``coefficients_``.
 
 
 def state_features(contact_xy_m: ArrayLike) -> np.ndarray:
