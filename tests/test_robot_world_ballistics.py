@@ -51,9 +51,9 @@ def tracks(lab: Lab) -> dict[str, tuple[np.ndarray, np.ndarray, Impact]]:
     for name, position, velocity in FLIGHTS:
         lab.reset(0)
         if position is not None:
-            lab.data.qpos[lab.ball_qpos:lab.ball_qpos + 3] = position
+            lab.data.qpos[lab.physics.ball_qpos:lab.physics.ball_qpos + 3] = position
         if velocity is not None:
-            lab.data.qvel[lab.ball_dof:lab.ball_dof + 3] = velocity
+            lab.data.qvel[lab.physics.ball_dof:lab.physics.ball_dof + 3] = velocity
         mujoco.mj_forward(lab.model, lab.data)
         vision = Vision(CONFIG)
         times, positions = [], []
@@ -126,8 +126,8 @@ def test_inverse_ballistics_flight_lands_at_aim_within_5mm(lab: Lab, contact_xy,
     contact = np.array([*contact_xy, R + 0.001])
     out = InverseBallistics(landing_height_m=R).outgoing_velocity(contact, aim)
     lab.reset(0)
-    lab.data.qpos[lab.ball_qpos:lab.ball_qpos + 3] = contact
-    lab.data.qvel[lab.ball_dof:lab.ball_dof + 3] = out.velocity_mps
+    lab.data.qpos[lab.physics.ball_qpos:lab.physics.ball_qpos + 3] = contact
+    lab.data.qvel[lab.physics.ball_dof:lab.physics.ball_dof + 3] = out.velocity_mps
     mujoco.mj_forward(lab.model, lab.data)
     apex = -np.inf
     while not lab.truth.impacts and lab.tick < 3000:

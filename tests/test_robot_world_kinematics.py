@@ -2,7 +2,7 @@
 
 The ideal world realises the nominal geometry (link length 0.75 m, exact joint zeros), so the
 robot's closed-form paddle pose and joint-3 rate must agree with MuJoCo's kinematic tree to
-rounding. Joint order in ``lab.data.qpos[lab.arm_qpos]``: joint1 (yaw, held at 0), joint2
+rounding. Joint order in ``lab.data.qpos[lab.physics.arm_qpos]``: joint1 (yaw, held at 0), joint2
 (roll), joint3 (pitch).
 """
 
@@ -34,8 +34,8 @@ def kinematics() -> Kinematics:
 
 def _pose_arm(lab: Lab, q2: float, q3: float, q3_rate: float = 0.0) -> None:
     lab.reset(0)
-    lab.data.qpos[lab.arm_qpos] = (0.0, q2, q3)
-    lab.data.qvel[lab.arm_dof] = (0.0, 0.0, q3_rate)
+    lab.data.qpos[lab.physics.arm_qpos] = (0.0, q2, q3)
+    lab.data.qvel[lab.physics.arm_dof] = (0.0, 0.0, q3_rate)
     mujoco.mj_forward(lab.model, lab.data)
 
 
@@ -86,9 +86,9 @@ def _point_velocity(lab: Lab, point_m: np.ndarray) -> np.ndarray:
     would give it at the body's centre of mass ``xipos`` (15 mm below the surface here).
     """
     twist = np.empty(6)
-    mujoco.mj_objectVelocity(lab.model, lab.data, mujoco.mjtObj.mjOBJ_XBODY, lab.paddle_body,
-                             twist, 0)
-    return twist[3:] + np.cross(twist[:3], point_m - lab.data.xpos[lab.paddle_body])
+    body = lab.physics.paddle_body
+    mujoco.mj_objectVelocity(lab.model, lab.data, mujoco.mjtObj.mjOBJ_XBODY, body, twist, 0)
+    return twist[3:] + np.cross(twist[:3], point_m - lab.data.xpos[body])
 
 
 @pytest.mark.parametrize(("q2", "q3"), POSES)
@@ -122,8 +122,8 @@ def test_kinematics_joint3_rate_matches_finite_difference(lab: Lab,
     moved = []
     for dq in (h, -h):
         _pose_arm(lab, q2, q3 + dq)
-        xmat = lab.data.xmat[lab.paddle_body].reshape(3, 3)
-        moved.append(lab.data.xpos[lab.paddle_body] + xmat @ point_local)
+        xmat = lab.data.xmat[lab.physics.paddle_body].reshape(3, 3)
+        moved.append(lab.data.xpos[lab.physics.paddle_body] + xmat @ point_local)
     dp_dq3 = (moved[0] - moved[1]) / (2 * h)
     assert rate * dp_dq3 @ rotation[:, 2] == pytest.approx(speed, abs=1e-7)
 
@@ -136,8 +136,8 @@ def test_kinematics_world_truth_paddle_point_velocity_matches_model(
         _pose_arm(lab, q2, q3, 0.4)
         centre, rotation = kinematics.paddle_pose(q2, q3)
         ball = centre + rotation @ np.array([0.1, -0.05, 0.032])
-        # The lab's own helper (private): the velocity it records in every Impact.
-        recorded = lab._paddle_point_velocity(ball)
+        # The physics query the impact recorder uses for every Impact.
+        recorded = lab.physics.paddle_point_velocity(ball)
         np.testing.assert_allclose(recorded, kinematics.surface_velocity(ball, 0.4),
                                    rtol=0, atol=1e-9)
         np.testing.assert_allclose(recorded, _point_velocity(lab, ball), rtol=0, atol=1e-9)

@@ -23,7 +23,7 @@ def _fly(lab: Lab, velocity_mps: tuple[float, float, float], seconds: float
          ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Reset, give the ball ``velocity_mps`` at t = 0 and fly it; return (p0, t, p(t))."""
     lab.reset(0)
-    v = lab.ball_dof
+    v = lab.physics.ball_dof
     lab.data.qvel[v:v + 3] = velocity_mps
     lab.data.qvel[v + 3:v + 6] = 0.0
     p0 = lab.truth.ball_position_m()

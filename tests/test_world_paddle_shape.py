@@ -29,7 +29,7 @@ def _world(**paddle: object) -> Lab:
 
 def _drop_at(lab: Lab, x: float, y: float, speed_mps: float = 4.0) -> Impact:
     lab.reset(0)
-    b = lab.ball_qpos
+    b = lab.physics.ball_qpos
     lab.data.qpos[b:b + 3] = (x, y, lab.params.ball_radius_m + 0.05 + speed_mps**2 / (2 * G))
     while lab.tick < 3000 and not (
             lab.truth.impacts and lab.truth.impacts[0].outgoing_velocity_mps is not None):

@@ -86,8 +86,8 @@ def _frames_of_ball_at(lab: Lab, position_m: tuple[float, float, float]) -> list
     """The lab's first frames (exposed at t = 0) with the ball placed at ``position_m``, at
     rest: the exposure extrapolates back from the first tick, within ~1e-6 m."""
     lab.reset(0)
-    lab.data.qpos[lab.ball_qpos:lab.ball_qpos + 3] = position_m
-    lab.data.qvel[lab.ball_dof:lab.ball_dof + 6] = 0.0
+    lab.data.qpos[lab.physics.ball_qpos:lab.physics.ball_qpos + 3] = position_m
+    lab.data.qvel[lab.physics.ball_dof:lab.physics.ball_dof + 6] = 0.0
     frames = lab.port.advance_until_frame(1000)
     assert {f.camera for f in frames} == {"x", "y"}
     assert all(f.timestamp_s == lab.params.cameras.timestamp_offset_s for f in frames)

@@ -50,7 +50,8 @@ def test_restitution_still_paddle_within_2_percent(lab: Lab, impact_speed_mps: f
     e = lab.params.paddle.restitution
     lab.reset(0)
     # Release height for the impact speed: h = r + v^2 / (2 g) above the paddle surface.
-    lab.data.qpos[lab.ball_qpos + 2] = lab.params.ball_radius_m + impact_speed_mps**2 / (2 * G)
+    z = lab.physics.ball_qpos + 2
+    lab.data.qpos[z] = lab.params.ball_radius_m + impact_speed_mps**2 / (2 * G)
     impact = _first_bounce(lab)
     v_in, v_out = impact.incoming_velocity_mps, impact.outgoing_velocity_mps
     assert -v_in[2] == pytest.approx(impact_speed_mps, rel=0.01)
@@ -77,8 +78,8 @@ def test_restitution_moving_paddle_follows_impact_law(lab: Lab,
     t_hit = 0.3
     q0 = -rate * t_hit
     lab.reset(0, arm_positions_rad=(0.0, 0.0, q0))
-    lab.data.qvel[lab.arm_dof[2]] = rate
-    lab.data.qpos[lab.ball_qpos + 2] = lab.params.ball_radius_m + 0.5 * G * t_hit**2
+    lab.data.qvel[lab.physics.arm_dof[2]] = rate
+    lab.data.qpos[lab.physics.ball_qpos + 2] = lab.params.ball_radius_m + 0.5 * G * t_hit**2
     hold = lab.data.ctrl[6:9].copy()  # the gravity feed-forward of the start pose
     n = round(2 * t_hit / dt)
     positions = np.zeros((n, 3))

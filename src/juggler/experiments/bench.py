@@ -22,7 +22,7 @@ FLIGHT_TICKS = 500
 def bench_world(params: WorldParams, *, segments: int = 40) -> dict:
     """Free flight with both cameras at 30 Hz (the world's hot loop) vs bare ``mj_step``."""
     lab = Lab(params)
-    m, d = lab.model, lab.data
+    m, d = lab.physics.model, lab.physics.data
     steps = FLIGHT_TICKS * lab.steps_per_tick
 
     world_s = 0.0
@@ -81,7 +81,7 @@ def bench_closed_loop(params: WorldParams, *, runs: int = 10, max_hits: int = 30
         loop_s += time.perf_counter() - t0
         hits += result.hits
         steps.append(lab.tick * lab.steps_per_tick)
-    m, d = lab.model, lab.data
+    m, d = lab.physics.model, lab.physics.data
     bare_s = 0.0
     for child, n in zip(seeds, steps, strict=True):
         lab.reset(child)

@@ -33,7 +33,8 @@ from juggler.learning import Learner, NotFittedError
 from juggler.robot.config import RobotConfig
 from juggler.robot.controller import HitLog, HitObservation, HitPlan, JugglingController
 from juggler.world.ground_truth import GroundTruth
-from juggler.world.lab import Impact, Lab
+from juggler.world.impacts import Impact
+from juggler.world.lab import Lab
 
 RUN_TIMEOUT_PER_HIT_S = 3.0
 """A run ends after this much simulated time per allowed hit (a hit cycle takes ~0.9 s): a

@@ -1,0 +1,131 @@
+"""The paddle's surface as the ball meets it: per-impact draws and the contact's shape.
+
+Each impact draws its own coefficient of restitution and a small random tilt of the contact
+normal (ball and paddle irregularity). The paddle may also be bowed
+(``surface_curvature_per_m``: height ``(c_x x^2 + c_y y^2) / 2``) and deader towards its rim
+(``restitution_edge_loss``). MuJoCo collides the ball with a flat box, so while the ball comes
+down the box is re-posed within the paddle body to the tangent plane of the warped surface
+under the ball, and the contact pair's damping set to the restitution there:
+
+    tilt about x: t_x + atan(c_y y),   tilt about y: t_y - atan(c_x x)
+    e(x, y) = max(e_drawn - loss (x^2 + y^2) / half^2, MIN_CONTACT_RESTITUTION)
+
+with (t_x, t_y) the drawn tilt and half the paddle's half side.
+"""
+
+from __future__ import annotations
+
+import math
+
+import mujoco
+import numpy as np
+
+from juggler.world.model import restitution_damping
+from juggler.world.params import RESTITUTION_RANGE, PaddleParams
+from juggler.world.physics import Physics
+
+MIN_CONTACT_RESTITUTION = 0.05
+"""Floor of the restitution at a point of the paddle. The damping needs ln e finite, and the
+rim's loss can take a low draw below zero: the parameter checks keep the *configured*
+restitution at the corners >= RESTITUTION_RANGE[0], not every draw. At 0.05 the ball keeps
+0.25 % of its drop height (e^2): dead, as any lower value would be."""
+TINY_ANGLE_RAD = 1e-300
+"""Stands in for a zero tilt angle when normalising the rotation axis: the axis of a zero
+rotation is arbitrary, and dividing by this keeps it finite (the rotation is still zero)."""
+
+
+class PaddleSurface:
+    """The ball-paddle contact of one lab: draws each impact's restitution and tilt, and poses
+    the contact geom and its damping for where the ball will touch.
+
+    After :meth:`draw` or :meth:`shape_under_ball`, ``restitution`` and ``tilt_rad`` are what
+    the next touch will get (the impact recorder logs them). ``seed`` starts the draws as
+    :meth:`reset` does.
+    """
+
+    # Set by reset() -> draw() -> apply_at(): this impact's draws and the next touch's contact.
+    _drawn_restitution: float
+    _drawn_tilt: np.ndarray
+    restitution: float
+    tilt_rad: tuple[float, float]
+
+    def __init__(self, physics: Physics, params: PaddleParams, *,
+                 seed: np.random.SeedSequence | int = 0) -> None:
+        self._physics = physics
+        self.params = params
+        m = physics.model
+        geom = physics.paddle_geom
+        self._paddle_quat = m.geom_quat[geom].copy()
+        # The per-impact surface tilt rotates the paddle geom within its body; MuJoCo's
+        # compiler marked it as sharing a frame with the body and would skip geom_quat.
+        m.geom_sameframe[geom] = 0
+        self._paddle_geom_pos = m.geom_pos[geom].copy()
+        self._curvature = np.asarray(params.surface_curvature_per_m, dtype=float)
+        self._half_m = 0.5 * params.size_m
+        self.shaped = bool(np.any(self._curvature != 0.0) or params.restitution_edge_loss > 0.0)
+        """Whether the contact depends on where the ball touches (a warp or a dead rim)."""
+        self.reset(seed)
+
+    def reset(self, seed: np.random.SeedSequence | int) -> None:
+        """Start a run: a new generator for the impacts' draws, and the first impact's draw."""
+        self._rng = np.random.default_rng(seed)
+        self.draw()
+
+    def draw(self) -> None:
+        """Draw the next impact's restitution, e ~ N(e, std) clipped to RESTITUTION_RANGE (the
+        range a world may configure: a tail draw stays a ball the world could ask for), and its
+        normal tilt (t_x, t_y) ~ N(0, tilt_std) rad; pose the contact for a touch at the
+        paddle centre."""
+        p = self.params
+        self._drawn_restitution = float(np.clip(self._rng.normal(p.restitution,
+                                                                 p.restitution_std),
+                                                *RESTITUTION_RANGE))
+        self._drawn_tilt = self._rng.normal(0.0, p.surface_tilt_std_rad, 2)
+        self.apply_at(0.0, 0.0)
+
+    def shape_under_ball(self) -> None:
+        """Pose the contact for the paddle point under the approaching ball (clamped to the
+        paddle's face); nothing once the ball is below the surface plane (past it, a miss:
+        it cannot meet the face any more)."""
+        local = self._physics.ball_in_paddle_frame()
+        if local[2] < 0.0:
+            return
+        half = self._half_m
+        self.apply_at(min(max(float(local[0]), -half), half),
+                      min(max(float(local[1]), -half), half))
+
+    def apply_at(self, x_m: float, y_m: float) -> None:
+        """Set the contact for a touch at (x, y) on the paddle (paddle body frame, m).
+
+        The surface there is the tangent plane of the (possibly warped) paddle: its normal is
+        tilted from the paddle's by the random tilt plus the warp's slope (module docstring),
+        and the plane passes through the warped surface point (x, y, (c_x x^2 + c_y y^2) / 2).
+        """
+        p = self.params
+        physics = self._physics
+        m = physics.model
+        geom = physics.paddle_geom
+        cx, cy = self._curvature
+        half = self._half_m
+        e = max(self._drawn_restitution - p.restitution_edge_loss * (x_m * x_m + y_m * y_m)
+                / (half * half), MIN_CONTACT_RESTITUTION)
+        m.pair_solref[physics.ball_paddle_pair, 1] = -restitution_damping(
+            e, p.contact_stiffness)
+        rotvec = np.array([self._drawn_tilt[0] + math.atan(cy * y_m),
+                           self._drawn_tilt[1] - math.atan(cx * x_m), 0.0])
+        angle = float(np.linalg.norm(rotvec))
+        quat = np.empty(4)
+        mujoco.mju_axisAngle2Quat(quat, rotvec / max(angle, TINY_ANGLE_RAD), angle)
+        out = np.empty(4)
+        mujoco.mju_mulQuat(out, quat, self._paddle_quat)
+        m.geom_quat[geom] = out
+        if self.shaped:
+            # Move the box along its normal so that its top face is the tangent plane.
+            rotation = np.empty(9)
+            mujoco.mju_quat2Mat(rotation, out)
+            normal = rotation.reshape(3, 3)[:, 2]
+            surface = np.array([x_m, y_m, 0.5 * (cx * x_m * x_m + cy * y_m * y_m)])
+            shift = float(normal @ (surface - self._paddle_geom_pos)) - 0.5 * p.thickness_m
+            m.geom_pos[geom] = self._paddle_geom_pos + shift * normal
+        self.restitution = e
+        self.tilt_rad = (float(rotvec[0]), float(rotvec[1]))

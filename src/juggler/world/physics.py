@@ -1,0 +1,143 @@
+"""The lab's physics: the MuJoCo model and data, and every geometric query about them.
+
+One home for "where is the ball, how is the paddle posed, how fast is the paddle point under
+the ball, when does the ball reach the surface": the lab's step loop, its impact recorder,
+its cameras and the evaluation's ground truth all ask :class:`Physics`, none reads MuJoCo's
+arrays by index itself.
+
+Frames: positions are in paddle coordinates (``juggler.geometry``), metres; velocities m/s.
+The paddle body's origin is the centre of its top surface, its z axis the surface normal.
+"""
+
+from __future__ import annotations
+
+import contextlib
+from collections.abc import Iterator, Sequence
+
+import mujoco
+import numpy as np
+
+from juggler.world.camera import TrueCamera
+from juggler.world.model import build_mjcf
+from juggler.world.params import WorldParams
+
+ARM_JOINTS = ("joint1", "joint2", "joint3")
+"""The arm's hinge joints in the order of every joint vector (encoders, servo references)."""
+
+
+class Physics:
+    """The MuJoCo model (``model``) and state (``data``) of one lab, with named queries.
+
+    Parameters
+    ----------
+    params
+        The world: the model is built from it (``juggler.world.model.build_mjcf``).
+    cameras
+        The true cameras, placed in the model for MuJoCo's renderer.
+    """
+
+    def __init__(self, params: WorldParams, cameras: Sequence[TrueCamera]) -> None:
+        self.model = mujoco.MjModel.from_xml_string(build_mjcf(params, list(cameras)))
+        self.data = mujoco.MjData(self.model)
+        m = self.model
+        self.ball_radius_m = params.ball_radius_m
+        self.paddle_thickness_m = params.paddle.thickness_m
+        joint_ids = [mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, n) for n in ARM_JOINTS]
+        self.arm_qpos = np.array([m.jnt_qposadr[j] for j in joint_ids])
+        self.arm_dof = np.array([m.jnt_dofadr[j] for j in joint_ids])
+        ball_joint = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, "ball")
+        self.ball_qpos = int(m.jnt_qposadr[ball_joint])
+        self.ball_dof = int(m.jnt_dofadr[ball_joint])
+        self.ball_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "ball")
+        self.paddle_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "paddle")
+        self.paddle_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "paddle")
+        self.ball_paddle_pair = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_PAIR, "ball_paddle")
+
+    # ------------------------------------------------------------------ ball
+    def ball_state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Ball-centre position (3,) in m and linear velocity (3,) in m/s, both copies."""
+        b, v = self.ball_qpos, self.ball_dof
+        return self.data.qpos[b:b + 3].copy(), self.data.qvel[v:v + 3].copy()
+
+    def ball_position_m(self) -> np.ndarray:
+        return self.ball_state()[0]
+
+    def ball_velocity_mps(self) -> np.ndarray:
+        return self.ball_state()[1]
+
+    def ball_angular_velocity_radps(self) -> np.ndarray:
+        """Spin of the ball (3,), rad/s, in the world frame."""
+        v = self.ball_dof
+        return self.data.qvel[v + 3:v + 6].copy()
+
+    def ball_in_paddle_frame(self) -> np.ndarray:
+        """Ball centre in the paddle body's frame (3,), m: p_local = R^T (p - o), with o the
+        top-surface centre and R the paddle's rotation. z is the height above the surface
+        plane (of a flat paddle)."""
+        d, body, b = self.data, self.paddle_body, self.ball_qpos
+        return d.xmat[body].reshape(3, 3).T @ (d.qpos[b:b + 3] - d.xpos[body])
+
+    @contextlib.contextmanager
+    def ball_placed_at(self, position_m: np.ndarray) -> Iterator[None]:
+        """Within the block the ball's pose (and its kinematics) is at ``position_m``; after,
+        where it was. Only positions are recomputed (``mj_kinematics``), nothing is stepped."""
+        d, b = self.data, self.ball_qpos
+        saved = d.qpos[b:b + 3].copy()
+        d.qpos[b:b + 3] = position_m
+        mujoco.mj_kinematics(self.model, d)
+        try:
+            yield
+        finally:
+            d.qpos[b:b + 3] = saved
+            mujoco.mj_kinematics(self.model, d)
+
+    # ------------------------------------------------------------------ arm and paddle
+    def joint_positions_rad(self) -> np.ndarray:
+        """True joint angles (3,), rad, joints 1-3 (encoder reading plus zero offset)."""
+        return self.data.qpos[self.arm_qpos].copy()
+
+    def joint_velocities_radps(self) -> np.ndarray:
+        """Joint rates (3,), rad/s, joints 1-3."""
+        return self.data.qvel[self.arm_dof].copy()
+
+    def paddle_pose(self) -> tuple[np.ndarray, np.ndarray]:
+        """Position of the paddle's top-surface centre (3,), m, and its rotation (3, 3)."""
+        d, body = self.data, self.paddle_body
+        return d.xpos[body].copy(), d.xmat[body].reshape(3, 3).copy()
+
+    def paddle_point_velocity(self, point_m: np.ndarray) -> np.ndarray:
+        """Velocity (3,), m/s, of the paddle's material point at ``point_m``:
+        v = v_o + w x (p - o), with o the paddle body's origin, v_o its velocity and w the
+        paddle's angular velocity."""
+        d = self.data
+        twist = np.empty(6)  # (angular, linear), in the world frame (flag 0)
+        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_XBODY, self.paddle_body,
+                                 twist, 0)
+        return twist[3:] + np.cross(twist[:3], point_m - d.xpos[self.paddle_body])
+
+    # ------------------------------------------------------------------ contact
+    def ball_touches_paddle(self) -> bool:
+        """Whether MuJoCo has a contact this step: only the ball-paddle pair can collide (every
+        other geom has contype = conaffinity = 0), so any contact is that one."""
+        return self.data.ncon > 0
+
+    def time_to_surface(self, ball_m: np.ndarray, ball_mps: np.ndarray,
+                        paddle_mps: np.ndarray, *, within_s: float,
+                        backwards: bool = False) -> float:
+        """Time, s, for the ball to reach the paddle's contact surface, or with ``backwards``
+        since it left it, at constant relative speed along the surface normal n:
+
+            tau = gap / (-n . (v_ball - v_paddle)),  gap = n . (p - top) - r
+
+        with ``top`` the centre of the contact geom's upper face. Clipped to
+        ``[0, within_s]``; 0 if the ball is not closing (or, backwards, not separating).
+        """
+        d = self.data
+        normal = d.geom_xmat[self.paddle_geom].reshape(3, 3)[:, 2]
+        top = d.geom_xpos[self.paddle_geom] + 0.5 * self.paddle_thickness_m * normal
+        gap = float(normal @ (ball_m - top)) - self.ball_radius_m
+        speed = float(normal @ (ball_mps - paddle_mps))
+        speed = -speed if not backwards else speed
+        if speed <= 0.0:
+            return 0.0
+        return float(np.clip(gap / speed, 0.0, within_s))
