@@ -24,6 +24,7 @@ import pytest
 
 from juggler.robot.config import RobotConfig
 from juggler.robot.vision import Vision, centroid_px
+from juggler.world import camera as world_camera
 from juggler.world.lab import Lab
 from juggler.world.params import load_world
 
@@ -124,3 +125,18 @@ def test_centroid_is_the_mean_of_the_bright_pixels_to_the_last_bit() -> None:
         expected = np.array([cols.mean() + 0.5, rows.mean() + 0.5])
         assert np.array_equal(centroid_px(image), expected)
     assert centroid_px(np.zeros((256, 256), dtype=bool)) is None
+
+
+def test_vision_robot_centroid_equals_the_worlds() -> None:
+    """The robot's fast centroid (sums per row and column) against the world's obvious one
+    (mean of the bright pixel centres): the same to 1e-12 px on random images, both None on a
+    black one. They are two implementations on purpose: neither half imports the other."""
+    rng = np.random.default_rng(5)
+    for _ in range(100):
+        image = rng.random((48, 64)) < rng.uniform(0.0, 0.05)
+        robot, world = centroid_px(image), world_camera.centroid_px(image)
+        assert (robot is None) == (world is None)
+        if robot is not None:
+            np.testing.assert_allclose(robot, world, rtol=0, atol=1e-12)
+    assert centroid_px(np.zeros((8, 8), bool)) is None
+    assert world_camera.centroid_px(np.zeros((8, 8), bool)) is None

@@ -1,5 +1,7 @@
-"""The robot cannot reach the world's ground truth: it imports no ``juggler.world`` module,
-directly or through what it imports, and its port offers exactly the RobotPort methods."""
+"""The two halves stay apart. The robot cannot reach the world's ground truth: it imports no
+``juggler.world`` module, directly or through what it imports, and its port offers exactly the
+RobotPort methods. The world, in turn, imports nothing of the robot, the learners or the
+experiments: it is the lab, and would be the same lab for any controller."""
 
 from __future__ import annotations
 
@@ -14,8 +16,13 @@ from juggler.world.lab import Lab, LabPort
 from juggler.world.params import load_world
 
 PACKAGE_DIR = Path(juggler.__file__).parent
-ROBOT_ALLOWED = ("juggler.interface", "juggler.geometry", "juggler.learning", "juggler.robot")
+SHARED = ("juggler.interface", "juggler.geometry", "juggler.validation", "juggler.task")
+"""Modules of neither half: the port's types, the frames and nominal design values, the
+argument checks and the task's layout."""
+ROBOT_ALLOWED = (*SHARED, "juggler.learning", "juggler.robot")
 """The juggler modules the robot may import (with their submodules)."""
+WORLD_FORBIDDEN = ("juggler.robot", "juggler.learning", "juggler.experiments", "juggler.cli")
+"""What the world must never import (with their submodules)."""
 DYNAMIC_IMPORTS = {"import_module", "__import__", "find_spec", "spec_from_file_location"}
 
 
@@ -65,15 +72,18 @@ def _file_of(module: str) -> Path | None:
     return None  # a name imported from a module, not a module
 
 
+def _within(name: str, packages: tuple[str, ...]) -> bool:
+    return any(name == a or name.startswith(a + ".") for a in packages)
+
+
 def _is_world(name: str) -> bool:
-    return name == "juggler.world" or name.startswith("juggler.world.")
+    return _within(name, ("juggler.world",))
 
 
 def _allowed(name: str) -> bool:
     # bare "juggler" is the base of ``from juggler import geometry``; its __init__ imports
     # nothing (the transitive test follows it)
-    return name == "juggler" or any(name == a or name.startswith(a + ".")
-                                    for a in ROBOT_ALLOWED)
+    return name == "juggler" or _within(name, ROBOT_ALLOWED)
 
 
 def _robot_modules() -> list[Path]:
@@ -94,11 +104,12 @@ def test_isolation_robot_module_imports_only_allowed(path: Path) -> None:
     assert not bad, f"{_module_name(path)} imports {bad}"
 
 
-def test_isolation_robot_cannot_reach_world_transitively() -> None:
-    """Following imports (and parent packages) from every robot module never reaches
-    juggler.world: what the robot may import does not hand the world over either."""
+def _first_forbidden_reached(start: list[str], forbidden) -> tuple[list[str] | None, set[str]]:
+    """Follow imports (and parent packages, which run first) from the ``start`` modules.
+    Returns the import chain to the first module for which ``forbidden(name)`` holds (None if
+    there is none) and every module seen."""
     parents: dict[str, str] = {}
-    todo = [_module_name(p) for p in _robot_modules()]
+    todo = list(start)
     seen = set(todo)
     while todo:
         module = todo.pop()
@@ -108,17 +119,70 @@ def test_isolation_robot_cannot_reach_world_transitively() -> None:
         candidates = set(_juggler_imports(path))
         parts = module.split(".")
         candidates.update(".".join(parts[:i]) for i in range(1, len(parts)))  # parents run
-        for name in candidates:
-            if _is_world(name):
+        for name in sorted(candidates):
+            if forbidden(name):
                 chain = [name, module]
                 while chain[-1] in parents:
                     chain.append(parents[chain[-1]])
-                pytest.fail("robot reaches the world: " + " <- ".join(chain))
+                return chain, seen
             if name not in seen:
                 seen.add(name)
                 parents[name] = module
                 todo.append(name)
+    return None, seen
+
+
+def test_isolation_robot_cannot_reach_world_transitively() -> None:
+    """Following imports (and parent packages) from every robot module never reaches
+    juggler.world: what the robot may import does not hand the world over either."""
+    chain, seen = _first_forbidden_reached([_module_name(p) for p in _robot_modules()],
+                                           _is_world)
+    assert chain is None, "robot reaches the world: " + " <- ".join(chain or [])
     assert "juggler.interface" in seen or "juggler.geometry" in seen  # the walk did walk
+
+
+def _world_modules() -> list[Path]:
+    return sorted((PACKAGE_DIR / "world").rglob("*.py"))
+
+
+def _is_world_forbidden(name: str) -> bool:
+    return _within(name, WORLD_FORBIDDEN)
+
+
+@pytest.mark.parametrize("path", _world_modules(), ids=lambda p: p.name)
+def test_isolation_world_module_imports_no_robot_learning_or_experiments(path: Path) -> None:
+    """Each world module imports juggler only through the shared modules and the world
+    itself: never the robot, the learners, the experiments or the command line."""
+    bad = sorted(n for n in _juggler_imports(path)
+                 if _is_world_forbidden(n) or not (n == "juggler" or _is_world(n)
+                                                   or _within(n, SHARED)))
+    assert not bad, f"{_module_name(path)} imports {bad}"
+
+
+def test_isolation_world_cannot_reach_robot_transitively() -> None:
+    """Following imports from every world module never reaches the robot, the learners or
+    the experiments: the shared modules do not bring them in either."""
+    chain, seen = _first_forbidden_reached([_module_name(p) for p in _world_modules()],
+                                           _is_world_forbidden)
+    assert chain is None, "world reaches " + " <- ".join(chain or [])
+    assert {"juggler.world.lab", "juggler.world.physics", "juggler.geometry"} <= seen
+
+
+def test_isolation_import_checker_catches_robot_imports_in_the_world() -> None:
+    """The checker on the world's side: each way of importing the other half is seen."""
+    sources = [
+        "from juggler.robot.vision import centroid_px",
+        "import juggler.learning",
+        "from juggler import experiments",
+        "from ..robot import vision",
+        "def f():\n    from juggler.experiments.runner import run_episode",
+    ]
+    for source in sources:
+        names = _imports(source, "juggler.world.camera", is_package=False)
+        assert any(_is_world_forbidden(n) for n in names), source
+    ok = _imports("from juggler import geometry\nfrom . import params",
+                  "juggler.world.camera", is_package=False)
+    assert not any(_is_world_forbidden(n) for n in ok)
 
 
 def test_isolation_import_checker_catches_world_imports() -> None:

@@ -21,8 +21,20 @@ from __future__ import annotations
 import numpy as np
 
 from juggler import geometry
-from juggler.robot.vision import centroid_px  # noqa: F401  (one centroid, the robot's)
 from juggler.world.params import CameraParams
+
+
+def centroid_px(image: np.ndarray) -> np.ndarray | None:
+    """Centroid (u, v), px, of a binary image's bright pixels, or None if there are none:
+    the mean of their pixel centres, (j + 0.5, i + 0.5) for pixel (row i, column j).
+
+    The world's own, for ground-truth evaluation of what the cameras deliver; the robot keeps
+    its own (``juggler.robot.vision``), and neither may import the other's.
+    """
+    rows, cols = np.nonzero(image)
+    if rows.size == 0:
+        return None
+    return np.array([cols.mean() + 0.5, rows.mean() + 0.5])
 
 
 def error_rotation(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
