@@ -44,9 +44,11 @@ BALL_LOST_HEIGHT_M = -0.6
 """Below this height (paddle coordinates) the ball has fallen past the paddle: it is lost."""
 NEAR_PADDLE_M = 0.3
 """Below this ball-centre height the lab keeps the ball's state every tick (for impacts) and
-shapes the contact under it. It must exceed the ball centre's height at any first touch: the
-paddle face rises at most some 0.1 m above the mount on a swing or at a tilted edge, plus the
-ball radius; 0.3 m leaves twice that. Above it the loop does no per-tick work."""
+shapes the contact under it. It must exceed the ball centre's height at any first touch:
+measured at most 0.097 m (lab1989, 50 contacts in 20 runs without learning: a tilted paddle
+met off-centre; 0.032 m, one radius, in the ideal world). 0.3 m leaves three times that, and
+a ball falling from a 1 m apex crosses it only ~0.06 s before the touch, so the per-tick
+bookkeeping stays off for most of each flight."""
 SERVO_CONTROLS = 9
 """Controls per tick: position reference, velocity reference and feed-forward torque (in this
 order, see ``juggler.world.model``) for each of the three joints."""

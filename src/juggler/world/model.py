@@ -9,9 +9,15 @@ Kinematic tree (paddle coordinates, see ``juggler.geometry``)::
         box geom, top surface at the paddle body's origin
     ball   free body, hollow sphere (shell inertia), quadratic drag and Magnus lift
 
-Only the ball and the paddle collide, through one explicit contact pair whose negative
-``solref`` (-stiffness, -damping) sets the coefficient of restitution nearly independently of
-impact speed: damping = 2 zeta sqrt(k), zeta = -ln e / sqrt(pi^2 + ln^2 e).
+Only the ball and the paddle collide, through one explicit contact pair (a pair replaces
+MuJoCo's automatic contact and its element-wise mixing of the two geoms' settings) whose
+negative ``solref`` (-stiffness, -damping) sets the coefficient of restitution nearly
+independently of impact speed: the penetration behaves as a unit-mass damped spring, so
+damping = 2 zeta sqrt(k), zeta = -ln e / sqrt(pi^2 + ln^2 e). Measured with mujoco 4.0: e is
+flat within about +-1 % over 1-6 m/s when one contact spans at least ~10 physics steps
+(pi / sqrt(k) >= 10 dt); with fewer it drifts up with speed; below k ~ 1e5 a fast ball can
+tunnel through the paddle; the positive solref form (time constant, damping ratio) with a
+small time constant blew up (e of 5-45).
 
 Each joint has a position, a velocity and a motor actuator: together the joint servo
 ``tau = kp (q_ref - q) + kv (qd_ref - qd) + tau_ff``, clamped by the joint's
@@ -28,8 +34,11 @@ from juggler.world.camera import TrueCamera
 from juggler.world.params import WorldParams
 
 FRICTION_SOLREF = "-0 -450"
-"""Friction-row reference of the ball-paddle pair: close to the rigid-body tangential impulse
-(MUJOCO-NOTES: the default relaxes too slowly for a 6 ms contact)."""
+"""Friction-row reference of the ball-paddle pair, (-stiffness, -damping) = no spring, damping
+450 1/s. Measured with mujoco 4.0 on this model: with the default friction reference an
+oblique bounce transfers only ~40 % of the rigid-body tangential impulse (the friction rows
+relax too slowly for a contact of ~6 ms); damping 400-500 comes close to the rigid-body
+result; 10000 was unstable."""
 
 
 def restitution_damping(restitution: float, stiffness: float) -> float:
@@ -55,6 +64,8 @@ def build_mjcf(params: WorldParams, cameras: list[TrueCamera]) -> str:
     arm = p.arm
     # Blunt drag in MuJoCo's ellipsoid model is rho C A v^2, so C = Cd / 2.
     blunt = 0.5 * p.ball.drag_coefficient
+    # Spin decays in air at MuJoCo's default angular-drag coefficient (its fluidcoef default
+    # is "0.5 0.25 1.5 1 1"); a world without drag has none.
     angular = 1.5 if p.ball.drag_coefficient > 0.0 else 0.0
     coefs = _fmt(blunt, 0.0, angular, 0.0, p.ball.magnus_coefficient)
     fluid = f'fluidshape="ellipsoid" fluidcoef="{coefs}"'
@@ -63,6 +74,8 @@ def build_mjcf(params: WorldParams, cameras: list[TrueCamera]) -> str:
     damping = restitution_damping(p.paddle.restitution, p.paddle.contact_stiffness)
     if p.paddle.friction > 0.0:
         mu = p.paddle.friction
+        # Sliding friction both ways along the face; torsional and rolling at MuJoCo's defaults
+        # (0.005, 1e-4): condim 3 uses only the sliding ones.
         contact_friction = (
             f'condim="3" friction="{_fmt(mu, mu, 0.005, 1e-4, 1e-4)}" '
             f'solreffriction="{FRICTION_SOLREF}"')
