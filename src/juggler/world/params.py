@@ -48,7 +48,6 @@ from juggler.validation import finite_vector, int_parameter
 BUILTIN_WORLDS = ("ideal", "lab1989")
 DEFAULT_WORLD = "lab1989"
 
-
 RESTITUTION_RANGE = (0.3, 0.95)
 """Allowed coefficient of restitution of the ball on the paddle. Below 0.3 a ball dropped from
 1.5 m rises less than 0.14 m (h e^2), no juggling; above 0.95 is livelier than any ball and
