@@ -19,7 +19,12 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from juggler.learning.base import Learner
-from juggler.learning.maps import cell_index, mean_error_map
+from juggler.learning.maps import (
+    GRID_CELLS_PER_SIDE,
+    GRID_HALF_WIDTH_M,
+    cell_index,
+    mean_error_map,
+)
 from juggler.learning.records import HitRecord, HitState
 from juggler.validation import int_parameter, positive_float_parameter
 
@@ -36,7 +41,8 @@ class LookupTableLearner(Learner):
     ----------
     half_width_m
         Half the side of the square table (m), ``> 0``; contact points outside it are clamped
-        into the edge cells. Default 0.25 m: the paper's 16 cells of 0.125 m.
+        into the edge cells. Default ``GRID_HALF_WIDTH_M`` (0.25 m): the paper's 16 cells of
+        0.125 m.
     cells_per_side
         Cells along each side, ``>= 1``.
 
@@ -51,7 +57,8 @@ class LookupTableLearner(Learner):
 
     name: ClassVar[str] = "lookup"
 
-    def __init__(self, *, half_width_m: float = 0.25, cells_per_side: int = 4) -> None:
+    def __init__(self, *, half_width_m: float = GRID_HALF_WIDTH_M,
+                 cells_per_side: int = GRID_CELLS_PER_SIDE) -> None:
         self.half_width_m = positive_float_parameter("half_width_m", half_width_m)
         self.cells_per_side = int_parameter("cells_per_side", cells_per_side, minimum=1)
         self.reset()

@@ -23,6 +23,14 @@ from numpy.typing import ArrayLike
 from juggler.learning.records import HitRecord
 from juggler.validation import finite_vector, int_parameter, positive_float_parameter
 
+GRID_HALF_WIDTH_M = 0.25
+"""Half-width h of the grid (m): the paper's Figure 5, 4 x 4 cells of 0.125 m. The paddle's
+half side is 0.23 m (``juggler.geometry.PADDLE_SIZE_M``), so the edge cells reach 2 cm past
+the paddle and hold its outer 10.5 cm; kept so that maps and the look-up table compare cell
+for cell with the paper's (contacts are never past the rim, so nothing is lost)."""
+GRID_CELLS_PER_SIDE = 4
+"""Cells along each side of the grid: the paper's 4 x 4."""
+
 MapQuantity = Literal["error", "correction_needed"]
 """Which per-record vector a map averages: ``result - target`` or ``result - aim``."""
 
@@ -45,7 +53,8 @@ class ErrorMap(NamedTuple):
     edges_m: np.ndarray
 
 
-def cell_edges(*, half_width_m: float = 0.25, cells_per_side: int = 4) -> np.ndarray:
+def cell_edges(*, half_width_m: float = GRID_HALF_WIDTH_M,
+               cells_per_side: int = GRID_CELLS_PER_SIDE) -> np.ndarray:
     """Return the ``cells_per_side + 1`` cell edges, ``-half_width_m`` to ``+half_width_m`` (m)."""
     half_width_m = positive_float_parameter("half_width_m", half_width_m)
     cells_per_side = int_parameter("cells_per_side", cells_per_side, minimum=1)
@@ -53,7 +62,8 @@ def cell_edges(*, half_width_m: float = 0.25, cells_per_side: int = 4) -> np.nda
 
 
 def cell_index(
-    contact_xy_m: ArrayLike, *, half_width_m: float = 0.25, cells_per_side: int = 4
+    contact_xy_m: ArrayLike, *, half_width_m: float = GRID_HALF_WIDTH_M,
+    cells_per_side: int = GRID_CELLS_PER_SIDE,
 ) -> tuple[int, int]:
     """Return the cell ``(ix, iy)`` holding a contact point, clamped to the grid.
 
@@ -73,8 +83,8 @@ def cell_index(
 def mean_error_map(
     records: Sequence[HitRecord],
     *,
-    half_width_m: float = 0.25,
-    cells_per_side: int = 4,
+    half_width_m: float = GRID_HALF_WIDTH_M,
+    cells_per_side: int = GRID_CELLS_PER_SIDE,
     use: MapQuantity = "error",
 ) -> ErrorMap:
     """Average a per-record vector over paddle cells (the paper's Figure 5).

@@ -7,9 +7,11 @@ calibration sheet the robot was programmed with. The ideal world realises them e
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
 
 from juggler import geometry
+from juggler.validation import finite_vector, int_parameter, positive_float_parameter
 
 
 @dataclass(frozen=True)
@@ -23,8 +25,13 @@ class RobotConfig:
     # Vision: the nominal orthographic cameras.
     camera_resolution_px: int = geometry.CAMERA_RESOLUTION_PX
     camera_field_of_view_m: float = geometry.CAMERA_FIELD_OF_VIEW_M
-    # Dynamics: nominal joint inertias (link, paddle, rotor; kg m^2) and the gravity torque of
-    # joint 3 with the link level (N m), from the design.
+    # Dynamics: nominal joint inertias (kg m^2, joints 1-3) and the gravity torque of joint 3
+    # with the link level (N m), as the calibration sheet gives them: the design's rigid
+    # bodies (link 6 kg over 0.52 m, 6 cm below the pitch axis; paddle 1.2 kg, 0.46 x 0.46 x
+    # 0.03 m, 0.75 m out; rotor inertias 0.5, 0.02, 2.0 kg m^2) rounded to three figures.
+    # In full: I1 = 1.8017, I2 = 0.04152, I3 = 3.2865, G3 = g (6 x 0.26 + 1.2 x 0.75) =
+    # 24.1326 (MuJoCo's mass matrix and gravity of the ideal world, which realises the design;
+    # tests/test_robot_config.py checks these against it).
     joint_inertia_kgm2: tuple[float, float, float] = (1.80, 0.0415, 3.29)
     joint3_gravity_torque_nm: float = 24.13
     # Trajectory: the three phases of a hit (s) and the pose the arm waits in (rad).
@@ -45,3 +52,42 @@ class RobotConfig:
     min_observations: int = 4
     # Observations this soon after a planned hit still show the ball on the paddle (s).
     post_hit_guard_s: float = 0.03
+
+    def __post_init__(self) -> None:
+        """Check every field where the configuration is built (``RobotConfig(...)`` and
+        ``dataclasses.replace``): positive lengths, times and limits, finite vectors, ranges
+        with ``low < high`` and a ready pose inside them."""
+        vectors = {"joint_inertia_kgm2": 3, "ready_pose_rad": 3,
+                   "joint_acceleration_limit_radps2": 3, "joint2_range_rad": 2,
+                   "joint3_range_rad": 2}
+        for f in fields(self):
+            value = getattr(self, f.name)
+            if f.name in vectors:
+                array = finite_vector(f"RobotConfig.{f.name}", value, vectors[f.name])
+                object.__setattr__(self, f.name, tuple(float(v) for v in array))
+            elif f.name in ("camera_resolution_px", "min_observations"):
+                minimum = 3 if f.name == "min_observations" else 1  # a parabola needs 3
+                object.__setattr__(self, f.name, int_parameter(f"RobotConfig.{f.name}", value,
+                                                               minimum=minimum))
+            elif f.name == "restitution_estimate":
+                if not (isinstance(value, int | float) and 0.0 < value <= 1.0):
+                    raise ValueError(f"RobotConfig.restitution_estimate must be in (0, 1]. "
+                                     f"Got {value!r} instead.")
+            else:
+                object.__setattr__(self, f.name, positive_float_parameter(
+                    f"RobotConfig.{f.name}", value))
+        for name in ("joint_inertia_kgm2", "joint_acceleration_limit_radps2"):
+            if min(getattr(self, name)) <= 0.0:
+                raise ValueError(f"RobotConfig.{name} must be positive. "
+                                 f"Got {getattr(self, name)!r} instead.")
+        for joint, name in ((2, "joint2_range_rad"), (3, "joint3_range_rad")):
+            low, high = getattr(self, name)
+            pose = self.ready_pose_rad[joint - 1]
+            if not low < high:
+                raise ValueError(f"RobotConfig.{name} must be (low, high) with low < high. "
+                                 f"Got {(low, high)!r} instead.")
+            if not low <= pose <= high:
+                raise ValueError(f"RobotConfig.ready_pose_rad: joint {joint} at {pose!r} rad "
+                                 f"is outside {name} {(low, high)!r}.")
+        if not math.isfinite(self.joint3_gravity_torque_nm):
+            raise ValueError("RobotConfig.joint3_gravity_torque_nm must be finite.")

@@ -84,10 +84,6 @@ class Lab:
     def data(self) -> mujoco.MjData:
         return self.physics.data
 
-    @property
-    def ball_qpos(self) -> int:
-        return self.physics.ball_qpos
-
     # ------------------------------------------------------------------ reset
     def reset(self, seed: SeedLike, *,
               arm_positions_rad: tuple[float, float, float] = (0.0, 0.0, 0.0)) -> None:
