@@ -1,0 +1,37 @@
+"""Gymnasium environments on the episode runner (needs the ``gym`` extra).
+
+``juggler/PaddleAim-v0`` (:class:`juggler.envs.paddle_aim.PaddleAimEnv`): one step is one hit,
+the action is the offset of the aim from the task target. Importing this package registers it::
+
+    import gymnasium as gym
+    import juggler.envs  # noqa: F401  (registers the ids)
+
+    env = gym.make("juggler/PaddleAim-v0", world="lab1989")
+
+A behaviour change of an environment gets a new version id (``-v1``), never a silent edit.
+"""
+
+from __future__ import annotations
+
+try:
+    import gymnasium
+except ModuleNotFoundError as exc:
+    if exc.name != "gymnasium":
+        raise
+    raise ModuleNotFoundError(
+        "juggler.envs needs gymnasium, which is not installed: pip install 'juggler[gym]'"
+    ) from None
+
+from juggler.envs.paddle_aim import PaddleAimEnv
+
+__all__ = ["PaddleAimEnv", "ENV_ID", "MAX_EPISODE_STEPS"]
+
+ENV_ID = "juggler/PaddleAim-v0"
+MAX_EPISODE_STEPS = 100
+"""Hits per episode before the TimeLimit wrapper truncates it: enough for a learned policy to
+show a long run (the paper's learned runs reached tens of hits), short enough to step through
+in about 10 s of wall time."""
+
+if ENV_ID not in gymnasium.registry:  # a re-import (importlib.reload) must not warn
+    gymnasium.register(id=ENV_ID, entry_point="juggler.envs.paddle_aim:PaddleAimEnv",
+                       max_episode_steps=MAX_EPISODE_STEPS)

@@ -1,0 +1,286 @@
+"""The Gymnasium environment ``juggler/PaddleAim-v0`` on the episode runner.
+
+Checked: Gymnasium's own env checker (no warnings); seeding (same seed, same episode bit for
+bit; unseeded resets differ); the rule that the agent sees only the robot's knowledge; the
+reward formula; termination on a lost ball and truncation at the caps; the import message
+without gymnasium; the rgb_array frame (skipped without an OpenGL context) and a default
+path that never touches OpenGL. The ideal world keeps the ball up with aim = target, so it
+serves the long episodes; lab1989 loses it within a few hits.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import warnings
+
+import numpy as np
+import pytest
+
+gym = pytest.importorskip("gymnasium")
+
+from juggler import task  # noqa: E402
+from juggler.envs import ENV_ID, MAX_EPISODE_STEPS, PaddleAimEnv  # noqa: E402
+from juggler.envs.paddle_aim import BOUNCE_SPREAD_M, ERROR_CAP, HIT_BONUS  # noqa: E402
+
+check_env = pytest.importorskip("gymnasium.utils.env_checker").check_env
+
+
+@pytest.fixture(scope="module")
+def ideal_env() -> PaddleAimEnv:
+    env = PaddleAimEnv("ideal", max_hits=6)
+    yield env
+    env.close()
+
+
+@pytest.fixture(scope="module")
+def lab_env() -> PaddleAimEnv:
+    env = PaddleAimEnv("lab1989")
+    yield env
+    env.close()
+
+
+def _rollout(env: PaddleAimEnv, seed: int | None, steps: int, *, action_seed: int = 0,
+             after_step=None) -> tuple[list[np.ndarray], list[float], list[dict]]:
+    """Observations, rewards and infos of up to ``steps`` steps with seeded random actions."""
+    env.action_space.seed(action_seed)
+    obs, info = env.reset(seed=seed)
+    observations, rewards, infos = [obs], [], [info]
+    for _ in range(steps):
+        obs, reward, terminated, truncated, info = env.step(0.2 * env.action_space.sample())
+        observations.append(obs)
+        rewards.append(reward)
+        infos.append(info)
+        if after_step is not None:
+            after_step(env)
+        if terminated or truncated:
+            break
+    return observations, rewards, infos
+
+
+def _step_to_end(env: PaddleAimEnv, seed: int, max_steps: int) -> tuple[int, tuple]:
+    """Reset with ``seed`` and step with aim = target until the episode ends (or
+    ``max_steps``); the number of steps and the last step's return value."""
+    env.reset(seed=seed)
+    for step in range(1, max_steps + 1):
+        last = env.step(np.zeros(3))
+        if last[2] or last[3]:
+            return step, last
+    return max_steps, last
+
+
+@pytest.mark.parametrize("world", ["lab1989", "ideal"])
+def test_envs_check_env_passes_without_warnings(world: str) -> None:
+    """Gymnasium's checker (spaces, reset/step types, seeding, step determinism, returned data
+    not reused, double close) passes and warns about nothing. The render check needs OpenGL
+    and is left to the render test below."""
+    env = gym.make(ENV_ID, world=world)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped, skip_render_check=True)
+    env.close()
+
+
+def test_envs_registration_has_the_time_limit() -> None:
+    spec = gym.spec(ENV_ID)
+    assert spec.entry_point == "juggler.envs.paddle_aim:PaddleAimEnv"
+    assert spec.max_episode_steps == MAX_EPISODE_STEPS == 100
+
+
+def test_envs_same_seed_same_episode(ideal_env: PaddleAimEnv, lab_env: PaddleAimEnv) -> None:
+    """The same reset seed and actions give the same observations and rewards bit for bit, in
+    both worlds, even after other episodes in between; a different seed differs (lab1989's
+    release jitter and noise)."""
+    for env in (ideal_env, lab_env):
+        first = _rollout(env, 7, 4)
+        _rollout(env, 8, 2)
+        again = _rollout(env, 7, 4)
+        assert len(first[0]) == len(again[0])
+        for a, b in zip(first[0], again[0], strict=True):
+            assert a.dtype == np.float64 and np.array_equal(a, b)
+        assert first[1] == again[1]
+        assert first[2][0]["world_seed"] == again[2][0]["world_seed"]
+    other = _rollout(lab_env, 9, 1)
+    assert not np.array_equal(other[0][0], first[0][0])
+
+
+def test_envs_unseeded_resets_differ(lab_env: PaddleAimEnv) -> None:
+    """Successive resets without a seed continue ``np_random``: new world seeds, new drops."""
+    lab_env.reset(seed=3)
+    seeds, drops = set(), []
+    for _ in range(3):
+        obs, info = lab_env.reset()
+        seeds.add(info["world_seed"])
+        drops.append(obs)
+    assert len(seeds) == 3
+    assert not np.array_equal(drops[0], drops[1])
+
+
+def test_envs_replays_a_runner_seed(ideal_env: PaddleAimEnv) -> None:
+    """``options={"world_seed": n}`` gives the episode the runner would run with seed n."""
+    obs, info = ideal_env.reset(seed=1, options={"world_seed": 5})
+    assert info["world_seed"] == 5
+    again, _ = ideal_env.reset(seed=2, options={"world_seed": 5})
+    assert np.array_equal(obs, again)
+
+
+def test_envs_observation_is_the_robots_own_knowledge(ideal_env: PaddleAimEnv) -> None:
+    """Every observation is built from the robot's records alone: the state estimate it
+    planned the hit with, and its vision's measured result of the hit before."""
+    observations, _, _ = _rollout(ideal_env, 11, 5)
+    logs = ideal_env.episode.robot.hits
+    target = np.array(task.TARGET)
+    for k, obs in enumerate(observations[:len(logs)]):
+        state = logs[k].plan.state
+        assert obs[0] == state.hit_index == k + 1
+        assert np.array_equal(obs[1:3], state.contact_xy_m)
+        assert np.array_equal(obs[3:6], state.incoming_velocity_mps)
+        expected = np.zeros(3) if k == 0 else logs[k - 1].result - target
+        assert np.array_equal(obs[6:9], expected)
+    assert all(ideal_env.observation_space.contains(obs) for obs in observations)
+
+
+def test_envs_observation_unchanged_when_ground_truth_is_perturbed(
+        ideal_env: PaddleAimEnv) -> None:
+    """Rewriting ground truth's record of every impact (where, how fast, how high) after each
+    step changes nothing the agent sees or is paid: the environment reads no ground-truth
+    value, only the referee's count of hits."""
+
+    def perturb(env: PaddleAimEnv) -> None:
+        for impact in env.episode.lab.truth.impacts:
+            impact.position_m = impact.position_m + 0.3
+            impact.incoming_velocity_mps = impact.incoming_velocity_mps * 2.0
+            impact.apex_after_m = 5.0
+
+    clean = _rollout(ideal_env, 12, 5)
+    perturbed = _rollout(ideal_env, 12, 5, after_step=perturb)
+    for a, b in zip(clean[0], perturbed[0], strict=True):
+        assert np.array_equal(a, b)
+    assert clean[1] == perturbed[1]
+
+
+def test_envs_reward_is_bonus_minus_capped_squared_error(ideal_env: PaddleAimEnv) -> None:
+    """r = 50 per hit that came down - min(sum((error / (0.07, 0.07, 0.01) m)^2), 25); the
+    episode's return is 50 x hits - the penalties."""
+    _, rewards, infos = _rollout(ideal_env, 13, 10)
+    counted = 0
+    penalties = []
+    for reward, info in zip(rewards, infos[1:], strict=True):
+        error = info["measured_error_m"]
+        penalty = ERROR_CAP if error is None else min(
+            float(np.sum((error / np.array(BOUNCE_SPREAD_M)) ** 2)), ERROR_CAP)
+        hits = info["ground_truth"]["successful_hits"]
+        assert reward == pytest.approx(HIT_BONUS * (hits - counted) - penalty, abs=1e-9)
+        counted = hits
+        penalties.append(penalty)
+    assert sum(rewards) == pytest.approx(HIT_BONUS * counted - sum(penalties))
+
+
+def test_envs_terminates_when_the_ball_is_lost(lab_env: PaddleAimEnv) -> None:
+    """lab1989 with aim = target (seed 0) loses the ball after the first hit (measured: 2
+    steps, no hit down): terminated, not truncated, and the referee says lost."""
+    step, (obs, _, terminated, truncated, info) = _step_to_end(lab_env, 0, 10)
+    assert terminated and not truncated, step
+    assert info["ground_truth"]["ball_lost"]
+    assert lab_env.observation_space.contains(obs)
+    assert info["ground_truth"]["successful_hits"] == lab_env.episode.result().hits
+    with pytest.raises(RuntimeError, match="call reset"):
+        lab_env.step(np.zeros(3))
+
+
+def test_envs_truncates_at_the_episode_cap(ideal_env: PaddleAimEnv) -> None:
+    """At max_hits = 6 the sixth step swings the last hit and ends when its ball has come
+    down: truncated, with all six hits counted by the referee."""
+    step, (_, _, terminated, truncated, info) = _step_to_end(ideal_env, 14, 8)
+    assert step == 6 and truncated and not terminated
+    assert info["ground_truth"]["successful_hits"] == 6 == ideal_env.episode.result().hits
+
+
+def test_envs_time_limit_truncates() -> None:
+    env = gym.make(ENV_ID, world="ideal", max_episode_steps=2)
+    env.reset(seed=0)
+    assert env.step(np.zeros(3))[3] is False
+    _, _, terminated, truncated, _ = env.step(np.zeros(3))
+    assert truncated and not terminated
+    env.close()
+
+
+def test_envs_actions_are_clipped_and_checked(ideal_env: PaddleAimEnv) -> None:
+    ideal_env.reset(seed=15)
+    *_, info = ideal_env.step([5.0, -5.0, 0.0])
+    assert np.allclose(info["aim_m"], np.array(task.TARGET) + [0.3, -0.3, 0.0])
+    with pytest.raises(ValueError, match="The action must be 3 finite numbers"):
+        ideal_env.step([np.nan, 0.0, 0.0])
+
+
+def test_envs_parameters_are_validated() -> None:
+    with pytest.raises(ValueError, match="'max_hits' parameter must be an int >= 2"):
+        PaddleAimEnv("ideal", max_hits=1)
+    with pytest.raises(ValueError, match="'render_mode' parameter"):
+        PaddleAimEnv("ideal", render_mode="human")
+    with pytest.raises(ValueError, match="'error_scale_m' parameter"):
+        PaddleAimEnv("ideal", error_scale_m=(0.07, 0.0, 0.01))
+
+
+def test_envs_import_without_gymnasium_names_the_extra() -> None:
+    """Without gymnasium, importing juggler.envs fails with one line naming the extra."""
+    code = ("import sys; sys.modules['gymnasium'] = None\n"
+            "try:\n    import juggler.envs\n"
+            "except ModuleNotFoundError as exc:\n    print(exc)\n")
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=60)
+    assert out.returncode == 0, out.stderr
+    message = out.stdout.strip()
+    assert "\n" not in message and "pip install 'juggler[gym]'" in message, message
+
+
+def test_envs_default_path_needs_no_opengl(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Without a render mode nothing makes a renderer: reset, step, render and close work
+    with mujoco.Renderer unusable."""
+
+    def no_renderer(*args, **kwargs):
+        raise AssertionError("the default path made a mujoco.Renderer")
+
+    monkeypatch.setattr("mujoco.Renderer", no_renderer)
+    env = PaddleAimEnv("ideal")
+    env.reset(seed=0)
+    env.step(np.zeros(3))
+    assert env.render() is None
+    env.close()
+
+
+_GL_PROBE = """
+import mujoco
+model = mujoco.MjModel.from_xml_string('<mujoco><worldbody><geom size="0.1"/></worldbody></mujoco>')
+renderer = mujoco.Renderer(model, 16, 16)
+renderer.render()
+renderer.close()
+"""
+
+
+def test_envs_render_rgb_array() -> None:
+    """An (height, width, 3) uint8 frame that shows something, from MuJoCo's offscreen
+    renderer, and the checker's render checks; skipped when no OpenGL context can be made
+    (probed in a child process: a broken backend can abort the interpreter, not raise)."""
+    probe = subprocess.run([sys.executable, "-c", _GL_PROBE], capture_output=True, text=True,
+                           timeout=120)
+    if probe.returncode != 0:
+        reason = (probe.stderr.strip().splitlines() or [f"exit {probe.returncode}"])[-1]
+        pytest.skip(f"no OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {reason}")
+    env = gym.make(ENV_ID, world="ideal", render_mode="rgb_array", width=160, height=120)
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (120, 160, 3) and frame.dtype == np.uint8
+    assert frame.std() > 0  # not a blank image
+    env.step(np.zeros(3))
+    assert not np.array_equal(env.render(), frame)  # the ball has moved
+    env.close()
+    env.close()
+    # With a context, Gymnasium's checker also renders every declared mode.
+    env = gym.make(ENV_ID, world="ideal", render_mode="rgb_array", width=160, height=120)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        check_env(env.unwrapped)
+    env.close()
