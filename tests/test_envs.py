@@ -14,6 +14,7 @@ import os
 import subprocess
 import sys
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -284,3 +285,16 @@ def test_envs_render_rgb_array() -> None:
         warnings.simplefilter("error")
         check_env(env.unwrapped)
     env.close()
+
+
+def test_envs_cem_example_runs_with_a_tiny_budget() -> None:
+    """The example's smoke test: one iteration of two candidates, prints before and after."""
+    script = Path(__file__).resolve().parents[1] / "examples" / "cem_linear_policy.py"
+    env = dict(os.environ, PYTHONPATH=os.pathsep.join(sys.path))
+    out = subprocess.run([sys.executable, str(script), "--iterations", "1", "--population",
+                          "2", "--episodes", "1", "--eval-episodes", "1", "--max-hits", "3",
+                          "--world", "ideal", "--seed", "0"],
+                         capture_output=True, text=True, env=env, timeout=120)
+    assert out.returncode == 0, out.stderr
+    assert "before (aim = target): mean hits 3.00" in out.stdout, out.stdout
+    assert "after: mean hits" in out.stdout, out.stdout

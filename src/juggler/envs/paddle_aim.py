@@ -124,8 +124,9 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     contact), except for the capped last hit, whose landing ends the episode; so the return of
     an episode is ``bonus * hits - sum of capped squared errors``.
 
-    **Episode end**: *terminated* when the run fails (the referee says the ball is lost, or
-    the robot sees it fall past the paddle, or a ball sits unhit until the run's time-out);
+    **Episode end**: *terminated* when the run fails: the referee says the ball is lost (or
+    the robot sees it fall past the paddle first, a swing could not be planned at all, or the
+    ball sat unhit until the run's time-out);
     *truncated* when hit ``max_hits`` has come down on the paddle (the episode's own cap; the
     robot swings no more after that hit), or by the TimeLimit wrapper of the registration
     (``max_episode_steps``, default 100).
@@ -147,8 +148,9 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     max_hits
         The episode's own cap on hits (>= 2).
     render_mode
-        None, or ``"rgb_array"`` for MuJoCo's offscreen renderer (needs OpenGL; the default
-        path never touches it).
+        None, or ``"rgb_array"`` for MuJoCo's offscreen renderer (needs OpenGL: headless,
+        set ``MUJOCO_GL=egl`` before MuJoCo is first imported; the default path never
+        touches OpenGL).
     hit_bonus, error_cap, error_scale_m
         The reward's terms, above.
     target
