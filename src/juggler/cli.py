@@ -112,10 +112,13 @@ def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int
     table.add_column("quantity")
     table.add_column("measured", justify="right")
     table.add_column("paper", justify="right")
+    from juggler.experiments import paper
+
     sx, sy = summary["landing_std_m"]
-    table.add_row("std of next landing x (m)", f"{sx:.4f}", "0.07")
-    table.add_row("std of next landing y (m)", f"{sy:.4f}", "0.07")
-    table.add_row("std of bounce apex z (m)", f"{summary['apex_std_m']:.4f}", "0.01")
+    paper_x, paper_y, paper_z = (f"{v:g}" for v in paper.BOUNCE_STD_M)
+    table.add_row("std of next landing x (m)", f"{sx:.4f}", paper_x)
+    table.add_row("std of next landing y (m)", f"{sy:.4f}", paper_y)
+    table.add_row("std of bounce apex z (m)", f"{summary['apex_std_m']:.4f}", paper_z)
     table.add_row("mean bounce apex (m)", f"{summary['apex_mean_m']:.4f}", "")
     table.add_row("restitution mean", f"{summary['restitution_mean']:.4f}", "")
     table.add_row("restitution std", f"{summary['restitution_std']:.4f}", "")

@@ -30,6 +30,7 @@ from gymnasium import spaces
 from numpy.typing import ArrayLike
 
 from juggler import task
+from juggler.experiments import paper
 from juggler.experiments.runner import Episode
 from juggler.learning.records import HitState
 from juggler.robot.controller import HitLog
@@ -48,7 +49,7 @@ acceleration limits and is refused, so a larger box would only offer refused swi
 apex z: aims from 0.7 to 1.3 m; the lab's apex errors are about 0.1-0.2 m, and a lower apex
 shortens the flight below the ~0.75 s the robot needs to see, fit and plan the next hit.
 """
-BOUNCE_SPREAD_M = (0.07, 0.07, 0.01)
+BOUNCE_SPREAD_M = paper.BOUNCE_STD_M
 """The reward's unit of task error (m): the spread of a hit's result at a fixed aim.
 
 These are the paper's measured per-hit spreads (landing x and y, apex height), which lab1989's

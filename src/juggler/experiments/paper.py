@@ -30,12 +30,13 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from juggler import geometry, task
 from juggler.learning.polynomial import TERMS
 
 Vec3 = tuple[float, float, float]
 
-PADDLE_SIDE_M = 0.46
-"""Side of the square paddle (m); section 2."""
+PADDLE_SIDE_M = geometry.PADDLE_SIZE_M
+"""Side of the square paddle (m), 0.46; section 2 (the design value the lab is built to)."""
 
 DROP_HEIGHT_M = 1.5
 """Height the solenoid drops the ball from (m); sections 3.1 and 3.2."""
@@ -45,8 +46,9 @@ BOUNCE_STD_M: Vec3 = (0.07, 0.07, 0.01)
 1.5 m drop onto the still paddle; section 3.1. The learning stops when every error component
 is below it."""
 
-TARGET: Vec3 = (0.0, 0.0, 1.0)
-"""The task goal of every hit: land at the paddle centre after rising to 1.0 m; section 3.1."""
+TARGET: Vec3 = task.TARGET
+"""The task goal of every hit: land at the paddle centre after rising to 1.0 m; section 3.1
+(the default task, ``juggler.task.TARGET``)."""
 
 FIRST_HIT_TRIALS = 5
 """Trials averaged per learning iteration of the first hit; section 3.1."""

@@ -16,10 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from juggler.task import TASK_VECTOR
 from juggler.validation import finite_vector
-
-TASK_VECTOR = "(x_m, y_m, apex_z_m)"
-"""Layout of target, aim and result: next landing x and y on the paddle, and apex height."""
 
 
 def _float_tuple(
