@@ -58,7 +58,8 @@ def _controller_limits() -> list[JointLimits]:
 def _play(lab: Lab, q_hit, qd3: float) -> dict[str, np.ndarray]:
     """Plan, schedule and run one hit; return the planned and measured joint states per tick."""
     lab.reset(0, arm_positions_rad=CONFIG.ready_pose_rad)
-    lab.data.qpos[lab.physics.ball_qpos:lab.physics.ball_qpos + 3] = (3.0, 3.0, 1.5)  # out of the paddle's way
+    b = lab.physics.ball_qpos
+    lab.data.qpos[b:b + 3] = (3.0, 3.0, 1.5)  # out of the paddle's way
     mujoco.mj_forward(lab.model, lab.data)
     port, dt = lab.port, lab.port.control_period_s
     dynamics = FeedforwardDynamics(CONFIG)

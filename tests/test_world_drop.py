@@ -12,7 +12,7 @@ from juggler.world.params import load_world
 
 def test_drop_lab1989_spread_matches_paper() -> None:
     """60 drops, seed 0: landing std in x and y within 0.05-0.09 m, apex std within
-    0.005-0.016 m. These bands are wider than the issue's 200-drop targets because the
+    0.005-0.016 m. These bands are wider than lab1989's 200-drop calibration targets because the
     standard deviation of 60 samples itself scatters by about 1/sqrt(2 * 59) = 9 % (one
     sigma), so 0.06-0.08 would fail on unlucky seeds. Measured: 0.0702, 0.0648, 0.0106 m.
     """
@@ -29,7 +29,9 @@ def test_drop_lab1989_spread_matches_paper() -> None:
 
 @pytest.mark.slow
 def test_drop_lab1989_spread_matches_paper_200_drops() -> None:
-    """The issue's targets on 200 drops, seed 0: sx, sy in 0.06-0.08 m, sz in 0.007-0.013 m."""
+    """lab1989's calibration targets on 200 drops, seed 0: the paper's bounce variability
+    (DESIGN.md section 4: 0.07 m in x and y, 0.01 m in z) within about 15 %: sx, sy in
+    0.06-0.08 m, sz in 0.007-0.013 m."""
     s = drop_test(load_world("lab1989"), drops=200, seed=0).summary()
     sx, sy = s["landing_std_m"]
     assert 0.06 <= sx <= 0.08

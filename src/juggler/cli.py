@@ -78,7 +78,24 @@ def _world(world: str, settings: tuple[str, ...]) -> WorldParams:
     return apply_settings(load_world(world), settings)
 
 
-@click.group(context_settings={"help_option_names": ["-h", "--help"]})
+class OneLineErrors(click.Group):
+    """Click's usage errors (a value out of range, a missing option) in the project's one-line
+    form, ``juggler: error: ...``, exit status 2, instead of usage text."""
+
+    def main(self, *args: Any, **kwargs: Any) -> Any:
+        kwargs["standalone_mode"] = False
+        try:
+            return super().main(*args, **kwargs)
+        except click.UsageError as exc:
+            _fail(exc.format_message())
+        except click.Abort:
+            click.echo("juggler: aborted", err=True)
+            sys.exit(1)
+        except click.exceptions.Exit as exc:
+            sys.exit(exc.exit_code)
+
+
+@click.group(cls=OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
 @click.version_option(package_name="juggler")
 def main() -> None:
     """Juggler: the 1989 juggling robot of Aboaf, Drucker & Atkeson in MuJoCo."""

@@ -440,8 +440,8 @@ def _render_scene(renderer: mujoco.Renderer, lab: Lab, camera: mujoco.MjvCamera)
     scene.flags[mujoco.mjtRndFlag.mjRND_SHADOW] = 0
     scene.flags[mujoco.mjtRndFlag.mjRND_REFLECTION] = 0
     for geom in scene.geoms[:scene.ngeom]:
-        if geom.objtype == mujoco.mjtObj.mjOBJ_GEOM and geom.objid != lab.ball_geom:
-            geom.rgba[:] = _PADDLE_RGBA if geom.objid == lab.paddle_geom else _ARM_RGBA
+        if geom.objtype == mujoco.mjtObj.mjOBJ_GEOM and geom.objid != lab.physics.ball_geom:
+            geom.rgba[:] = _PADDLE_RGBA if geom.objid == lab.physics.paddle_geom else _ARM_RGBA
     if scene.ngeom < scene.maxgeom:
         floor_m = np.array([0.0, -0.4, BALL_LOST_HEIGHT_M])
         mujoco.mjv_initGeom(scene.geoms[scene.ngeom], mujoco.mjtGeom.mjGEOM_PLANE,
