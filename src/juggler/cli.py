@@ -43,9 +43,11 @@ def friendly_errors(fn: Callable) -> Callable:
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from juggler.experiments.parallel import ClusterError
+
         try:
             return fn(*args, **kwargs)
-        except (WorldParameterError, InputError) as exc:
+        except (WorldParameterError, InputError, ClusterError) as exc:
             _fail(str(exc))
 
     return wrapper
@@ -71,6 +73,29 @@ seed_option = click.option("--seed", type=int, default=0, show_default=True,
                            help="Seed of every random draw of the run.")
 json_option = click.option("--json", "as_json", is_flag=True,
                            help="Print one JSON object instead of a table.")
+jobs_option = click.option(
+    "--jobs", type=click.IntRange(min=1), default=None,
+    help="Runs in parallel on this many processes [default: every core]; the numbers are "
+         "the same for any --jobs.")
+scheduler_option = click.option(
+    "--scheduler", default=None, metavar="ADDRESS",
+    help="Send the runs to this Dask scheduler (tcp://host:8786) instead; needs "
+         "juggler[dask]. Same numbers as a local run.")
+
+
+def _executor(jobs: int | None, scheduler: str | None):
+    from juggler.experiments.parallel import Executor
+
+    if scheduler is not None and jobs is not None:
+        raise InputError("--jobs and --scheduler exclude each other: the cluster has its own "
+                         "workers")
+    if scheduler is not None:
+        try:
+            import distributed  # noqa: F401
+        except ImportError:
+            raise InputError("--scheduler needs dask.distributed: pip install "
+                             "'juggler[dask]'") from None
+    return Executor(jobs=jobs, scheduler=scheduler)
 
 
 def _world(world: str, settings: tuple[str, ...]) -> WorldParams:
@@ -108,10 +133,12 @@ def main() -> None:
               help="Release height of the ball centre above the paddle (m) [world's: 1.5].")
 @click.option("--drops", type=click.IntRange(min=1), default=200, show_default=True)
 @seed_option
+@jobs_option
+@scheduler_option
 @json_option
 @friendly_errors
 def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int, seed: int,
-         as_json: bool) -> None:
+         jobs: int | None, scheduler: str | None, as_json: bool) -> None:
     """Drop the ball onto the still paddle: the paper's bounce variability."""
     from juggler.experiments.drop import drop_test
 
@@ -119,7 +146,8 @@ def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int
     with progress_bar("dropping", drops, enabled=not as_json) as bar:
         task = bar.add_task("drops", total=drops)
         result = drop_test(params, drops=drops, height_m=height, seed=seed,
-                           progress=lambda n: bar.update(task, completed=n))
+                           progress=lambda n: bar.update(task, completed=n),
+                           executor=_executor(jobs, scheduler))
     summary = result.summary()
     if as_json:
         emit_json(summary)
@@ -188,21 +216,30 @@ def _seed_list(text: str, seed: int) -> list[int]:
               show_default=True, help="End a juggling run after this many hits.")
 @click.option("--other-seeds", "other_seeds", default="", metavar="S1,S2,...",
               help="Also run the whole protocol with these seeds and tabulate their juggling "
-                   "means and checks beside this run's (about 2 min each).")
+                   "means and checks beside this run's (about 2 min each, one per worker).")
+@jobs_option
+@scheduler_option
 @json_option
 @friendly_errors
 def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, drops: int,
-              runs: int, max_hits: int, other_seeds: str, as_json: bool) -> None:
+              runs: int, max_hits: int, other_seeds: str, jobs: int | None,
+              scheduler: str | None, as_json: bool) -> None:
     """Run the paper's whole protocol and write the report (the main job)."""
     import dataclasses
 
     from juggler.experiments import paper
-    from juggler.experiments.protocol import CONDITIONS, Protocol, ProtocolConfig
+    from juggler.experiments.protocol import (
+        CONDITIONS,
+        Protocol,
+        ProtocolConfig,
+        seed_summary,
+    )
     from juggler.experiments.report import write_report
 
     params = _world(world, settings)
     extra_seeds = _seed_list(other_seeds, seed)
     _writable_folder(out_dir, "--out")
+    executor = _executor(jobs, scheduler)
     config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits)
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), console=console, disable=as_json) as bar:
@@ -215,15 +252,15 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
             if done >= total:
                 bar.stop_task(tasks[stage])  # a stage that ended early: full, clock stopped
 
-        protocol = Protocol(params, seed=seed, config=config, progress=progress)
+        protocol = Protocol(params, seed=seed, config=config, progress=progress,
+                            executor=executor)
         results = protocol.run()
-        others = []
-        for other in extra_seeds:
-            stage = f"other seeds ({other})"
-            progress(stage, 0, 1)
-            others.append(Protocol(params, seed=other, config=config).run().summary())
-            progress(stage, 1, 1)
-        results = dataclasses.replace(results, other_seeds=tuple(others))
+        if extra_seeds:
+            stage = "other seeds"
+            progress(stage, 0, len(extra_seeds))
+            others = executor.map(seed_summary, [(params, s, config) for s in extra_seeds],
+                                  lambda n: progress(stage, n, len(extra_seeds)))
+            results = dataclasses.replace(results, other_seeds=tuple(others))
     paths = write_report(results, out_dir)
     if as_json:
         emit_json(results.to_dict())
@@ -321,10 +358,13 @@ def _print_juggle_summary(summary: dict[str, Any], title: str) -> None:
                    "without it the learner is used as built (a learner that needs data aims "
                    "at the target).")
 @seed_option
+@jobs_option
+@scheduler_option
 @json_option
 @friendly_errors
 def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, learner_spec: str,
-           learner_params: tuple[str, ...], learn: bool, seed: int, as_json: bool) -> None:
+           learner_params: tuple[str, ...], learn: bool, seed: int, jobs: int | None,
+           scheduler: str | None, as_json: bool) -> None:
     """Juggle: runs from the solenoid drop to the first miss; hits per run."""
     from juggler.experiments.juggle import juggle as run_juggle
     from juggler.experiments.juggle import summarize
@@ -335,7 +375,8 @@ def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, lear
         task = bar.add_task("runs", total=runs)
         results = run_juggle(params, make, runs=runs, max_hits=max_hits, seed=seed,
                              online_learning=learn,
-                             progress=lambda n: bar.update(task, completed=n))
+                             progress=lambda n: bar.update(task, completed=n),
+                             executor=_executor(jobs, scheduler))
     summary = summarize(params.name, seed, results)
     summary["learner"] = learner_spec
     summary["learner_params"] = _describe(make())["params"]
@@ -416,9 +457,12 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
               show_default=True, help="End a run after this many successful hits (the cap).")
 @seed_option
+@jobs_option
+@scheduler_option
 @json_option
 @friendly_errors
-def evaluate(store_path: str, runs: int, max_hits: int, seed: int, as_json: bool) -> None:
+def evaluate(store_path: str, runs: int, max_hits: int, seed: int, jobs: int | None,
+             scheduler: str | None, as_json: bool) -> None:
     """Fit the session's learner on its stored hits and juggle with learning frozen."""
     from juggler.experiments.practice import evaluate as run_evaluate
     from juggler.experiments.store import StoreError
@@ -427,7 +471,8 @@ def evaluate(store_path: str, runs: int, max_hits: int, seed: int, as_json: bool
         with progress_bar("evaluating", runs, enabled=not as_json) as bar:
             task = bar.add_task("runs", total=runs)
             summary = run_evaluate(store_path, runs=runs, max_hits=max_hits, seed=seed,
-                                   progress=lambda n: bar.update(task, completed=n))
+                                   progress=lambda n: bar.update(task, completed=n),
+                                   executor=_executor(jobs, scheduler))
     except StoreError as exc:
         raise InputError(str(exc)) from None
     if as_json:
@@ -437,6 +482,84 @@ def evaluate(store_path: str, runs: int, max_hits: int, seed: int, as_json: bool
                                    f"{summary['learner']['learner']} fitted on "
                                    f"{summary['fitted_on_hits']} hits, {runs} runs, "
                                    f"seed {seed}")
+
+
+def _seed_range(text: str) -> list[int]:
+    """``"0-9"`` -> 0..9, ``"1,3,5"`` -> [1, 3, 5], mixed ``"0-2,7"``; one-line errors."""
+    seeds: list[int] = []
+    try:
+        for part in text.split(","):
+            low, sep, high = part.strip().partition("-")
+            first, last = int(low), int(high) if sep else int(low)
+            if first < 0 or last < first:
+                raise ValueError
+            seeds.extend(range(first, last + 1))
+    except ValueError:
+        raise InputError(f"--seeds {text!r}: expected seeds >= 0 as 0-9, 1,3,5 or 0-2,7"
+                         ) from None
+    if len(set(seeds)) != len(seeds):
+        raise InputError(f"--seeds {text!r}: each seed once")
+    return seeds
+
+
+@main.command()
+@click.option("--learners", "learner_specs", required=True, metavar="A,B,...",
+              help="Learners to compare, by name or module:Class / file.py:Class.")
+@click.option("--worlds", "world_specs", default=DEFAULT_WORLD, show_default=True,
+              metavar="W1,W2,...", help="Built-in worlds or TOML world files.")
+@click.option("--seeds", "seed_text", default="0-9", show_default=True, metavar="0-9",
+              help="One practice session and evaluation per seed.")
+@click.option("--practice-hits", "practice_hits", type=click.IntRange(min=1), default=300,
+              show_default=True, help="Hits each learner practises on per world and seed.")
+@click.option("--runs", type=click.IntRange(min=1), default=20, show_default=True,
+              help="Evaluation runs per learner, world and seed.")
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
+              show_default=True, help="End an evaluation run after this many hits (the cap).")
+@jobs_option
+@scheduler_option
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="juggler-compare",
+              show_default=True, help="Folder for the table, figures, JSON, CSV and stores.")
+@json_option
+@friendly_errors
+def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits: int,
+            runs: int, max_hits: int, jobs: int | None, scheduler: str | None, out_dir: str,
+            as_json: bool) -> None:
+    """Practise every learner in every world with every seed, then evaluate it: mean hits
+    with 95 % CIs, survival curves."""
+    from juggler.experiments.compare import FILES
+    from juggler.experiments.compare import compare as run_compare
+
+    learners = []
+    for spec in (part.strip() for part in learner_specs.split(",")):
+        if any(label == spec for label, _ in learners):
+            raise InputError(f"--learners: {spec!r} given twice")
+        learners.append((spec, _learner_factory(spec, ())()))
+    worlds = [load_world(part.strip()) for part in world_specs.split(",")]
+    if len({w.name for w in worlds}) != len(worlds):
+        raise InputError(f"--worlds {world_specs!r}: each world once")
+    seeds = _seed_range(seed_text)
+    _writable_folder(out_dir, "--out")
+    executor = _executor(jobs, scheduler)
+    total = len(learners) * len(worlds) * len(seeds)
+    with progress_bar("practise + evaluate", total, enabled=not as_json) as bar:
+        task = bar.add_task("sessions", total=total)
+        comparison = run_compare(learners, worlds, seeds=seeds, practice_hits=practice_hits,
+                                 runs=runs, max_hits=max_hits, out_dir=out_dir,
+                                 executor=executor,
+                                 progress=lambda n: bar.update(task, completed=n))
+    if as_json:
+        emit_json(comparison.to_dict())
+        return
+    table = Table(title=f"juggler compare: {len(seeds)} seeds x {runs} runs, practice "
+                        f"{practice_hits} hits")
+    for col in ("learner", "world", "mean hits (95 % CI)", "median", "capped"):
+        table.add_column(col)
+    for (learner, world), stats in comparison.pooled.items():
+        ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})"
+        table.add_row(learner, world, f"{stats.mean:.2f}{ci}", f"{stats.median:g}",
+                      f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}")
+    Console().print(table)
+    Console().print(f"written to {out_dir}: {', '.join(FILES.values())}, stores/")
 
 
 def _headless_gl() -> None:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from juggler.world.lab import Lab
+from juggler.experiments.parallel import Executor, lab_for
 from juggler.world.params import WorldParams
 
 MAX_FLIGHT_S = 5.0
@@ -49,35 +49,49 @@ class DropResult:
         }
 
 
+DROPS_PER_TASK = 10
+"""Drops per task handed to a worker (each drop takes ~0.05 s; fewer would be overhead)."""
+
+
 def drop_test(params: WorldParams, *, drops: int, height_m: float | None = None, seed: int = 0,
-              progress: Callable[[int], None] | None = None) -> DropResult:
+              progress: Callable[[int], None] | None = None,
+              executor: Executor | None = None) -> DropResult:
     """Drop the ball ``drops`` times onto the still, level paddle; one seed per drop is
-    spawned from ``seed``."""
+    spawned from ``seed`` (so the drops can go to ``executor``'s workers, same numbers)."""
     if drops < 1:
         raise ValueError(f"drops must be >= 1, got {drops}")
     if height_m is not None:
         params = dataclasses.replace(
             params, release=dataclasses.replace(params.release, height_m=height_m))
-    lab = Lab(params)
+    children = np.random.SeedSequence(seed).spawn(drops)
+    tasks = [(params, first, children[first:first + DROPS_PER_TASK])
+             for first in range(0, drops, DROPS_PER_TASK)]
+    chunks = (executor or Executor()).map(
+        _drops, tasks,
+        None if progress is None else lambda n: progress(min(n * DROPS_PER_TASK, drops)))
+    landing, apex, restitution = (np.concatenate(parts) for parts in zip(*chunks, strict=True))
+    return DropResult(world=params.name, seed=seed, drops=drops, height_m=params.release.height_m,
+                      landing_m=landing, apex_m=apex, restitution=restitution)
+
+
+def _drops(params: WorldParams, first: int, seeds: list[np.random.SeedSequence]
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Drops ``first``, ``first + 1``, ...: next landing (n, 2), apex (n,), restitution (n,)."""
+    lab = lab_for(params)
     # The operator levels the paddle: encoder angles that cancel the zero offsets.
     level = tuple(-lab.zero_offset_rad)
-    landing = np.empty((drops, 2))
-    apex = np.empty(drops)
-    restitution = np.empty(drops)
+    n = len(seeds)
+    landing, apex, restitution = np.empty((n, 2)), np.empty(n), np.empty(n)
     chunk = round(0.05 / lab.control_period_s)
     max_ticks = round(MAX_FLIGHT_S / lab.control_period_s)
-    for i, child in enumerate(np.random.SeedSequence(seed).spawn(drops)):
+    for i, child in enumerate(seeds):
         lab.reset(child, arm_positions_rad=level)
         impacts = lab.truth.impacts
         while len(impacts) < 2 and lab.tick < max_ticks and not lab.truth.ball_lost:
             lab.run_ticks(chunk, cameras=False)
         if len(impacts) < 2:
-            raise RuntimeError(f"drop {i}: the ball did not bounce twice on the paddle")
-        first, second = impacts[0], impacts[1]
-        landing[i] = second.position_m[:2]
-        apex[i] = first.apex_after_m
-        restitution[i] = -first.outgoing_velocity_mps[2] / first.incoming_velocity_mps[2]
-        if progress is not None:
-            progress(i + 1)
-    return DropResult(world=params.name, seed=seed, drops=drops, height_m=params.release.height_m,
-                      landing_m=landing, apex_m=apex, restitution=restitution)
+            raise RuntimeError(f"drop {first + i}: the ball did not bounce twice on the paddle")
+        landing[i] = impacts[1].position_m[:2]
+        apex[i] = impacts[0].apex_after_m
+        restitution[i] = -impacts[0].outgoing_velocity_mps[2] / impacts[0].incoming_velocity_mps[2]
+    return landing, apex, restitution

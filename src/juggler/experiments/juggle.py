@@ -12,31 +12,31 @@ from typing import Any
 
 import numpy as np
 
+from juggler.experiments.parallel import Executor, juggling_run
 from juggler.experiments.results import RunResult, run_length_stats
-from juggler.experiments.runner import run_episode
 from juggler.learning import Learner
 from juggler.robot.config import RobotConfig
-from juggler.world.lab import Lab
 from juggler.world.params import WorldParams
 
 
 def juggle(params: WorldParams, make_learner: Callable[[], Learner], *, runs: int,
-           max_hits: int, seed: int = 0, config: RobotConfig | None = None,
+           max_hits: int, seed: int | np.random.SeedSequence = 0,
+           config: RobotConfig | None = None,
            online_learning: bool = False,
-           progress: Callable[[int], None] | None = None) -> list[RunResult]:
-    """``runs`` juggling runs, each with a fresh learner and a seed spawned from ``seed``."""
+           progress: Callable[[int], None] | None = None,
+           executor: Executor | None = None) -> list[RunResult]:
+    """``runs`` juggling runs, each with a fresh learner and a seed spawned from ``seed``;
+    on ``executor``'s workers (default: here), the same numbers either way."""
     if runs < 1:
         raise ValueError(f"runs must be >= 1, got {runs}")
     if max_hits < 1:
         raise ValueError(f"max_hits must be >= 1, got {max_hits}")
-    lab = Lab(params)
-    results = []
-    for i, child in enumerate(np.random.SeedSequence(seed).spawn(runs)):
-        results.append(run_episode(lab, make_learner(), seed=child, max_hits=max_hits,
-                                   config=config, online_learning=online_learning))
-        if progress is not None:
-            progress(i + 1)
-    return results
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    children = [np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, i))
+                for i in range(runs)]  # root.spawn(runs), without changing root
+    tasks = [(params, make_learner(), child, max_hits, online_learning, config)
+             for child in children]
+    return (executor or Executor()).map(juggling_run, tasks, progress)
 
 
 def summarize(world: str, seed: int, results: list[RunResult]) -> dict[str, Any]:

@@ -27,6 +27,7 @@ import numpy as np
 
 import juggler
 from juggler.experiments.juggle import juggle, summarize
+from juggler.experiments.parallel import Executor
 from juggler.experiments.results import run_length_stats
 from juggler.experiments.runner import Episode, choose_aim
 from juggler.experiments.store import ExperienceStore, StoreError, hit_values
@@ -225,7 +226,8 @@ def fitted_learner(store: ExperienceStore) -> tuple[Learner, int]:
 
 
 def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
-             progress: Callable[[int], None] | None = None) -> dict[str, Any]:
+             progress: Callable[[int], None] | None = None,
+             executor: Executor | None = None) -> dict[str, Any]:
     """Fit the session's learner on its stored records and juggle ``runs`` runs with learning
     frozen; the ``juggle --json`` summary plus the store's identity."""
     with ExperienceStore.open(store_path) as store:
@@ -234,7 +236,7 @@ def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
         session = store.session()
         digest = store.records_sha256()
     results = juggle(params, lambda: copy.deepcopy(learner), runs=runs, max_hits=max_hits,
-                     seed=seed, progress=progress)
+                     seed=seed, progress=progress, executor=executor)
     summary = summarize(params.name, seed, results)
     summary.update(store=str(store_path), learner=session["learner"],
                    fitted_on_hits=fitted_on, records_sha256=digest,

@@ -18,7 +18,6 @@ trials need, and a juggling condition one per run.
 
 from __future__ import annotations
 
-import itertools
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field, fields
@@ -29,6 +28,7 @@ import numpy as np
 import juggler
 from juggler.experiments import paper
 from juggler.experiments.drop import drop_test
+from juggler.experiments.parallel import Executor, juggling_run
 from juggler.experiments.results import (
     HitResult,
     RunLengthStats,
@@ -36,7 +36,6 @@ from juggler.experiments.results import (
     Vec3,
     run_length_stats,
 )
-from juggler.experiments.runner import run_episode
 from juggler.learning import (
     ByHitIndex,
     ConstantCorrectionLearner,
@@ -51,7 +50,6 @@ from juggler.learning import (
 from juggler.robot.config import RobotConfig
 from juggler.task import COMPONENTS, TARGET
 from juggler.validation import int_parameter
-from juggler.world.lab import Lab
 from juggler.world.params import WorldParams
 
 CONDITIONS: tuple[str, ...] = tuple(paper.JUGGLING)
@@ -308,12 +306,15 @@ class Protocol:
 
     def __init__(self, params: WorldParams, *, seed: int = 0,
                  config: ProtocolConfig | None = None,
-                 progress: Progress | None = None) -> None:
+                 progress: Progress | None = None,
+                 executor: Executor | None = None) -> None:
         self.params = params
         self.seed = seed
         self.config = config or ProtocolConfig()
         self.progress = progress or _noop
-        self.lab = Lab(params)
+        # Runs go to the executor's workers; the learning stages stay in order (each
+        # iteration's aim needs the last one's result), only an iteration's trials spread.
+        self.executor = executor or Executor()
         (self._drop_seed, self._first_seed, self._second_seed,
          *self._juggle_seeds) = np.random.SeedSequence(seed).spawn(3 + len(CONDITIONS))
         self._hits: list[ProtocolHit] = []
@@ -323,7 +324,8 @@ class Protocol:
         cfg = self.config
         result = drop_test(self.params, drops=cfg.drops,
                            seed=int(self._drop_seed.generate_state(1)[0]),
-                           progress=lambda n: self.progress("drop test", n, cfg.drops))
+                           progress=lambda n: self.progress("drop test", n, cfg.drops),
+                           executor=self.executor)
         summary = result.summary()
         bounce = BounceVariability(drops=cfg.drops,
                                    landing_std_m=tuple(summary["landing_std_m"]),
@@ -332,31 +334,33 @@ class Protocol:
         self.sigma = bounce.sigma_m
         return bounce
 
-    def _trial(self, learner: Learner, seed: np.random.SeedSequence,
-               max_hits: int) -> RunResult:
-        return run_episode(self.lab, learner, seed=seed, max_hits=max_hits)
-
     def _iteration_records(self, stage: str, iteration: int, trials: int,
                            seeds: Iterator[np.random.SeedSequence], make_policy,
                            hit: int) -> list[HitRecord]:
-        """``trials`` records of hit ``hit`` (1 or 2), skipping void trials."""
+        """``trials`` records of hit ``hit`` (1 or 2), skipping void trials.
+
+        The trials run side by side, as many at a time as records are still needed, so the
+        seeds used are the same as one trial at a time would use: up to the last record.
+        """
         records: list[HitRecord] = []
         budget = trials * (1 + VOID_TRIALS_PER_TRIAL)
-        for attempt in itertools.count(1):
-            if len(records) == trials:
-                return records
-            if attempt > budget:
+        attempts = 0
+        while len(records) < trials:
+            batch = min(trials - len(records), budget - attempts)
+            if batch == 0:
                 raise ProtocolError(
-                    f"{stage}, iteration {iteration + 1}: {attempt - 1 - len(records)} of "
-                    f"{attempt - 1} trials were void (no measured result of hit {hit}); "
+                    f"{stage}, iteration {iteration + 1}: {attempts - len(records)} of "
+                    f"{attempts} trials were void (no measured result of hit {hit}); "
                     f"giving up after {VOID_TRIALS_PER_TRIAL} void trials per trial needed")
-            run = self._trial(make_policy(), next(seeds), max_hits=hit)
-            record = run.rows[hit - 1].record() if len(run.rows) >= hit else None
-            if record is None:
-                continue  # not executed, missed before it, or its result unseen: void
-            records.append(record)
-            self._keep_hits(stage.replace(" ", "_"), iteration, run)
-        raise AssertionError("unreachable")
+            tasks = [(self.params, make_policy(), next(seeds), hit) for _ in range(batch)]
+            attempts += batch
+            for run in self.executor.map(juggling_run, tasks):
+                record = run.rows[hit - 1].record() if len(run.rows) >= hit else None
+                if record is None:
+                    continue  # not executed, missed before it, or its result unseen: void
+                records.append(record)
+                self._keep_hits(stage.replace(" ", "_"), iteration, run)
+        return records
 
     def first_hit(self) -> LearningStage:
         """Constant correction of the first hit, ``first_hit_trials`` drops per iteration."""
@@ -414,12 +418,12 @@ class Protocol:
     def juggling(self, condition: str, make_policy: Callable[[], Learner]) -> list[RunResult]:
         cfg = self.config
         seeds = self._juggle_seeds[CONDITIONS.index(condition)].spawn(cfg.juggling_runs)
-        runs = []
-        for i, child in enumerate(seeds):
-            run = self._trial(make_policy(), child, max_hits=cfg.max_hits)
+        tasks = [(self.params, make_policy(), child, cfg.max_hits) for child in seeds]
+        runs = self.executor.map(
+            juggling_run, tasks,
+            lambda n: self.progress(f"juggling: {condition}", n, cfg.juggling_runs))
+        for i, run in enumerate(runs):
             self._keep_hits(condition, i, run)
-            runs.append(run)
-            self.progress(f"juggling: {condition}", i + 1, cfg.juggling_runs)
         return runs
 
     def _stats(self, condition: str, runs: list[RunResult]) -> RunLengthStats:
@@ -553,3 +557,8 @@ def checks(*, first: LearningStage, second: LearningStage,
         state >= 2 * const)
     add("state-based mean hits", ">= 15", f"{state:.2f}", state >= 15)
     return tuple(out)
+
+
+def seed_summary(params: WorldParams, seed: int, config: ProtocolConfig) -> SeedSummary:
+    """The whole protocol on another seed, summarised (a task for ``--other-seeds``)."""
+    return Protocol(params, seed=seed, config=config).run().summary()

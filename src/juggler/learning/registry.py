@@ -99,14 +99,31 @@ def _import_learner_module(where: str, spec: str):
         except Exception as exc:
             raise LearnerSpecError(f"Learner {spec!r}: importing {where} failed: "
                                    f"{type(exc).__name__}: {exc}") from exc
+        _pickle_by_value(module)
         return module
     if str(Path.cwd()) not in sys.path and "" not in sys.path:
         sys.path.insert(0, str(Path.cwd()))  # a module beside the user, as `python -m` would
     try:
-        return importlib.import_module(where)
+        module = importlib.import_module(where)
     except Exception as exc:
         raise LearnerSpecError(f"Learner {spec!r}: cannot import {where}: "
                                f"{type(exc).__name__}: {exc}") from exc
+    if module.__name__.partition(".")[0] != "juggler":
+        _pickle_by_value(module)
+    return module
+
+
+def _pickle_by_value(module) -> None:
+    """Let a user's learner travel to worker processes and cluster nodes that cannot import
+    its module (a file beside the user): cloudpickle, which joblib's workers and Dask use,
+    then sends the class itself rather than a reference to it."""
+    for name in ("joblib.externals.cloudpickle", "cloudpickle"):
+        try:
+            cloudpickle = importlib.import_module(name)
+        except ImportError:
+            continue
+        if module.__name__ not in cloudpickle.list_registry_pickle_by_value():
+            cloudpickle.register_pickle_by_value(module)
 
 
 def make_learner(spec: str, **params: Any) -> Learner:

@@ -1,0 +1,226 @@
+"""Learners side by side: ``juggler compare``.
+
+For every learner, world and seed: a practice session of ``practice_hits`` hits (stored in
+``out/stores/``), then an evaluation of the learned learner, ``runs`` runs of up to
+``max_hits`` hits with learning frozen. The evaluation's runs draw from the seed's child
+``EVALUATION_STREAM``, apart from the practice runs (children 0, 1, 2, ...), so a learner is
+never evaluated on the drops it practised on.
+
+Each (learner, world, seed) is one task: the tasks go to the executor's workers (every core,
+or a Dask cluster) and the numbers are the same for any ``jobs``. Per learner and world the
+table pools the runs of all seeds: mean hits with a 95 % bootstrap interval, median, capped
+runs; the figures show those means with their intervals and the survival curves (the
+fraction of runs still going after n hits).
+"""
+
+from __future__ import annotations
+
+import copy
+import csv
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from juggler.experiments.juggle import juggle
+from juggler.experiments.parallel import Executor
+from juggler.experiments.practice import practice
+from juggler.experiments.results import RunLengthStats, run_length_stats
+from juggler.learning import Learner, describe_learner
+from juggler.world.params import WorldParams
+
+EVALUATION_STREAM = 0xE7A1
+"""The evaluation's runs are the children of ``SeedSequence(seed, spawn_key=(EVALUATION_STREAM,))``:
+a stream of their own, apart from the practice runs ``SeedSequence(seed, spawn_key=(r,))``."""
+
+FILES = {"json": "compare.json", "csv": "compare.csv", "table": "compare.md",
+         "means": "mean_hits.png", "survival": "survival.png"}
+
+
+@dataclass(frozen=True)
+class CompareEntry:
+    """One learner in one world with one seed: its practice and its evaluation."""
+
+    learner: str
+    world: str
+    seed: int
+    practice_hits: int
+    practice_runs: int
+    run_hits: tuple[int, ...]
+    max_hits: int
+    mean_hits: float
+    median_hits: float
+    ci95: tuple[float, float] | None
+    capped_runs: int
+    store: str
+
+    def to_dict(self) -> dict[str, Any]:
+        out = asdict(self)
+        out["run_hits"] = list(self.run_hits)
+        out["ci95"] = None if self.ci95 is None else list(self.ci95)
+        return out
+
+
+def compare_task(params: WorldParams, learner: Learner, label: str, seed: int,
+                 practice_hits: int, runs: int, max_hits: int, store: str) -> CompareEntry:
+    """Practise ``learner`` in ``params`` with ``seed`` (resuming the store if it exists),
+    then evaluate what it learned."""
+    path = Path(store)
+    # A copy: the tasks share one prototype when they run in this process.
+    session = practice(params, copy.deepcopy(learner), hits=practice_hits, seed=seed,
+                       store_path=path, resume=path.exists())
+    from juggler.experiments.practice import fitted_learner
+    from juggler.experiments.store import ExperienceStore
+
+    with ExperienceStore.open(path) as opened:
+        learned, _ = fitted_learner(opened)
+    evaluation_seed = np.random.SeedSequence(seed, spawn_key=(EVALUATION_STREAM,))
+    results = juggle(params, lambda: learned, runs=runs, max_hits=max_hits,
+                     seed=evaluation_seed)
+    stats = run_length_stats([r.hits for r in results], max_hits=max_hits,
+                             seed=evaluation_seed)
+    return CompareEntry(learner=label, world=params.name, seed=seed,
+                        practice_hits=session.hits_learned, practice_runs=session.runs,
+                        run_hits=stats.hits, max_hits=max_hits, mean_hits=stats.mean,
+                        median_hits=stats.median, ci95=stats.ci95,
+                        capped_runs=stats.capped_runs, store=str(path))
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """Every entry, and per learner and world the pooled run lengths of all seeds."""
+
+    entries: tuple[CompareEntry, ...]
+    pooled: dict[tuple[str, str], RunLengthStats]
+    settings: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            **self.settings,
+            "results": [e.to_dict() for e in self.entries],
+            "pooled": [{"learner": learner, "world": world, **stats.to_dict()}
+                       for (learner, world), stats in self.pooled.items()],
+        }
+
+
+def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParams], *,
+            seeds: Sequence[int], practice_hits: int, runs: int, max_hits: int,
+            out_dir: str | Path, executor: Executor | None = None,
+            progress: Callable[[int], None] | None = None) -> Comparison:
+    """Practise and evaluate every learner (``(label, fresh learner)``) in every world with
+    every seed; write the table, figures, JSON and CSV to ``out_dir``."""
+    out = Path(out_dir)
+    stores = out / "stores"
+    stores.mkdir(parents=True, exist_ok=True)
+    tasks = [(params, learner, label, seed, practice_hits, runs, max_hits,
+              str(stores / f"{_slug(label)}--{_slug(params.name)}--seed{seed}.db"))
+             for label, learner in learners for params in worlds for seed in seeds]
+    entries = tuple((executor or Executor()).map(compare_task, tasks, progress))
+    pooled: dict[tuple[str, str], RunLengthStats] = {}
+    for label, _ in learners:
+        for params in worlds:
+            mine = [e for e in entries if e.learner == label and e.world == params.name]
+            hits = [h for e in mine for h in e.run_hits]
+            pooled[(label, params.name)] = run_length_stats(hits, max_hits=max_hits,
+                                                            seed=min(seeds))
+    comparison = Comparison(entries=entries, pooled=pooled, settings={
+        "learners": [{"label": label, **describe_learner(learner)}
+                     for label, learner in learners],
+        "worlds": [{"name": p.name, "version": p.version, "hash": p.parameter_hash()}
+                   for p in worlds],
+        "seeds": list(seeds), "practice_hits": practice_hits, "runs": runs,
+        "max_hits": max_hits})
+    write_files(comparison, out)
+    return comparison
+
+
+def _slug(text: str) -> str:
+    return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)[-60:]
+
+
+# ---------------------------------------------------------------------- files
+def write_files(comparison: Comparison, out: Path) -> dict[str, Path]:
+    """compare.json, compare.csv (one row per learner, world and seed), compare.md (the
+    pooled table) and the two figures."""
+    paths = {key: out / name for key, name in FILES.items()}
+    paths["json"].write_text(json.dumps(comparison.to_dict(), indent=2) + "\n")
+    with paths["csv"].open("w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["learner", "world", "seed", "practice_hits", "practice_runs",
+                         "runs", "mean_hits", "ci95_low", "ci95_high", "median_hits",
+                         "capped_runs", "max_hits"])
+        for e in comparison.entries:
+            low, high = e.ci95 if e.ci95 is not None else ("", "")
+            writer.writerow([e.learner, e.world, e.seed, e.practice_hits, e.practice_runs,
+                             len(e.run_hits), e.mean_hits, low, high, e.median_hits,
+                             e.capped_runs, e.max_hits])
+    paths["table"].write_text(markdown_table(comparison))
+    _plot_means(comparison, paths["means"])
+    _plot_survival(comparison, paths["survival"])
+    return paths
+
+
+def markdown_table(comparison: Comparison) -> str:
+    """Per learner and world, the runs of all seeds pooled."""
+    seeds = comparison.settings["seeds"]
+    lines = [f"# juggler compare: {len(seeds)} seeds, {comparison.settings['runs']} runs "
+             f"each, practice {comparison.settings['practice_hits']} hits", "",
+             "| learner | world | mean hits (95 % CI) | median | capped | practice hits |",
+             "|---|---|--:|--:|--:|--:|"]
+    for (learner, world), stats in comparison.pooled.items():
+        practised = [e.practice_hits for e in comparison.entries
+                     if e.learner == learner and e.world == world]
+        ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})"
+        lines.append(f"| {learner} | {world} | {stats.mean:.2f}{ci} | {stats.median:g} | "
+                     f"{stats.capped_runs} of {stats.runs} at {stats.max_hits} | "
+                     f"{sum(practised)} ({len(practised)} sessions) |")
+    lines += ["", "A capped run is a lower bound, and so is a mean with capped runs."]
+    return "\n".join(lines) + "\n"
+
+
+def _new_figure(**kwargs: Any):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(layout="constrained", **kwargs)
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _plot_means(comparison: Comparison, path: Path) -> None:
+    """Mean hits with their 95 % intervals, one group of bars per world."""
+    learners = list(dict.fromkeys(learner for learner, _ in comparison.pooled))
+    worlds = list(dict.fromkeys(world for _, world in comparison.pooled))
+    fig = _new_figure(figsize=(1.8 + 1.6 * len(worlds) * max(1, len(learners)) / 2, 3.6))
+    ax = fig.add_subplot()
+    width = 0.8 / len(learners)
+    for i, learner in enumerate(learners):
+        stats = [comparison.pooled[(learner, w)] for w in worlds]
+        x = np.arange(len(worlds)) + (i - (len(learners) - 1) / 2) * width
+        means = np.array([s.mean for s in stats])
+        low = np.array([s.mean - (s.ci95[0] if s.ci95 else s.mean) for s in stats])
+        high = np.array([(s.ci95[1] if s.ci95 else s.mean) - s.mean for s in stats])
+        ax.bar(x, means, width, yerr=[low, high], capsize=3, label=learner)
+    ax.set_xticks(np.arange(len(worlds)), worlds)
+    ax.set_ylabel("mean hits per run (95 % CI)")
+    ax.legend(fontsize="small")
+    fig.savefig(path, dpi=120)
+
+
+def _plot_survival(comparison: Comparison, path: Path) -> None:
+    """Fraction of runs still going after n hits, per learner and world (runs of all seeds)."""
+    fig = _new_figure(figsize=(6.0, 3.8))
+    ax = fig.add_subplot()
+    max_hits = comparison.settings["max_hits"]
+    n = np.arange(0, max_hits + 1)
+    for (learner, world), stats in comparison.pooled.items():
+        hits = np.array(stats.hits)
+        ax.step(n, [(hits >= k).mean() for k in n], where="post", label=f"{learner}, {world}")
+    ax.set_xlabel("hits n")
+    ax.set_ylabel("fraction of runs with at least n hits")
+    ax.set_ylim(0, 1.02)
+    ax.legend(fontsize="small")
+    fig.savefig(path, dpi=120)

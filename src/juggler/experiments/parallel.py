@@ -1,0 +1,144 @@
+"""Independent runs on every core (joblib) or on a Dask cluster, with the same numbers.
+
+Every run draws only from its own spawned seed, so runs are independent: they can go in any
+order, in any process. :class:`Executor` maps a task function over a list of tasks and returns
+the results **in task order** whatever order they finish in, so an experiment's numbers are
+bit-identical for any ``jobs`` and on a cluster (tested).
+
+- ``jobs=1``: in this process, one after the other (no pickling, easiest to debug);
+- ``jobs=N``: joblib's process backend (loky) with ``N`` workers; ``None`` is every core;
+- ``scheduler="tcp://host:8786"``: an existing Dask cluster (``pip install 'juggler[dask]'``).
+
+Task functions must be module-level functions; their arguments are pickled with cloudpickle
+(loky and Dask both use it), so learner objects, worlds and seeds travel as they are. Each
+worker process builds a world's :class:`~juggler.world.lab.Lab` once and resets it per run
+(:func:`lab_for`); a reset lab runs exactly like a new one.
+"""
+
+from __future__ import annotations
+
+import copy
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from juggler.experiments.results import RunResult
+from juggler.learning import Learner
+from juggler.robot.config import RobotConfig
+from juggler.world.lab import Lab
+from juggler.world.params import WorldParams
+
+_LABS: dict[WorldParams, Lab] = {}
+
+
+class ClusterError(RuntimeError):
+    """The Dask cluster cannot be used (not installed, not reachable); one-line message."""
+
+
+def lab_for(params: WorldParams) -> Lab:
+    """This process's lab of ``params`` (built on first use, then reused: every run resets
+    it)."""
+    lab = _LABS.get(params)
+    if lab is None:
+        lab = _LABS[params] = Lab(params)
+    return lab
+
+
+def cpu_count() -> int:
+    """Cores this process may run on."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # not on Linux
+        return os.cpu_count() or 1
+
+
+@dataclass(frozen=True)
+class Executor:
+    """Where runs go: ``jobs`` local processes (None: every core), or a Dask ``scheduler``."""
+
+    jobs: int | None = 1
+    scheduler: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.jobs is not None and (isinstance(self.jobs, bool) or not isinstance(
+                self.jobs, int) or self.jobs < 1):
+            raise ValueError(f"jobs must be an int >= 1 (or None for every core), "
+                             f"got {self.jobs!r}")
+        if self.scheduler is not None and not self.scheduler.strip():
+            raise ValueError("scheduler must be a Dask scheduler address, got ''")
+
+    @property
+    def workers(self) -> int:
+        return cpu_count() if self.jobs is None else self.jobs
+
+    def map(self, fn: Callable[..., Any], tasks: Sequence[tuple],
+            progress: Callable[[int], None] | None = None) -> list[Any]:
+        """``[fn(*task) for task in tasks]``, computed here, on local workers or on the
+        cluster; ``progress(n)`` after each of the ``n`` results so far."""
+        tasks = list(tasks)
+        if self.scheduler is not None:
+            return _dask_map(self.scheduler, fn, tasks, progress)
+        if self.workers == 1 or len(tasks) <= 1:
+            results = []
+            for task in tasks:
+                results.append(fn(*task))
+                if progress is not None:
+                    progress(len(results))
+            return results
+        return _joblib_map(min(self.workers, len(tasks)), fn, tasks, progress)
+
+
+def _indexed(fn: Callable[..., Any], index: int, *args: Any) -> tuple[int, Any]:
+    return index, fn(*args)
+
+
+def _joblib_map(jobs: int, fn, tasks, progress) -> list[Any]:
+    from joblib import Parallel, delayed
+
+    results: list[Any] = [None] * len(tasks)
+    # One task per dispatch: runs differ a lot in length (a miss after 1 hit, a capped run
+    # after 100), and a task is long enough (>= 0.1 s) that dispatching costs little.
+    parallel = Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered",
+                        batch_size=1)
+    for done, (index, result) in enumerate(
+            parallel(delayed(_indexed)(fn, i, *task) for i, task in enumerate(tasks)), 1):
+        results[index] = result
+        if progress is not None:
+            progress(done)
+    return results
+
+
+def _dask_map(address: str, fn, tasks, progress) -> list[Any]:
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ClusterError("--scheduler needs dask.distributed: pip install 'juggler[dask]'"
+                           ) from None
+    try:
+        client = Client(address, timeout=10)
+    except OSError as exc:
+        raise ClusterError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    with client:
+        futures = [client.submit(_indexed, fn, i, *task, pure=False)
+                   for i, task in enumerate(tasks)]
+        results: list[Any] = [None] * len(tasks)
+        for done, future in enumerate(as_completed(futures), 1):
+            index, result = future.result()
+            results[index] = result
+            if progress is not None:
+                progress(done)
+        return results
+
+
+# ---------------------------------------------------------------------- the run task
+def juggling_run(params: WorldParams, learner: Learner, seed: np.random.SeedSequence,
+                 max_hits: int, online_learning: bool = False,
+                 config: RobotConfig | None = None) -> RunResult:
+    """One juggling run with a copy of ``learner`` (the task every experiment maps)."""
+    from juggler.experiments.runner import run_episode
+
+    return run_episode(lab_for(params), copy.deepcopy(learner), seed=seed, max_hits=max_hits,
+                       online_learning=online_learning, config=config)

@@ -1,0 +1,113 @@
+"""Runs on every core and on a Dask cluster give the same numbers as one after the other."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import re
+from pathlib import Path
+
+import pytest
+from click.testing import CliRunner
+
+from juggler.cli import main
+from juggler.experiments.parallel import Executor
+from juggler.experiments.protocol import Protocol, ProtocolConfig
+from juggler.world.params import load_world
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+TINY = ProtocolConfig(drops=12, juggling_runs=3, max_hits=6)
+
+
+def _json(*args: str) -> dict:
+    result = CliRunner().invoke(main, list(args))
+    assert result.exit_code == 0, result.output
+    return json.loads(result.output)
+
+
+def _without_elapsed(results: dict) -> dict:
+    return {k: v for k, v in results.items() if k != "elapsed_s"}
+
+
+def test_parallel_juggle_and_drop_same_numbers_for_any_jobs() -> None:
+    juggle = ["juggle", "--world", "lab1989", "--runs", "6", "--max-hits", "8",
+              "--learner", "constant", "--learn", "--seed", "2", "--json"]
+    assert _json(*juggle, "--jobs", "1") == _json(*juggle, "--jobs", "2") \
+        == _json(*juggle, "--jobs", "3")
+    drop = ["drop", "--drops", "25", "--seed", "1", "--json"]
+    assert _json(*drop, "--jobs", "1") == _json(*drop, "--jobs", "2")
+
+
+def test_parallel_protocol_same_results_for_any_jobs() -> None:
+    """The paper's protocol (small): its trials and juggling runs on 2 workers give the
+    results, every hit included, of one process."""
+    world = load_world("lab1989")
+    serial = Protocol(world, seed=1, config=TINY, executor=Executor(1)).run()
+    parallel = Protocol(world, seed=1, config=TINY, executor=Executor(2)).run()
+    assert _without_elapsed(serial.to_dict()) == _without_elapsed(parallel.to_dict())
+    assert serial.hits == parallel.hits
+
+
+def test_parallel_user_learner_from_a_file_reaches_the_workers(tmp_path, monkeypatch) -> None:
+    """A learner class in a file beside the user (not importable by the workers) travels by
+    value."""
+    code = re.search(r"```python\n(# my_learner\.py.*?)```", README.read_text(), re.S).group(1)
+    (tmp_path / "my_learner.py").write_text(code)
+    monkeypatch.chdir(tmp_path)
+    args = ["juggle", "--learner", "my_learner.py:RunningCorrection", "--learn", "--runs", "4",
+            "--max-hits", "5", "--json"]
+    assert _json(*args, "--jobs", "2") == _json(*args, "--jobs", "1")
+
+
+def test_parallel_compare_json_and_files(tmp_path) -> None:
+    args = ["compare", "--learners", "none,constant", "--worlds", "lab1989", "--seeds", "0-1",
+            "--practice-hits", "6", "--runs", "3", "--max-hits", "5", "--json"]
+    one = _json(*args, "--jobs", "1", "--out", str(tmp_path / "one"))
+    two = _json(*args, "--jobs", "2", "--out", str(tmp_path / "two"))
+    strip = [{k: v for k, v in e.items() if k != "store"} for e in one["results"]]
+    assert strip == [{k: v for k, v in e.items() if k != "store"} for e in two["results"]]
+    assert [(e["learner"], e["world"], e["seed"]) for e in one["results"]] == [
+        ("none", "lab1989", 0), ("none", "lab1989", 1),
+        ("constant", "lab1989", 0), ("constant", "lab1989", 1)]
+    for entry in one["results"]:
+        for key in ("practice_hits", "mean_hits", "median_hits", "ci95", "capped_runs"):
+            assert key in entry
+        assert entry["practice_hits"] == 6 and len(entry["run_hits"]) == 3
+    for name in ("compare.json", "compare.csv", "compare.md", "mean_hits.png",
+                 "survival.png"):
+        assert (tmp_path / "one" / name).stat().st_size > 0
+    # Run again into the same folder: the stores are resumed (already complete), same numbers.
+    again = _json(*args, "--jobs", "1", "--out", str(tmp_path / "one"))
+    assert again["results"] == one["results"]
+
+
+def test_parallel_errors_are_one_line() -> None:
+    result = CliRunner().invoke(main, ["juggle", "--jobs", "0"])
+    assert result.exit_code == 2 and "'--jobs': 0 is not in the range x>=1" in result.output
+    result = CliRunner().invoke(main, ["juggle", "--jobs", "2", "--scheduler", "tcp://x:1"])
+    assert result.exit_code == 2 and "exclude each other" in result.output
+    result = CliRunner().invoke(main, ["compare", "--learners", "none", "--seeds", "3-1"])
+    assert result.exit_code == 2 and "--seeds '3-1'" in result.output
+    with pytest.raises(ValueError, match="jobs must be an int >= 1"):
+        Executor(jobs=0)
+
+
+@pytest.fixture(scope="module")
+def cluster():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as local:
+        yield local.scheduler_address
+
+
+def test_parallel_dask_cluster_same_numbers(cluster: str) -> None:
+    """A cluster the test starts (two worker processes): juggle and the protocol give the
+    local numbers."""
+    juggle = ["juggle", "--world", "lab1989", "--runs", "4", "--max-hits", "6", "--seed", "3",
+              "--json"]
+    assert _json(*juggle, "--scheduler", cluster) == _json(*juggle, "--jobs", "1")
+    world = dataclasses.replace(load_world("lab1989"))
+    local = Protocol(world, seed=2, config=TINY, executor=Executor(1)).run()
+    remote = Protocol(world, seed=2, config=TINY, executor=Executor(jobs=None,
+                                                                   scheduler=cluster)).run()
+    assert _without_elapsed(local.to_dict()) == _without_elapsed(remote.to_dict())
