@@ -62,14 +62,17 @@ def test_parallel_user_learner_from_a_file_reaches_the_workers(tmp_path, monkeyp
 def test_parallel_compare_json_and_files(tmp_path) -> None:
     args = ["compare", "--learners", "none,constant", "--worlds", "lab1989", "--seeds", "0-1",
             "--practice-hits", "6", "--runs", "3", "--max-hits", "5", "--json"]
+    # (the noise floor's rows follow the learners': two more per world and seed)
     one = _json(*args, "--jobs", "1", "--out", str(tmp_path / "one"))
     two = _json(*args, "--jobs", "2", "--out", str(tmp_path / "two"))
     strip = [{k: v for k, v in e.items() if k != "store"} for e in one["results"]]
     assert strip == [{k: v for k, v in e.items() if k != "store"} for e in two["results"]]
     assert [(e["learner"], e["world"], e["seed"]) for e in one["results"]] == [
         ("none", "lab1989", 0), ("none", "lab1989", 1),
-        ("constant", "lab1989", 0), ("constant", "lab1989", 1)]
-    for entry in one["results"]:
+        ("constant", "lab1989", 0), ("constant", "lab1989", 1),
+        ("noise floor", "lab1989", 0), ("noise floor", "lab1989", 1)]
+    assert [p["learner"] for p in one["pooled"]] == ["none", "constant", "noise floor"]
+    for entry in one["results"][:4]:
         for key in ("practice_hits", "mean_hits", "median_hits", "ci95", "capped_runs"):
             assert key in entry
         assert entry["practice_hits"] == 6 and len(entry["run_hits"]) == 3

@@ -519,11 +519,14 @@ def _seed_range(text: str) -> list[int]:
 @scheduler_option
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="juggler-compare",
               show_default=True, help="Folder for the table, figures, JSON, CSV and stores.")
+@click.option("--floor/--no-floor", "with_floor", default=True, show_default=True,
+              help="Also juggle each world's noise-only twin on the same evaluation runs: "
+                   "the noise floor the learners are read against.")
 @json_option
 @friendly_errors
 def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits: int,
             runs: int, max_hits: int, jobs: int | None, scheduler: str | None, out_dir: str,
-            as_json: bool) -> None:
+            with_floor: bool, as_json: bool) -> None:
     """Practise every learner in every world with every seed, then evaluate it: mean hits
     with 95 % CIs, survival curves."""
     from juggler.experiments.compare import FILES
@@ -540,12 +543,12 @@ def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits:
     seeds = _seed_range(seed_text)
     _writable_folder(out_dir, "--out")
     executor = _executor(jobs, scheduler)
-    total = len(learners) * len(worlds) * len(seeds)
+    total = (len(learners) + with_floor) * len(worlds) * len(seeds)
     with progress_bar("practise + evaluate", total, enabled=not as_json) as bar:
         task = bar.add_task("sessions", total=total)
         comparison = run_compare(learners, worlds, seeds=seeds, practice_hits=practice_hits,
                                  runs=runs, max_hits=max_hits, out_dir=out_dir,
-                                 executor=executor,
+                                 executor=executor, floor=with_floor,
                                  progress=lambda n: bar.update(task, completed=n))
     if as_json:
         emit_json(comparison.to_dict())
@@ -560,6 +563,38 @@ def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits:
                       f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}")
     Console().print(table)
     Console().print(f"written to {out_dir}: {', '.join(FILES.values())}, stores/")
+
+
+@main.command()
+@world_option
+@set_option
+@click.option("--runs", type=click.IntRange(min=1), default=30, show_default=True)
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=2000,
+              show_default=True, help="End a run after this many hits (the cap).")
+@seed_option
+@jobs_option
+@scheduler_option
+@json_option
+@friendly_errors
+def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, seed: int,
+          jobs: int | None, scheduler: str | None, as_json: bool) -> None:
+    """The world's noise floor: its noise-only twin (ideal + its random terms), no learning."""
+    from juggler.experiments.floor import noise_floor
+
+    params = _world(world, settings)
+    with progress_bar("noise floor", runs, enabled=not as_json) as bar:
+        task = bar.add_task("runs", total=runs)
+        summary = noise_floor(params, runs=runs, max_hits=max_hits, seed=seed,
+                              progress=lambda n: bar.update(task, completed=n),
+                              executor=_executor(jobs, scheduler))
+    if as_json:
+        emit_json(summary)
+        return
+    out = Console()
+    terms = ", ".join(f"{k} = {v:g}" for k, v in summary["random_terms"].items())
+    out.print(f"noise floor of {params.name} (v{params.version}): its noise-only twin "
+              f"({summary['twin_base']} + {terms}), no learning, {runs} runs, seed {seed}")
+    out.print(_run_length_line(summary))
 
 
 def _headless_gl() -> None:

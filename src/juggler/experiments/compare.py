@@ -89,6 +89,27 @@ def compare_task(params: WorldParams, learner: Learner, label: str, seed: int,
                         capped_runs=stats.capped_runs, store=str(path))
 
 
+FLOOR_LABEL = "noise floor"
+"""The row of each world's noise floor (its noise-only twin without learning)."""
+
+
+def floor_task(params: WorldParams, seed: int, runs: int, max_hits: int) -> CompareEntry:
+    """The world's noise floor on the evaluation runs of ``seed``: the reference the learners'
+    rows are read against."""
+    from juggler.learning import NoLearner
+    from juggler.world.twins import noise_only_twin
+
+    evaluation_seed = np.random.SeedSequence(seed, spawn_key=(EVALUATION_STREAM,))
+    results = juggle(noise_only_twin(params), NoLearner, runs=runs, max_hits=max_hits,
+                     seed=evaluation_seed)
+    stats = run_length_stats([r.hits for r in results], max_hits=max_hits,
+                             seed=evaluation_seed)
+    return CompareEntry(learner=FLOOR_LABEL, world=params.name, seed=seed, practice_hits=0,
+                        practice_runs=0, run_hits=stats.hits, max_hits=max_hits,
+                        mean_hits=stats.mean, median_hits=stats.median, ci95=stats.ci95,
+                        capped_runs=stats.capped_runs, store="")
+
+
 @dataclass(frozen=True)
 class Comparison:
     """Every entry, and per learner and world the pooled run lengths of all seeds."""
@@ -109,18 +130,28 @@ class Comparison:
 def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParams], *,
             seeds: Sequence[int], practice_hits: int, runs: int, max_hits: int,
             out_dir: str | Path, executor: Executor | None = None,
-            progress: Callable[[int], None] | None = None) -> Comparison:
+            progress: Callable[[int], None] | None = None,
+            floor: bool = True) -> Comparison:
     """Practise and evaluate every learner (``(label, fresh learner)``) in every world with
-    every seed; write the table, figures, JSON and CSV to ``out_dir``."""
+    every seed, and (``floor``) juggle each world's noise-only twin on the same evaluation
+    runs; write the table, figures, JSON and CSV to ``out_dir``."""
     out = Path(out_dir)
     stores = out / "stores"
     stores.mkdir(parents=True, exist_ok=True)
     tasks = [(params, learner, label, seed, practice_hits, runs, max_hits,
               str(stores / f"{_slug(label)}--{_slug(params.name)}--seed{seed}.db"))
              for label, learner in learners for params in worlds for seed in seeds]
-    entries = tuple((executor or Executor()).map(compare_task, tasks, progress))
+    floor_tasks = [(params, seed, runs, max_hits) for params in worlds for seed in seeds]
+    executor = executor or Executor()
+    entries = tuple(executor.map(compare_task, tasks, progress))
+    if floor:
+        offset = len(tasks)
+        entries += tuple(executor.map(floor_task, floor_tasks,
+                                      None if progress is None
+                                      else lambda n: progress(offset + n)))
+    labels = [label for label, _ in learners] + ([FLOOR_LABEL] if floor else [])
     pooled: dict[tuple[str, str], RunLengthStats] = {}
-    for label, _ in learners:
+    for label in labels:
         for params in worlds:
             mine = [e for e in entries if e.learner == label and e.world == params.name]
             hits = [h for e in mine for h in e.run_hits]
@@ -132,7 +163,7 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
         "worlds": [{"name": p.name, "version": p.version, "hash": p.parameter_hash()}
                    for p in worlds],
         "seeds": list(seeds), "practice_hits": practice_hits, "runs": runs,
-        "max_hits": max_hits})
+        "max_hits": max_hits, "noise_floor": floor})
     write_files(comparison, out)
     return comparison
 

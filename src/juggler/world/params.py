@@ -76,14 +76,17 @@ def param(
     choices: tuple[str, ...] | None = None,
     length: int | None = None,
     limit: str | None = None,
+    random: bool = False,
 ) -> Any:
     """A dataclass field with its documentation and allowed range (inclusive bounds).
 
     ``limit`` states a further bound that depends on other parameters (checked by the
-    section's or the world's ``__post_init__``), as ``juggler params`` shows it.
+    section's or the world's ``__post_init__``), as ``juggler params`` shows it. ``random``
+    marks the size of a random term (a noise that no learner can learn away): a world's
+    noise-only twin keeps exactly these (``juggler.world.twins``).
     """
     meta = {"unit": unit, "doc": doc, "low": low, "high": high, "choices": choices,
-            "length": length, "limit": limit}
+            "length": length, "limit": limit, "random": random}
     return field(default=default, metadata=meta)
 
 
@@ -195,10 +198,10 @@ class PaddleParams(_Section):
     restitution: float = param(geometry.RESTITUTION, unit="1", low=RESTITUTION_RANGE[0],
                                high=RESTITUTION_RANGE[1],
                                doc="coefficient of restitution of the ball on the paddle")
-    restitution_std: float = param(0.0, unit="1", low=0.0, high=0.1,
+    restitution_std: float = param(0.0, unit="1", low=0.0, high=0.1, random=True,
                                    doc="per-impact standard deviation of the restitution")
     surface_tilt_std_rad: float = param(
-        0.0, unit="rad", low=0.0, high=0.1,
+        0.0, unit="rad", low=0.0, high=0.1, random=True,
         doc="per-impact random tilt of the contact normal (paddle and ball irregularity)")
     friction: float = param(0.0, unit="1", low=0.0, high=2.0,
                             doc="ball-paddle sliding friction; > 0 makes oblique hits spin the "
@@ -265,9 +268,9 @@ class ReleaseParams(_Section):
     position_m: tuple[float, float] = param(
         (0.0, 0.0), unit="m", low=-0.2, high=0.2, length=2,
         doc="where the solenoid holds the ball over the paddle: (x, y) in paddle coordinates")
-    position_std_m: float = param(0.0, unit="m", low=0.0, high=0.1,
+    position_std_m: float = param(0.0, unit="m", low=0.0, high=0.1, random=True,
                                   doc="horizontal release jitter of the solenoid (per axis)")
-    velocity_std_mps: float = param(0.0, unit="m/s", low=0.0, high=1.0,
+    velocity_std_mps: float = param(0.0, unit="m/s", low=0.0, high=1.0, random=True,
                                     doc="release velocity jitter (per axis)")
 
 
@@ -302,7 +305,7 @@ class CameraParams(_Section):
                              doc="delay from exposure to delivery of a frame")
     timestamp_offset_s: float = param(0.0, unit="s", low=-0.1, high=0.1,
                                       doc="error of the frame timestamp (stamp - exposure)")
-    pixel_noise_std: float = param(0.0, unit="1", low=0.0, high=1.0,
+    pixel_noise_std: float = param(0.0, unit="1", low=0.0, high=1.0, random=True,
                                    doc="sensor noise added to pixel brightness before threshold")
     pose_error_x_camera: tuple[float, ...] = param(
         (0.0,) * 6, unit="m, rad", low=-0.5, high=0.5, length=6,
@@ -489,6 +492,6 @@ def describe_parameters() -> list[dict[str, Any]]:
             rows.append({
                 "key": f"{section}.{f.name}", "unit": m["unit"], "default": f.default,
                 "low": m["low"], "high": m["high"], "choices": m["choices"],
-                "limit": m["limit"], "doc": m["doc"],
+                "limit": m["limit"], "random": m["random"], "doc": m["doc"],
             })
     return rows

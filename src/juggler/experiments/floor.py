@@ -1,0 +1,39 @@
+"""A world's noise floor: ``juggler floor``.
+
+Juggles the world's noise-only twin (:func:`juggler.world.twins.noise_only_twin`) without
+learning: the run lengths a robot with perfect models would reach in that world's noise. A
+learner in the world should approach the floor, and cannot beat it by more than its
+uncertainty (if one does, the twin misses a systematic term: look).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any
+
+from juggler.experiments.juggle import juggle, summarize
+from juggler.experiments.parallel import Executor
+from juggler.learning import NoLearner
+from juggler.world.params import WorldParams
+from juggler.world.twins import TWIN_BASE, noise_only_twin, random_terms
+
+
+def noise_floor(params: WorldParams, *, runs: int, max_hits: int, seed: int = 0,
+                progress: Callable[[int], None] | None = None,
+                executor: Executor | None = None) -> dict[str, Any]:
+    """The ``juggle --json`` summary of the twin without learning, with the world's identity
+    and the random terms the twin took from it."""
+    twin = noise_only_twin(params)
+    results = juggle(twin, NoLearner, runs=runs, max_hits=max_hits, seed=seed,
+                     progress=progress, executor=executor)
+    summary = summarize(twin.name, seed, results)
+    summary.update(world=params.name, world_version=params.version,
+                   world_hash=params.parameter_hash(), twin_base=TWIN_BASE,
+                   twin_hash=twin.parameter_hash(), max_hits_per_run=max_hits,
+                   random_terms={key: _value(params, key) for key in random_terms()})
+    return summary
+
+
+def _value(params: WorldParams, key: str) -> Any:
+    section, name = key.split(".")
+    return getattr(getattr(params, section), name)

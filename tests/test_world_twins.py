@@ -1,0 +1,47 @@
+"""A world's noise-only twin and its noise floor."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+from click.testing import CliRunner
+
+from juggler.cli import main
+from juggler.world.params import SECTIONS, load_world
+from juggler.world.twins import noise_only_twin, random_terms
+
+
+def test_twin_is_ideal_plus_exactly_the_random_terms() -> None:
+    lab, ideal = load_world("lab1989"), load_world("ideal")
+    twin = noise_only_twin(lab)
+    assert random_terms() == ("paddle.restitution_std", "paddle.surface_tilt_std_rad",
+                              "release.position_std_m", "release.velocity_std_mps",
+                              "cameras.pixel_noise_std")
+    for section in SECTIONS:
+        for f in dataclasses.fields(getattr(ideal, section)):
+            key = f"{section}.{f.name}"
+            source = lab if key in random_terms() else ideal
+            assert getattr(getattr(twin, section), f.name) == \
+                getattr(getattr(source, section), f.name), key
+    assert twin.paddle.restitution_std == 0.0035 and twin.cameras.projection == "orthographic"
+    assert twin.name == "lab1989 noise-only twin"
+
+
+def test_twin_of_the_ideal_world_is_the_ideal_world() -> None:
+    ideal = load_world("ideal")
+    assert noise_only_twin(ideal).parameter_hash() == ideal.parameter_hash()
+
+
+def test_floor_cli_reports_run_lengths_with_their_interval() -> None:
+    args = ["floor", "--world", "lab1989", "--runs", "3", "--max-hits", "20", "--seed", "4",
+            "--jobs", "1", "--json"]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    assert summary["world"] == "lab1989" and summary["twin_base"] == "ideal"
+    assert summary["world_version"] == load_world("lab1989").version
+    for key in ("mean_hits", "median_hits", "ci95", "capped_runs"):
+        assert key in summary
+    assert summary["random_terms"]["paddle.surface_tilt_std_rad"] == 0.009
+    assert json.loads(CliRunner().invoke(main, args).output) == summary
