@@ -249,6 +249,5 @@ def test_by_hit_index_keeps_pretrained_learners_and_needs_both_fitted() -> None:
 
 
 def test_by_hit_index_rejects_parameters_that_are_not_learners() -> None:
-    with pytest.raises(TypeError, match="The 'rest' parameter must be a Learner or a "
-                                        "learner's name. Got int"):
+    with pytest.raises(TypeError, match="The 'rest' parameter must be a Learner. Got int"):
         ByHitIndex(NoLearner(), 5)  # type: ignore[arg-type]

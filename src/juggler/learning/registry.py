@@ -144,6 +144,11 @@ def make_learner(spec: str, **params: Any) -> Learner:
             f"Learner {spec!r} ({cls.__name__}) takes no parameter {', '.join(unknown)}. "
             f"It takes: {', '.join(accepted) or 'no parameters'}."
         )
+    # A learner's learner parameters (``by_hit_index``'s first, rest) may be given by name.
+    hints = inspect.signature(cls.__init__).parameters
+    params = {key: (make_learner(value) if isinstance(value, str)
+                    and "Learner" in str(hints[key].annotation) else value)
+              for key, value in params.items()}
     try:
         return cls(**params)
     except (TypeError, ValueError) as exc:

@@ -17,6 +17,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from juggler.learning.base import Learner
+from juggler.learning.no_learning import NoLearner
 from juggler.learning.records import HitRecord, HitState
 
 
@@ -31,26 +32,21 @@ class ByHitIndex(Learner):
     Parameters
     ----------
     first
-        Learner for the first hit of the dropped ball, or a registered learner's name (built
-        with its default parameters; the command line's ``--param first=constant``).
+        Learner for the first hit of the dropped ball; default ``NoLearner()``. (By name, as
+        the command line's ``--param first=constant``, through ``make_learner``.)
     rest
-        Learner for hits 2, 3, ..., or a registered learner's name. Two names give two
-        separate learners.
+        Learner for hits 2, 3, ...; default ``NoLearner()``.
     """
 
     name: ClassVar[str] = "by_hit_index"
 
-    def __init__(self, first: Learner | str = "none", rest: Learner | str = "none") -> None:
-        # Imported here: the registry lists this class, so it imports this module.
-        from juggler.learning.registry import make_learner
-
+    def __init__(self, first: Learner | None = None, rest: Learner | None = None) -> None:
         learners = []
         for label, learner in (("first", first), ("rest", rest)):
-            if isinstance(learner, str):
-                learner = make_learner(learner)
+            learner = NoLearner() if learner is None else learner
             if not isinstance(learner, Learner):
                 raise TypeError(
-                    f"The {label!r} parameter must be a Learner or a learner's name. "
+                    f"The {label!r} parameter must be a Learner. "
                     f"Got {type(learner).__name__} instead."
                 )
             learners.append(learner)
