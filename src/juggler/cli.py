@@ -44,10 +44,11 @@ def friendly_errors(fn: Callable) -> Callable:
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         from juggler.experiments.parallel import ClusterError
+        from juggler.experiments.protocol import ProtocolError
 
         try:
             return fn(*args, **kwargs)
-        except (WorldParameterError, InputError, ClusterError) as exc:
+        except (WorldParameterError, InputError, ClusterError, ProtocolError) as exc:
             _fail(str(exc))
 
     return wrapper
@@ -152,8 +153,13 @@ def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int
     if as_json:
         emit_json(summary)
         return
+    lost = summary["lost_drops"]
+    if lost == drops:
+        raise InputError(f"drop test: all {drops} drops bounced off the paddle in "
+                         f"{summary['world']}: no bounce variability to report")
     table = Table(title=f"Drop test: {summary['world']}, {drops} drops from "
-                        f"{summary['height_m']} m, seed {seed}")
+                        f"{summary['height_m']} m, seed {seed}"
+                        + (f"; {lost} bounced off the paddle (left out)" if lost else ""))
     table.add_column("quantity")
     table.add_column("measured", justify="right")
     table.add_column("paper", justify="right")

@@ -24,28 +24,57 @@ MAX_FLIGHT_S = 5.0
 
 @dataclass(frozen=True)
 class DropResult:
+    """Every drop that bounced twice on the paddle; ``lost_drops`` counts those whose bounce
+    left it (on a curved or lively paddle, say), which the statistics leave out.
+
+    ``landing_m`` (n, 2) next landing x, y; ``apex_m`` (n,); ``restitution`` (n,), with n =
+    ``drops - lost_drops``.
+    """
+
     world: str
     seed: int
     drops: int
     height_m: float
-    landing_m: np.ndarray  # (drops, 2) next landing x, y
-    apex_m: np.ndarray  # (drops,)
-    restitution: np.ndarray  # (drops,)
+    landing_m: np.ndarray
+    apex_m: np.ndarray
+    restitution: np.ndarray
+    lost_drops: int = 0
+    world_version: int = 1
+    world_hash: str = ""
 
     def summary(self) -> dict:
-        """The JSON-ready summary printed by ``juggler drop --json``."""
+        """The JSON-ready summary printed by ``juggler drop --json`` (statistics over the
+        drops that came down on the paddle; None where there are none)."""
+        n = len(self.apex_m)
+
+        def std(values: np.ndarray) -> float | list[float] | None:
+            if n == 0:
+                return None
+            if n == 1:
+                return [0.0] * values.shape[1] if values.ndim == 2 else 0.0
+            out = values.std(axis=0, ddof=1)
+            return out.tolist() if values.ndim == 2 else float(out)
+
+        def mean(values: np.ndarray) -> float | list[float] | None:
+            if n == 0:
+                return None
+            out = values.mean(axis=0)
+            return out.tolist() if values.ndim == 2 else float(out)
+
         return {
             "world": self.world,
+            "world_version": self.world_version,
+            "world_hash": self.world_hash,
             "seed": self.seed,
             "drops": self.drops,
+            "lost_drops": self.lost_drops,
             "height_m": self.height_m,
-            "landing_mean_m": self.landing_m.mean(axis=0).tolist(),
-            "landing_std_m": self.landing_m.std(axis=0, ddof=1).tolist() if self.drops > 1
-            else [0.0, 0.0],
-            "apex_mean_m": float(self.apex_m.mean()),
-            "apex_std_m": float(self.apex_m.std(ddof=1)) if self.drops > 1 else 0.0,
-            "restitution_mean": float(self.restitution.mean()),
-            "restitution_std": float(self.restitution.std(ddof=1)) if self.drops > 1 else 0.0,
+            "landing_mean_m": mean(self.landing_m),
+            "landing_std_m": std(self.landing_m),
+            "apex_mean_m": mean(self.apex_m),
+            "apex_std_m": std(self.apex_m),
+            "restitution_mean": mean(self.restitution),
+            "restitution_std": std(self.restitution),
         }
 
 
@@ -69,19 +98,24 @@ def drop_test(params: WorldParams, *, drops: int, height_m: float | None = None,
     chunks = (executor or Executor()).map(
         _drops, tasks,
         None if progress is None else lambda n: progress(min(n * DROPS_PER_TASK, drops)))
-    landing, apex, restitution = (np.concatenate(parts) for parts in zip(*chunks, strict=True))
+    landing, apex, restitution, kept = (np.concatenate(parts)
+                                        for parts in zip(*chunks, strict=True))
     return DropResult(world=params.name, seed=seed, drops=drops, height_m=params.release.height_m,
-                      landing_m=landing, apex_m=apex, restitution=restitution)
+                      landing_m=landing[kept], apex_m=apex[kept], restitution=restitution[kept],
+                      lost_drops=int(np.sum(~kept)), world_version=params.version,
+                      world_hash=params.parameter_hash())
 
 
 def _drops(params: WorldParams, first: int, seeds: list[np.random.SeedSequence]
-           ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Drops ``first``, ``first + 1``, ...: next landing (n, 2), apex (n,), restitution (n,)."""
+           ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Drops ``first``, ``first + 1``, ...: next landing (n, 2), apex (n,), restitution (n,)
+    and whether the drop came down on the paddle twice (n,) (else its values are NaN)."""
     lab = lab_for(params)
     # The operator levels the paddle: encoder angles that cancel the zero offsets.
     level = tuple(-lab.zero_offset_rad)
     n = len(seeds)
-    landing, apex, restitution = np.empty((n, 2)), np.empty(n), np.empty(n)
+    landing, apex, restitution = np.full((n, 2), np.nan), np.full(n, np.nan), np.full(n, np.nan)
+    kept = np.zeros(n, dtype=bool)
     chunk = round(0.05 / lab.control_period_s)
     max_ticks = round(MAX_FLIGHT_S / lab.control_period_s)
     for i, child in enumerate(seeds):
@@ -90,8 +124,9 @@ def _drops(params: WorldParams, first: int, seeds: list[np.random.SeedSequence]
         while len(impacts) < 2 and lab.tick < max_ticks and not lab.truth.ball_lost:
             lab.run_ticks(chunk, cameras=False)
         if len(impacts) < 2:
-            raise RuntimeError(f"drop {first + i}: the ball did not bounce twice on the paddle")
+            continue  # the bounce left the paddle (or never came down): a lost drop
+        kept[i] = True
         landing[i] = impacts[1].position_m[:2]
         apex[i] = impacts[0].apex_after_m
         restitution[i] = -impacts[0].outgoing_velocity_mps[2] / impacts[0].incoming_velocity_mps[2]
-    return landing, apex, restitution
+    return landing, apex, restitution, kept

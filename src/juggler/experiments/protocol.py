@@ -56,6 +56,9 @@ CONDITIONS: tuple[str, ...] = tuple(paper.JUGGLING)
 """The juggling conditions, the paper's, in its order: no learning, the learned constant first-
 and second-hit aims, the state-based polynomial."""
 
+MIN_DROPS_FOR_SIGMA = 2
+"""Drops that must come down on the paddle for a standard deviation to exist."""
+
 VOID_TRIALS_PER_TRIAL = 3
 """A learning iteration gives up after this many void trials (the robot saw no result of the
 hit, or the first hit missed before the second) per trial it needs: a world where most trials
@@ -103,6 +106,8 @@ class BounceVariability:
     landing_std_m: tuple[float, float]
     apex_std_m: float
     height_m: float
+    lost_drops: int = 0
+    """Drops whose bounce left the paddle: left out of the σ."""
 
     @property
     def sigma_m(self) -> np.ndarray:
@@ -267,7 +272,8 @@ class ProtocolResults:
             "juggler_version": self.juggler_version, "target": list(self.target),
             "bounce_variability": {"drops": self.bounce_variability.drops,
                                    "landing_std_m": list(self.bounce_variability.landing_std_m),
-                                   "apex_std_m": self.bounce_variability.apex_std_m},
+                                   "apex_std_m": self.bounce_variability.apex_std_m,
+                                   "lost_drops": self.bounce_variability.lost_drops},
             "first_hit": self.first_hit.to_dict(),
             "second_hit": self.second_hit.to_dict(),
             "state_model": None if self.state_model is None else self.state_model.to_dict(),
@@ -327,10 +333,16 @@ class Protocol:
                            progress=lambda n: self.progress("drop test", n, cfg.drops),
                            executor=self.executor)
         summary = result.summary()
+        if cfg.drops - result.lost_drops < MIN_DROPS_FOR_SIGMA:
+            raise ProtocolError(
+                f"drop test: {result.lost_drops} of {cfg.drops} drops bounced off the paddle; "
+                f"the bounce variability needs at least {MIN_DROPS_FOR_SIGMA} that come down "
+                "on it (this world's paddle or ball sends the ball away)")
         bounce = BounceVariability(drops=cfg.drops,
                                    landing_std_m=tuple(summary["landing_std_m"]),
                                    apex_std_m=summary["apex_std_m"],
-                                   height_m=summary["height_m"])
+                                   height_m=summary["height_m"],
+                                   lost_drops=result.lost_drops)
         self.sigma = bounce.sigma_m
         return bounce
 

@@ -60,9 +60,10 @@ def _header_section(results: ProtocolResults) -> str:
         "numbers. Positions in metres, paddle coordinates; the task vector is (x, y, z) = where "
         "the ball lands next on the paddle and how high it rises; error = result − target.",
         "",
-        *table(["world", "seed", "run time", "juggler version"],
-               [[f"`{results.world}`", str(results.seed), duration(results.elapsed_s),
-                 results.juggler_version]]),
+        *table(["world", "version", "parameter hash", "seed", "run time", "juggler version"],
+               [[f"`{results.world}`", str(results.world_version),
+                 f"`{results.world_hash[:16]}`", str(results.seed),
+                 duration(results.elapsed_s), results.juggler_version]]),
     ])
 
 
@@ -88,7 +89,9 @@ def _bounce_section(bounce: BounceVariability) -> str:
         "## 1. Bounce variability (drop test)", "",
         f"The ball is dropped from {num(bounce.height_m, 2)} m onto the still, level paddle, "
         f"{bounce.drops} drops (the paper: from {paper.DROP_HEIGHT_M} m); standard deviation "
-        "of where it lands next and of how high it bounces.",
+        "of where it lands next and of how high it bounces"
+        + (f", over the {bounce.drops - bounce.lost_drops} drops that came down on the paddle "
+           f"({bounce.lost_drops} bounced off it)." if bounce.lost_drops else "."),
         "",
         *table(["quantity", "this run", "paper", "this run / paper"], rows, align="lrrr"),
         "", "Compare each σ with the paper's: they are the noise floor, and one σ is the "

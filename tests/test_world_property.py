@@ -1,0 +1,88 @@
+"""No crash on a valid world: worlds sampled across the documented ranges (Hypothesis).
+
+Each example is lab1989 with four parameters drawn inside the ranges ``juggler params``
+documents (a value can break a limit that depends on another parameter: that is refused in
+one line, which is a valid outcome). ``drop``, ``juggle`` and a short ``reproduce`` must then
+run to the end (exit 0) or stop with one line ``juggler: error: ...`` (exit 2), never a
+traceback. Left out of the sampling, because they change the cost of a run and not whether it
+can crash: the simulation step and control period, the camera resolution and frame rate, and
+the MuJoCo renderer (which needs OpenGL). Derandomized: the same examples on every run.
+"""
+
+from __future__ import annotations
+
+import json
+
+from click.testing import CliRunner
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from juggler.cli import main
+from juggler.world.params import describe_parameters
+
+COST_ONLY = {"simulation", "cameras.resolution_px", "cameras.frame_rate_hz", "cameras.renderer"}
+PARAMETERS = [row for row in describe_parameters()
+              if row["key"] not in COST_ONLY and row["key"].split(".")[0] not in COST_ONLY]
+
+
+def _value(row: dict, draw) -> str:
+    """A TOML value for one parameter, uniformly inside its documented range."""
+    if row["choices"]:
+        return json.dumps(draw(st.sampled_from(row["choices"])))
+    low, high = float(row["low"]), float(row["high"])
+    number = st.floats(min_value=low, max_value=high, allow_nan=False)
+    if isinstance(row["default"], int) and not isinstance(row["default"], bool):
+        return str(draw(st.integers(min_value=int(low), max_value=int(high))))
+    if isinstance(row["default"], tuple):
+        values = [draw(number) for _ in row["default"]]
+        return "[" + ", ".join(repr(v) for v in values) + "]"
+    return repr(draw(number))
+
+
+@st.composite
+def world_settings(draw) -> list[str]:
+    rows = draw(st.lists(st.sampled_from(PARAMETERS), min_size=4, max_size=4,
+                         unique_by=lambda r: r["key"]))
+    settings_ = []
+    for row in rows:
+        settings_ += ["--set", f"{row['key']}={_value(row, draw)}"]
+    return settings_
+
+
+def _finishes_or_refuses(args: list[str]) -> None:
+    result = CliRunner().invoke(main, args)
+    if result.exit_code == 0:
+        return
+    lines = result.output.strip().splitlines()
+    assert result.exit_code == 2 and isinstance(result.exception, SystemExit), (
+        args, result.exit_code, result.exception, result.output[-2000:])
+    assert len(lines) >= 1 and lines[-1].startswith("juggler: error: "), (args, result.output)
+    assert "Traceback" not in result.output, (args, result.output)
+
+
+def _settings(examples: int) -> settings:
+    return settings(max_examples=examples, derandomize=True, deadline=None, database=None,
+                    suppress_health_check=[HealthCheck.too_slow,
+                                           HealthCheck.function_scoped_fixture])
+
+
+@_settings(40)
+@given(world=world_settings())
+def test_property_drop_finishes_or_refuses(world: list[str]) -> None:
+    _finishes_or_refuses(["drop", "--drops", "4", "--jobs", "1", "--json", *world])
+
+
+@_settings(30)
+@given(world=world_settings())
+def test_property_juggle_finishes_or_refuses(world: list[str]) -> None:
+    _finishes_or_refuses(["juggle", "--runs", "2", "--max-hits", "3", "--jobs", "1",
+                          "--json", *world])
+
+
+@_settings(4)
+@given(world=world_settings())
+def test_property_short_reproduce_finishes_or_refuses(world: list[str], tmp_path_factory
+                                                      ) -> None:
+    out = tmp_path_factory.mktemp("reproduce")
+    _finishes_or_refuses(["reproduce", "--drops", "4", "--runs", "1", "--max-hits", "2",
+                          "--jobs", "1", "--json", "--out", str(out), *world])
