@@ -603,6 +603,50 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, seed:
     out.print(_run_length_line(summary))
 
 
+@main.command()
+@world_option
+@set_option
+@click.option("--mode", type=click.Choice(["alone", "removed"]), default="alone",
+              show_default=True,
+              help="Each imperfection alone on the world's noise-only twin, or removed from "
+                   "the world.")
+@click.option("--drops", type=click.IntRange(min=2), default=10, show_default=True,
+              help="First hits per condition (aim = target).")
+@click.option("--runs", type=click.IntRange(min=2), default=10, show_default=True,
+              help="Runs without learning per condition.")
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
+              show_default=True, help="End a run after this many hits (the cap).")
+@seed_option
+@jobs_option
+@scheduler_option
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="juggler-budget",
+              show_default=True, help="Folder for budget.md, budget.png, budget.json.")
+@json_option
+@friendly_errors
+def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: int,
+           max_hits: int, seed: int, jobs: int | None, scheduler: str | None, out_dir: str,
+           as_json: bool) -> None:
+    """What limits performance: each imperfection's share of the gap to the noise floor."""
+    from pathlib import Path
+
+    from juggler.experiments.budget import error_budget, write_files
+
+    params = _world(world, settings)
+    _writable_folder(out_dir, "--out")
+    with progress_bar("error budget", 1, enabled=not as_json) as bar:
+        task = bar.add_task("runs", total=None)
+        result = error_budget(params, mode=mode, drops=drops, runs=runs, max_hits=max_hits,
+                              seed=seed, executor=_executor(jobs, scheduler),
+                              progress=lambda n, total: bar.update(task, completed=n,
+                                                                   total=total))
+    paths = write_files(result, Path(out_dir))
+    if as_json:
+        emit_json(result.to_dict())
+        return
+    Console(width=160).print(paths["table"].read_text())
+    Console().print(f"written to {out_dir}: budget.md, budget.png, budget.json")
+
+
 def _headless_gl() -> None:
     """MuJoCo picks its OpenGL backend when first imported: without a screen, use EGL."""
     import os

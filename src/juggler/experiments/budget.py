@@ -1,0 +1,236 @@
+"""What limits performance: an error budget per world (``juggler budget``).
+
+The paper ends: "It is not yet clear what limits the current performance of the robot
+juggling system." Here each *imperfection* of a world (every parameter on which it departs
+from ``ideal``, the robot's models made real, other than its random terms) is measured on its
+own, in one of two ways:
+
+- ``alone`` (the default): the world's noise-only twin plus that one imperfection. Its cost is
+  measured against the noise floor with nothing else in the way, so the costs of different
+  imperfections do not hide behind each other. This answers "what does each one do?".
+- ``removed``: the world without that one imperfection (set back to ideal). Its gain is
+  measured where the others still act, which is what fixing it alone would buy, but in a
+  world of many imperfections removing any one buys little.
+
+For each: the first-hit error at aim = target (mean over ``drops`` first hits, with 95 %
+intervals) and the mean run length without learning (with its 95 % interval and capped runs).
+Imperfections are ranked by the share of the gap between the world and its noise floor that
+each explains: ``(floor - alone) / (floor - world)`` or ``(removed - world) / (floor - world)``.
+The shares need not add up to one: imperfections interact.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from juggler.experiments.parallel import Executor, juggling_run
+from juggler.experiments.results import RunLengthStats, mean_confidence_interval, run_length_stats
+from juggler.learning import NoLearner
+from juggler.world.params import SECTIONS, WorldParameterError, WorldParams, load_world
+from juggler.world.twins import noise_only_twin, random_terms
+
+MODES = ("alone", "removed")
+FIRST_HIT_STREAM, RUNS_STREAM = 0xF1, 0x4B
+"""Seed streams of the first-hit drops and the runs: the same drops for every condition."""
+
+
+NOT_IMPERFECTIONS = ("simulation",)
+"""Sections that are numerics, not the lab: the step sizes change no physics (tested)."""
+
+
+def imperfections(params: WorldParams) -> tuple[str, ...]:
+    """Every ``section.key`` on which ``params`` departs from ``ideal``, random terms and
+    numerics aside."""
+    ideal, noise = load_world("ideal"), set(random_terms())
+    keys = []
+    for section, cls in SECTIONS.items():
+        if section in NOT_IMPERFECTIONS:
+            continue
+        for f in dataclasses.fields(cls):
+            key = f"{section}.{f.name}"
+            if key not in noise and (getattr(getattr(params, section), f.name)
+                                     != getattr(getattr(ideal, section), f.name)):
+                keys.append(key)
+    return tuple(keys)
+
+
+def _set(params: WorldParams, key: str, value: Any, name: str) -> WorldParams:
+    section, field = key.split(".")
+    return dataclasses.replace(
+        params, name=name,
+        **{section: dataclasses.replace(getattr(params, section), **{field: value})})
+
+
+def _value(params: WorldParams, key: str) -> Any:
+    section, field = key.split(".")
+    return getattr(getattr(params, section), field)
+
+
+@dataclass(frozen=True)
+class Condition:
+    """One world of the budget and what was measured in it."""
+
+    label: str
+    key: str | None
+    first_hit_error_m: tuple[float, float, float] | None
+    first_hit_ci95_m: tuple[tuple[float, float] | None, ...] | None
+    first_hits_measured: int
+    runs: RunLengthStats | None
+    share_of_gap: float | None
+    note: str = ""
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"label": self.label, "key": self.key,
+                "first_hit_error_m": None if self.first_hit_error_m is None
+                else list(self.first_hit_error_m),
+                "first_hit_ci95_m": None if self.first_hit_ci95_m is None
+                else [None if c is None else list(c) for c in self.first_hit_ci95_m],
+                "first_hits_measured": self.first_hits_measured,
+                "runs": None if self.runs is None else self.runs.to_dict(),
+                "share_of_gap": self.share_of_gap, "note": self.note}
+
+
+@dataclass(frozen=True)
+class Budget:
+    world: str
+    world_version: int
+    world_hash: str
+    mode: str
+    seed: int
+    world_condition: Condition
+    floor: Condition
+    conditions: tuple[Condition, ...]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"world": self.world, "world_version": self.world_version,
+                "world_hash": self.world_hash, "mode": self.mode, "seed": self.seed,
+                "world_condition": self.world_condition.to_dict(),
+                "noise_floor": self.floor.to_dict(),
+                "imperfections": [c.to_dict() for c in self.conditions]}
+
+
+def error_budget(params: WorldParams, *, mode: str = "alone", drops: int = 10, runs: int = 10,
+                 max_hits: int = 100, seed: int = 0, executor: Executor | None = None,
+                 progress: Callable[[int, int], None] | None = None) -> Budget:
+    """The error budget of ``params`` (see the module docstring); ``progress(done, total)``."""
+    if mode not in MODES:
+        raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    twin = noise_only_twin(params)
+    worlds: list[tuple[str, str | None, WorldParams | None, str]] = [
+        (params.name, None, params, ""), (twin.name, None, twin, "")]
+    for key in imperfections(params):
+        try:
+            if mode == "alone":
+                world = _set(twin, key, _value(params, key), f"twin + {key}")
+            else:
+                world = _set(params, key, _value(load_world("ideal"), key),
+                             f"{params.name} - {key}")
+            worlds.append((world.name, key, world, ""))
+        except WorldParameterError as exc:  # a value valid only beside another parameter's
+            worlds.append((key, key, None, f"not measurable {mode}: {exc}"))
+    root = np.random.SeedSequence(seed)
+    first_seeds = [np.random.SeedSequence(root.entropy, spawn_key=(FIRST_HIT_STREAM, i))
+                   for i in range(drops)]
+    run_seeds = [np.random.SeedSequence(root.entropy, spawn_key=(RUNS_STREAM, i))
+                 for i in range(runs)]
+    tasks, owners = [], []
+    for index, (_, _, world, _) in enumerate(worlds):
+        if world is None:
+            continue
+        tasks += [(world, NoLearner(), s, 1) for s in first_seeds]
+        tasks += [(world, NoLearner(), s, max_hits) for s in run_seeds]
+        owners += [(index, "first")] * drops + [(index, "run")] * runs
+    results = (executor or Executor()).map(
+        juggling_run, tasks,
+        None if progress is None else lambda n: progress(n, len(tasks)))
+    measured: dict[int, dict[str, list]] = {}
+    for (index, kind), result in zip(owners, results, strict=True):
+        measured.setdefault(index, {"first": [], "run": []})[kind].append(result)
+    conditions = []
+    for index, (label, key, world, note) in enumerate(worlds):
+        if world is None:
+            conditions.append(Condition(label, key, None, None, 0, None, None, note))
+            continue
+        errors = [r.rows[0].error for r in measured[index]["first"]
+                  if r.rows and r.rows[0].executed and r.rows[0].error is not None]
+        stats = run_length_stats([r.hits for r in measured[index]["run"]], max_hits=max_hits,
+                                 seed=seed)
+        mean = tuple(float(v) for v in np.mean(errors, axis=0)) if errors else None
+        ci = (tuple(mean_confidence_interval(np.array(errors)[:, k], seed=seed)
+                    for k in range(3)) if len(errors) >= 2 else None)
+        conditions.append(Condition(label, key, mean, ci, len(errors), stats, None, note))
+    whole, floor, parts = conditions[0], conditions[1], conditions[2:]
+    gap = floor.runs.mean - whole.runs.mean
+    ranked = []
+    for c in parts:
+        share = None
+        if c.runs is not None and abs(gap) > 1e-9:
+            share = ((floor.runs.mean - c.runs.mean) if mode == "alone"
+                     else (c.runs.mean - whole.runs.mean)) / gap
+        ranked.append(dataclasses.replace(c, share_of_gap=share))
+    ranked.sort(key=lambda c: -np.inf if c.share_of_gap is None else c.share_of_gap,
+                reverse=True)
+    return Budget(world=params.name, world_version=params.version,
+                  world_hash=params.parameter_hash(), mode=mode, seed=seed,
+                  world_condition=whole, floor=floor, conditions=tuple(ranked))
+
+
+# ---------------------------------------------------------------------- files
+def write_files(budget: Budget, out: Path) -> dict[str, Path]:
+    """budget.json, budget.md (the ranked table) and budget.png (the bar chart)."""
+    out.mkdir(parents=True, exist_ok=True)
+    paths = {"json": out / "budget.json", "table": out / "budget.md", "chart": out / "budget.png"}
+    paths["json"].write_text(json.dumps(budget.to_dict(), indent=2) + "\n")
+    paths["table"].write_text(markdown_table(budget))
+    _plot(budget, paths["chart"])
+    return paths
+
+
+def _runs_text(stats: RunLengthStats | None) -> str:
+    if stats is None:
+        return "-"
+    ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.1f}-{stats.ci95[1]:.1f})"
+    capped = f", {stats.capped_runs} capped" if stats.capped_runs else ""
+    return f"{stats.mean:.1f}{ci}{capped}"
+
+
+def _error_text(error: tuple[float, float, float] | None) -> str:
+    return "-" if error is None else "(" + ", ".join(f"{e:+.3f}" for e in error) + ")"
+
+
+def markdown_table(budget: Budget) -> str:
+    rows = [budget.world_condition, budget.floor, *budget.conditions]
+    lines = [f"# Error budget of {budget.world} (v{budget.world_version}), mode "
+             f"{budget.mode}, seed {budget.seed}", "",
+             "| condition | share of the gap | first-hit error x, y, z (m) | hits per run "
+             "(95 % CI) |", "|---|--:|---|---|"]
+    for c in rows:
+        share = "" if c.share_of_gap is None else f"{100 * c.share_of_gap:.0f} %"
+        lines.append(f"| {c.label} | {share} | {_error_text(c.first_hit_error_m)} | "
+                     f"{_runs_text(c.runs)}{' ' + c.note if c.note else ''} |")
+    lines += ["", "Share of the gap: of the run length the world loses to its noise floor, "
+              "how much this imperfection explains (interactions make the shares not add up)."]
+    return "\n".join(lines) + "\n"
+
+
+def _plot(budget: Budget, path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    parts = [c for c in budget.conditions if c.share_of_gap is not None]
+    fig = Figure(figsize=(7.0, 0.35 * max(len(parts), 3) + 1.2), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    y = np.arange(len(parts))[::-1]
+    ax.barh(y, [100 * c.share_of_gap for c in parts])
+    ax.set_yticks(y, [c.key for c in parts], fontsize="small")
+    ax.set_xlabel(f"share of the gap to the noise floor (%), mode {budget.mode}")
+    ax.set_title(f"What limits {budget.world}")
+    fig.savefig(path, dpi=120)
