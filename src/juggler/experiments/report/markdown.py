@@ -46,6 +46,7 @@ def render_markdown(results: ProtocolResults, figures: Mapping[str, str]) -> str
         _juggling_section(results, figures),
         _state_model_section(results.state_model),
         _error_maps_section(results, figures),
+        _limits_section(results),
         _footer_section(),
     ]
     return "\n\n".join(p.strip("\n") for p in parts) + "\n"
@@ -310,6 +311,21 @@ def _error_maps_section(results: ProtocolResults, figures: Mapping[str, str]) ->
     lines += _figure_link(figures, "error_maps",
                           "x, y, z error per paddle cell before and after learning")
     return "\n".join(lines)
+
+
+def _limits_section(results: ProtocolResults) -> str:
+    """The paper's closing question, and the commands that answer it for this world (they
+    take minutes, more than the protocol itself, so the report points to them)."""
+    world = results.world
+    return "\n".join([
+        "## What limits performance", "",
+        "The paper ends: \"It is not yet clear what limits the current performance of the "
+        "robot juggling system.\" Two commands answer it for this world:", "",
+        f"- `juggler floor --world {world}`: the noise floor, the run length a robot with "
+        "perfect models would reach in this world's noise alone (its noise-only twin);",
+        f"- `juggler budget --world {world}`: each imperfection alone on that twin, ranked by "
+        "the share of the gap to the floor it explains, with its first-hit error.",
+    ])
 
 
 def _footer_section() -> str:
