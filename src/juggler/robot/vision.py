@@ -26,16 +26,26 @@ def centroid_px(image: np.ndarray) -> np.ndarray | None:
 
     u = sum_j j n_j / N + 0.5 with n_j the bright pixels of column j and N all of them (and v
     alike over rows). The sums are of whole numbers, exact, so this equals the mean of the
-    bright pixels' indices to the last bit; counting per row and column is twice as fast as
-    listing the pixels.
+    bright pixels' indices to the last bit.
+
+    Only the band of rows from the first bright pixel to the last is counted (found with a
+    byte search, a few microseconds): a frame's ball covers a few hundred of its 65,536
+    pixels, and counting per row and column over the whole image cost ~60 us a frame, the
+    largest item of the robot's per-frame work. Rows i0 + k add i0 N to the row sum.
     """
-    per_row = np.count_nonzero(image, axis=1)
-    total = int(per_row.sum())
-    if total == 0:
+    raw = np.ascontiguousarray(image, dtype=bool).tobytes()
+    first = raw.find(1)
+    if first < 0:
         return None
-    per_col = np.count_nonzero(image, axis=0)
-    u = int(per_col @ np.arange(per_col.size)) / total + 0.5
-    v = int(per_row @ np.arange(per_row.size)) / total + 0.5
+    width = image.shape[1]
+    top = first // width
+    band = np.frombuffer(raw, dtype=np.uint8, count=(raw.rfind(1) // width + 1 - top) * width,
+                         offset=top * width).reshape(-1, width)
+    per_row = band.sum(axis=1, dtype=np.int64)
+    total = int(per_row.sum())
+    per_col = band.sum(axis=0, dtype=np.int64)
+    u = int(per_col @ np.arange(width)) / total + 0.5
+    v = (int(per_row @ np.arange(per_row.size)) + top * total) / total + 0.5
     return np.array([u, v])
 
 

@@ -33,7 +33,7 @@ from juggler.world.ground_truth import GroundTruth
 from juggler.world.impacts import Impact, ImpactRecorder, TruthLog
 from juggler.world.paddle_surface import PaddleSurface
 from juggler.world.params import WorldParams
-from juggler.world.physics import Physics
+from juggler.world.physics import CONTACT_INTEGRATOR, Physics
 from juggler.world.sensors import CameraRig
 
 __all__ = ["BALL_LOST_HEIGHT_M", "NEAR_PADDLE_M", "Impact", "Lab", "LabPort", "TruthLog"]
@@ -49,6 +49,12 @@ measured at most 0.097 m (lab1989, 50 contacts in 20 runs without learning: a ti
 met off-centre; 0.032 m, one radius, in the ideal world). 0.3 m leaves three times that, and
 a ball falling from a 1 m apex crosses it only ~0.06 s before the touch, so the per-tick
 bookkeeping stays off for most of each flight."""
+FINE_GAP_M = 0.03
+"""In the adaptive step, the ball is stepped finely once its surface is closer than this to the
+paddle's contact plane (and while it touches). One flight tick (1 ms) closes at most ~10 mm:
+a falling ball at 6 m/s, the paddle rising at up to ~3 m/s, and the paddle's pose as MuJoCo
+last computed it a step old. 30 mm keeps every touch at least two ticks inside the fine
+zone, where contacts are stepped exactly as in the fixed-step world."""
 SERVO_CONTROLS = 9
 """Controls per tick: position reference, velocity reference and feed-forward torque (in this
 order, see ``juggler.world.model``) for each of the three joints."""
@@ -64,6 +70,8 @@ class Lab:
         self.physics = Physics(params, self.cameras)
         self.steps_per_tick = round(params.simulation.control_period_s
                                     / params.simulation.timestep_s)
+        """Fine physics steps per control tick (every tick of a fixed-step world)."""
+        self.adaptive = params.simulation.step_mode == "adaptive"
         self.control_period_s = params.simulation.control_period_s
         self.zero_offset_rad = np.asarray(params.arm.joint_zero_offset_rad, dtype=float)
         self.surface = PaddleSurface(self.physics, params.paddle)
@@ -94,6 +102,7 @@ class Lab:
         physics = self.physics
         m, d, p = physics.model, physics.data, self.params
         release_rng = np.random.default_rng(release_seq)
+        physics.use_fine_step()
         mujoco.mj_resetData(m, d)
         q_true = np.asarray(arm_positions_rad, dtype=float) + self.zero_offset_rad
         d.qpos[physics.arm_qpos] = q_true
@@ -114,6 +123,10 @@ class Lab:
         self._ctrl_rows = hold[None, :]
         self._schedule_start = 0
         self.tick = 0
+        # The ball starts high above the paddle: the first tick may be a flight tick.
+        self._flight_tick = self.adaptive
+        self.fine_ticks = 0
+        """Ticks stepped finely since the reset (all of them in a fixed-step world)."""
         self.impacts.reset(release)
         self.sensors.reset(camera_seq)
         self.surface.reset(impact_seq)
@@ -144,14 +157,34 @@ class Lab:
     def run_ticks(self, n_ticks: int, *, cameras: bool = True) -> None:
         """The hot loop: servo references, physics, contact events, camera exposures.
 
+        The adaptive step (``simulation.step_mode = "adaptive"``): a tick is a *fine* tick,
+        ``steps_per_tick`` implicitfast steps of ``simulation.timestep_s``, while the ball
+        touches the paddle or its gap to the contact plane is below FINE_GAP_M
+        (:meth:`Physics.ball_gap_m`), and otherwise a *flight* tick, one step of one control
+        period with ``simulation.flight_integrator``. Either way a tick ends exactly on the
+        control tick, so servo references change, cameras expose and contacts are seen on the
+        same ticks as with the fixed step. The mode for the next tick is chosen from the state
+        at the end of this one; the fine step is restored on return, so that code stepping
+        the model itself meets the model as built.
+
         Kept lean on purpose (locals, no allocation on ordinary ticks): its overhead over bare
         ``mj_step`` is what ``juggler bench`` measures. The contact test is
         :meth:`Physics.ball_touches_paddle` inlined, a method call a tick being measurable.
         """
         physics, impacts, surface, sensors = self.physics, self.impacts, self.surface, self.sensors
         m, d = physics.model, physics.data
+        opt = m.opt
         step = mujoco.mj_step
         nstep = self.steps_per_tick
+        adaptive = self.adaptive
+        flight = self._flight_tick
+        fine_dt, fine_integrator = physics.fine_timestep_s, CONTACT_INTEGRATOR
+        flight_dt, flight_integrator = physics.flight_timestep_s, physics.flight_integrator
+        gap_of = physics.ball_gap_m
+        fine_gap = FINE_GAP_M
+        fine_ticks = 0
+        if flight:
+            physics.use_flight_step()
         rows, start = self._ctrl_rows, self._schedule_start
         n_rows = len(rows)
         ctrl, qpos = d.ctrl, d.qpos
@@ -166,7 +199,11 @@ class Lab:
             k = tick - start
             if 0 <= k < n_rows:
                 ctrl[:] = rows[k]
-            step(m, d, nstep)
+            if flight:
+                step(m, d)
+            else:
+                step(m, d, nstep)
+                fine_ticks += 1
             tick += 1
             z = qpos[z_index]
             if z > apex:
@@ -180,15 +217,28 @@ class Lab:
                     impacts.touched(tick, restitution=surface.restitution,
                                     tilt_rad=surface.tilt_rad)
                 in_contact, apex = impacts.in_contact, impacts.apex_m
+                next_flight = False
             elif z < near and not in_contact:
                 # Near the paddle keep the last free-flight state: a contact is first seen a
                 # tick after it began, when the ball has already slowed.
                 impacts.keep_free_flight(tick)
                 if shaped:
                     surface.shape_under_ball()
+                next_flight = adaptive and gap_of() > fine_gap
+            else:
+                next_flight = adaptive and not in_contact
+            if next_flight != flight:
+                flight = next_flight
+                if flight:
+                    opt.timestep, opt.integrator = flight_dt, flight_integrator
+                else:
+                    opt.timestep, opt.integrator = fine_dt, fine_integrator
             if tick >= capture:
                 sensors.expose(tick)
                 capture = sensors.next_capture_tick
+        physics.use_fine_step()
+        self._flight_tick = flight
+        self.fine_ticks += fine_ticks
         self.tick = tick
         impacts.apex_m = apex
         if qpos[z_index] < BALL_LOST_HEIGHT_M:

@@ -158,6 +158,13 @@ class SimulationParams(_Section):
     control_period_s: float = param(0.001, unit="s", low=1e-4, high=0.01,
                                     doc="joint servo tick; a whole number of physics steps",
                                     limit="a whole multiple of simulation.timestep_s")
+    step_mode: str = param("adaptive", unit="-", choices=("adaptive", "fixed"),
+                           doc="'adaptive': timestep_s only near ball-paddle contact, one "
+                               "flight_integrator step per control tick in free flight; "
+                               "'fixed': timestep_s (implicitfast) throughout")
+    flight_integrator: str = param("rk4", unit="-", choices=("rk4", "implicitfast", "euler"),
+                                   doc="MuJoCo integrator of the adaptive step's free-flight "
+                                       "ticks (contacts always use implicitfast at timestep_s)")
 
     def __post_init__(self) -> None:
         super().__post_init__()

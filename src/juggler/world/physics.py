@@ -23,6 +23,15 @@ from juggler.world.params import WorldParams
 
 ARM_JOINTS = ("joint1", "joint2", "joint3")
 """The arm's hinge joints in the order of every joint vector (encoders, servo references)."""
+CONTACT_INTEGRATOR = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+"""The integrator of the fine step (and of the whole fixed-step world): the one the contact's
+restitution was measured with (``juggler.world.model``)."""
+FLIGHT_INTEGRATORS = {
+    "rk4": mujoco.mjtIntegrator.mjINT_RK4,
+    "implicitfast": mujoco.mjtIntegrator.mjINT_IMPLICITFAST,
+    "euler": mujoco.mjtIntegrator.mjINT_EULER,
+}
+"""``simulation.flight_integrator`` names to MuJoCo's integrators."""
 
 
 class Physics:
@@ -52,6 +61,27 @@ class Physics:
         self.paddle_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "paddle")
         self.paddle_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "paddle")
         self.ball_paddle_pair = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_PAIR, "ball_paddle")
+        sim = params.simulation
+        self.fine_timestep_s = sim.timestep_s
+        self.flight_timestep_s = sim.control_period_s
+        self.flight_integrator = FLIGHT_INTEGRATORS[sim.flight_integrator]
+
+    # ------------------------------------------------------------------ the step
+    def use_fine_step(self) -> None:
+        """Step at ``simulation.timestep_s`` with implicitfast: contacts, and a fixed-step
+        world throughout (the model's own option, as built)."""
+        opt = self.model.opt
+        opt.timestep = self.fine_timestep_s
+        opt.integrator = CONTACT_INTEGRATOR
+
+    def use_flight_step(self) -> None:
+        """Step one control period at a time with ``simulation.flight_integrator``: free
+        flight, where only smooth forces act (gravity, drag, the servos, joint friction).
+        MuJoCo reads both options afresh at every ``mj_step``, and the solver's warm start is
+        an acceleration, so switching between steps needs nothing else."""
+        opt = self.model.opt
+        opt.timestep = self.flight_timestep_s
+        opt.integrator = self.flight_integrator
 
     # ------------------------------------------------------------------ ball
     def ball_state(self) -> tuple[np.ndarray, np.ndarray]:
@@ -116,6 +146,20 @@ class Physics:
         return twist[3:] + np.cross(twist[:3], point_m - d.xpos[self.paddle_body])
 
     # ------------------------------------------------------------------ contact
+    def ball_gap_m(self) -> float:
+        """Distance, m, from the ball's surface to the plane of the contact geom's top face,
+        along its normal n (negative once the ball is below that plane):
+
+            gap = n . (p - c) - t / 2 - r
+
+        with c the paddle box's centre, t its thickness and r the ball's radius. The box lies
+        wholly below that plane, so a ball with gap > 0 cannot touch it.
+        """
+        d, geom, b = self.data, self.paddle_geom, self.ball_qpos
+        normal = d.geom_xmat[geom, 2::3]  # third column of the row-major rotation
+        return (float(normal @ (d.qpos[b:b + 3] - d.geom_xpos[geom]))
+                - 0.5 * self.paddle_thickness_m - self.ball_radius_m)
+
     def ball_touches_paddle(self) -> bool:
         """Whether MuJoCo has a contact this step: only the ball-paddle pair can collide (every
         other geom has contype = conaffinity = 0), so any contact is that one."""
