@@ -127,7 +127,8 @@ def test_store_refuses_another_world_learner_seed_or_version(uninterrupted, lab1
         source.backup(target)
     cases = [
         (dict(params=load_world("ideal")), 'with world "lab1989", not "ideal"'),
-        (dict(params=dataclasses.replace(lab1989, version=2)), "with world_version 1, not 2"),
+        (dict(params=dataclasses.replace(lab1989, version=lab1989.version + 1)),
+         f"with world_version {lab1989.version}, not {lab1989.version + 1}"),
         (dict(params=dataclasses.replace(lab1989, cameras=dataclasses.replace(
             lab1989.cameras, latency_s=0.02))), "with world_hash"),
         (dict(learner=make_learner("constant")), "learner"),

@@ -5,12 +5,15 @@ ready pose), turned into servo references with feed-forward torques by
 ``FeedforwardDynamics.schedule`` exactly as the controller does, and played into the ideal
 world's servos. The ball is parked out of reach so that only the arm is measured.
 
-Measured at the hit (tick of t_hit = 0.4 s), over the four hitting states below: joint angles
-within 0.74 mrad (joint 3, which trails the plan by 0.20-0.46 ms x its rate, less than a
-tick of motion: a tick's reference is held through the tick and the encoders are read at its
-end; joints 1 and 2 within 0.14 mrad), joint-3 rate within 0.089 %; over the whole swing the
-angle error stays within 1.58 mrad. A hit past joint 3's motor (4 rad/s) is refused by the
-planner's per-joint acceleration limit. The bounds are set just above these.
+Measured at the hit (tick of t_hit = 0.4 s), over the four hitting states below, with the
+adaptive step (world version 2): joint angles within 0.79 mrad (joint 3, which trails the plan
+by 0.17-0.50 ms x its rate, less than a tick of motion: a tick's reference is held through the
+tick and the encoders are read at its end; joints 1 and 2 within 0.14 mrad), joint-3 rate
+within 0.111 %; over the whole swing the angle error stays within 1.69 mrad. These are the
+servo's own: the converged integration (implicitfast at 0.01 ms) is within 0.006 mrad of them
+and trails by 0.109 % in rate; the old fixed 0.1 ms step showed 0.74 mrad, 0.089 % and
+1.58 mrad, its integration error flattering the rate. A hit past joint 3's motor (4 rad/s) is
+refused by the planner's per-joint acceleration limit. The bounds are set just above these.
 """
 
 from __future__ import annotations
@@ -43,9 +46,9 @@ HITS = [
 # Past joint 3's motor: needs ~130 rad/s^2, ~450 N m against 250 N m (refused by the planner).
 TOO_HARD_HIT = ((0.0, 0.3, 0.2), 4.0)
 
-ANGLE_AT_HIT_RAD = 0.001  # measured max 0.74 mrad (joint 3 of the 1.6 rad/s hit)
-RATE_AT_HIT_REL = 0.001  # measured max 0.089 %
-ANGLE_ALONG_SWING_RAD = 0.002  # measured max 1.58 mrad
+ANGLE_AT_HIT_RAD = 0.001  # measured max 0.79 mrad (joint 3 of the 1.6 rad/s hit)
+RATE_AT_HIT_REL = 0.0012  # measured max 0.111 %; converged 0.109 % (see the module docstring)
+ANGLE_ALONG_SWING_RAD = 0.002  # measured max 1.69 mrad
 CONFIG_DT_S = 0.001  # the ideal world's control period
 
 
@@ -98,16 +101,16 @@ def played(lab: Lab) -> list[dict[str, np.ndarray]]:
 
 @pytest.mark.parametrize("case", range(len(HITS)))
 def test_servos_track_hit_angles_within_2mrad(played, case: int) -> None:
-    """Joint angles at t_hit within 1 mrad of the plan (measured max 0.74 mrad)."""
+    """Joint angles at t_hit within 1 mrad of the plan (measured max 0.79 mrad)."""
     q_hit, _ = HITS[case]
     error = np.abs(played[case]["q_hit"] - np.array(q_hit))
     assert error.max() < ANGLE_AT_HIT_RAD, error
 
 
 @pytest.mark.parametrize("case", range(len(HITS)))
-def test_servos_track_joint3_hit_rate_within_0p1_percent(played, case: int) -> None:
-    """Joint-3 rate at t_hit within 0.1 % of the plan (measured max 0.089 %), joints 1-2
-    near rest (< 0.01 rad/s; measured max 0.0016 rad/s)."""
+def test_servos_track_joint3_hit_rate_within_0p12_percent(played, case: int) -> None:
+    """Joint-3 rate at t_hit within 0.12 % of the plan (measured max 0.111 %, the converged
+    servo 0.109 %), joints 1-2 near rest (< 0.01 rad/s; measured max 0.0023 rad/s)."""
     _, qd3 = HITS[case]
     qd = played[case]["qd_hit"]
     assert abs(qd[2] / qd3 - 1.0) < RATE_AT_HIT_REL, qd
@@ -117,7 +120,7 @@ def test_servos_track_joint3_hit_rate_within_0p1_percent(played, case: int) -> N
 @pytest.mark.parametrize("case", range(len(HITS)))
 def test_servos_track_whole_swing_and_return_to_ready(played, case: int) -> None:
     """Through speed-up, contact and slow-down the arm stays within 2 mrad of the plan
-    (measured max 1.58 mrad) and ends at rest at the ready pose."""
+    (measured max 1.69 mrad) and ends at rest at the ready pose."""
     run = played[case]
     error = np.abs(run["q"] - run["plan_q"]).max()
     assert error < ANGLE_ALONG_SWING_RAD, error
@@ -128,7 +131,7 @@ def test_servos_track_whole_swing_and_return_to_ready(played, case: int) -> None
 @pytest.mark.parametrize("case", range(len(HITS)))
 def test_servos_joint3_error_at_hit_within_one_tick_of_motion(played, case: int) -> None:
     """The joint-3 angle error at the hit is less than one tick's worth of motion at the
-    hitting rate (the reference of a tick is applied through it): measured 0.20-0.46 ms x
+    hitting rate (the reference of a tick is applied through it): measured 0.17-0.50 ms x
     rate, the arm trailing the plan."""
     q_hit, qd3 = HITS[case]
     dt = CONFIG_DT_S
@@ -227,3 +230,24 @@ def test_controller_executes_feasible_off_centre_aim(lab: Lab) -> None:
     assert plan.executed is True and plan.note == ""
     assert 0.3 < plan.joints_rad[1] < 0.36
     assert len(port.schedules) == 2  # the hold, then the swing
+
+
+@pytest.mark.parametrize("world", ["ideal", "lab1989"])
+def test_servos_adaptive_step_tracks_as_the_fixed_step(world: str) -> None:
+    """The adaptive step (one RK4 step per tick while the ball is away) swings the arm as the
+    fixed fine step does: at the hit within 0.2 mrad on every joint, for the four hits.
+
+    Measured max difference at the hit: 0.056 mrad (ideal), 0.113 mrad (lab1989, its joint
+    friction and zero offsets); along the whole swing 0.14 and 0.29 mrad. implicitfast at 1 ms
+    instead of RK4 would be 0.45-0.51 mrad off at the hit, Euler 1.6 mrad.
+    """
+    import dataclasses
+
+    from juggler.world.params import load_world
+
+    p = load_world(world)
+    labs = {mode: Lab(dataclasses.replace(p, simulation=dataclasses.replace(
+        p.simulation, step_mode=mode))) for mode in ("fixed", "adaptive")}
+    for q_hit, qd3 in HITS:
+        fixed, adaptive = (_play(labs[mode], q_hit, qd3) for mode in ("fixed", "adaptive"))
+        assert np.abs(adaptive["q_hit"] - fixed["q_hit"]).max() < 2e-4, (q_hit, qd3)

@@ -34,8 +34,9 @@ def _toml_value(value: object) -> str:
 
 
 def _toml(params_dict: dict, base: str) -> str:
-    """Every parameter of ``params_dict`` (WorldParams.to_dict()) as a world file."""
-    lines = [f'base = "{base}"']
+    """Every parameter of ``params_dict`` (WorldParams.to_dict()) as a world file, with its
+    version."""
+    lines = [f'base = "{base}"', f"version = {params_dict['version']}"]
     for section in SECTIONS:
         lines.append(f"[{section}]")
         lines += [f"{k} = {_toml_value(v)}" for k, v in params_dict[section].items()]
@@ -109,7 +110,7 @@ def test_params_defaults_within_their_ranges() -> None:
 
 
 def test_params_defaults_are_the_ideal_world() -> None:
-    assert load_world("ideal") == WorldParams(name="ideal")
+    assert load_world("ideal") == WorldParams(name="ideal", version=2)
 
 
 @pytest.mark.parametrize("world", BUILTIN_WORLDS)
@@ -214,8 +215,21 @@ def test_params_dependent_limits_are_described() -> None:
 
 @pytest.mark.parametrize("world", BUILTIN_WORLDS)
 def test_params_builtin_worlds_state_their_version(world: str) -> None:
+    """Version 2: the adaptive step changed every built-in world's numbers."""
     text = resources.files("juggler.world").joinpath("worlds", f"{world}.toml").read_text()
-    assert tomllib.loads(text)["version"] == load_world(world).version == 1
+    assert tomllib.loads(text)["version"] == load_world(world).version == 2
+
+
+def test_params_step_mode_and_flight_integrator_are_checked() -> None:
+    """The fixed step can be forced, from a file or ``--set``; other words are refused."""
+    fixed = apply_settings(load_world("lab1989"), ["simulation.step_mode=fixed"])
+    assert fixed.simulation.step_mode == "fixed"
+    assert load_world("lab1989").simulation.step_mode == "adaptive"
+    with pytest.raises(WorldParameterError, match=r"^\[simulation\]: step_mode = 'auto': "
+                                                  r"expected one of 'adaptive', 'fixed'$"):
+        SimulationParams(step_mode="auto")
+    with pytest.raises(WorldParameterError, match="flight_integrator = 'rk45'"):
+        SimulationParams(flight_integrator="rk45")
 
 
 def test_params_version_read_from_file_and_defaults_to_one(tmp_path: Path) -> None:
@@ -248,8 +262,9 @@ def test_params_hash_ignores_name_and_version_and_follows_every_parameter() -> N
     assert load_world("ideal").parameter_hash() != digest
 
 
-IDEAL_HASH = "243ca0bc83b43d881e8afa956687a0b9183f7f1d2d0ed5f484eed5c3bda1bc6b"
-"""The ideal world's parameter hash, written down when it was introduced."""
+IDEAL_HASH = "cec0ffd0973b8bbd6c1d11f9f180612095279aa39e6b6fb4ee6bd6f12f07b0fe"
+"""The ideal world's parameter hash, written down when it was introduced and again when
+``simulation.step_mode`` and ``simulation.flight_integrator`` were added (world version 2)."""
 
 
 def test_params_hash_is_stable_across_processes() -> None:

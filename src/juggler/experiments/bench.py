@@ -99,3 +99,96 @@ def bench_closed_loop(params: WorldParams, *, runs: int = 10, max_hits: int = 30
         "bare_physics_hits_per_s": hits / bare_s,
         "ratio": bare_s / loop_s,
     }
+
+
+LONG_RUN_HITS = 200
+"""Cap of a long run: the issue's "runs of at least 200 hits", near the noise floor's lengths."""
+PRACTICE_HITS = 160
+"""Hits the long runs' learner practises before the clock starts: the paper's 160."""
+PRACTICE_RUN_HITS = 30
+"""Cap of a practice run (lab1989's unlearned runs end after a few hits anyway)."""
+
+
+def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_RUN_HITS,
+                    practice_hits: int = PRACTICE_HITS, seed: int = 0) -> dict:
+    """Hits per CPU-second of the whole robot in long runs, against bare fixed-step physics.
+
+    The learner is the paper's state-based polynomial (``PolynomialStateLearner``), first
+    practised online for ``practice_hits`` hits (short runs, untimed), then juggling ``runs``
+    runs capped at ``max_hits`` while it keeps learning online: that is what lets the robot
+    juggle on for hundreds of hits in an imperfect world such as lab1989, where the unlearned
+    robot drops the ball after about two hits. In the ideal world it only refits near-zero
+    corrections.
+
+    The bare figure steps the same model from the same releases (``mj_step`` with nothing
+    else, at the world's fine fixed step ``simulation.timestep_s`` and its implicitfast
+    integrator) for the same simulated time as the long runs:
+
+        hits_per_s = hits / closed-loop CPU s,
+        bare_fixed_step_hits_per_s = hits / bare CPU s,   ratio = their quotient.
+
+    CPU time is the process's (``time.process_time``), so a loaded machine shows less.
+    """
+    from juggler.experiments.runner import run_episode
+    from juggler.learning.polynomial import PolynomialStateLearner
+
+    lab = Lab(params)
+    practice_seq, run_seq = np.random.SeedSequence(seed).spawn(2)
+    learner = PolynomialStateLearner()
+    practised = practice_runs = 0
+    while practised < practice_hits:
+        child = practice_seq.spawn(1)[0]
+        result = run_episode(lab, learner, seed=child, max_hits=PRACTICE_RUN_HITS,
+                             online_learning=True)
+        practised += result.hits
+        practice_runs += 1
+
+    seeds = run_seq.spawn(runs)
+    hits, capped, ticks, fine_ticks = [], 0, [], 0
+    loop_s = 0.0
+    for child in seeds:
+        t0 = time.process_time()
+        result = run_episode(lab, learner, seed=child, max_hits=max_hits, online_learning=True)
+        loop_s += time.process_time() - t0
+        hits.append(result.hits)
+        capped += result.hits >= max_hits
+        ticks.append(lab.tick)
+        fine_ticks += lab.fine_ticks
+    m, d = lab.physics.model, lab.physics.data
+    bare_s = 0.0
+    for child, n in zip(seeds, ticks, strict=True):
+        lab.reset(child)  # the model's own options: the fine fixed step, implicitfast
+        t0 = time.process_time()
+        mujoco.mj_step(m, d, n * lab.steps_per_tick)
+        bare_s += time.process_time() - t0
+    total = int(sum(hits))
+    return {
+        "world": params.name,
+        "step_mode": params.simulation.step_mode,
+        "learner": "polynomial",
+        "practice_hits": practised,
+        "practice_runs": practice_runs,
+        "runs": runs,
+        "max_hits": max_hits,
+        "hits": total,
+        "hits_per_run": hits,
+        "capped_runs": int(capped),
+        "simulated_s": float(sum(ticks)) * lab.control_period_s,
+        "fine_tick_fraction": fine_ticks / max(sum(ticks), 1),
+        "closed_loop_cpu_s": loop_s,
+        "bare_fixed_step_cpu_s": bare_s,
+        "hits_per_s": total / loop_s,
+        "bare_fixed_step_hits_per_s": total / bare_s,
+        "ratio": bare_s / loop_s,
+    }
+
+
+def bench_report(params: WorldParams, *, repeats: int = 3) -> dict:
+    """Everything ``juggler bench --json`` reports: the headline figures of the short closed
+    loop, the median-of-``repeats`` short closed loop and free-flight world, and the long runs
+    (measured once: their runs are long enough to average out the noise of one)."""
+    loop = bench_median(bench_closed_loop, repeats, params=params)
+    return {**{k: loop[k] for k in ("hits_per_s", "bare_physics_hits_per_s", "ratio")},
+            "closed_loop": loop,
+            "world": bench_median(bench_world, repeats, params=params),
+            "long_runs": bench_long_runs(params)}

@@ -32,7 +32,7 @@ from juggler.world.camera import TrueCamera
 from juggler.world.ground_truth import GroundTruth
 from juggler.world.impacts import Impact, ImpactRecorder, TruthLog
 from juggler.world.paddle_surface import PaddleSurface
-from juggler.world.params import WorldParams
+from juggler.world.params import WHOLE_NUMBER_TOLERANCE, WorldParams
 from juggler.world.physics import CONTACT_INTEGRATOR, Physics
 from juggler.world.sensors import CameraRig
 
@@ -55,6 +55,12 @@ paddle's contact plane (and while it touches). One flight tick (1 ms) closes at 
 a falling ball at 6 m/s, the paddle rising at up to ~3 m/s, and the paddle's pose as MuJoCo
 last computed it a step old. 30 mm keeps every touch at least two ticks inside the fine
 zone, where contacts are stepped exactly as in the fixed-step world."""
+HELD_STEP_MAX_S = 0.008
+"""Longest flight step of the adaptive step while the servo references are held. The stiffest
+motion then is joint 2's servo (kp 400 N m/rad, kv 8 N m s/rad on ~0.04 kg m^2: both
+eigenvalues near -100 1/s), so lambda dt = -0.8, well inside RK4's stability limit (-2.8) and
+accurate on the decaying transient; the ball's flight is smooth (RK4 at 21 ms was still under
+0.0001 mm off over 0.84 s)."""
 SERVO_CONTROLS = 9
 """Controls per tick: position reference, velocity reference and feed-forward torque (in this
 order, see ``juggler.world.model``) for each of the three joints."""
@@ -72,6 +78,8 @@ class Lab:
                                     / params.simulation.timestep_s)
         """Fine physics steps per control tick (every tick of a fixed-step world)."""
         self.adaptive = params.simulation.step_mode == "adaptive"
+        self._held_step_max_ticks = max(1, math.floor(
+            HELD_STEP_MAX_S / params.simulation.control_period_s + WHOLE_NUMBER_TOLERANCE))
         self.control_period_s = params.simulation.control_period_s
         self.zero_offset_rad = np.asarray(params.arm.joint_zero_offset_rad, dtype=float)
         self.surface = PaddleSurface(self.physics, params.paddle)
@@ -161,11 +169,14 @@ class Lab:
         ``steps_per_tick`` implicitfast steps of ``simulation.timestep_s``, while the ball
         touches the paddle or its gap to the contact plane is below FINE_GAP_M
         (:meth:`Physics.ball_gap_m`), and otherwise a *flight* tick, one step of one control
-        period with ``simulation.flight_integrator``. Either way a tick ends exactly on the
-        control tick, so servo references change, cameras expose and contacts are seen on the
-        same ticks as with the fixed step. The mode for the next tick is chosen from the state
-        at the end of this one; the fine step is restored on return, so that code stepping
-        the model itself meets the model as built.
+        period with ``simulation.flight_integrator``. While the servo references are held
+        (before a schedule starts or after its last row) and the ball is above NEAR_PADDLE_M,
+        one flight step spans up to HELD_STEP_MAX_S of ticks, never past the next camera
+        exposure, the next scheduled row or the end of this call. Every step ends on a
+        control tick, so servo references change, cameras expose and contacts are seen on
+        the same ticks as with the fixed step. The mode of the next step is chosen from the
+        state at the end of this one; the fine step is restored on return, so that code
+        stepping the model itself meets the model as built.
 
         Kept lean on purpose (locals, no allocation on ordinary ticks): its overhead over bare
         ``mj_step`` is what ``juggler bench`` measures. The contact test is
@@ -180,6 +191,7 @@ class Lab:
         flight = self._flight_tick
         fine_dt, fine_integrator = physics.fine_timestep_s, CONTACT_INTEGRATOR
         flight_dt, flight_integrator = physics.flight_timestep_s, physics.flight_integrator
+        held_max = self._held_step_max_ticks
         gap_of = physics.ball_gap_m
         fine_gap = FINE_GAP_M
         fine_ticks = 0
@@ -187,24 +199,47 @@ class Lab:
             physics.use_flight_step()
         rows, start = self._ctrl_rows, self._schedule_start
         n_rows = len(rows)
-        ctrl, qpos = d.ctrl, d.qpos
+        ctrl, qpos, qvel = d.ctrl, d.qpos, d.qvel
         z_index = physics.ball_qpos + 2
+        vz_index = physics.ball_dof + 2
         near = NEAR_PADDLE_M
         capture = sensors.next_capture_tick if cameras else math.inf
         shaped = surface.shaped
         apex = impacts.apex_m
         in_contact = impacts.in_contact
         tick = self.tick
-        for _ in range(n_ticks):
+        end = tick + n_ticks
+        z = qpos[z_index]
+        while tick < end:
             k = tick - start
             if 0 <= k < n_rows:
                 ctrl[:] = rows[k]
-            if flight:
-                step(m, d)
-            else:
+            if not flight:
                 step(m, d, nstep)
                 fine_ticks += 1
-            tick += 1
+                tick += 1
+            elif held_max > 1 and z >= near and (k >= n_rows - 1 or k < -1):
+                # The references are held: one step to the next event.
+                span = min(held_max, end - tick, capture - tick, -k if k < 0 else held_max)
+                if span > 1:
+                    vz_before = qvel[vz_index]
+                    opt.timestep = span * flight_dt
+                    step(m, d)
+                    opt.timestep = flight_dt
+                    vz = qvel[vz_index]
+                    if vz_before > 0.0 >= vz:
+                        # The apex passed within the step: carry the ball back to it along
+                        # its parabola, z + vz^2 / (2 g) (drag is negligible over vz ~ g dt).
+                        top = qpos[z_index] + vz * vz / (2.0 * geometry.GRAVITY_MPS2)
+                        if top > apex:
+                            apex = top
+                else:  # an exposure or a row is due at the next tick
+                    step(m, d)
+                    span = 1
+                tick += span
+            else:
+                step(m, d)
+                tick += 1
             z = qpos[z_index]
             if z > apex:
                 apex = z

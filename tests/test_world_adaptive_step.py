@@ -1,0 +1,180 @@
+"""The adaptive physics step against the fixed fine step and a converged reference.
+
+The adaptive step (``simulation.step_mode = "adaptive"``, the default) steps the ball's free
+flight with one RK4 step per control tick (longer while the servo references are held) and
+only the contact, and the last few centimetres before it, with the fine implicitfast step of
+the fixed-step world. These tests hold it to the issue's bounds, on the same seeds:
+
+- the ball's flight within 1 mm of a converged reference (RK4 at 0.05 ms);
+- the bounce's measured restitution within 0.5 % of the fixed fine step's;
+- camera frames on the same ticks, with the same stamps, showing the ball where it was at
+  the exposure (a step overshooting an exposure tick would show it millimetres off).
+
+Servo tracking at the hit is compared in ``test_robot_world_servos``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import mujoco
+import numpy as np
+import pytest
+
+from juggler.world.lab import Lab
+from juggler.world.params import BUILTIN_WORLDS, WorldParams, load_world
+
+TOSS_POSITION_M = (0.0, 0.0, 0.25)
+TOSS_MPS = (0.4, -0.3, 4.0)  # up, over and down again: ~0.85 s before it reaches the paddle
+SPIN_RADPS = (0.0, 20.0, 5.0)  # lab1989's Magnus lift bends the flight
+FLIGHT_S = 0.84  # the ball is still ~0.1 m above the paddle, outside the fine zone
+REFERENCE_STEP_S = 5e-5
+
+
+def _world(name: str, mode: str, **simulation) -> WorldParams:
+    p = load_world(name)
+    return dataclasses.replace(p, simulation=dataclasses.replace(
+        p.simulation, step_mode=mode, **simulation))
+
+
+def _toss(lab: Lab) -> None:
+    lab.reset(0)
+    d, b, v = lab.data, lab.physics.ball_qpos, lab.physics.ball_dof
+    d.qpos[b:b + 3] = TOSS_POSITION_M
+    d.qvel[v:v + 3] = TOSS_MPS
+    d.qvel[v + 3:v + 6] = SPIN_RADPS
+    mujoco.mj_forward(lab.model, d)
+
+
+def _reference_flight(name: str) -> np.ndarray:
+    """Ball position after FLIGHT_S, stepped by hand with RK4 at REFERENCE_STEP_S (converged:
+    halving the step changes it by less than 1e-9 m)."""
+    lab = Lab(_world(name, "fixed", timestep_s=REFERENCE_STEP_S))
+    _toss(lab)
+    lab.model.opt.integrator = mujoco.mjtIntegrator.mjINT_RK4
+    mujoco.mj_step(lab.model, lab.data, round(FLIGHT_S / REFERENCE_STEP_S))
+    return lab.truth.ball_position_m()
+
+
+def _lab_flight(name: str, mode: str) -> tuple[np.ndarray, Lab]:
+    lab = Lab(_world(name, mode))
+    _toss(lab)
+    lab.run_ticks(round(FLIGHT_S / lab.control_period_s), cameras=False)
+    assert not lab.truth.impacts
+    return lab.truth.ball_position_m(), lab
+
+
+@pytest.mark.parametrize("world", BUILTIN_WORLDS)
+def test_adaptive_step_flight_within_1mm_of_converged_reference(world: str) -> None:
+    """A 0.84 s toss (drag, spin and Magnus lift in lab1989) ends within 1 mm of the converged
+    reference with the adaptive step; the fixed fine step is itself the less accurate.
+
+    Measured (error after 0.84 s): adaptive < 0.0001 mm in both worlds; fixed step 0.81 mm
+    (lab1989, implicitfast at 0.2 ms) and 0.41 mm (ideal, at 0.1 ms): semi-implicit Euler's
+    lag of g dt t / 2 in z.
+    """
+    reference = _reference_flight(world)
+    adaptive, lab = _lab_flight(world, "adaptive")
+    fixed, _ = _lab_flight(world, "fixed")
+    error = np.linalg.norm(adaptive - reference)
+    assert error < 1e-3, f"adaptive step {error * 1e3:.4f} mm off"
+    assert error < np.linalg.norm(fixed - reference)
+    assert lab.fine_ticks <= 1  # the flight was stepped coarsely (the first tick is fine)
+
+
+def _drop_restitution(lab: Lab, raise_m: float) -> float:
+    """Measured restitution -v_out,z / v_in,z of the first bounce of seed 0's drop, released
+    ``raise_m`` above the world's release height."""
+    lab.reset(0)
+    lab.data.qpos[lab.physics.ball_qpos + 2] += raise_m
+    mujoco.mj_forward(lab.model, lab.data)
+    impacts = lab.truth.impacts
+    while lab.tick < 2000 and not (impacts and impacts[0].outgoing_velocity_mps is not None):
+        lab.run_ticks(1, cameras=False)
+        impacts = lab.truth.impacts
+    assert impacts and impacts[0].outgoing_velocity_mps is not None, "no bounce"
+    return float(-impacts[0].outgoing_velocity_mps[2] / impacts[0].incoming_velocity_mps[2])
+
+
+RAISES_M = np.linspace(0.0, 0.002, 11)
+"""Release heights over 2 mm: the touch falls at every phase of the fine step's grid (the
+5.4 m/s ball covers one 0.2 ms step in ~1.1 mm)."""
+
+
+@pytest.mark.parametrize("world", BUILTIN_WORLDS)
+def test_adaptive_step_restitution_within_half_percent_of_fixed_step(world: str) -> None:
+    """The contact is stepped exactly as in the fixed-step world, so the restitution is the
+    same: averaged over the touch's phase on the fine step's grid, within 0.5 %.
+
+    A single bounce's measured restitution depends on where between two fine steps the touch
+    falls (the first step in contact starts at a penetration between 0 and v dt): over the 11
+    releases, e spans 0.87 % (lab1989) and 0.95 % (ideal) peak to peak in *both* modes. The
+    adaptive flight, being more exact, moves the touch by ~0.1-0.3 ms and so to another phase:
+    one drop of seed 0 then differs by up to 0.59 %, which is that scatter, not a change of the
+    bounce. Measured mean over the phases, adaptive / fixed - 1: lab1989 -0.04 %, ideal
+    +0.06 %.
+    """
+    means = {}
+    for mode in ("fixed", "adaptive"):
+        lab = Lab(_world(world, mode))
+        means[mode] = np.mean([_drop_restitution(lab, dz) for dz in RAISES_M])
+    assert means["adaptive"] == pytest.approx(means["fixed"], rel=0.005)
+
+
+def _frames(mode: str) -> tuple[list, list, float]:
+    """A drop of seed 0 in lab1989, 0.7 s with both cameras: the frames, the ball's position
+    at every exposure as the rig computed it (carried back to the exposure), and the time of
+    the bounce."""
+    lab = Lab(_world("lab1989", mode))
+    lab.reset(0)
+    seen: list[np.ndarray] = []
+    sensors = lab.sensors
+    expose = sensors.expose
+
+    def spy(tick: int) -> None:
+        t_exposure = sensors._next_exposure * sensors._frame_period_s
+        position, velocity = lab.physics.ball_state()
+        seen.append(position - velocity * (tick * lab.control_period_s - t_exposure))
+        expose(tick)
+
+    sensors.expose = spy
+    frames = []
+    for _ in range(70):
+        frames += lab.port.advance(10)
+    return frames, seen, lab.truth.impacts[0].time_s
+
+
+def test_adaptive_step_frames_at_their_exposures() -> None:
+    """The same frames on the same ticks as the fixed step, stamped alike, and the ball at
+    each exposure of the fall within the flight's accuracy (measured max 0.48 mm, the fixed
+    step's own lag; a step ending a tick late would put it ~5 mm off at impact speed). After
+    the bounce the two part by the bounce's phase scatter (see the restitution test)."""
+    fixed, fixed_ball, bounce_s = _frames("fixed")
+    adaptive, adaptive_ball, _ = _frames("adaptive")
+    assert [(f.camera, f.timestamp_s) for f in adaptive] == [
+        (f.camera, f.timestamp_s) for f in fixed]
+    assert len(adaptive) == 2 * 21  # 0.7 s at 30 Hz, less the latency's last frame
+    falling = round(bounce_s * 30.0 - 0.5)  # exposures before the bounce
+    assert falling >= 15
+    offsets = np.linalg.norm(np.array(adaptive_ball[:falling]) - np.array(fixed_ball[:falling]),
+                             axis=1)
+    assert offsets.max() < 1e-3, offsets.max()
+
+
+def test_adaptive_step_restores_the_fine_step_on_return() -> None:
+    """Between calls the model carries its own options (the fine step, implicitfast), so that
+    code stepping it directly, such as ``juggler bench``'s bare loop, steps it as built."""
+    lab = Lab(load_world("lab1989"))
+    lab.reset(0)
+    lab.run_ticks(100)
+    assert lab.model.opt.timestep == lab.params.simulation.timestep_s
+    assert lab.model.opt.integrator == mujoco.mjtIntegrator.mjINT_IMPLICITFAST
+    assert lab.fine_ticks == 0  # the ball is still high: every tick was a flight tick
+
+
+def test_fixed_step_mode_steps_every_tick_finely() -> None:
+    """``simulation.step_mode = "fixed"`` forces the fixed fine step throughout."""
+    lab = Lab(_world("lab1989", "fixed"))
+    lab.reset(0)
+    lab.run_ticks(100)
+    assert lab.fine_ticks == 100
