@@ -1,8 +1,11 @@
 """Benchmarks: the simulated lab (and the closed loop) against bare ``mujoco.mj_step``.
 
-Each figure compares the same model stepped for the same number of physics steps: once
-through juggler's machinery, once as a bare ``mj_step`` loop. ``ratio = bare time / juggler
-time`` (1.0 means juggler adds nothing; 0.5 means it costs as much as the physics).
+Each figure compares the same simulated time of the same model: once through juggler's
+machinery (the world's own step, adaptive by default), once as a bare ``mj_step`` loop at the
+world's fine fixed step (``simulation.timestep_s``, implicitfast), the naive way to simulate
+it. ``ratio = bare time / juggler time``: above 1 the whole lab (or robot) in the loop is
+faster than naively stepping the engine; with ``simulation.step_mode = "fixed"`` it is at most
+1 (1.0 would mean juggler adds nothing to the physics).
 """
 
 from __future__ import annotations

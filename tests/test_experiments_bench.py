@@ -1,0 +1,22 @@
+"""``juggler bench``'s long runs: the figures it reports and how they relate (tiny budgets)."""
+
+from __future__ import annotations
+
+import pytest
+
+from juggler.experiments.bench import bench_long_runs
+from juggler.world.params import load_world
+
+
+def test_bench_long_runs_reports_hits_per_cpu_second_and_the_ratio() -> None:
+    """A tiny long-run bench on the ideal world: the learner practises, then juggles to the
+    cap; the ratio is bare fixed-step time over closed-loop time, hits over each time the
+    two rates, and the adaptive step steps only a small share of ticks finely."""
+    r = bench_long_runs(load_world("ideal"), runs=1, max_hits=4, practice_hits=6)
+    assert r["practice_hits"] >= 6 and r["hits"] == 4 and r["capped_runs"] == 1
+    assert r["hits_per_s"] == pytest.approx(r["hits"] / r["closed_loop_cpu_s"])
+    assert r["bare_fixed_step_hits_per_s"] == pytest.approx(r["hits"] / r["bare_fixed_step_cpu_s"])
+    assert r["ratio"] == pytest.approx(r["hits_per_s"] / r["bare_fixed_step_hits_per_s"])
+    assert r["simulated_s"] > 4 * 0.8  # four hit cycles and the drop
+    assert 0.0 < r["fine_tick_fraction"] < 0.1
+    assert r["step_mode"] == "adaptive"
