@@ -257,9 +257,11 @@ class Lab:
                 # Near the paddle keep the last free-flight state: a contact is first seen a
                 # tick after it began, when the ball has already slowed.
                 impacts.keep_free_flight(tick)
-                if shaped:
-                    surface.shape_under_ball()
                 next_flight = adaptive and gap_of() > fine_gap
+                # A ball rising clear of the fine zone cannot touch within the next tick; the
+                # contact is shaped again once it comes down (the fixed step shapes always).
+                if shaped and (not next_flight or qvel[vz_index] < 0.0):
+                    surface.shape_under_ball()
             else:
                 next_flight = adaptive and not in_contact
             if next_flight != flight:
