@@ -18,6 +18,8 @@ camera distance and V the vertical field of view at the paddle centre (m).
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from juggler import geometry
@@ -90,39 +92,47 @@ class TrueCamera:
         n = self.resolution_px
         image = np.zeros((n, n), dtype=bool)
         centre_c = self.to_camera(ball_centre_m)
-        if self.perspective and centre_c[2] <= self.ball_radius_m:
+        cx, cy, cz = float(centre_c[0]), float(centre_c[1]), float(centre_c[2])
+        if self.perspective and cz <= self.ball_radius_m:
             return image
-        centre_px = self.project(ball_centre_m)
+        # The projection of :meth:`project`, on the camera coordinates already at hand (the
+        # same floating-point operations, so the same image to the bit); a frame is rendered
+        # 60 times a simulated second, and numpy calls on 3-vectors cost a microsecond each.
+        u0, v0 = self.principal_point_px
         if self.perspective:
-            radius_px = self.focal_px * self.ball_radius_m / centre_c[2]
+            f = self.focal_px
+            centre_u, centre_v = u0 + f * cx / cz, v0 + f * cy / cz
+            radius_px = f * self.ball_radius_m / cz
         else:
-            radius_px = self.ball_radius_m / self.metres_per_px
+            s = self.metres_per_px
+            centre_u, centre_v = u0 + cx / s, v0 + cy / s
+            radius_px = self.ball_radius_m / s
         margin = radius_px + 3.0
-        j0 = max(int(np.floor(centre_px[0] - margin)), 0)
-        j1 = min(int(np.ceil(centre_px[0] + margin)), n)
-        i0 = max(int(np.floor(centre_px[1] - margin)), 0)
-        i1 = min(int(np.ceil(centre_px[1] + margin)), n)
+        j0 = max(math.floor(centre_u - margin), 0)
+        j1 = min(math.ceil(centre_u + margin), n)
+        i0 = max(math.floor(centre_v - margin), 0)
+        i1 = min(math.ceil(centre_v + margin), n)
         if j0 >= j1 or i0 >= i1:
             return image
         # Broadcast a row of columns against a column of rows: no meshgrid, few temporaries.
-        u = np.arange(j0, j1) + (0.5 - self.principal_point_px[0])
-        v = (np.arange(i0, i1) + (0.5 - self.principal_point_px[1]))[:, None]
+        u = np.arange(j0, j1) + (0.5 - u0)
+        v = (np.arange(i0, i1) + (0.5 - v0))[:, None]
         if self.perspective:
             # Ray through a pixel centre: (a, b, 1), a = u/f, b = v/f; the ball centre C is at
             # distance sqrt(|C|^2 - (C.r)^2) from it, with C.r = (Cx a + Cy b + Cz)/|(a, b, 1)|.
-            a, b = u / self.focal_px, v / self.focal_px
+            a, b = u / f, v / f
             norm2 = a * a + b * b + 1.0
-            along = (centre_c[0] * a + centre_c[1] * b + centre_c[2]) / np.sqrt(norm2)
+            along = (cx * a + cy * b + cz) / np.sqrt(norm2)
             off_axis = np.sqrt(np.maximum(centre_c @ centre_c - along * along, 0.0))
-            signed_px = (off_axis - self.ball_radius_m) * self.focal_px / along
+            signed_px = (off_axis - self.ball_radius_m) * f / along
         else:
-            s = self.metres_per_px
-            off_axis = np.hypot(u * s - centre_c[0], v * s - centre_c[1])
+            off_axis = np.hypot(u * s - cx, v * s - cy)
             signed_px = (off_axis - self.ball_radius_m) / s
         if rng is None or self.params.pixel_noise_std == 0.0:
             bright = signed_px < 0.0
         else:
-            level = np.clip(0.5 - signed_px, 0.0, 1.0)
+            # clip(x, 0, 1) as min(max(x, 0), 1), numpy's own definition, minus its wrapper.
+            level = np.minimum(np.maximum(0.5 - signed_px, 0.0), 1.0)
             level += rng.normal(0.0, self.params.pixel_noise_std, size=level.shape)
             bright = level > 0.5
         image[i0:i1, j0:j1] = bright
