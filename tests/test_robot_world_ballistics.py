@@ -3,13 +3,14 @@
 Forward: the robot's own vision samples the flight at 30 Hz (frames from the port), the
 drag-free least-squares fit predicts where and when the ball centre comes down to
 ``z = ball radius``; ground truth (``lab.truth.impacts[0]``) gives the real first touch.
-Measured over the drop and three tosses: landing within 0.32 mm, time within 0.12 ms with the
+Measured over the drop and three tosses: landing within 0.42 mm, time within 0.12 ms with the
 whole track; with only the track the controller has when it commits (observations up to
-0.26 s before landing) within 1.02 mm and 0.22 ms.
+0.26 s before landing) within 1.05 mm and 0.25 ms.
 
 Inverse: a ball launched from just above the level, still paddle with the velocity
 ``InverseBallistics`` gives for an aim lands and peaks where aimed; measured within 0.04 mm
-(landing x, y) and 0.25 mm (apex, the integrator's) over four aims and contact points.
+(landing x, y) and 0.25 mm (apex, the integrator's) over four aims and contact points with
+the fixed step; with the adaptive step's RK4 flight 0.001 mm and 0.004 mm.
 """
 
 from __future__ import annotations
@@ -67,21 +68,21 @@ def tracks(lab: Lab) -> dict[str, tuple[np.ndarray, np.ndarray, Impact]]:
 @pytest.mark.parametrize("name", [f[0] for f in FLIGHTS])
 def test_forward_ballistics_predicts_ideal_landing_within_5mm_5ms(tracks, name: str) -> None:
     """The whole 30 Hz track up to the touch: landing point within 5 mm, time within 5 ms
-    (measured <= 0.32 mm and <= 0.12 ms)."""
+    (measured <= 0.42 mm and <= 0.12 ms)."""
     times, positions, impact = tracks[name]
     assert len(times) >= 15
     landing = ForwardBallistics(contact_height_m=R).landing_from_track(times, positions)
     assert landing is not None
     assert np.linalg.norm(landing.position_m - impact.position_m) < 0.005
     assert abs(landing.time_s - impact.time_s) < 0.005
-    # The incoming velocity the robot plans with is right too (measured <= 2.2 mm/s).
+    # The incoming velocity the robot plans with is right too (measured <= 2.6 mm/s).
     assert np.linalg.norm(landing.velocity_mps - impact.incoming_velocity_mps) < 0.02
 
 
 @pytest.mark.parametrize("name", [f[0] for f in FLIGHTS])
 def test_forward_ballistics_committed_track_predicts_landing(tracks, name: str) -> None:
     """Only the observations the controller has when it commits, 0.26 s before the landing:
-    still within 5 mm and 5 ms (measured <= 1.02 mm and <= 0.22 ms)."""
+    still within 5 mm and 5 ms (measured <= 1.05 mm and <= 0.25 ms)."""
     times, positions, impact = tracks[name]
     early = times < impact.time_s - LEAD_S
     assert early.sum() >= CONFIG.min_observations
@@ -116,7 +117,7 @@ AIMS = [
 def test_inverse_ballistics_flight_lands_at_aim_within_5mm(lab: Lab, contact_xy, aim) -> None:
     """Launch from 1 mm above the level paddle with the inverse-ballistics velocity: the next
     touch lands within 5 mm of the aimed (x, y) and the apex is within 5 mm of the aimed
-    height (measured <= 0.04 mm and <= 0.25 mm)."""
+    height (measured <= 0.001 mm and <= 0.004 mm)."""
     contact = np.array([*contact_xy, R + 0.001])
     out = InverseBallistics(landing_height_m=R).outgoing_velocity(contact, aim)
     lab.reset(0)

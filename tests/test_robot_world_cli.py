@@ -2,7 +2,7 @@
 
 The whole juggling loop (world noise, vision, models, servos) is deterministic for a seed:
 two runs of ``juggler juggle --world lab1989 --runs 3 --max-hits 5 --seed 2 --json`` print
-identical JSON (measured hits 1, 0, 5), and seed 3 prints other numbers (hits 5, 1, 5).
+identical JSON (measured hits 0, 0, 2), and seed 3 prints other numbers (hits 5, 5, 2).
 """
 
 from __future__ import annotations

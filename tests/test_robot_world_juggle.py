@@ -1,11 +1,11 @@
 """The juggling loop in the ideal world: every model in the chain, closed through the lab.
 
 With no learning (aim = target = (0, 0, 1 m)) the ideal world is the lab the robot's models
-describe, so the robot juggles indefinitely. Measured (seed 0, 15 hits, 0.6 s wall): all 15
-succeed; the robot's landing errors (its own vision) have RMS 0.0109 m (x 0, y -7 to -20 mm);
-its apex error is +24 to +40 mm (mean +33 mm: the ideal world's soft contact realises a
-restitution of ~0.733 rather than the robot's 0.72, +1.8 %); its measurements agree with
-ground truth within 1.9 mm in x, y and 0.4 mm in z.
+describe, so the robot juggles indefinitely. Measured (seed 0, 15 hits, 0.8 s wall on a loaded
+machine; adaptive step): all 15 succeed; the robot's landing errors (its own vision) have RMS
+0.0102 m (x 0, y -7 to -19 mm); its apex error is +26 to +41 mm (mean +33 mm: the ideal
+world's soft contact realises a restitution of ~0.733 rather than the robot's 0.72, +1.8 %);
+its measurements agree with ground truth within 1.6 mm in x, y and 0.4 mm in z.
 """
 
 from __future__ import annotations
@@ -46,7 +46,7 @@ def test_juggle_ideal_all_15_hits_succeed(run: RunResult, lab: Lab) -> None:
 
 
 def test_juggle_ideal_landing_error_rms_below_2cm(run: RunResult) -> None:
-    """The robot's own measured landing errors (x, y): RMS < 0.02 m (measured 0.0109 m), and
+    """The robot's own measured landing errors (x, y): RMS < 0.02 m (measured 0.0102 m), and
     the summary's figure is the same number."""
     errors = np.array([row.error[:2] for row in _successful(run)])
     assert errors.shape == (MAX_HITS, 2)
@@ -56,7 +56,7 @@ def test_juggle_ideal_landing_error_rms_below_2cm(run: RunResult) -> None:
 
 
 def test_juggle_ideal_apex_error_is_small(run: RunResult) -> None:
-    """Apex heights within 5 cm of the 1 m target on every hit (measured +24 to +40 mm)."""
+    """Apex heights within 5 cm of the 1 m target on every hit (measured +26 to +41 mm)."""
     z_errors = np.array([row.error[2] for row in _successful(run)])
     assert np.abs(z_errors).max() < 0.05
 
@@ -64,7 +64,7 @@ def test_juggle_ideal_apex_error_is_small(run: RunResult) -> None:
 def test_juggle_ideal_robot_measurements_agree_with_truth(run: RunResult) -> None:
     """The robot's measured result of each hit (vision + forward ballistics of the next
     flight) equals ground truth (next touch x, y; apex of the flight) within 1 cm in x, y and
-    2 cm in z (measured 1.9 mm and 0.4 mm)."""
+    2 cm in z (measured 1.6 mm and 0.4 mm)."""
     for row in _successful(run):
         assert row.result is not None, row.hit
         for axis, tolerance in enumerate((0.01, 0.01, 0.02)):
@@ -87,8 +87,9 @@ def test_juggle_ideal_hits_are_regular(run: RunResult, lab: Lab) -> None:
 def test_juggle_ideal_10_runs_reach_200_hits() -> None:
     """The ideal world's acceptance target (a noise-free world must juggle indefinitely, so
     every run reaches the cap): 10 runs of up to 200 hits all reach 200, landing
-    error RMS < 0.02 m (robot's measurement). Measured: all 200, RMS 0.0109 m (mean error
-    (0, -0.015, +0.032) m); ~71 s (the ideal world has no noise: the runs are alike)."""
+    error RMS < 0.02 m (robot's measurement). Measured: all 200, RMS 0.0108 m; 25 s of CPU
+    with the adaptive step (86 s with the fixed step; the ideal world has no noise: the runs
+    are alike)."""
     results = juggle(load_world("ideal"), NoLearner, runs=10, max_hits=200, seed=0)
     assert [r.hits for r in results] == [200] * 10
     summary = summarize("ideal", 0, results)

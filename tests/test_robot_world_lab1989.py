@@ -8,17 +8,19 @@ figures (DESIGN.md section 4) within a factor of two for the first-hit error, an
 around the paper's run lengths without learning (mean ~2, max 4) wide enough for the
 run-to-run spread of 20 runs.
 
-Measured (robot's own measurement, NoLearner, aim = target = (0, 0, 1 m)):
-- first hit, mean of 5 drops (spawned from seed 0): (-0.246, +0.241, +0.119) m, i.e. 0.95x,
-  0.52x, 0.57x the paper's; seed 1: (-0.160, +0.285, +0.114); seed 2: (-0.224, +0.203,
-  +0.111); over seeds 0-7 (40 drops) (-0.216, +0.246, +0.119) = 0.83x, 0.53x, 0.56x;
+Measured (robot's own measurement, NoLearner, aim = target = (0, 0, 1 m); world version 2,
+the adaptive step):
+- first hit, mean of 5 drops (spawned from seed 0): (-0.246, +0.241, +0.118) m, i.e. 0.95x,
+  0.52x, 0.56x the paper's; seed 1: (-0.161, +0.286, +0.118); seed 2: (-0.224, +0.204,
+  +0.114); over seeds 0-7 (40 drops) (-0.216, +0.246, +0.119) = 0.83x, 0.53x, 0.57x;
 - 20 runs, max 100 hits: seed 0 hits 0 0 1 1 3 1 1 0 2 4 4 1 1 1 2 1 0 6 0 1 (mean 1.50,
-  max 6: both at the target's bounds); seeds 1-4: mean 1.80 / 1.30 / 2.35 / 1.10, max
-  12 / 6 / 12 / 6 (the paper's one sample: mean 2, max 4);
-- where the ball is hit (release moved, 5 drops, seed 0): y error 0.335 from y = -0.08 and
-  0.128 from y = +0.08 (slope -1.3: the warped paddle over-compensates), x error -0.242 from
-  x = -0.08 and -0.222 from x = +0.08; z error 0.119 at the centre, -0.040 from (0.12, 0.12);
-- incoming speed (drop height 1.0 / 1.5 / 2.0 m): y error 0.171 / 0.241 / 0.296.
+  max 6: both at the target's bounds, as with the fixed step); seeds 1-4: mean 2.40 / 1.60 /
+  2.35 / 1.10, max 13 / 10 / 12 / 6 (fixed step: 1.80 / 1.30 / 2.60 / 1.10, max 12 / 6 /
+  17 / 6; the paper's one sample: mean 2, max 4);
+- where the ball is hit (release moved, 5 drops, seed 0): y error 0.337 from y = -0.08 and
+  0.127 from y = +0.08 (slope -1.3: the warped paddle over-compensates), x error -0.243 from
+  x = -0.08 and -0.222 from x = +0.08; z error 0.118 at the centre, -0.035 from (0.12, 0.12);
+- incoming speed (drop height 1.0 / 1.5 / 2.0 m): y error 0.172 / 0.241 / 0.299.
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ def _first_hit_errors(lab: Lab, seed: int, drops: int = 5) -> np.ndarray:
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_lab1989_first_hit_error_has_paper_signs(lab: Lab, seed: int) -> None:
     """Mean first-hit error over 5 drops: x < 0, y > 0, z > 0 as in the paper (measured
-    seed 0: (-0.246, +0.241, +0.119) m), and each mean at least 5 cm off (a real error)."""
+    seed 0: (-0.246, +0.241, +0.118) m), and each mean at least 5 cm off (a real error)."""
     mean = _first_hit_errors(lab, seed).mean(axis=0)
     assert mean[0] < -0.05 and mean[1] > 0.05 and mean[2] > 0.05, mean
 
@@ -89,7 +91,7 @@ def _first_hit_error_from(release_xy_m: tuple[float, float], height_m: float = 1
 def test_lab1989_error_depends_on_where_the_ball_is_hit() -> None:
     """As the paper found: hit forward of centre, the ball goes too far back, and behind
     centre too far forward (y error slope -1.3 measured, < -0.8 asserted); x barely depends
-    on x (slope +0.12 measured); off-centre hits rise less (z 0.16 m lower from (0.12, 0.12),
+    on x (slope +0.13 measured); off-centre hits rise less (z 0.15 m lower from (0.12, 0.12),
     > 0.08 asserted)."""
     d = 0.08
     y_slope = (_first_hit_error_from((0.0, d))[1] - _first_hit_error_from((0.0, -d))[1]) / (2 * d)
@@ -102,7 +104,7 @@ def test_lab1989_error_depends_on_where_the_ball_is_hit() -> None:
 
 def test_lab1989_error_depends_on_incoming_speed() -> None:
     """A faster incoming ball (dropped from 2.0 m instead of 1.0 m) is sent further off in y
-    (measured 0.296 vs 0.171 m): the bisector restitution model and the restitution estimate
+    (measured 0.299 vs 0.172 m): the bisector restitution model and the restitution estimate
     err more the more the speed must change."""
     slow = _first_hit_error_from((0.0, 0.0), height_m=1.0)
     fast = _first_hit_error_from((0.0, 0.0), height_m=2.0)
@@ -112,7 +114,7 @@ def test_lab1989_error_depends_on_incoming_speed() -> None:
 def test_lab1989_first_hit_error_within_factor_two_of_paper(lab: Lab) -> None:
     """Calibration target: the first-hit error over 5 drops (seed 0) is within a factor of two
     of the paper's (-0.26, +0.46, +0.21) m in every component (measured (-0.246, +0.241,
-    +0.119): 0.95x, 0.52x, 0.57x)."""
+    +0.118): 0.95x, 0.52x, 0.56x)."""
     mean = _first_hit_errors(lab, 0).mean(axis=0)
     ratio = mean / PAPER_FIRST_HIT_ERROR_M
     assert np.all(ratio >= 0.5) and np.all(ratio <= 2.0), (mean, ratio)

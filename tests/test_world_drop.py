@@ -14,7 +14,7 @@ def test_drop_lab1989_spread_matches_paper() -> None:
     """60 drops, seed 0: landing std in x and y within 0.05-0.09 m, apex std within
     0.005-0.016 m. These bands are wider than lab1989's 200-drop calibration targets because the
     standard deviation of 60 samples itself scatters by about 1/sqrt(2 * 59) = 9 % (one
-    sigma), so 0.06-0.08 would fail on unlucky seeds. Measured: 0.0702, 0.0648, 0.0106 m.
+    sigma), so 0.06-0.08 would fail on unlucky seeds. Measured: 0.0700, 0.0646, 0.0094 m.
     """
     result = drop_test(load_world("lab1989"), drops=60, seed=0)
     s = result.summary()

@@ -54,31 +54,43 @@ def ideal_lab() -> Lab:
 
 
 def test_flight_free_matches_parabola_within_1mm(ideal_lab: Lab) -> None:
-    """Ideal world as configured: every tick of a 1 s flight within 1 mm of the parabola."""
+    """Ideal world as configured: every tick of a 1 s flight within 1 mm of the parabola
+    (measured 2e-14 m with the adaptive step's RK4 flight ticks; 0.49 mm with the fixed step)."""
     p0, t, p = _fly(ideal_lab, TOSS_MPS, 1.0)
     err = np.abs(_parabola_error(p0, TOSS_MPS, t, p)).max()
     assert err < 1e-3, f"max deviation from the parabola {err * 1e3:.3f} mm"
 
 
-def test_flight_free_error_is_only_the_integrators(ideal_lab: Lab) -> None:
-    """The only departure from the parabola is the integrator's: semi-implicit Euler (x from
-    the new velocity) lags by g dt t / 2 in z and is exact in x and y. A wrong gravity, drag
-    leaking into the ideal world or a mis-timed clock would all show here."""
-    p0, t, p = _fly(ideal_lab, TOSS_MPS, 1.0)
+@pytest.mark.parametrize("step_mode", ["adaptive", "fixed"])
+def test_flight_free_error_is_only_the_integrators(step_mode: str) -> None:
+    """The only departure from the parabola is the integrator's. The adaptive step flies the
+    ball with RK4, exact for constant gravity (measured 2e-14 m); the fixed step's
+    semi-implicit Euler (x from the new velocity) lags by g dt t / 2 in z and is exact in x
+    and y. A wrong gravity, drag leaking into the ideal world or a mis-timed clock would all
+    show here."""
+    params = load_world("ideal")
+    lab = Lab(dataclasses.replace(params, simulation=dataclasses.replace(
+        params.simulation, step_mode=step_mode)))
+    p0, t, p = _fly(lab, TOSS_MPS, 1.0)
     err = _parabola_error(p0, TOSS_MPS, t, p)
-    dt = ideal_lab.params.simulation.timestep_s
+    dt = lab.params.simulation.timestep_s
     np.testing.assert_allclose(err[:, :2], 0.0, atol=1e-9)
-    assert np.all(np.abs(err[:, 2]) <= 0.5 * G * dt * t + 1e-6)
-    v_end = ideal_lab.truth.ball_velocity_mps()
+    if step_mode == "adaptive":
+        np.testing.assert_allclose(err[:, 2], 0.0, atol=1e-9)
+    else:
+        assert np.all(np.abs(err[:, 2]) <= 0.5 * G * dt * t + 1e-6)
+    v_end = lab.truth.ball_velocity_mps()
     np.testing.assert_allclose(v_end, [TOSS_MPS[0], TOSS_MPS[1], TOSS_MPS[2] - G * t[-1]],
                                atol=1e-9)
     assert v_end[2] < 0.0  # came over the top: the whole parabola was exercised
 
 
 def test_flight_free_matches_parabola_within_1mm_at_finer_timestep() -> None:
-    """With an eighth of a millisecond per physics step (a valid world value) the ideal world
-    does meet the 1 mm over 1 s requirement (max deviation 0.61 mm)."""
-    lab = Lab(_with_timestep(load_world("ideal"), 0.000125))
+    """With the fixed step forced, an eighth of a millisecond per physics step (a valid world
+    value) also meets the 1 mm over 1 s requirement (max deviation 0.61 mm)."""
+    params = _with_timestep(load_world("ideal"), 0.000125)
+    lab = Lab(dataclasses.replace(params, simulation=dataclasses.replace(
+        params.simulation, step_mode="fixed")))
     p0, t, p = _fly(lab, TOSS_MPS, 1.0)
     err = np.abs(_parabola_error(p0, TOSS_MPS, t, p)).max()
     assert err < 1e-3, f"max deviation from the parabola {err * 1e3:.3f} mm"
@@ -104,9 +116,10 @@ def test_flight_drag_apex_loss_matches_quadratic_drag() -> None:
     """A 1 m toss in lab1989's air (rho 1.2, Cd 0.5, 70 g ball, no Magnus, no spin) loses
     h0 - h of its drag-free rise, h = m/(2k) ln(1 + k v0^2/(m g)), k = rho Cd pi r^2 / 2.
 
-    Measured: loss 14.13 mm against the formula's 13.54 mm (+4.4 %), of which 0.55 mm is the
-    integrator's (a drag-free run of the same world falls 0.55 mm short of 1 m); the
-    drag-only difference of the two runs is 13.57 mm (+0.25 %).
+    Measured (adaptive step): loss 13.58 mm against the formula's 13.54 mm (+0.3 %); a
+    drag-free run of the same world falls 0.05 mm short of 1 m (the air's viscous term); the
+    drag-only difference of the two runs is 13.54 mm (-0.01 %). With the fixed step the loss
+    was 14.02 mm (+3.5 %), 0.49 mm of it the integrator's lag.
     """
     with_drag = _drag_world(True)
     m, r = with_drag.ball.mass_kg, with_drag.ball_radius_m

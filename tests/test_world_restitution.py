@@ -44,8 +44,10 @@ def test_restitution_still_paddle_within_2_percent(lab: Lab, impact_speed_mps: f
     """A straight drop on the still, level paddle bounces with e within +-2 % of the configured
     value for impact speeds 1-6 m/s (the release height sets the speed).
 
-    Measured e/e_config - 1 (e = 0.75 | 0.80): 1 m/s +1.00 | +0.47 %, 2 m/s +0.51 | +0.08 %,
-    3 m/s +0.88 | +0.35 %, 4 m/s +1.19 | +0.66 %, 5 m/s +1.61 | +0.94 %, 6 m/s +0.65 | +0.12 %.
+    Measured e/e_config - 1 (e = 0.75 | 0.80; adaptive step): 1 m/s +1.52 | +0.86 %,
+    1.5 m/s +0.86 | +0.32 %, 2 m/s +1.11 | +0.55 %, 3 m/s +1.75 | +1.00 %, 4 m/s +1.33 |
+    +0.70 %, 5 m/s +0.95 | +0.42 %, 6 m/s +1.59 | +0.87 % (the touch's phase on the fine
+    step's grid moves single bounces by about +-0.45 %, see ``test_world_adaptive_step``).
     """
     e = lab.params.paddle.restitution
     lab.reset(0)
@@ -70,7 +72,8 @@ def test_restitution_moving_paddle_follows_impact_law(lab: Lab,
     The arm starts at speed (its qvel set at reset) and the servo tracks the ramp q3(t) =
     w (t - 0.3 s), so the paddle centre passes the ball at t = 0.3 s, level. Normal components
     use the paddle normal at the first contact tick. Measured v_out / law - 1 (e = 0.75 |
-    0.80): u 0.5 m/s +1.57 | +0.96 %, 1 m/s +0.76 | +0.36 %, 2 m/s +1.31 | +0.83 %.
+    0.80; adaptive step): u 0.5 m/s +1.23 | +0.69 %, 1 m/s +1.39 | +0.84 %, 2 m/s +0.97 |
+    +0.56 %.
     """
     e = lab.params.paddle.restitution
     dt = lab.control_period_s
