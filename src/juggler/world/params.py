@@ -154,7 +154,9 @@ class SimulationParams(_Section):
     SECTION = 'simulation'
 
     timestep_s: float = param(0.0001, unit="s", low=1e-5, high=0.002,
-                              doc="MuJoCo physics step; a ball contact must span >= ~10 steps")
+                              doc="fine MuJoCo physics step, of every contact (and of every tick "
+                                  "when step_mode = 'fixed'); a ball contact must span >= ~10 "
+                                  "steps")
     control_period_s: float = param(0.001, unit="s", low=1e-4, high=0.01,
                                     doc="joint servo tick; a whole number of physics steps",
                                     limit="a whole multiple of simulation.timestep_s")
