@@ -14,6 +14,14 @@ MuJoCo model and answers every geometric query; ``lab.surface``
 (:mod:`juggler.world.sensors`) exposes the cameras and queues their frames. The lab itself
 keeps the servo schedule, the solenoid and the hot loop that ties them together.
 
+The hot loop's physics step is adaptive by default (``simulation.step_mode``): the world's
+fine implicitfast step only while the ball touches the paddle or is within FINE_GAP_M of it,
+and one RK4 step per control tick (longer while the servo references are held) in free
+flight. Measured on lab1989: a 0.84 s flight within 0.0001 mm of a converged reference (the
+fixed 0.2 ms step: 0.8 mm), the bounce's restitution unchanged (-0.04 % averaged over the
+touch's phase), servo angles at the hit within 0.11 mrad of the fixed step's; about 2.6 % of
+the ticks are fine, and a long juggling run costs ~2.7x less CPU.
+
 Randomness: ``reset(seed)`` spawns independent generators (``numpy.random.SeedSequence``) for
 the solenoid, the impacts and each camera's sensor noise, so the same seed gives the same
 numbers bit for bit.
