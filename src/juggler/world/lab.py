@@ -14,6 +14,14 @@ MuJoCo model and answers every geometric query; ``lab.surface``
 (:mod:`juggler.world.sensors`) exposes the cameras and queues their frames. The lab itself
 keeps the servo schedule, the solenoid and the hot loop that ties them together.
 
+The hot loop's physics step is adaptive by default (``simulation.step_mode``): the world's
+fine implicitfast step only while the ball touches the paddle or is within FINE_GAP_M of it,
+and one RK4 step per control tick (longer while the servo references are held) in free
+flight. Measured on lab1989: a 0.84 s flight within 0.0001 mm of a converged reference (the
+fixed 0.2 ms step: 0.8 mm), the bounce's restitution unchanged (-0.04 % averaged over the
+touch's phase), servo angles at the hit within 0.11 mrad of the fixed step's; about 2.6 % of
+the ticks are fine, and a long juggling run costs ~2.7x less CPU.
+
 Randomness: ``reset(seed)`` spawns independent generators (``numpy.random.SeedSequence``) for
 the solenoid, the impacts and each camera's sensor noise, so the same seed gives the same
 numbers bit for bit.
@@ -32,8 +40,8 @@ from juggler.world.camera import TrueCamera
 from juggler.world.ground_truth import GroundTruth
 from juggler.world.impacts import Impact, ImpactRecorder, TruthLog
 from juggler.world.paddle_surface import PaddleSurface
-from juggler.world.params import WorldParams
-from juggler.world.physics import Physics
+from juggler.world.params import WHOLE_NUMBER_TOLERANCE, WorldParams
+from juggler.world.physics import CONTACT_INTEGRATOR, Physics
 from juggler.world.sensors import CameraRig
 
 __all__ = ["BALL_LOST_HEIGHT_M", "NEAR_PADDLE_M", "Impact", "Lab", "LabPort", "TruthLog"]
@@ -49,6 +57,18 @@ measured at most 0.097 m (lab1989, 50 contacts in 20 runs without learning: a ti
 met off-centre; 0.032 m, one radius, in the ideal world). 0.3 m leaves three times that, and
 a ball falling from a 1 m apex crosses it only ~0.06 s before the touch, so the per-tick
 bookkeeping stays off for most of each flight."""
+FINE_GAP_M = 0.03
+"""In the adaptive step, the ball is stepped finely once its surface is closer than this to the
+paddle's contact plane (and while it touches). One flight tick (1 ms) closes at most ~10 mm:
+a falling ball at 6 m/s, the paddle rising at up to ~3 m/s, and the paddle's pose as MuJoCo
+last computed it a step old. 30 mm keeps every touch at least two ticks inside the fine
+zone, where contacts are stepped exactly as in the fixed-step world."""
+HELD_STEP_MAX_S = 0.008
+"""Longest flight step of the adaptive step while the servo references are held. The stiffest
+motion then is joint 2's servo (kp 400 N m/rad, kv 8 N m s/rad on ~0.04 kg m^2: both
+eigenvalues near -100 1/s), so lambda dt = -0.8, well inside RK4's stability limit (-2.8) and
+accurate on the decaying transient; the ball's flight is smooth (RK4 at 21 ms was still under
+0.0001 mm off over 0.84 s)."""
 SERVO_CONTROLS = 9
 """Controls per tick: position reference, velocity reference and feed-forward torque (in this
 order, see ``juggler.world.model``) for each of the three joints."""
@@ -64,6 +84,10 @@ class Lab:
         self.physics = Physics(params, self.cameras)
         self.steps_per_tick = round(params.simulation.control_period_s
                                     / params.simulation.timestep_s)
+        """Fine physics steps per control tick (every tick of a fixed-step world)."""
+        self.adaptive = params.simulation.step_mode == "adaptive"
+        self._held_step_max_ticks = max(1, math.floor(
+            HELD_STEP_MAX_S / params.simulation.control_period_s + WHOLE_NUMBER_TOLERANCE))
         self.control_period_s = params.simulation.control_period_s
         self.zero_offset_rad = np.asarray(params.arm.joint_zero_offset_rad, dtype=float)
         self.surface = PaddleSurface(self.physics, params.paddle)
@@ -94,6 +118,7 @@ class Lab:
         physics = self.physics
         m, d, p = physics.model, physics.data, self.params
         release_rng = np.random.default_rng(release_seq)
+        physics.use_fine_step()
         mujoco.mj_resetData(m, d)
         q_true = np.asarray(arm_positions_rad, dtype=float) + self.zero_offset_rad
         d.qpos[physics.arm_qpos] = q_true
@@ -114,6 +139,10 @@ class Lab:
         self._ctrl_rows = hold[None, :]
         self._schedule_start = 0
         self.tick = 0
+        # The ball starts high above the paddle: the first tick may be a flight tick.
+        self._flight_tick = self.adaptive
+        self.fine_ticks = 0
+        """Ticks stepped finely since the reset (all of them in a fixed-step world)."""
         self.impacts.reset(release)
         self.sensors.reset(camera_seq)
         self.surface.reset(impact_seq)
@@ -144,30 +173,81 @@ class Lab:
     def run_ticks(self, n_ticks: int, *, cameras: bool = True) -> None:
         """The hot loop: servo references, physics, contact events, camera exposures.
 
+        The adaptive step (``simulation.step_mode = "adaptive"``): a tick is a *fine* tick,
+        ``steps_per_tick`` implicitfast steps of ``simulation.timestep_s``, while the ball
+        touches the paddle or its gap to the contact plane is below FINE_GAP_M
+        (:meth:`Physics.ball_gap_m`), and otherwise a *flight* tick, one step of one control
+        period with ``simulation.flight_integrator``. While the servo references are held
+        (before a schedule starts or after its last row) and the ball is above NEAR_PADDLE_M,
+        one flight step spans up to HELD_STEP_MAX_S of ticks, never past the next camera
+        exposure, the next scheduled row or the end of this call. Every step ends on a
+        control tick, so servo references change, cameras expose and contacts are seen on
+        the same ticks as with the fixed step. The mode of the next step is chosen from the
+        state at the end of this one; the fine step is restored on return, so that code
+        stepping the model itself meets the model as built.
+
         Kept lean on purpose (locals, no allocation on ordinary ticks): its overhead over bare
         ``mj_step`` is what ``juggler bench`` measures. The contact test is
         :meth:`Physics.ball_touches_paddle` inlined, a method call a tick being measurable.
         """
         physics, impacts, surface, sensors = self.physics, self.impacts, self.surface, self.sensors
         m, d = physics.model, physics.data
+        opt = m.opt
         step = mujoco.mj_step
         nstep = self.steps_per_tick
+        adaptive = self.adaptive
+        flight = self._flight_tick
+        fine_dt, fine_integrator = physics.fine_timestep_s, CONTACT_INTEGRATOR
+        flight_dt, flight_integrator = physics.flight_timestep_s, physics.flight_integrator
+        held_max = self._held_step_max_ticks
+        gap_of = physics.ball_gap_m
+        fine_gap = FINE_GAP_M
+        fine_ticks = 0
+        if flight:
+            physics.use_flight_step()
         rows, start = self._ctrl_rows, self._schedule_start
         n_rows = len(rows)
-        ctrl, qpos = d.ctrl, d.qpos
+        ctrl, qpos, qvel = d.ctrl, d.qpos, d.qvel
         z_index = physics.ball_qpos + 2
+        vz_index = physics.ball_dof + 2
         near = NEAR_PADDLE_M
         capture = sensors.next_capture_tick if cameras else math.inf
         shaped = surface.shaped
         apex = impacts.apex_m
         in_contact = impacts.in_contact
         tick = self.tick
-        for _ in range(n_ticks):
+        end = tick + n_ticks
+        z = qpos[z_index]
+        while tick < end:
             k = tick - start
             if 0 <= k < n_rows:
                 ctrl[:] = rows[k]
-            step(m, d, nstep)
-            tick += 1
+            if not flight:
+                step(m, d, nstep)
+                fine_ticks += 1
+                tick += 1
+            elif held_max > 1 and z >= near and (k >= n_rows - 1 or k < -1):
+                # The references are held: one step to the next event.
+                span = min(held_max, end - tick, capture - tick, -k if k < 0 else held_max)
+                if span > 1:
+                    vz_before = qvel[vz_index]
+                    opt.timestep = span * flight_dt
+                    step(m, d)
+                    opt.timestep = flight_dt
+                    vz = qvel[vz_index]
+                    if vz_before > 0.0 >= vz:
+                        # The apex passed within the step: carry the ball back to it along
+                        # its parabola, z + vz^2 / (2 g) (drag is negligible over vz ~ g dt).
+                        top = qpos[z_index] + vz * vz / (2.0 * geometry.GRAVITY_MPS2)
+                        if top > apex:
+                            apex = top
+                else:  # an exposure or a row is due at the next tick
+                    step(m, d)
+                    span = 1
+                tick += span
+            else:
+                step(m, d)
+                tick += 1
             z = qpos[z_index]
             if z > apex:
                 apex = z
@@ -180,15 +260,30 @@ class Lab:
                     impacts.touched(tick, restitution=surface.restitution,
                                     tilt_rad=surface.tilt_rad)
                 in_contact, apex = impacts.in_contact, impacts.apex_m
+                next_flight = False
             elif z < near and not in_contact:
                 # Near the paddle keep the last free-flight state: a contact is first seen a
                 # tick after it began, when the ball has already slowed.
                 impacts.keep_free_flight(tick)
-                if shaped:
+                next_flight = adaptive and gap_of() > fine_gap
+                # A ball rising clear of the fine zone cannot touch within the next tick; the
+                # contact is shaped again once it comes down (the fixed step shapes always).
+                if shaped and (not next_flight or qvel[vz_index] < 0.0):
                     surface.shape_under_ball()
+            else:
+                next_flight = adaptive and not in_contact
+            if next_flight != flight:
+                flight = next_flight
+                if flight:
+                    opt.timestep, opt.integrator = flight_dt, flight_integrator
+                else:
+                    opt.timestep, opt.integrator = fine_dt, fine_integrator
             if tick >= capture:
                 sensors.expose(tick)
                 capture = sensors.next_capture_tick
+        physics.use_fine_step()
+        self._flight_tick = flight
+        self.fine_ticks += fine_ticks
         self.tick = tick
         impacts.apex_m = apex
         if qpos[z_index] < BALL_LOST_HEIGHT_M:
