@@ -788,17 +788,17 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
 @friendly_errors
 def bench(world: str, settings: tuple[str, ...], repeats: int, as_json: bool) -> None:
     """Speed of the world (and closed loop) against bare mujoco.mj_step on the same model."""
-    from juggler.experiments.bench import bench_closed_loop, bench_median, bench_world
+    from juggler.experiments.bench import bench_report
 
     params = _world(world, settings)
-    loop = bench_median(bench_closed_loop, repeats, params=params)
-    result = {**{k: loop[k] for k in ("hits_per_s", "bare_physics_hits_per_s", "ratio")},
-              "closed_loop": loop,
-              "world": bench_median(bench_world, repeats, params=params)}
+    with progress_bar("benchmarking", 1, enabled=not as_json) as bar:
+        bar.add_task("short and long runs", total=None)
+        result = bench_report(params, repeats=repeats)
     if as_json:
         emit_json(result)
         return
-    table = Table(title=f"juggler bench ({params.name}, median of {repeats})")
+    loop, long_runs, w = result["closed_loop"], result["long_runs"], result["world"]
+    table = Table(title=f"juggler bench ({params.name}, median of {repeats}; long runs once)")
     table.add_column("benchmark")
     table.add_column("juggler (s)", justify="right")
     table.add_column("bare mj_step (s)", justify="right")
@@ -806,10 +806,14 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, as_json: bool) ->
     table.add_row(f"closed loop: {loop['hits']} hits in {loop['runs']} runs",
                   f"{loop['closed_loop_s']:.3f}", f"{loop['bare_mj_step_s']:.3f}",
                   f"{loop['ratio']:.2f}")
-    w = result["world"]
+    table.add_row(f"long runs: {long_runs['hits']} hits in {long_runs['runs']} runs "
+                  f"({long_runs['learner']}), CPU", f"{long_runs['closed_loop_cpu_s']:.3f}",
+                  f"{long_runs['bare_fixed_step_cpu_s']:.3f}", f"{long_runs['ratio']:.2f}")
     table.add_row("world: free flight + 2 cameras", f"{w['world_s']:.3f}",
                   f"{w['bare_mj_step_s']:.3f}", f"{w['ratio']:.2f}")
     Console().print(table)
+    Console().print(f"long runs: {long_runs['hits_per_s']:.1f} hits per CPU-second "
+                    f"(bare fixed step: {long_runs['bare_fixed_step_hits_per_s']:.1f})")
 
 
 if __name__ == "__main__":  # pragma: no cover
