@@ -384,6 +384,7 @@ def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, lear
                              progress=lambda n: bar.update(task, completed=n),
                              executor=_executor(jobs, scheduler))
     summary = summarize(params.name, seed, results)
+    summary.update(world_version=params.version, world_hash=params.parameter_hash())
     summary["learner"] = learner_spec
     summary["learner_params"] = _describe(make())["params"]
     summary["online_learning"] = learn
@@ -645,6 +646,48 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
         return
     Console(width=160).print(paths["table"].read_text())
     Console().print(f"written to {out_dir}: budget.md, budget.png, budget.json")
+
+
+@main.command()
+@world_option
+@set_option
+@learner_option
+@param_option
+@click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
+              help="Soak a practice session's learner, fitted on its stored hits, in its "
+                   "world.")
+@click.option("--hits", type=click.IntRange(min=1), default=10_000, show_default=True,
+              help="Successful hits to juggle, relaunching the ball after each miss.")
+@seed_option
+@jobs_option
+@scheduler_option
+@json_option
+@friendly_errors
+def soak(world: str, settings: tuple[str, ...], learner_spec: str,
+         learner_params: tuple[str, ...], store_path: str | None, hits: int, seed: int,
+         jobs: int | None, scheduler: str | None, as_json: bool) -> None:
+    """Juggle many hits and count what goes wrong: NaN, instability, tunnelling, torque
+    saturation, refused hits."""
+    from juggler.experiments.soak import soak as run_soak
+
+    params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
+    with progress_bar("soak", hits, enabled=not as_json) as bar:
+        task = bar.add_task("hits", total=hits)
+        result = run_soak(params, learner, hits=hits, seed=seed,
+                          executor=_executor(jobs, scheduler),
+                          progress=lambda n: bar.update(task, completed=n))
+    if as_json:
+        emit_json(result.to_dict())
+        return
+    f = result.faults
+    out = Console()
+    out.print(f"soak: {result.world} v{result.world_version}, {result.hits} hits in "
+              f"{result.runs} runs ({result.planned_hits} planned), seed {seed}")
+    out.print(f"faults: nan {f.nan}, instability {f.instability}, contact buffer full "
+              f"{f.contact_full}, tunnelling {f.tunnelling}, torque saturation "
+              f"{f.torque_saturation} ticks, refused hits {f.refused_hits}")
+    for cause, n in f.refused_causes:
+        out.print(f"  {n:6d}  {cause}")
 
 
 def _headless_gl() -> None:

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from juggler.experiments.parallel import Executor, juggling_run
-from juggler.experiments.results import RunResult, run_length_stats
+from juggler.experiments.results import Faults, RunResult, run_length_stats
 from juggler.learning import Learner
 from juggler.robot.config import RobotConfig
 from juggler.world.params import WorldParams
@@ -54,6 +54,7 @@ def summarize(world: str, seed: int, results: list[RunResult]) -> dict[str, Any]
         errors = [row.error for row in r.rows if row.error is not None]
         runs.append({"hits": r.hits,
                      "mean_error_m": np.mean(errors, axis=0).tolist() if errors else None})
+    faults = sum((r.faults for r in results), Faults())
     return {
         "world": world,
         "seed": seed,
@@ -65,4 +66,5 @@ def summarize(world: str, seed: int, results: list[RunResult]) -> dict[str, Any]
         "min_hits": stats.min,
         "max_hits": stats.max,
         "landing_error_rms_m": landing_rms,
+        "faults": faults.to_dict(),
     }

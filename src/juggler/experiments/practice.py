@@ -238,7 +238,8 @@ def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
     results = juggle(params, lambda: copy.deepcopy(learner), runs=runs, max_hits=max_hits,
                      seed=seed, progress=progress, executor=executor)
     summary = summarize(params.name, seed, results)
-    summary.update(store=str(store_path), learner=session["learner"],
+    summary.update(world_version=params.version, world_hash=params.parameter_hash(),
+                   store=str(store_path), learner=session["learner"],
                    fitted_on_hits=fitted_on, records_sha256=digest,
                    max_hits_per_run=max_hits)
     return summary

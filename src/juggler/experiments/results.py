@@ -14,6 +14,7 @@ rose). The ground-truth columns are for evaluation only; learners see
 
 from __future__ import annotations
 
+import re
 import warnings
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
@@ -108,6 +109,60 @@ class HitResult:
         return row
 
 
+MEASURED_NUMBER = r"[-+]?\d+\.\d+(e[-+]?\d+)?|[-+]?\d+e[-+]?\d+"
+"""A decimal number in a refusal note: what was measured (whole numbers are joints, limits)."""
+
+
+@dataclass(frozen=True)
+class Faults:
+    """What went wrong in a run (or in many, added up).
+
+    ``nan``, ``instability`` and ``contact_full`` count MuJoCo's warnings (a state that is not
+    finite; bad accelerations, after which MuJoCo resets the state; a full contact or
+    constraint buffer); ``tunnelling`` the times the ball went through the paddle;
+    ``torque_saturation`` the swing ticks (1 ms) on which a motor was at its torque limit;
+    ``refused_hits`` the hits the robot did not swing at (a plan beyond the joints' limits,
+    too late to swing, an aim the models have no answer for), counted by cause in
+    ``refused_causes`` (the robot's note with its measured numbers masked as ``#``; joint
+    numbers and limits stay).
+    """
+
+    nan: int = 0
+    instability: int = 0
+    contact_full: int = 0
+    tunnelling: int = 0
+    torque_saturation: int = 0
+    refused_hits: int = 0
+    refused_causes: tuple[tuple[str, int], ...] = ()
+
+    @classmethod
+    def of(cls, *, refused: Iterable[str] = (), **counts: int) -> Faults:
+        causes: dict[str, int] = {}
+        for note in refused:
+            cause = re.sub(MEASURED_NUMBER, "#", note) or "unknown"
+            causes[cause] = causes.get(cause, 0) + 1
+        return cls(refused_hits=sum(causes.values()),
+                   refused_causes=tuple(sorted(causes.items())), **counts)
+
+    def __add__(self, other: Faults) -> Faults:
+        causes = dict(self.refused_causes)
+        for cause, n in other.refused_causes:
+            causes[cause] = causes.get(cause, 0) + n
+        return Faults(nan=self.nan + other.nan, instability=self.instability + other.instability,
+                      contact_full=self.contact_full + other.contact_full,
+                      tunnelling=self.tunnelling + other.tunnelling,
+                      torque_saturation=self.torque_saturation + other.torque_saturation,
+                      refused_hits=self.refused_hits + other.refused_hits,
+                      refused_causes=tuple(sorted(causes.items())))
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"nan": self.nan, "instability": self.instability,
+                "contact_full": self.contact_full, "tunnelling": self.tunnelling,
+                "torque_saturation": self.torque_saturation,
+                "refused_hits": self.refused_hits,
+                "refused_causes": dict(self.refused_causes)}
+
+
 @dataclass(frozen=True)
 class RunResult:
     """One juggling run, from the solenoid drop to the first miss or the cap.
@@ -119,6 +174,7 @@ class RunResult:
     hits: int
     max_hits: int
     rows: tuple[HitResult, ...]
+    faults: Faults = Faults()
 
     @property
     def capped(self) -> bool:

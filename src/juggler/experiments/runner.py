@@ -29,7 +29,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from juggler import task
-from juggler.experiments.results import HitResult, RunResult
+from juggler.experiments.results import Faults, HitResult, RunResult
 from juggler.learning import Learner, NotFittedError
 from juggler.robot.config import RobotConfig
 from juggler.robot.controller import HitLog, HitObservation, HitPlan, JugglingController
@@ -56,12 +56,19 @@ class Referee:
     the world logs twice (the ball chattering on the paddle) counts once.
     """
 
-    def __init__(self, truth: GroundTruth, max_hits: int) -> None:
+    def __init__(self, truth: GroundTruth, max_hits: int, *, paddle_thickness_m: float = 0.0,
+                 ball_radius_m: float = 0.0) -> None:
         self._truth = truth
         self.max_hits = max_hits
         self._seen = 0  # impacts looked at so far
         self._contacts = 0
         self._last_contact_s = -np.inf
+        self._below_m = paddle_thickness_m + ball_radius_m
+        self._above_m = ball_radius_m
+        self._was_above = False
+        self.tunnelling = 0
+        """Times the ball went through the paddle: seen above its face, then, one frame
+        later, below its underside within its footprint, without bouncing."""
 
     def contacts(self) -> int:
         """Distinct contacts of the ball with the paddle so far (the drop's included)."""
@@ -74,7 +81,18 @@ class Referee:
         return self._contacts
 
     def run_over(self) -> bool:
+        self._watch_for_tunnelling()
         return self._truth.ball_lost or self.contacts() > self.max_hits
+
+    def _watch_for_tunnelling(self) -> None:
+        """Ball centre in the paddle's frame, once per camera frame: a ball that was above
+        the face and is now below the underside inside the footprint went through it."""
+        centre, rotation = self._truth.paddle_pose()
+        local = rotation.T @ (self._truth.ball_position_m() - centre)
+        inside = self._truth.on_paddle(local)
+        if self._was_above and inside and local[2] < -self._below_m:
+            self.tunnelling += 1
+        self._was_above = inside and local[2] > self._above_m
 
     def successful_hits(self) -> int:
         """Hits that came down on the paddle: every contact after the drop's, up to the cap."""
@@ -128,7 +146,9 @@ class Episode:
         lab.reset(seed, arm_positions_rad=self.config.ready_pose_rad)
         self.robot = JugglingController(lab.port, config=self.config, target=self.target)
         self.robot.start()
-        self.referee = Referee(lab.truth, max_hits)
+        self.referee = Referee(lab.truth, max_hits,
+                               paddle_thickness_m=lab.params.paddle.thickness_m,
+                               ball_radius_m=lab.params.ball_radius_m)
         self._end_tick = lab.tick + round(RUN_TIMEOUT_PER_HIT_S * (max_hits + 2)
                                           / lab.control_period_s)
         self._on_frame = on_frame
@@ -234,7 +254,18 @@ class Episode:
             raise RuntimeError("the run is not over: step it with next_hit() until it is None")
         hits = self.referee.successful_hits()
         rows = tuple(self._row(k, hits) for k in range(len(self.robot.hits)))
-        return RunResult(hits=hits, max_hits=self.referee.max_hits, rows=rows)
+        return RunResult(hits=hits, max_hits=self.referee.max_hits, rows=rows,
+                         faults=self.faults(rows))
+
+    def faults(self, rows: tuple[HitResult, ...]) -> Faults:
+        """What went wrong in this run: the world's physics faults, the ball going through
+        the paddle, and the hits the robot refused or could not plan (by cause)."""
+        physics = self.lab.faults()
+        return Faults.of(nan=physics["nan"], instability=physics["instability"],
+                         contact_full=physics["contact_full"],
+                         torque_saturation=physics["torque_saturation_ticks"],
+                         tunnelling=self.referee.tunnelling,
+                         refused=[row.note for row in rows if not row.executed])
 
     def _row(self, k: int, successful_hits: int) -> HitResult:
         """Hit ``k`` (from 0) beside ground truth; it succeeded if it is among the first

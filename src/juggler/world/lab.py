@@ -74,6 +74,11 @@ SERVO_CONTROLS = 9
 order, see ``juggler.world.model``) for each of the three joints."""
 
 
+SATURATION_TOLERANCE = 1e-9
+"""Relative margin under the torque limit at which a clamped motor force counts as saturated
+(MuJoCo's clamp gives the limit itself, up to rounding)."""
+
+
 class Lab:
     """The simulated juggling lab, configured by :class:`WorldParams`."""
 
@@ -90,6 +95,10 @@ class Lab:
             HELD_STEP_MAX_S / params.simulation.control_period_s + WHOLE_NUMBER_TOLERANCE))
         self.control_period_s = params.simulation.control_period_s
         self.zero_offset_rad = np.asarray(params.arm.joint_zero_offset_rad, dtype=float)
+        # MuJoCo clamps each joint's summed actuator force to the motor's limit: a force that
+        # close to it is a saturated motor.
+        self._saturation_nm = (np.asarray(params.arm.torque_limit_nm, dtype=float)
+                               * (1.0 - SATURATION_TOLERANCE))
         self.surface = PaddleSurface(self.physics, params.paddle)
         self.impacts = ImpactRecorder(self.physics, self.control_period_s)
         self.sensors = CameraRig(self.cameras, params.cameras, self.physics,
@@ -143,6 +152,8 @@ class Lab:
         self._flight_tick = self.adaptive
         self.fine_ticks = 0
         """Ticks stepped finely since the reset (all of them in a fixed-step world)."""
+        self.saturated_ticks = 0
+        """Swing ticks on which a joint's motor was at its torque limit since the reset."""
         self.impacts.reset(release)
         self.sensors.reset(camera_seq)
         self.surface.reset(impact_seq)
@@ -208,6 +219,9 @@ class Lab:
         rows, start = self._ctrl_rows, self._schedule_start
         n_rows = len(rows)
         ctrl, qpos, qvel = d.ctrl, d.qpos, d.qvel
+        qfrc_actuator, arm_dof, saturation = (d.qfrc_actuator, physics.arm_dof,
+                                              self._saturation_nm)
+        saturated = 0
         z_index = physics.ball_qpos + 2
         vz_index = physics.ball_dof + 2
         near = NEAR_PADDLE_M
@@ -220,7 +234,8 @@ class Lab:
         z = qpos[z_index]
         while tick < end:
             k = tick - start
-            if 0 <= k < n_rows:
+            swinging = 0 <= k < n_rows
+            if swinging:
                 ctrl[:] = rows[k]
             if not flight:
                 step(m, d, nstep)
@@ -248,6 +263,8 @@ class Lab:
             else:
                 step(m, d)
                 tick += 1
+            if swinging and (np.abs(qfrc_actuator[arm_dof]) >= saturation).any():
+                saturated += 1  # a motor at its torque limit: the swing is not the plan
             z = qpos[z_index]
             if z > apex:
                 apex = z
@@ -284,6 +301,7 @@ class Lab:
         physics.use_fine_step()
         self._flight_tick = flight
         self.fine_ticks += fine_ticks
+        self.saturated_ticks += saturated
         self.tick = tick
         impacts.apex_m = apex
         if qpos[z_index] < BALL_LOST_HEIGHT_M:
@@ -301,6 +319,20 @@ class Lab:
         physics = self.physics
         return EncoderReading(physics.joint_positions_rad() - self.zero_offset_rad,
                               physics.joint_velocities_radps())
+
+    def faults(self) -> dict[str, int]:
+        """What went wrong in the physics since the reset (ground truth, for evaluation):
+        MuJoCo's own warnings (``instability``: bad accelerations, after which MuJoCo resets
+        the state; ``nan``: a position or velocity that is not finite; ``contact_full``: a
+        full contact or constraint buffer) and swing ticks with a motor at its torque limit."""
+        d = self.physics.data
+        w = mujoco.mjtWarning
+        count = [int(d.warning[i].number) for i in range(len(d.warning))]
+        not_finite = not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
+        return {"nan": count[w.mjWARN_BADQPOS] + count[w.mjWARN_BADQVEL] + int(not_finite),
+                "instability": count[w.mjWARN_BADQACC],
+                "contact_full": count[w.mjWARN_CONTACTFULL] + count[w.mjWARN_CNSTRFULL],
+                "torque_saturation_ticks": self.saturated_ticks}
 
     def close(self) -> None:
         self.sensors.close()

@@ -1,0 +1,74 @@
+"""A long juggle that counts what goes wrong: ``juggler soak``.
+
+Juggles until ``hits`` successful hits have been made, relaunching the ball after each miss,
+and adds up every run's :class:`~juggler.experiments.results.Faults`: MuJoCo's warnings, the
+ball going through the paddle, motors at their torque limits, refused hits by cause. Valid
+worlds must give no NaN, no instability and no tunnelling; saturations and refusals are
+expected now and then, and each is counted with its cause.
+
+Run ``r`` has the seed ``SeedSequence(seed, spawn_key=(r,))``. Runs go out in batches of
+``BATCH_RUNS`` whatever the number of workers, and are counted in order until the goal is
+reached (the rest of the last batch is dropped), so the counts are the same for any ``jobs``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from juggler.experiments.parallel import Executor, juggling_run
+from juggler.experiments.results import Faults
+from juggler.learning import Learner, describe_learner
+from juggler.world.params import WorldParams
+
+BATCH_RUNS = 16
+"""Runs sent out at a time (fixed, so that the result does not depend on the workers)."""
+
+
+@dataclass(frozen=True)
+class SoakResult:
+    world: str
+    world_version: int
+    world_hash: str
+    learner: dict[str, Any]
+    seed: int
+    hits_goal: int
+    hits: int
+    runs: int
+    planned_hits: int
+    faults: Faults
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"world": self.world, "world_version": self.world_version,
+                "world_hash": self.world_hash, "learner": self.learner, "seed": self.seed,
+                "hits_goal": self.hits_goal, "hits": self.hits, "runs": self.runs,
+                "planned_hits": self.planned_hits, "faults": self.faults.to_dict()}
+
+
+def soak(params: WorldParams, learner: Learner, *, hits: int, seed: int = 0,
+         max_hits_per_run: int = 1000, executor: Executor | None = None,
+         progress: Callable[[int], None] | None = None) -> SoakResult:
+    """Juggle ``hits`` successful hits with ``learner`` (frozen), counting every fault."""
+    if hits < 1:
+        raise ValueError(f"hits must be >= 1, got {hits}")
+    executor = executor or Executor()
+    total, runs, planned, faults = 0, 0, 0, Faults()
+    while total < hits:
+        tasks = [(params, learner, np.random.SeedSequence(seed, spawn_key=(runs + i,)),
+                  min(max_hits_per_run, hits)) for i in range(BATCH_RUNS)]
+        for result in executor.map(juggling_run, tasks):
+            if total >= hits:
+                break
+            total += result.hits
+            runs += 1
+            planned += len(result.rows)
+            faults = faults + result.faults
+            if progress is not None:
+                progress(min(total, hits))
+    return SoakResult(world=params.name, world_version=params.version,
+                      world_hash=params.parameter_hash(), learner=describe_learner(learner),
+                      seed=seed, hits_goal=hits, hits=total, runs=runs, planned_hits=planned,
+                      faults=faults)

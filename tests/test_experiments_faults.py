@@ -1,0 +1,86 @@
+"""Faults counted: MuJoCo's warnings, the ball through the paddle, saturated motors, refused
+hits by cause; and `juggler soak`."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+
+import numpy as np
+from click.testing import CliRunner
+
+from juggler.cli import main
+from juggler.experiments.results import Faults
+from juggler.experiments.runner import Episode, run_episode
+from juggler.learning import NoLearner
+from juggler.world.lab import Lab
+from juggler.world.params import load_world
+
+
+def test_faults_none_in_a_clean_ideal_run(ideal_lab: Lab) -> None:
+    result = run_episode(ideal_lab, NoLearner(), seed=0, max_hits=5)
+    assert result.hits == 5 and result.faults == Faults()
+
+
+def test_faults_a_ball_put_through_the_paddle_counts_as_tunnelling(ideal_lab: Lab) -> None:
+    """Between two frames the ball is moved from above the paddle to under it (as a contact
+    missed by too coarse a step would): the referee counts one tunnelling."""
+    lab = ideal_lab
+    episode = Episode(lab, seed=0, max_hits=3)
+    seen = episode.next_hit()
+    assert seen is not None
+    b = lab.physics.ball_qpos
+    lab.data.qpos[b + 2] = -0.2  # 20 cm under the paddle's face, over its centre
+    lab.data.qvel[lab.physics.ball_dof + 2] = -1.0
+    while episode.next_hit() is not None:
+        pass
+    assert episode.result().faults.tunnelling == 1
+
+
+def test_faults_a_weak_motor_saturates_during_the_swing() -> None:
+    """Joint 3's motor limited to 40 N m (the swing needs ~100): saturated ticks are counted;
+    with the lab's 250 N m there are none."""
+    base = load_world("ideal")
+    weak = dataclasses.replace(base, arm=dataclasses.replace(
+        base.arm, torque_limit_nm=(300.0, 60.0, 40.0)))
+    strong = run_episode(Lab(base), NoLearner(), seed=0, max_hits=2)
+    saturated = run_episode(Lab(weak), NoLearner(), seed=0, max_hits=2)
+    assert strong.faults.torque_saturation == 0
+    assert saturated.faults.torque_saturation > 10
+
+
+def test_faults_refused_hits_are_counted_by_cause(ideal_lab: Lab) -> None:
+    """An aim 20 m away (joint 2 past its limit) and a NaN aim are refused, not raised, and
+    each is counted under its cause with the measured numbers masked."""
+    episode = Episode(ideal_lab, seed=0, max_hits=3)
+    assert episode.next_hit() is not None
+    plan = episode.hit((20.0, 0.0, 1.0))
+    assert not plan.executed
+    while episode.next_hit() is not None:
+        episode.hit((np.nan, 0.0, 1.0))
+    faults = episode.result().faults
+    assert faults.refused_hits >= 1
+    causes = dict(faults.refused_causes)
+    assert any(c.startswith("joint 2: position reaches # rad") for c in causes), causes
+    assert sum(causes.values()) == faults.refused_hits
+
+
+def test_faults_add_up_and_go_to_json() -> None:
+    a = Faults.of(nan=1, refused=["too late to swing (-0.093 s left)"])
+    b = Faults.of(tunnelling=2, refused=["too late to swing (-0.012 s left)"])
+    total = (a + b).to_dict()
+    assert total["nan"] == 1 and total["tunnelling"] == 2 and total["refused_hits"] == 2
+    assert total["refused_causes"] == {"too late to swing (# s left)": 2}
+
+
+def test_soak_cli_counts_and_is_the_same_for_any_jobs() -> None:
+    args = ["soak", "--world", "lab1989", "--hits", "40", "--seed", "1", "--json"]
+    one = CliRunner().invoke(main, [*args, "--jobs", "1"])
+    assert one.exit_code == 0, one.output
+    summary = json.loads(one.output)
+    assert summary["hits"] >= 40 and summary["runs"] > 1
+    assert set(summary["faults"]) >= {"nan", "instability", "tunnelling", "torque_saturation",
+                                      "refused_hits"}
+    assert summary["faults"]["nan"] == summary["faults"]["instability"] == 0
+    two = CliRunner().invoke(main, [*args, "--jobs", "2"])
+    assert json.loads(two.output) == summary
