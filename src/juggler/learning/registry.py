@@ -28,9 +28,13 @@ import numpy as np
 
 from juggler.learning.base import Learner
 from juggler.learning.constant import ConstantCorrectionLearner
+from juggler.learning.gp import GaussianProcessLearner
 from juggler.learning.lookup import LookupTableLearner
+from juggler.learning.lwr import LocallyWeightedRegressionLearner
+from juggler.learning.newton import NewtonCorrectionLearner
 from juggler.learning.no_learning import NoLearner
 from juggler.learning.polynomial import PolynomialStateLearner
+from juggler.learning.rls import RecursiveLeastSquaresLearner
 from juggler.learning.schedule import ByHitIndex
 
 LEARNERS: dict[str, type[Learner]] = {
@@ -41,9 +45,26 @@ LEARNERS: dict[str, type[Learner]] = {
         LookupTableLearner,
         PolynomialStateLearner,
         ByHitIndex,
+        NewtonCorrectionLearner,
+        LocallyWeightedRegressionLearner,
+        RecursiveLeastSquaresLearner,
+        GaussianProcessLearner,
     )
 }
 """Every built-in learner class, keyed by its ``name``."""
+
+SOURCES: dict[str, str] = {
+    "none": "Aboaf, Drucker & Atkeson (1989), section 3: the robot before learning",
+    "constant": "Aboaf, Drucker & Atkeson (1989), equations 4-6",
+    "lookup": "Aboaf, Drucker & Atkeson (1989), section 4 (look-up tables, Figure 5)",
+    "polynomial": "Aboaf, Drucker & Atkeson (1989), equation 7 and section 4",
+    "by_hit_index": "Aboaf, Drucker & Atkeson (1989), sections 3.2 and 4",
+    "newton": "Ploeger & Peters (2026), fixed-Jacobian Newton updates on a five-ball juggler",
+    "lwr": "Atkeson, Moore & Schaal (1997), Locally Weighted Learning for Control",
+    "rls": "Ljung & Soderstrom (1983); Astrom & Wittenmark, Adaptive Control, ch. 2",
+    "gp": "Rasmussen & Williams (2006), Gaussian Processes for Machine Learning, ch. 2, 5",
+}
+"""Where each built-in learner comes from, for ``juggler learners``."""
 
 CONTRACT = ("propose_aim", "update", "reset", "fit", "is_fitted")
 """What a learner class must have (``fit`` comes with subclassing ``Learner``)."""
@@ -170,6 +191,31 @@ def parse_params(items: Iterable[str]) -> dict[str, Any]:
         except tomllib.TOMLDecodeError:
             params[key] = text.strip()
     return params
+
+
+def learner_catalogue() -> list[dict[str, Any]]:
+    """Every registered learner for ``juggler learners [--json]``, in registry order.
+
+    Returns
+    -------
+    list of dict
+        ``{"name", "class" (module:Class), "parameters" ({name: default}, JSON-plain; None
+        for a parameter without a default), "summary" (the class docstring's first line),
+        "source"}``.
+    """
+    catalogue = []
+    for name, cls in LEARNERS.items():
+        signature = inspect.signature(cls.__init__)
+        parameters = {
+            key: (None if p.default is inspect.Parameter.empty else _plain(p.default))
+            for key, p in signature.parameters.items()
+            if key != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)}
+        doc = inspect.getdoc(cls) or ""
+        catalogue.append({"name": name, "class": f"{cls.__module__}:{cls.__qualname__}",
+                          "parameters": parameters,
+                          "summary": doc.strip().splitlines()[0] if doc.strip() else "",
+                          "source": SOURCES.get(name, "")})
+    return catalogue
 
 
 def learner_spec(learner: Any) -> str:

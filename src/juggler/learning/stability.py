@@ -1,0 +1,259 @@
+"""Stability of iterative task-level learning: the spectral radius of the error's iteration.
+
+An iterative learner steps its correction by a gain ``G`` times the error,
+``Δaim_{n+1} = Δaim_n + G e_n``. Where the result is locally linear in the aim,
+``result ≈ J aim + b(state)`` with ``J = ∂result/∂aim`` (m/m), the error ``e = result - target``
+then evolves as
+
+    e_{n+1} = (I - J G) e_n + noise                               (J G and G J share a spectrum)
+
+and the learning converges, whatever the start, exactly when the spectral radius
+``ρ(I - J G) = max |eigenvalue| < 1``; ``ρ`` is the factor by which the error shrinks per
+iteration. The gains of this package's iterative learners:
+
+    constant (paper, eq. 6)         G = I
+    newton                          G = α J_m⁻¹     (α damping, J_m the Jacobian it uses)
+    rls, at a state visited before  G = g I,  g = φᵀPφ / (λ + φᵀPφ)
+
+``J`` itself is estimated from the records (:func:`estimate_jacobian`: least squares of the
+result on the aim, with the state's linear terms to absorb where on the paddle each hit was,
+shrunk toward a prior), or taken from the robot's model chain
+(:func:`juggler.robot.sensitivity.model_jacobian`).
+
+**Step rule** (:func:`stable_damping`): for ``G = α J_m⁻¹`` the eigenvalues are ``1 - α μ_i``
+with ``μ_i`` those of ``J J_m⁻¹``. The rule takes the *smallest* ``α`` in ``(0, cap]`` with
+``ρ <= ρ_max``: the error then shrinks at least by ``ρ_max`` per iteration, and the small
+step averages the most noise for that rate (with ``J = J_m`` and per-iteration noise ``w`` of
+variance ``σ²`` in the result, the aim's remaining systematic error ``u_{n+1} = (1 - α) u_n -
+α w_n`` settles at variance ``α σ² / (2 - α)``).
+If no ``α <= cap`` reaches ``ρ_max`` it takes the ``α`` of least ``ρ`` and says so. For real
+positive ``μ`` in ``[μ_lo, μ_hi]`` the bound is met by ``α`` in
+``[(1 - ρ_max) / μ_lo, (1 + ρ_max) / μ_hi]``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from juggler.learning.base import Learner
+from juggler.learning.records import HitRecord, HitState
+
+PRIOR_RECORDS = 5.0
+"""Weight of the prior Jacobian in :func:`estimate_jacobian`: as many records as this, each
+with an aim ``PRIOR_AIM_SPREAD_M`` off the mean along every axis."""
+PRIOR_AIM_SPREAD_M = 0.02
+DAMPING_GRID = 4000
+"""Points of the grid over ``(0, cap]`` that :func:`stable_damping` searches."""
+ITERATIVE = ("constant", "newton", "rls")
+"""The registered learners whose updates are iterations with a gain (``learner_gain``)."""
+
+
+@dataclass(frozen=True)
+class JacobianEstimate:
+    """``J = ∂result/∂aim`` (m/m) estimated from records.
+
+    Attributes
+    ----------
+    matrix
+        Shape (3, 3).
+    n_records
+        Records used.
+    residual_std_m
+        Per component, the standard deviation of the fit's residuals (m), shape (3,).
+    aim_spread_m
+        Per component, the standard deviation of the records' aims (m): how much the data
+        could tell (near zero, the prior decides).
+    """
+
+    matrix: np.ndarray
+    n_records: int
+    residual_std_m: np.ndarray
+    aim_spread_m: np.ndarray
+
+
+def estimate_jacobian(records: Sequence[HitRecord], *, prior: ArrayLike | None = None,
+                      prior_weight: float = 1.0, state_terms: bool = True) -> JacobianEstimate:
+    """Least-squares ``J`` from records, shrunk toward ``prior``.
+
+    Fits ``result_k = J aim_k + B s_k + c`` (m), with ``s_k = (x, y, first hit)`` of the
+    record's state when ``state_terms`` (the state moves the result too, and a learner that
+    corrects by state makes the aim follow it), minimising
+    ``Σ_k |result_k - J aim_k - B s_k - c|² + μ |J - J_prior|²`` with
+    ``μ = prior_weight · PRIOR_RECORDS · PRIOR_AIM_SPREAD_M²`` (m²). ``prior`` defaults to
+    the identity (the paper's assumption); ``prior_weight=0`` is plain least squares.
+
+    Raises
+    ------
+    ValueError
+        With no records, or with ``prior_weight=0`` and too few records to determine ``J``.
+    """
+    if not records:
+        raise ValueError("estimate_jacobian needs at least one record. Got none.")
+    prior = np.eye(3) if prior is None else np.asarray(prior, dtype=float).reshape(3, 3)
+    aims = np.array([r.aim for r in records], dtype=float)
+    results = np.array([r.result for r in records], dtype=float)
+    columns = [aims]
+    if state_terms:
+        states = np.array([[r.state.contact_xy_m[0], r.state.contact_xy_m[1],
+                            1.0 if r.state.hit_index == 1 else 0.0] for r in records])
+        columns.append(states)
+    design = np.hstack(columns)
+    design = design - design.mean(axis=0)  # the intercept c, eliminated by centring
+    target = results - results.mean(axis=0)
+    # Drop constant state columns (e.g. all first hits): they carry nothing, only rank loss.
+    keep = np.r_[np.ones(3, dtype=bool), np.ptp(design[:, 3:], axis=0) > 0]
+    design = design[:, keep]
+    mu = prior_weight * PRIOR_RECORDS * PRIOR_AIM_SPREAD_M**2
+    p = design.shape[1]
+    penalty = np.zeros((p, p))
+    penalty[:3, :3] = mu * np.eye(3)
+    anchor = np.zeros((p, 3))
+    anchor[:3, :] = prior.T
+    normal = design.T @ design + penalty
+    if np.linalg.matrix_rank(normal) < p:
+        raise ValueError(f"estimate_jacobian: {len(records)} records do not determine J "
+                         "(the aims do not vary along every axis); give a prior_weight > 0.")
+    solution = np.linalg.solve(normal, design.T @ target + penalty @ anchor)
+    residual = target - design @ solution
+    return JacobianEstimate(matrix=solution[:3, :].T, n_records=len(records),
+                            residual_std_m=residual.std(axis=0), aim_spread_m=aims.std(axis=0))
+
+
+def spectral_radius(matrix: ArrayLike) -> float:
+    """``ρ(M) = max |λ_i(M)|`` of a square matrix."""
+    return float(np.max(np.abs(np.linalg.eigvals(np.asarray(matrix, dtype=float)))))
+
+
+def iteration_matrix(gain: ArrayLike, jacobian: ArrayLike) -> np.ndarray:
+    """``I - J G``: the error's iteration matrix, shape (3, 3)."""
+    jacobian = np.asarray(jacobian, dtype=float)
+    return np.eye(jacobian.shape[0]) - jacobian @ np.asarray(gain, dtype=float)
+
+
+def learner_gain(learner: Any, state: HitState | None = None) -> np.ndarray | None:
+    """The gain ``G`` of an iterative learner at ``state`` (see the module), or None for a
+    learner that is not an iteration with a gain (the batch regressions, none, lookup).
+
+    ``state`` picks the hit group (newton, by_hit_index) and the features (rls); by default a
+    later hit at the paddle's centre.
+    """
+    from juggler.learning.constant import ConstantCorrectionLearner
+    from juggler.learning.newton import NewtonCorrectionLearner
+    from juggler.learning.rls import RecursiveLeastSquaresLearner
+    from juggler.learning.schedule import ByHitIndex
+
+    state = state or HitState(2, (0.0, 0.0), (0.0, 0.0, -4.4))
+    if isinstance(learner, ByHitIndex):
+        return learner_gain(learner.learner_for(state), state)
+    if isinstance(learner, ConstantCorrectionLearner):
+        return np.eye(3)
+    if isinstance(learner, NewtonCorrectionLearner):
+        g = learner.group(state)
+        return learner.dampings_[g] * np.linalg.inv(learner.jacobians_[g])
+    if isinstance(learner, RecursiveLeastSquaresLearner):
+        return learner.gain_at(state) * np.eye(3)
+    return None
+
+
+@dataclass(frozen=True)
+class DampingChoice:
+    """What :func:`stable_damping` chose: ``damping`` α, the ``rho`` it gives, and whether
+    ``rho <= rho_max``."""
+
+    damping: float
+    rho: float
+    meets_bound: bool
+
+
+def stable_damping(jacobian: ArrayLike, model_jacobian: ArrayLike | None = None, *,
+                   rho_max: float = 0.5, cap: float = 1.0) -> DampingChoice:
+    """The step rule: the smallest ``α`` in ``(0, cap]`` with ``ρ(I - α J J_m⁻¹) <= rho_max``.
+
+    Parameters
+    ----------
+    jacobian
+        ``J``, the (estimated) true ``∂result/∂aim``.
+    model_jacobian
+        ``J_m``, the one the learner divides by; the identity when None (the constant
+        correction, damped).
+    rho_max
+        The bound, in (0, 1).
+    cap
+        Largest ``α`` allowed, in (0, 1].
+    """
+    if not 0.0 < rho_max < 1.0:
+        raise ValueError(f"The 'rho_max' parameter must be in (0, 1). Got {rho_max!r} instead.")
+    if not 0.0 < cap <= 1.0:
+        raise ValueError(f"The 'cap' parameter must be in (0, 1]. Got {cap!r} instead.")
+    j = np.asarray(jacobian, dtype=float)
+    jm = np.eye(3) if model_jacobian is None else np.asarray(model_jacobian, dtype=float)
+    mu = np.linalg.eigvals(j @ np.linalg.inv(jm))
+    alphas = np.linspace(cap / DAMPING_GRID, cap, DAMPING_GRID)
+    rho = np.max(np.abs(1.0 - alphas[:, None] * mu[None, :]), axis=1)
+    ok = np.flatnonzero(rho <= rho_max)
+    k = int(ok[0]) if ok.size else int(np.argmin(rho))
+    return DampingChoice(damping=float(alphas[k]), rho=float(rho[k]), meets_bound=bool(ok.size))
+
+
+@dataclass(frozen=True)
+class StabilityReport:
+    """``ρ(I - J G)`` of one learner on one session's records.
+
+    Attributes
+    ----------
+    learner
+        The learner's registered name (or class name).
+    rho
+        Spectral radius; None for a learner without a gain.
+    gain, jacobian
+        ``G`` and the ``J`` used, shape (3, 3) (None where there is no gain).
+    n_records
+        Records ``J`` was estimated from.
+    """
+
+    learner: str
+    rho: float | None
+    gain: np.ndarray | None
+    jacobian: np.ndarray
+    n_records: int
+
+    @property
+    def converges(self) -> bool | None:
+        """``rho < 1``; None without a gain."""
+        return None if self.rho is None else self.rho < 1.0
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain JSON values."""
+        return {"learner": self.learner, "rho": self.rho, "converges": self.converges,
+                "gain": None if self.gain is None else self.gain.tolist(),
+                "jacobian": self.jacobian.tolist(), "n_records": self.n_records}
+
+
+def stability_report(learner: Learner, records: Sequence[HitRecord], *,
+                     jacobian: ArrayLike | None = None,
+                     state: HitState | None = None) -> StabilityReport:
+    """``ρ(I - J G)`` for ``learner`` as it stands (fit it first), with ``J`` estimated from
+    ``records`` (identity prior) unless given."""
+    if jacobian is None:
+        jacobian = estimate_jacobian(records).matrix
+    jacobian = np.asarray(jacobian, dtype=float)
+    gain = learner_gain(learner, state)
+    rho = None if gain is None else spectral_radius(iteration_matrix(gain, jacobian))
+    return StabilityReport(learner=getattr(learner, "name", type(learner).__name__), rho=rho,
+                           gain=gain, jacobian=jacobian, n_records=len(records))
+
+
+def session_stability(records: Sequence[HitRecord], learners: Sequence[str] = ITERATIVE,
+                      ) -> list[StabilityReport]:
+    """One :class:`StabilityReport` per learner name, each fitted to ``records`` (a session)
+    with its default parameters, against one ``J`` estimated from the same records."""
+    from juggler.learning.registry import make_learner
+
+    jacobian = estimate_jacobian(records).matrix
+    return [stability_report(make_learner(name).fit(records), records, jacobian=jacobian)
+            for name in learners]
