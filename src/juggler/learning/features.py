@@ -32,8 +32,9 @@ CANDIDATES: tuple[str, ...] = ("x", "y", "vx", "vy", "vz", "first")
 """Names of the candidate state variables, in column order."""
 CENTRES = np.array([0.0, 0.0, 0.0, 0.0, -4.6, 0.0])
 SCALES = np.array([0.1, 0.1, 0.3, 0.3, 0.4, 1.0])
-FORWARD_TOLERANCE = 0.01
-"""Forward selection stops when the best addition lowers the CV error by less than 1 %."""
+FORWARD_TOLERANCE = 0.03
+"""Forward selection stops when the best addition lowers the CV error by less than 3 %: a
+smaller gain is within what chance gives an irrelevant variable on ~100 hits."""
 
 
 def check_features(features: str | Sequence[str], owner: str) -> str | list[str]:

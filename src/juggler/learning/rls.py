@@ -16,7 +16,7 @@ and ``Θ`` minimises the exponentially forgotten squared error of the needed cor
 
 It learns from every hit (no practice phase), and ``λ < 1`` (memory ``1 / (1 - λ)`` hits)
 lets it track drift. Where the hits do not excite a direction, ``P`` would grow by ``1/λ`` per
-hit without bound (wind-up); its trace is kept at most that of ``P_0``.
+hit without bound (wind-up); its eigenvalues are kept below ``WINDUP_LIMIT / δ``.
 
 State variables: a list, or ``"auto"``: until ``select_at`` records the features are the
 intercept alone (a forgetting constant correction); at ``select_at`` forward selection
@@ -40,6 +40,10 @@ from juggler.learning import features as F
 from juggler.learning.base import Learner
 from juggler.learning.records import HitRecord, HitState
 from juggler.validation import int_parameter, positive_float_parameter
+
+WINDUP_LIMIT = 100.0
+"""``P``'s eigenvalues are kept below this many times ``1 / δ`` (its prior's): a direction no hit
+excites can gain no more than that (about 230 hits unexcited at λ = 0.98)."""
 
 
 class RecursiveLeastSquaresLearner(Learner):
@@ -149,10 +153,10 @@ class RecursiveLeastSquaresLearner(Learner):
         self.coefficients_ = self.coefficients_ + np.outer(gain, innovation)
         covariance = (self.covariance_ - np.outer(gain, p_phi)) / lam
         covariance = 0.5 * (covariance + covariance.T)
-        limit = len(phi) / self.ridge
-        trace = float(np.trace(covariance))
-        if trace > limit:  # wind-up guard: no direction gains more than the prior allows
-            covariance *= limit / trace
+        values, vectors = np.linalg.eigh(covariance)
+        limit = WINDUP_LIMIT / self.ridge
+        if values[-1] > limit:  # wind-up guard
+            covariance = (vectors * np.minimum(values, limit)) @ vectors.T
         self.covariance_ = covariance
 
     def _select(self) -> None:

@@ -1,0 +1,268 @@
+"""The learners beyond the paper (newton, lwr, rls, gp), their choice of state variables, the
+robot's sensitivity model and the learner catalogue; each checked against a reference or a
+problem with a known answer."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from juggler.learning import (
+    LEARNERS,
+    ConstantCorrectionLearner,
+    GaussianProcessLearner,
+    HitRecord,
+    HitState,
+    LocallyWeightedRegressionLearner,
+    NewtonCorrectionLearner,
+    RecursiveLeastSquaresLearner,
+    learner_catalogue,
+    make_learner,
+)
+from juggler.learning import features as F
+from juggler.learning.lwr import BANDWIDTHS, local_linear
+from juggler.learning.rls import weighted_ridge_loo
+from juggler.robot.sensitivity import model_jacobian, predicted_result
+
+TARGET = (0.0, 0.0, 1.0)
+G = 9.81
+
+
+def _surface(x: float, y: float) -> np.ndarray:
+    """A needed correction that depends on the contact point only, not quadratic in it."""
+    return np.array([0.1 + 0.3 * math.sin(8.0 * x), -0.05 + 0.4 * y * y * 10, 0.1 * x])
+
+
+def _records(n: int, *, noise_m: float = 0.0, seed: int = 0) -> list[HitRecord]:
+    """Hits at random states, aimed at the target, with ``result - aim = _surface(x, y)``."""
+    rng = np.random.default_rng(seed)
+    records = []
+    for _ in range(n):
+        x, y = rng.uniform(-0.2, 0.2, size=2)
+        v = (rng.normal(0, 0.3), rng.normal(0, 0.3), rng.normal(-4.6, 0.4))
+        state = HitState(2, (x, y), v)
+        result = np.array(TARGET) + _surface(x, y) + rng.normal(0.0, noise_m, size=3)
+        records.append(HitRecord(state, TARGET, TARGET, tuple(result)))
+    return records
+
+
+# ---------------------------------------------------------------------- sensitivity
+def test_sensitivity_model_chain_is_identity_when_speeds_match() -> None:
+    """Falling from the apex it is sent back to, ``|v_in| = |v_out|``: the bisector normal is
+    exact, the chain predicts result = aim and J = I (to the joint-3 rotation's share)."""
+    vz = -math.sqrt(2 * G * (1.0 - 0.032))
+    state = HitState(2, (0.0, 0.0), (0.0, 0.0, vz))
+    np.testing.assert_allclose(predicted_result(TARGET, state), TARGET, atol=1e-3)
+    np.testing.assert_allclose(model_jacobian(TARGET, state), np.eye(3), atol=0.05)
+
+
+def test_sensitivity_first_hit_overshoots_sideways() -> None:
+    """From the 1.5 m drop the ball comes in faster than it leaves: the frictionless law keeps
+    the tangential velocity the bisector over-tilts for, so x and y overshoot: J_xx > 1."""
+    state = HitState(1, (0.0, 0.0), (0.0, 0.0, -math.sqrt(2 * G * 1.47)))
+    jacobian = model_jacobian(TARGET, state)
+    assert 1.05 < jacobian[0, 0] < 1.3 and 1.05 < jacobian[1, 1] < 1.3
+    assert jacobian[2, 2] == pytest.approx(1.0, abs=0.02)
+
+
+# ---------------------------------------------------------------------- newton
+def _linear_world(j: np.ndarray, b: np.ndarray):
+    def hit(learner, state):
+        aim = learner.propose_aim(TARGET, state)
+        return HitRecord(state, TARGET, tuple(aim), tuple(j @ aim + b))
+    return hit
+
+
+def test_newton_identity_full_step_is_the_papers_equation_6() -> None:
+    """Each learner hitting with its own aims, the same noisy offsets: the same corrections."""
+    newton = NewtonCorrectionLearner(jacobian="identity", per_hit_index=False)
+    constant = ConstantCorrectionLearner()
+    offsets = np.random.default_rng(6).normal(0.0, 0.1, size=(20, 3))
+    state = HitState(2, (0.0, 0.0), (0.0, 0.0, -4.4))
+    for b in offsets:
+        for learner in (newton, constant):
+            aim = learner.propose_aim(TARGET, state)
+            learner.update(HitRecord(state, TARGET, tuple(aim), tuple(aim + b)))
+        np.testing.assert_allclose(newton.correction_, constant.correction_, atol=1e-12)
+
+
+def test_newton_groups_first_hit_and_the_rest() -> None:
+    learner = NewtonCorrectionLearner(jacobian="identity")
+    first = HitState(1, (0.0, 0.0), (0.0, 0.0, -5.4))
+    later = HitState(3, (0.0, 0.0), (0.0, 0.0, -4.4))
+    learner.update(HitRecord(first, TARGET, TARGET, (0.2, 0.0, 1.0)))
+    learner.update(HitRecord(later, TARGET, TARGET, (0.0, -0.1, 1.0)))
+    np.testing.assert_allclose(learner.propose_aim(TARGET, first), (-0.2, 0.0, 1.0))
+    np.testing.assert_allclose(learner.propose_aim(TARGET, later), (0.0, 0.1, 1.0))
+
+
+def test_newton_broyden_learns_the_jacobian_of_a_linear_world() -> None:
+    """Broyden from the model's J on ``result = J aim + b``: the error falls far faster than
+    under eq. 6, whose rate ρ(I - J) is 0.5 here."""
+    j = np.diag([1.5, 0.6, 1.2])
+    j[0, 1] = 0.2
+    b = np.array([0.1, -0.2, 0.1])
+    state = HitState(2, (0.0, 0.0), (0.0, 0.0, -4.4))
+    hit = _linear_world(j, b)
+    for kind, final in (("broyden", 1e-3), ("identity", None)):
+        learner = NewtonCorrectionLearner(jacobian=kind)
+        errors = []
+        for _ in range(8):
+            record = hit(learner, state)
+            errors.append(np.linalg.norm(record.error))
+            learner.update(record)
+        if final is not None:
+            assert errors[-1] < final
+            broyden = errors[-1]
+    assert errors[-1] > 10 * broyden
+
+
+def test_newton_trust_region_bounds_the_step() -> None:
+    learner = NewtonCorrectionLearner(jacobian="identity", max_step_m=0.05)
+    state = HitState(2, (0.0, 0.0), (0.0, 0.0, -4.4))
+    learner.update(HitRecord(state, TARGET, TARGET, (0.3, -0.4, 1.0)))
+    assert np.linalg.norm(learner.corrections_[1]) == pytest.approx(0.05)
+
+
+def test_newton_parameters_are_checked() -> None:
+    with pytest.raises(ValueError, match="'damping' parameter must be in \\(0, 1\\]"):
+        NewtonCorrectionLearner(damping=1.5)
+    with pytest.raises(ValueError, match="'jacobian' parameter must be one of"):
+        NewtonCorrectionLearner(jacobian="exact")
+
+
+# ---------------------------------------------------------------------- features
+def test_features_forward_selection_finds_the_variables_that_matter() -> None:
+    """The correction depends on x and y only; the velocities are noise to it."""
+    records = _records(80, noise_m=0.01)
+    for learner in (LocallyWeightedRegressionLearner(), RecursiveLeastSquaresLearner(
+            select_at=80), GaussianProcessLearner()):
+        learner.fit(records)
+        assert set(learner.selected_features_) >= {"x", "y"}, type(learner).__name__
+        assert not {"vx", "vy", "first"} & set(learner.selected_features_)
+        assert 0.0 < learner.cv_error_ < 0.01
+
+
+def test_features_are_checked() -> None:
+    assert F.check_features(["x", "vz"], "lwr") == ["x", "vz"]
+    with pytest.raises(ValueError, match="'features' parameter of lwr must be 'auto'"):
+        F.check_features(["x", "speed"], "lwr")
+    z = F.state_matrix([HitState(1, (0.1, -0.2), (0.3, 0.0, -5.0))])
+    np.testing.assert_allclose(z, [[1.0, -2.0, 1.0, 0.0, -1.0, 1.0]])
+    assert F.quadratic_terms(np.ones((4, 2)), ["x", "first"]).shape == (4, 5)
+
+
+# ---------------------------------------------------------------------- lwr
+def test_lwr_closed_form_leave_one_out_matches_refitting_without_each_hit() -> None:
+    rng = np.random.default_rng(2)
+    z = rng.normal(size=(25, 2))
+    v = np.column_stack([np.sin(z[:, 0]), z[:, 1] ** 2]) + rng.normal(0, 0.05, size=(25, 2))
+    fast = local_linear(z, v, z, 0.8, leave_one_out=True)
+    slow = np.array([v[i] - local_linear(np.delete(z, i, 0), np.delete(v, i, 0), z[[i]],
+                                         0.8)[0] for i in range(25)])
+    np.testing.assert_allclose(fast, slow, rtol=1e-6, atol=1e-9)
+
+
+def test_lwr_beats_a_constant_on_a_curved_surface() -> None:
+    learner = LocallyWeightedRegressionLearner(features=["x", "y"]).fit(_records(150))
+    test = _records(30, seed=9)
+    errors = [learner.propose_aim(TARGET, r.state) - (np.array(TARGET) - _surface(
+        *r.state.contact_xy_m)) for r in test]
+    spread = np.std([_surface(*r.state.contact_xy_m) for r in test], axis=0)
+    assert np.all(np.sqrt(np.mean(np.square(errors), axis=0)) < 0.25 * spread)
+    assert set(learner.bandwidths_) <= set(BANDWIDTHS)
+
+
+def test_lwr_update_equals_fit_at_retuning_points() -> None:
+    """Retuned at 10, 13, 17 and 22 hits (growth by a quarter); remembering in between."""
+    records = _records(24)
+    online = LocallyWeightedRegressionLearner()
+    for record in records[:22]:
+        online.update(record)
+    assert online.tuned_at_ == 22
+    batch = LocallyWeightedRegressionLearner().fit(records[:22])
+    state = records[23].state
+    np.testing.assert_allclose(online.propose_aim(TARGET, state),
+                               batch.propose_aim(TARGET, state))
+    online.update(records[22])
+    assert online.tuned_at_ == 22 and online.n_samples_ == 23
+
+
+# ---------------------------------------------------------------------- rls
+def test_rls_recursion_equals_the_forgetting_ridge_solution() -> None:
+    """Θ_n = argmin Σ λ^{n-k} |v_k - Θᵀ φ_k|² + λⁿ δ |Θ|² (no wind-up here: every
+    direction is excited)."""
+    records = _records(40, noise_m=0.02)
+    lam, delta = 0.95, 1.0
+    learner = RecursiveLeastSquaresLearner(forgetting=lam, ridge=delta, features=["x", "y"],
+                                           select_at=1000).fit(records)
+    z, v = F.training_data(records)
+    phi = F.quadratic_terms(z[:, :2], ["x", "y"])
+    w = lam ** np.arange(39, -1, -1, dtype=float)
+    a = phi.T @ (w[:, None] * phi) + lam**40 * delta * np.eye(phi.shape[1])
+    theta = np.linalg.solve(a, phi.T @ (w[:, None] * v))
+    np.testing.assert_allclose(learner.coefficients_, theta, rtol=1e-6, atol=1e-9)
+
+
+def test_rls_closed_form_leave_one_out_matches_refitting() -> None:
+    rng = np.random.default_rng(4)
+    phi = np.column_stack([np.ones(20), rng.normal(size=(20, 2))])
+    v = phi @ rng.normal(size=(3, 3)) + rng.normal(0, 0.1, size=(20, 3))
+    w = 0.9 ** np.arange(19, -1, -1, dtype=float)
+    fast = weighted_ridge_loo(phi, v, w, 0.5)
+    residuals = []
+    for i in range(20):
+        keep = np.arange(20) != i
+        a = phi[keep].T @ (w[keep, None] * phi[keep]) + 0.5 * np.eye(3)
+        theta = np.linalg.solve(a, phi[keep].T @ (w[keep, None] * v[keep]))
+        residuals.append(v[i] - phi[i] @ theta)
+    slow = float(np.sum(w[:, None] * np.square(residuals)) / np.sum(w))
+    assert fast == pytest.approx(slow, rel=1e-9)
+
+
+def test_rls_tracks_a_drifting_offset() -> None:
+    """The needed correction jumps by 10 cm after 60 hits; with forgetting the learner follows
+    within 60 more, without it it lags."""
+    rng = np.random.default_rng(5)
+    remaining = {}
+    for lam in (0.95, 1.0):
+        learner = RecursiveLeastSquaresLearner(forgetting=lam, features=["x"], select_at=1000)
+        for k in range(120):
+            state = HitState(2, (rng.uniform(-0.2, 0.2), 0.0), (0.0, 0.0, -4.4))
+            offset = 0.1 if k >= 60 else 0.0
+            aim = learner.propose_aim(TARGET, state)
+            result = aim + np.array([offset + 0.2 * state.contact_xy_m[0], 0.0, 0.0])
+            learner.update(HitRecord(state, TARGET, tuple(aim), tuple(result)))
+        remaining[lam] = abs(learner.correction_at(HitState(2, (0.0, 0.0), (0, 0, -4.4)))[0]
+                             - 0.1)
+    assert remaining[0.95] < 0.005 < remaining[1.0]
+
+
+# ---------------------------------------------------------------------- gp
+def test_gp_falls_back_to_the_constant_correction_far_from_its_data() -> None:
+    records = _records(60, noise_m=0.01)
+    learner = GaussianProcessLearner(features=["x", "y"]).fit(records)
+    near = records[0].state
+    mean, latent, prior = learner.predict(near)
+    assert np.all(latent < 0.5 * prior)
+    np.testing.assert_allclose(learner.correction_at(near), mean)
+    np.testing.assert_allclose(mean, _surface(*near.contact_xy_m), atol=0.05)
+    far = HitState(2, (3.0, -3.0), (0.0, 0.0, -4.6))
+    np.testing.assert_allclose(learner.correction_at(far), learner.means_, atol=1e-6)
+
+
+# ---------------------------------------------------------------------- catalogue
+def test_catalogue_lists_every_learner_with_plain_defaults_and_a_source() -> None:
+    catalogue = learner_catalogue()
+    assert [entry["name"] for entry in catalogue] == list(LEARNERS)
+    assert json.loads(json.dumps(catalogue)) == catalogue
+    for entry in catalogue:
+        assert entry["summary"] and entry["source"], entry["name"]
+        learner = make_learner(entry["name"], **{k: v for k, v in entry["parameters"].items()
+                                                 if v is not None})
+        assert type(learner) is LEARNERS[entry["name"]]
+    newton = next(entry for entry in catalogue if entry["name"] == "newton")
+    assert newton["parameters"]["jacobian"] == "model"

@@ -1,0 +1,185 @@
+"""Stability of iterative learning: a linear toy problem where convergence is provable, the step
+rule, the Jacobian estimate, and a short run on the ideal world."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from juggler.learning import (
+    ConstantCorrectionLearner,
+    HitRecord,
+    HitState,
+    NewtonCorrectionLearner,
+    RecursiveLeastSquaresLearner,
+)
+from juggler.learning.stability import (
+    estimate_jacobian,
+    iteration_matrix,
+    learner_gain,
+    session_stability,
+    spectral_radius,
+    stability_report,
+    stable_damping,
+)
+
+TARGET = np.array([0.0, 0.0, 1.0])
+STATE = HitState(2, (0.0, 0.0), (0.0, 0.0, -4.4))
+J_TRUE = np.array([[1.3, 0.2, 0.0], [-0.1, 0.8, 0.05], [0.0, 0.1, 1.1]])
+OFFSET = np.array([0.12, -0.2, 0.15])
+
+
+def _toy_hit(learner, state: HitState = STATE) -> HitRecord:
+    """result = J_true aim + b: a linear world without noise."""
+    aim = learner.propose_aim(TARGET, state)
+    result = J_TRUE @ aim + OFFSET
+    return HitRecord(state, tuple(TARGET), tuple(aim), tuple(result))
+
+
+def _errors(learner, iterations: int) -> np.ndarray:
+    errors = []
+    for _ in range(iterations):
+        record = _toy_hit(learner)
+        errors.append(record.error)
+        learner.update(record)
+    return np.array(errors)
+
+
+@pytest.mark.parametrize("alpha", [1.0, 0.6, 0.3])
+def test_stability_newton_with_the_true_jacobian_converges_at_rate_one_minus_alpha(
+        monkeypatch, alpha: float) -> None:
+    """With ``J_m = J_true``: ``e_{n+1} = (1 - α) e_n`` exactly, and ρ(I - J G) = |1 - α|."""
+    monkeypatch.setattr("juggler.learning.newton._model_jacobian",
+                        lambda trials, fallback: J_TRUE)
+    learner = NewtonCorrectionLearner(damping=alpha)
+    errors = _errors(learner, 6)
+    norms = np.linalg.norm(errors, axis=1)
+    if alpha == 1.0:
+        assert norms[1] < 1e-12  # one Newton step on a linear problem
+    else:
+        np.testing.assert_allclose(norms[1:] / norms[:-1], 1.0 - alpha, rtol=1e-9)
+    rho = spectral_radius(iteration_matrix(learner_gain(learner, STATE), J_TRUE))
+    assert rho == pytest.approx(abs(1.0 - alpha), abs=1e-12)
+
+
+def test_stability_constant_correction_rate_is_the_spectral_radius_of_i_minus_j() -> None:
+    """The paper's eq. 6 (G = I): errors shrink as (I - J_true)^n, rate ρ(I - J_true)."""
+    learner = ConstantCorrectionLearner()
+    errors = _errors(learner, 25)
+    m = iteration_matrix(learner_gain(learner), J_TRUE)
+    np.testing.assert_allclose(errors[1:], errors[:-1] @ m.T, atol=1e-12)
+    rho = spectral_radius(m)
+    assert 0.2 < rho < 1.0
+    observed = (np.linalg.norm(errors[-1]) / np.linalg.norm(errors[-11])) ** (1 / 10)
+    assert observed == pytest.approx(rho, rel=0.05)
+
+
+def test_stability_constant_correction_diverges_when_rho_exceeds_one() -> None:
+    j = 2.5 * np.eye(3)  # overshoots: 1 - 2.5 = -1.5
+    learner = ConstantCorrectionLearner()
+    errors = []
+    for _ in range(6):
+        aim = learner.propose_aim(TARGET, STATE)
+        record = HitRecord(STATE, tuple(TARGET), tuple(aim), tuple(j @ aim + OFFSET))
+        errors.append(np.linalg.norm(record.error))
+        learner.update(record)
+    assert spectral_radius(iteration_matrix(np.eye(3), j)) == pytest.approx(1.5)
+    assert errors[-1] > 5 * errors[0]
+
+
+def test_stability_step_rule_meets_the_bound_where_eq6_diverges() -> None:
+    """ρ(I - J) = 1.5 for J = 2.5 I; the rule's α gives ρ <= ρ_max, and the damped
+    Newton learner with that α converges on the toy problem."""
+    j = 2.5 * np.eye(3)
+    choice = stable_damping(j, rho_max=0.5)
+    assert choice.meets_bound and choice.rho <= 0.5
+    # Smallest α with |1 - 2.5 α| <= 0.5: α = 0.2.
+    assert choice.damping == pytest.approx(0.2, abs=1e-3)
+    learner = NewtonCorrectionLearner(damping=choice.damping, jacobian="identity")
+    norms = []
+    for _ in range(8):
+        aim = learner.propose_aim(TARGET, STATE)
+        record = HitRecord(STATE, tuple(TARGET), tuple(aim), tuple(j @ aim + OFFSET))
+        norms.append(np.linalg.norm(record.error))
+        learner.update(record)
+    np.testing.assert_allclose(np.array(norms[1:]) / norms[:-1], choice.rho, rtol=1e-3)
+
+
+def test_stability_step_rule_reports_an_unreachable_bound() -> None:
+    # Eigenvalues 0.1 and 3 of J: no α <= 1 contracts both by 0.5.
+    choice = stable_damping(np.diag([0.1, 3.0, 1.0]), rho_max=0.5)
+    assert not choice.meets_bound and choice.rho < 1.0
+    with pytest.raises(ValueError, match="'rho_max' parameter must be in \\(0, 1\\)"):
+        stable_damping(np.eye(3), rho_max=1.5)
+
+
+def test_stability_jacobian_estimate_recovers_the_toy_jacobian() -> None:
+    rng = np.random.default_rng(0)
+    records = []
+    for _ in range(40):
+        x, y = rng.uniform(-0.2, 0.2, size=2)
+        state = HitState(2, (x, y), (0.0, 0.0, -4.4))
+        aim = TARGET + rng.normal(0.0, 0.05, size=3)
+        result = J_TRUE @ aim + OFFSET + np.array([0.3 * x, -0.2 * y, 0.1 * x])
+        records.append(HitRecord(state, tuple(TARGET), tuple(aim), tuple(result)))
+    plain = estimate_jacobian(records, prior_weight=0.0)
+    np.testing.assert_allclose(plain.matrix, J_TRUE, atol=1e-9)
+    shrunk = estimate_jacobian(records)
+    assert np.abs(shrunk.matrix - J_TRUE).max() < 0.1
+    # Aims that never vary: the data say nothing, so the prior decides.
+    still = [HitRecord(r.state, r.target, tuple(TARGET), r.result) for r in records]
+    np.testing.assert_allclose(estimate_jacobian(still).matrix, np.eye(3), atol=1e-9)
+    with pytest.raises(ValueError, match="do not determine J"):
+        estimate_jacobian(still, prior_weight=0.0)
+
+
+def test_stability_newton_rho_max_adapts_the_damping(monkeypatch) -> None:
+    """With ``rho_max`` the Newton learner sets its α from the J it estimates from its records
+    (aims varied by the learning itself): the estimated ρ(I - α J_est J_m⁻¹) <= rho_max."""
+    learner = NewtonCorrectionLearner(jacobian="identity", rho_max=0.5,
+                                      per_hit_index=False)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        aim = learner.propose_aim(TARGET, STATE) + rng.normal(0.0, 0.02, size=3)
+        result = 2.5 * aim + OFFSET
+        learner.update(HitRecord(STATE, tuple(TARGET), tuple(aim), tuple(result)))
+    # The estimate is shrunk a little toward the J the learner uses (the identity), so α comes
+    # out a little above the exact 0.2; the true ρ stays within the bound.
+    assert 0.2 <= learner.dampings_[0] <= 0.25
+    report = stability_report(learner, learner.records_[0], jacobian=2.5 * np.eye(3))
+    assert report.rho <= 0.5
+
+
+def test_stability_rls_gain_is_a_share_of_the_needed_change() -> None:
+    learner = RecursiveLeastSquaresLearner(features=["x", "y"], forgetting=0.95)
+    g0 = learner.gain_at(STATE)
+    assert 0.0 < g0 < 1.0
+    for _ in range(50):
+        learner.update(_toy_hit(learner))
+    g = learner.gain_at(STATE)
+    # Forgetting keeps the gain from vanishing: P settles at 1 - λ along the visited
+    # direction, so g = (1 - λ) / (λ + 1 - λ) = 1 - λ.
+    assert g == pytest.approx(0.05, rel=0.1)  # 50 hits: P nearly settled
+    gain = learner_gain(learner, STATE)
+    np.testing.assert_allclose(gain, g * np.eye(3))
+    assert learner_gain(object()) is None
+
+
+WORLD = "ideal"
+
+
+def test_stability_ideal_world_short_run_has_rho_below_one(lab) -> None:
+    """On the ideal world, a few hits juggled with online Newton learning: the Jacobian
+    estimated from them gives ρ < 1 for every iterative learner."""
+    from juggler.experiments.runner import run_episode
+
+    learner = NewtonCorrectionLearner(damping=0.5)
+    run = run_episode(lab, learner, seed=3, max_hits=6, online_learning=True)
+    records = run.records(from_hit=1)
+    assert len(records) >= 4
+    for report in session_stability(records):
+        assert report.rho is not None and report.rho < 1.0, report
+    report = stability_report(learner, records)
+    assert report.converges and report.to_dict()["n_records"] == len(records)
+    # The robot's model chain agrees with the ideal world's: the J it predicts is near I.
+    np.testing.assert_allclose(learner.jacobians_[1], np.eye(3), atol=0.1)
