@@ -41,7 +41,7 @@ def _records(n: int, *, noise_m: float = 0.0, seed: int = 0) -> list[HitRecord]:
     rng = np.random.default_rng(seed)
     records = []
     for _ in range(n):
-        x, y = rng.uniform(-0.2, 0.2, size=2)
+        x, y = rng.uniform(-0.19, 0.19, size=2)  # on the paddle's face
         v = (rng.normal(0, 0.3), rng.normal(0, 0.3), rng.normal(-4.6, 0.4))
         state = HitState(2, (x, y), v)
         result = np.array(TARGET) + _surface(x, y) + rng.normal(0.0, noise_m, size=3)
@@ -266,3 +266,17 @@ def test_catalogue_lists_every_learner_with_plain_defaults_and_a_source() -> Non
         assert type(learner) is LEARNERS[entry["name"]]
     newton = next(entry for entry in catalogue if entry["name"] == "newton")
     assert newton["parameters"]["jacobian"] == "model"
+
+
+@pytest.mark.parametrize("name", ["newton", "lwr", "rls", "gp"])
+def test_rim_hits_are_not_learned_from(name: str) -> None:
+    """A ball predicted over the paddle's edge hits the rim: its result says nothing about the
+    face, so the learner ignores the record."""
+    records = _records(30)
+    rim = HitRecord(HitState(2, (0.0, 0.22), (0.0, 0.0, -4.6)), TARGET, TARGET,
+                    (1.5, -0.8, 0.4))
+    clean = make_learner(name).fit(records)
+    dirty = make_learner(name).fit(records[:15] + [rim] + records[15:])
+    state = records[0].state
+    np.testing.assert_array_equal(clean.propose_aim(TARGET, state),
+                                  dirty.propose_aim(TARGET, state))

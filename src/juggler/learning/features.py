@@ -26,6 +26,7 @@ from collections.abc import Callable, Sequence
 
 import numpy as np
 
+from juggler import geometry
 from juggler.learning.records import HitRecord, HitState
 
 CANDIDATES: tuple[str, ...] = ("x", "y", "vx", "vy", "vz", "first")
@@ -35,6 +36,18 @@ SCALES = np.array([0.1, 0.1, 0.3, 0.3, 0.4, 1.0])
 FORWARD_TOLERANCE = 0.03
 """Forward selection stops when the best addition lowers the CV error by less than 3 %: a
 smaller gain is within what chance gives an irrelevant variable on ~100 hits."""
+
+
+FACE_HALF_SIZE_M = 0.5 * geometry.PADDLE_SIZE_M
+BALL_RADIUS_M = 0.5 * geometry.BALL_DIAMETER_M
+
+
+def on_face(record: HitRecord) -> bool:
+    """Whether a record is practice to learn from: the whole ball was predicted to land on the
+    paddle's face (:meth:`HitState.on_paddle_face`, nominal paddle and ball). A ball over the
+    edge hits the rim, where the robot's flat-paddle models say nothing; its result (often a
+    metre off) would teach a regression about the rim, not about the face."""
+    return record.state.on_paddle_face(FACE_HALF_SIZE_M, BALL_RADIUS_M)
 
 
 def check_features(features: str | Sequence[str], owner: str) -> str | list[str]:

@@ -2,7 +2,8 @@
 
 For each component ``c`` of the correction, a Gaussian process over the scaled chosen state
 variables ``z`` (:mod:`juggler.learning.features`; Rasmussen & Williams 2006, ch. 2 and 5),
-fitted with scikit-learn's ``GaussianProcessRegressor`` to ``v_i = result_i - aim_i`` (m):
+fitted with scikit-learn's ``GaussianProcessRegressor`` to ``v_i = result_i - aim_i`` (m) of
+the hits predicted on the paddle's face (:func:`juggler.learning.features.on_face`):
 
     v_c(z) = m_c + f_c(z) + noise,   f_c ~ GP(0, s_c² exp(-Σ_j (z_j - z'_j)² / (2 ℓ_cj²))),
     noise ~ N(0, σ_c²)
@@ -173,8 +174,11 @@ class GaussianProcessLearner(Learner):
         return constant + weight * (mean - constant)
 
     def update(self, record: HitRecord) -> Self:
-        """Add ``record``; refit (re-selecting on schedule); return ``self``."""
-        self.records_.append(self._check_record(record))
+        """Add ``record``; refit (re-selecting on schedule); return ``self``. A record off the
+        paddle's face (:func:`features.on_face`) is not learned from."""
+        if not F.on_face(self._check_record(record)):
+            return self
+        self.records_.append(record)
         n = len(self.records_)
         if n >= self.min_records and (not self.is_fitted
                                       or n >= RETUNE_GROWTH * self.tuned_at_):
@@ -187,8 +191,8 @@ class GaussianProcessLearner(Learner):
         """Forget, then select, tune and fit on ``records``; return ``self``."""
         records = [self._check_record(record) for record in records]
         self.reset()
-        self.records_ = records
-        if len(records) >= self.min_records:
+        self.records_ = [record for record in records if F.on_face(record)]
+        if len(self.records_) >= self.min_records:
             self._tune()
         return self
 

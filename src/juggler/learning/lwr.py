@@ -10,7 +10,8 @@ variables (:mod:`juggler.learning.features`), for each component ``c`` of the co
     Δaim_c(q) = β_0(q),      aim = target - Δaim(q)
 
 where ``v_i = result_i - aim_i`` (m) is the correction hit ``i`` needed (as for the paper's
-polynomial). The prediction is a linear smoother, ``v̂ = S v``, so its leave-one-out residual
+polynomial), over the hits predicted on the paddle's face (:func:`features.on_face`). The
+prediction is a linear smoother, ``v̂ = S v``, so its leave-one-out residual
 is ``(v_i - v̂_i) / (1 - S_ii)`` in closed form, with ``S_ii = [A_i⁻¹]_00`` (``A_i`` the local
 normal matrix at ``z_i``; ``w_ii = 1``). Each component's width ``h_c`` is the one of
 ``BANDWIDTHS`` with the least leave-one-out error, and with ``features="auto"`` forward
@@ -119,8 +120,11 @@ class LocallyWeightedRegressionLearner(Learner):
                          for c, h in enumerate(self.bandwidths_)])
 
     def update(self, record: HitRecord) -> Self:
-        """Add ``record`` to memory (re-selecting and re-tuning on schedule); return self."""
-        self.records_.append(self._check_record(record))
+        """Add ``record`` to memory (re-selecting and re-tuning on schedule); return self.
+        A record off the paddle's face (:func:`features.on_face`) is not learned from."""
+        if not F.on_face(self._check_record(record)):
+            return self
+        self.records_.append(record)
         n = len(self.records_)
         if n >= self.min_records and (not self.is_fitted
                                       or n >= RETUNE_GROWTH * self.tuned_at_):
@@ -133,8 +137,8 @@ class LocallyWeightedRegressionLearner(Learner):
         """Forget, then select, tune and remember ``records``; return ``self``."""
         records = [self._check_record(record) for record in records]
         self.reset()
-        self.records_ = records
-        if len(records) >= self.min_records:
+        self.records_ = [record for record in records if F.on_face(record)]
+        if len(self.records_) >= self.min_records:
             self._tune()
         return self
 

@@ -143,7 +143,9 @@ class NewtonCorrectionLearner(Learner):
         return self._check_target(target) - self.corrections_[self.group(state)]
 
     def update(self, record: HitRecord) -> Self:
-        """Buffer ``record`` in its group; when the group's iteration is complete, step.
+        """Buffer ``record`` in its group; when the group's iteration is complete, step. A
+        record off the paddle's face (:func:`features.on_face`: a rim hit, whose result the
+        flat-paddle models cannot account for) is not learned from.
 
         Raises
         ------
@@ -151,6 +153,8 @@ class NewtonCorrectionLearner(Learner):
             If the record's target differs from the targets buffered in its group.
         """
         self._check_record(record)
+        if not _on_face(record):
+            return self
         g = self.group(record.state)
         pending = self.pending_[g]
         if pending and record.target != pending[0].target:
@@ -247,6 +251,12 @@ class NewtonCorrectionLearner(Learner):
                 or np.sign(np.linalg.det(updated)) != np.sign(np.linalg.det(jacobian))):
             return jacobian
         return updated
+
+
+def _on_face(record: HitRecord) -> bool:
+    from juggler.learning.features import on_face
+
+    return on_face(record)
 
 
 def _model_jacobian(trials: list[HitRecord], *, fallback: np.ndarray) -> np.ndarray:

@@ -19,10 +19,12 @@ lets it track drift. Where the hits do not excite a direction, ``P`` would grow 
 hit without bound (wind-up); its eigenvalues are kept below ``WINDUP_LIMIT / δ``.
 
 State variables: a list, or ``"auto"``: until ``select_at`` records the features are the
-intercept alone (a forgetting constant correction); at ``select_at`` forward selection
+intercept alone (a forgetting constant correction); at ``select_at`` records, and again at
+each doubling (``2 select_at``, ``4 select_at``, ...), forward selection
 (:func:`juggler.learning.features.forward_selection`) picks the variables by the closed-form
-leave-one-out error of the weighted ridge fit the recursion approximates, and the recursion is
-replayed over the records so far with them.
+leave-one-out error of the weighted ridge fit the recursion computes, and the recursion is
+replayed over the records so far with them. Records off the paddle's face
+(:func:`juggler.learning.features.on_face`) are not learned from.
 
 For a hit at a state already visited, the update moves ``Δaim`` there by ``g = φᵀPφ / (λ +
 φᵀPφ)`` of the needed change: the gain :mod:`juggler.learning.stability` uses.
@@ -58,16 +60,16 @@ class RecursiveLeastSquaresLearner(Learner):
     features
         ``"auto"`` or a list of names from ``features.CANDIDATES``.
     select_at
-        Records after which ``"auto"`` chooses the variables (and the CV error is reported),
-        ``>= 5``.
+        Records after which ``"auto"`` first chooses the variables (and the CV error is
+        reported), then again at every doubling; ``>= 5``.
 
     Attributes
     ----------
     selected_features_ : list of str
         The state variables in use (empty until ``select_at`` with ``"auto"``).
     cv_error_ : float
-        Leave-one-out mean squared error of the needed correction at selection, summed over
-        x, y, z (m²); NaN before.
+        Leave-one-out mean squared error of the needed correction at the last selection,
+        summed over x, y, z (m²); NaN before.
     coefficients_ : numpy.ndarray, shape (p, 3)
         ``Θ`` (m per unit feature).
     covariance_ : numpy.ndarray, shape (p, p)
@@ -107,14 +109,16 @@ class RecursiveLeastSquaresLearner(Learner):
         return q / (self.forgetting + q)
 
     def update(self, record: HitRecord) -> Self:
-        """One recursion step with ``record`` (and, at ``select_at``, the selection)."""
-        self._check_record(record)
+        """One recursion step with ``record`` (and, on schedule, the selection); a record off
+        the paddle's face (:func:`features.on_face`) is not learned from."""
+        if not F.on_face(self._check_record(record)):
+            return self
         self.n_updates_ += 1
-        if self.records_ is not None:
-            self.records_.append(record)
-            if len(self.records_) >= self.select_at:
-                self._select()
-                return self
+        self.records_.append(record)
+        if len(self.records_) == self.next_selection_:
+            self._select()
+            self.next_selection_ *= 2
+            return self
         self._recurse(record)
         return self
 
@@ -125,8 +129,8 @@ class RecursiveLeastSquaresLearner(Learner):
         self.cv_error_ = float("nan")
         self._restart()
         self.n_updates_ = 0
-        # Kept until the selection (or the CV report) at `select_at`, then dropped.
-        self.records_: list[HitRecord] | None = []
+        self.records_: list[HitRecord] = []  # for the selections
+        self.next_selection_ = self.select_at
         return self
 
     @property
@@ -161,7 +165,6 @@ class RecursiveLeastSquaresLearner(Learner):
 
     def _select(self) -> None:
         records = self.records_
-        self.records_ = None
         z, v = F.training_data(records)
         n = len(records)
         weights = self.forgetting ** np.arange(n - 1, -1, -1, dtype=float)
