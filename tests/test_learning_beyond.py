@@ -120,6 +120,15 @@ def test_newton_broyden_learns_the_jacobian_of_a_linear_world() -> None:
     assert errors[-1] > 10 * broyden
 
 
+def test_newton_fixed_jacobian_converges_in_one_step_on_its_linear_world() -> None:
+    j = [[1.6, 0.0, 0.0], [0.1, 1.2, 0.0], [0.0, 0.0, 1.0]]
+    hit = _linear_world(np.array(j), np.array([0.2, -0.3, 0.1]))
+    learner = make_learner("newton", jacobian=j)
+    state = HitState(1, (0.0, 0.0), (0.0, 0.0, -5.4))
+    learner.update(hit(learner, state))
+    assert np.linalg.norm(hit(learner, state).error) < 1e-12
+
+
 def test_newton_trust_region_bounds_the_step() -> None:
     learner = NewtonCorrectionLearner(jacobian="identity", max_step_m=0.05)
     state = HitState(2, (0.0, 0.0), (0.0, 0.0, -4.4))
@@ -132,6 +141,8 @@ def test_newton_parameters_are_checked() -> None:
         NewtonCorrectionLearner(damping=1.5)
     with pytest.raises(ValueError, match="'jacobian' parameter must be one of"):
         NewtonCorrectionLearner(jacobian="exact")
+    with pytest.raises(ValueError, match="well-conditioned 3 x 3 matrix"):
+        NewtonCorrectionLearner(jacobian=[[1.0, 0.0], [0.0, 1.0]])
 
 
 # ---------------------------------------------------------------------- features

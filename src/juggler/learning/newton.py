@@ -30,6 +30,9 @@ Where J comes from (``jacobian``):
   learn from and is skipped; an update that would make ``J`` singular or ill-conditioned
   (condition number above 100, or a determinant of the other sign) is refused.
 - ``"identity"``: ``J = I``, the paper's assumption (a damped constant correction).
+- a 3 x 3 matrix (nested lists, m/m): a fixed J identified beforehand, e.g. by
+  :func:`juggler.learning.stability.estimate_jacobian` from an earlier session's records
+  (the robot's own measurements, so it includes what the models miss).
 
 Like the paper's constant correction it learns one ``Δaim`` for every state, not a function of
 the state; with ``per_hit_index`` (the default) one for the first hit of the dropped ball and
@@ -70,7 +73,7 @@ class NewtonCorrectionLearner(Learner):
     damping
         ``α`` in (0, 1]: 1 is the full Newton step; smaller averages noise over iterations.
     jacobian
-        ``"model"``, ``"broyden"`` or ``"identity"`` (see the module).
+        ``"model"``, ``"broyden"``, ``"identity"`` or a fixed 3 x 3 matrix (see the module).
     per_hit_index
         One correction for the first hit and one for the rest (True), or one for all.
     trials_per_iteration
@@ -97,7 +100,7 @@ class NewtonCorrectionLearner(Learner):
 
     name: ClassVar[str] = "newton"
 
-    def __init__(self, *, damping: float = 1.0, jacobian: str = "model",
+    def __init__(self, *, damping: float = 1.0, jacobian: str | list = "model",
                  per_hit_index: bool = True, trials_per_iteration: int = 1,
                  initial_correction: ArrayLike | None = None,
                  max_step_m: float | None = None, rho_max: float | None = None) -> None:
@@ -106,10 +109,7 @@ class NewtonCorrectionLearner(Learner):
             raise ValueError(f"The 'damping' parameter must be in (0, 1]. Got {damping!r} "
                              "instead.")
         self.damping = damping
-        if jacobian not in JACOBIANS:
-            raise ValueError(f"The 'jacobian' parameter must be one of {list(JACOBIANS)}. "
-                             f"Got {jacobian!r} instead.")
-        self.jacobian = jacobian
+        self.jacobian = _check_jacobian(jacobian)
         if not isinstance(per_hit_index, bool):
             raise ValueError(f"The 'per_hit_index' parameter must be true or false. Got "
                              f"{per_hit_index!r} instead.")
@@ -232,6 +232,8 @@ class NewtonCorrectionLearner(Learner):
 
     def _jacobian(self, g: int, trials: list[HitRecord], aim: np.ndarray,
                   result: np.ndarray) -> np.ndarray:
+        if not isinstance(self.jacobian, str):
+            return np.array(self.jacobian)
         if self.jacobian == "identity":
             return np.eye(3)
         if self.jacobian == "broyden" and self.iterations_[g] > 0:
@@ -251,6 +253,22 @@ class NewtonCorrectionLearner(Learner):
                 or np.sign(np.linalg.det(updated)) != np.sign(np.linalg.det(jacobian))):
             return jacobian
         return updated
+
+
+def _check_jacobian(jacobian: object) -> str | list[list[float]]:
+    if isinstance(jacobian, str):
+        if jacobian in JACOBIANS:
+            return jacobian
+    else:
+        try:
+            matrix = np.array(jacobian, dtype=float)
+        except (TypeError, ValueError):
+            matrix = None
+        if (matrix is not None and matrix.shape == (3, 3) and np.all(np.isfinite(matrix))
+                and np.linalg.cond(matrix) < BROYDEN_MAX_CONDITION):
+            return matrix.tolist()
+    raise ValueError(f"The 'jacobian' parameter must be one of {list(JACOBIANS)} or a "
+                     f"well-conditioned 3 x 3 matrix. Got {jacobian!r} instead.")
 
 
 def _on_face(record: HitRecord) -> bool:

@@ -22,7 +22,7 @@ shrunk toward a prior), or taken from the robot's model chain
 
 **Step rule** (:func:`stable_damping`): for ``G = α J_m⁻¹`` the eigenvalues are ``1 - α μ_i``
 with ``μ_i`` those of ``J J_m⁻¹``. The rule takes the *smallest* ``α`` in ``(0, cap]`` with
-``ρ <= ρ_max``: the error then shrinks at least by ``ρ_max`` per iteration, and the small
+``ρ <= ρ_max``: the error then shrinks to at most ``ρ_max`` of itself per iteration, and the small
 step averages the most noise for that rate (with ``J = J_m`` and per-iteration noise ``w`` of
 variance ``σ²`` in the result, the aim's remaining systematic error ``u_{n+1} = (1 - α) u_n -
 α w_n`` settles at variance ``α σ² / (2 - α)``).
