@@ -47,6 +47,8 @@ PRIOR_RECORDS = 5.0
 """Weight of the prior Jacobian in :func:`estimate_jacobian`: as many records as this, each
 with an aim ``PRIOR_AIM_SPREAD_M`` off the mean along every axis."""
 PRIOR_AIM_SPREAD_M = 0.02
+STATE_RIDGE = 1e-6
+"""Ridge on the state terms' coefficients in :func:`estimate_jacobian` (terms are ~1 in size)."""
 DAMPING_GRID = 4000
 """Points of the grid over ``(0, cap]`` that :func:`stable_damping` searches."""
 ITERATIVE = ("constant", "newton", "rls")
@@ -80,28 +82,36 @@ def estimate_jacobian(records: Sequence[HitRecord], *, prior: ArrayLike | None =
                       prior_weight: float = 1.0, state_terms: bool = True) -> JacobianEstimate:
     """Least-squares ``J`` from records, shrunk toward ``prior``.
 
-    Fits ``result_k = J aim_k + B s_k + c`` (m), with ``s_k = (x, y, first hit)`` of the
-    record's state when ``state_terms`` (the state moves the result too, and a learner that
-    corrects by state makes the aim follow it), minimising
-    ``Σ_k |result_k - J aim_k - B s_k - c|² + μ |J - J_prior|²`` with
+    Fits ``result_k = J aim_k + B s_k + c`` (m) over the records on the paddle's face
+    (:func:`juggler.learning.features.on_face`; a rim hit's result is not the face's), with
+    ``s_k`` the second-order terms of the state's contact point and the first-hit indicator,
+    ``(x, y, first, x², xy, x·first, y², y·first)`` (scaled as in ``features``), when
+    ``state_terms``: the state moves the result too, and a learner that corrects by state
+    makes the aim follow it, so without them the state's effect is put down to the aim. It
+    minimises ``Σ_k |result_k - J aim_k - B s_k - c|² + μ |J - J_prior|²`` with
     ``μ = prior_weight · PRIOR_RECORDS · PRIOR_AIM_SPREAD_M²`` (m²). ``prior`` defaults to
     the identity (the paper's assumption); ``prior_weight=0`` is plain least squares.
 
     Raises
     ------
     ValueError
-        With no records, or with ``prior_weight=0`` and too few records to determine ``J``.
+        With no records on the face, or with ``prior_weight=0`` and too few records to
+        determine ``J``.
     """
+    from juggler.learning import features as F
+
+    records = [record for record in records if F.on_face(record)]
     if not records:
-        raise ValueError("estimate_jacobian needs at least one record. Got none.")
+        raise ValueError("estimate_jacobian needs at least one record on the paddle's face. "
+                         "Got none.")
     prior = np.eye(3) if prior is None else np.asarray(prior, dtype=float).reshape(3, 3)
     aims = np.array([r.aim for r in records], dtype=float)
     results = np.array([r.result for r in records], dtype=float)
     columns = [aims]
     if state_terms:
-        states = np.array([[r.state.contact_xy_m[0], r.state.contact_xy_m[1],
-                            1.0 if r.state.hit_index == 1 else 0.0] for r in records])
-        columns.append(states)
+        names = ["x", "y", "first"]
+        z = F.state_matrix([r.state for r in records])[:, F.columns(names)]
+        columns.append(F.quadratic_terms(z, names)[:, 1:])
     design = np.hstack(columns)
     design = design - design.mean(axis=0)  # the intercept c, eliminated by centring
     target = results - results.mean(axis=0)
@@ -110,12 +120,13 @@ def estimate_jacobian(records: Sequence[HitRecord], *, prior: ArrayLike | None =
     design = design[:, keep]
     mu = prior_weight * PRIOR_RECORDS * PRIOR_AIM_SPREAD_M**2
     p = design.shape[1]
-    penalty = np.zeros((p, p))
-    penalty[:3, :3] = mu * np.eye(3)
+    # The state's terms get a whisper of ridge: with fewer records than terms they are then
+    # determined (at the minimum norm) and the aim's block still answers to the data.
+    penalty = np.diag([mu] * 3 + [STATE_RIDGE] * (p - 3))
     anchor = np.zeros((p, 3))
     anchor[:3, :] = prior.T
     normal = design.T @ design + penalty
-    if np.linalg.matrix_rank(normal) < p:
+    if mu == 0.0 and np.linalg.matrix_rank(design.T @ design) < p:
         raise ValueError(f"estimate_jacobian: {len(records)} records do not determine J "
                          "(the aims do not vary along every axis); give a prior_weight > 0.")
     solution = np.linalg.solve(normal, design.T @ target + penalty @ anchor)
