@@ -113,3 +113,15 @@ def test_cli_view_without_a_display_says_so_in_one_line(monkeypatch) -> None:
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     _one_line_error(_invoke("view", "--world", "ideal"), "no display: juggler view needs a screen")
+
+
+def test_cli_learners_lists_the_registry_with_parameters_and_sources() -> None:
+    result = _invoke("learners", "--json")
+    assert result.exit_code == 0, result.output
+    catalogue = json.loads(result.output)
+    assert [entry["name"] for entry in catalogue] == list(LEARNERS)
+    for entry in catalogue:
+        assert entry["source"] and entry["summary"], entry["name"]
+        assert isinstance(entry["parameters"], dict)
+    newton = next(e for e in catalogue if e["name"] == "newton")
+    assert newton["parameters"]["jacobian"] == "model"

@@ -690,6 +690,25 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
         out.print(f"  {n:6d}  {cause}")
 
 
+@main.command()
+@json_option
+def learners(as_json: bool) -> None:
+    """Every registered learner: its parameters with their defaults, what it does, its source."""
+    from juggler.learning.registry import learner_catalogue
+
+    catalogue = learner_catalogue()
+    if as_json:
+        emit_json(catalogue)
+        return
+    table = Table(title="Learners (--learner NAME --param KEY=VALUE)")
+    for col in ("name", "parameters", "what it does", "source"):
+        table.add_column(col)
+    for entry in catalogue:
+        params = ", ".join(f"{k}={json.dumps(v)}" for k, v in entry["parameters"].items())
+        table.add_row(entry["name"], params or "-", entry["summary"], entry["source"])
+    Console(width=200).print(table)
+
+
 def _headless_gl() -> None:
     """MuJoCo picks its OpenGL backend when first imported: without a screen, use EGL."""
     import os

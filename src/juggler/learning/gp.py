@@ -49,9 +49,13 @@ RETUNE_GROWTH = 1.25
 
 
 def _regressor(n_features: int, kernel: Any = None):
-    # Imported here: scikit-learn is needed by this learner only.
-    from sklearn.gaussian_process import GaussianProcessRegressor
-    from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+    # Imported here: scikit-learn is needed by this learner only (the extra juggler[gp]).
+    try:
+        from sklearn.gaussian_process import GaussianProcessRegressor
+        from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
+    except ImportError:
+        raise ImportError("the gp learner needs scikit-learn: pip install 'juggler[gp]'"
+                          ) from None
 
     if kernel is not None:
         return GaussianProcessRegressor(kernel=kernel, optimizer=None)
