@@ -223,13 +223,17 @@ def _seed_list(text: str, seed: int) -> list[int]:
 @click.option("--other-seeds", "other_seeds", default="", metavar="S1,S2,...",
               help="Also run the whole protocol with these seeds and tabulate their juggling "
                    "means and checks beside this run's (about 2 min each, one per worker).")
+@click.option("--first-hit-learner", "first_hit_learner",
+              type=click.Choice(["constant", "newton"]), default="constant", show_default=True,
+              help="Learner of the first- and second-hit stages: the paper's constant "
+                   "correction (equations 4-6) or the Newton correction.")
 @jobs_option
 @scheduler_option
 @json_option
 @friendly_errors
 def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, drops: int,
-              runs: int, max_hits: int, other_seeds: str, jobs: int | None,
-              scheduler: str | None, as_json: bool) -> None:
+              runs: int, max_hits: int, other_seeds: str, first_hit_learner: str,
+              jobs: int | None, scheduler: str | None, as_json: bool) -> None:
     """Run the paper's whole protocol and write the report (the main job)."""
     import dataclasses
 
@@ -246,7 +250,8 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
     extra_seeds = _seed_list(other_seeds, seed)
     _writable_folder(out_dir, "--out")
     executor = _executor(jobs, scheduler)
-    config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits)
+    config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits,
+                            first_hit_learner=first_hit_learner)
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), console=console, disable=as_json) as bar:
         tasks: dict[str, int] = {}

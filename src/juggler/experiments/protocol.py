@@ -18,6 +18,7 @@ trials need, and a juggling condition one per run.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field, fields
@@ -84,12 +85,19 @@ class ProtocolConfig:
     second_hit_max_iterations: int = 20
     juggling_runs: int = 20
     max_hits: int = 100
+    # The learner of the first- and second-hit stages: the paper's constant correction
+    # (equations 4-6), or the sensitivity-scaled Newton correction (juggler.learning.newton).
+    first_hit_learner: str = "constant"
 
     def __post_init__(self) -> None:
         minimum = {"drops": 2}
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.type in ("bool", bool):
+            if f.name == "first_hit_learner":
+                if value not in STAGE_LEARNERS:
+                    raise ValueError(f"The 'first_hit_learner' parameter must be one of "
+                                     f"{', '.join(STAGE_LEARNERS)}. Got {value!r}.")
+            elif f.type in ("bool", bool):
                 if not isinstance(value, bool):
                     raise ValueError(f"The {f.name!r} parameter must be a bool. Got {value!r}.")
             else:
@@ -133,10 +141,12 @@ class LearningStage:
     iterations: tuple[LearningIteration, ...]
     learned_aim: Vec3
     converged: bool
+    learner: str = "constant"
 
     def to_dict(self) -> dict[str, Any]:
         return {"iterations": [asdict(it) for it in self.iterations],
-                "learned_aim": list(self.learned_aim), "converged": self.converged}
+                "learned_aim": list(self.learned_aim), "converged": self.converged,
+                "learner": self.learner}
 
 
 @dataclass(frozen=True)
@@ -378,7 +388,7 @@ class Protocol:
         """Constant correction of the first hit, ``first_hit_trials`` drops per iteration."""
         cfg = self.config
         k = cfg.first_hit_trials
-        learner = ConstantCorrectionLearner(trials_per_iteration=k)
+        learner = _stage_learner(cfg.first_hit_learner, trials=k)
         seeds = _children(self._first_seed)
         iterations: list[LearningIteration] = []
         for it in range(cfg.first_hit_max_iterations):
@@ -391,7 +401,8 @@ class Protocol:
             if np.all(np.abs(error) < self.sigma):
                 break
         self.progress("first hit", len(iterations), len(iterations))
-        stage = _stage(iterations, self.sigma)
+        stage = dataclasses.replace(_stage(iterations, self.sigma),
+                                    learner=cfg.first_hit_learner)
         # The learned aim is the one that met the criterion (the last one tried).
         self.first_correction = np.asarray(TARGET) - np.asarray(stage.learned_aim)
         return stage
@@ -399,9 +410,8 @@ class Protocol:
     def second_hit(self) -> LearningStage:
         """Constant correction of the second hit, from the first hit's learned aim."""
         cfg = self.config
-        learner = ConstantCorrectionLearner(
-            trials_per_iteration=1,
-            initial_correction=tuple(float(c) for c in self.first_correction))
+        learner = _stage_learner(cfg.first_hit_learner, trials=1,
+                                 initial=tuple(float(c) for c in self.first_correction))
         seeds = _children(self._second_seed)
         iterations: list[LearningIteration] = []
         met_single = False
@@ -423,7 +433,8 @@ class Protocol:
                     break
                 met_single = True
         self.progress("second hit", len(iterations), len(iterations))
-        stage = _stage(iterations, self.sigma)
+        stage = dataclasses.replace(_stage(iterations, self.sigma),
+                                    learner=cfg.first_hit_learner)
         self.second_correction = np.asarray(TARGET) - np.asarray(stage.learned_aim)
         return stage
 
@@ -491,6 +502,20 @@ class Protocol:
     def _keep_hits(self, condition: str, run: int, result: RunResult) -> None:
         self._hits.extend(ProtocolHit(condition=condition, run=run, hit=row)
                          for row in result.rows)
+
+
+STAGE_LEARNERS = ("constant", "newton")
+"""Learners the first- and second-hit stages can use: one correction for the stage's hit."""
+
+
+def _stage_learner(name: str, *, trials: int, initial: tuple[float, ...] | None = None):
+    """The stage's learner: one correction (for the stage's hit), ``trials`` per iteration."""
+    if name == "newton":
+        from juggler.learning.newton import NewtonCorrectionLearner
+
+        return NewtonCorrectionLearner(trials_per_iteration=trials, per_hit_index=False,
+                                       initial_correction=initial)
+    return ConstantCorrectionLearner(trials_per_iteration=trials, initial_correction=initial)
 
 
 def _learn_iteration(learner: ConstantCorrectionLearner, aim: np.ndarray,

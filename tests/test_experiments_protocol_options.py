@@ -1,0 +1,33 @@
+"""The protocol's options: the first-hit stages with the Newton correction."""
+
+from __future__ import annotations
+
+import pytest
+
+from juggler.experiments.parallel import Executor
+from juggler.experiments.protocol import Protocol, ProtocolConfig
+from juggler.world.params import load_world
+
+
+def test_protocol_config_refuses_an_unknown_stage_learner() -> None:
+    with pytest.raises(ValueError, match="'first_hit_learner' parameter must be one of "
+                                         "constant, newton"):
+        ProtocolConfig(first_hit_learner="lwr")
+
+
+def test_protocol_first_hit_stage_with_newton() -> None:
+    """Seed 1: the Newton correction meets the criterion in 2 iterations, the constant
+    correction in 3 (measured with the full 200-drop sigma; here 40 drops)."""
+    world = load_world("lab1989")
+    stages = {}
+    for name in ("constant", "newton"):
+        protocol = Protocol(world, seed=1, executor=Executor(1), config=ProtocolConfig(
+            drops=40, juggling_runs=1, max_hits=2, first_hit_learner=name))
+        protocol.bounce_variability()
+        stages[name] = protocol.first_hit()
+    assert stages["newton"].learner == "newton" and stages["constant"].learner == "constant"
+    assert stages["newton"].converged
+    assert len(stages["newton"].iterations) <= len(stages["constant"].iterations)
+    # the first iteration is the same (aim = target); the steps differ after it
+    assert stages["newton"].iterations[0] == stages["constant"].iterations[0]
+    assert stages["newton"].iterations[1].aim != stages["constant"].iterations[1].aim
