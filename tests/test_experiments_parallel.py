@@ -114,3 +114,17 @@ def test_parallel_dask_cluster_same_numbers(cluster: str) -> None:
     remote = Protocol(world, seed=2, config=TINY, executor=Executor(jobs=None,
                                                                    scheduler=cluster)).run()
     assert _without_elapsed(local.to_dict()) == _without_elapsed(remote.to_dict())
+
+
+def test_learning_curve_points_and_files(tmp_path) -> None:
+    """One session per learner and seed, evaluated after each budget; same for any jobs."""
+    args = ["curve", "--learners", "constant,rls", "--world", "lab1989", "--seeds", "0",
+            "--budgets", "4,8", "--runs", "2", "--max-hits", "5", "--json"]
+    one = _json(*args, "--jobs", "1", "--out", str(tmp_path / "one"))
+    two = _json(*args, "--jobs", "2", "--out", str(tmp_path / "two"))
+    assert [(c["learner"], c["practice_hits"]) for c in one["curves"]] == [
+        ("constant", 4), ("constant", 8), ("rls", 4), ("rls", 8)]
+    assert one["curves"] == two["curves"]
+    assert [e["practice_hits"] for e in one["results"]] == [4, 8, 4, 8]
+    assert (tmp_path / "one" / "learning_curve.png").stat().st_size > 0
+    assert len(list((tmp_path / "one" / "stores").glob("*.db"))) == 2

@@ -714,6 +714,67 @@ def learners(as_json: bool) -> None:
     Console(width=200).print(table)
 
 
+@main.command()
+@click.option("--learners", "learner_specs", required=True, metavar="A,B,...",
+              help="Learners, by name or module:Class / file.py:Class.")
+@world_option
+@set_option
+@click.option("--seeds", "seed_text", default="0-4", show_default=True, metavar="0-4")
+@click.option("--budgets", "budget_text", default="25,50,100,200", show_default=True,
+              metavar="N1,N2,...", help="Practice hits after which each learner is evaluated.")
+@click.option("--runs", type=click.IntRange(min=1), default=10, show_default=True,
+              help="Evaluation runs per learner, seed and budget.")
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=500,
+              show_default=True, help="End an evaluation run after this many hits (the cap).")
+@jobs_option
+@scheduler_option
+@click.option("--out", "out_dir", type=click.Path(file_okay=False), default="juggler-curve",
+              show_default=True, help="Folder for learning_curve.png, curve.json, stores.")
+@json_option
+@friendly_errors
+def curve(learner_specs: str, world: str, settings: tuple[str, ...], seed_text: str,
+          budget_text: str, runs: int, max_hits: int, jobs: int | None, scheduler: str | None,
+          out_dir: str, as_json: bool) -> None:
+    """Learning curves: mean hits (95 % CI) against practice hits, one curve per learner."""
+    from juggler.experiments.curve import learning_curves
+
+    learners = [(spec.strip(), _learner_factory(spec.strip(), ())())
+                for spec in learner_specs.split(",")]
+    try:
+        budgets = [int(b) for b in budget_text.split(",")]
+    except ValueError:
+        raise InputError(f"--budgets {budget_text!r}: expected whole numbers, e.g. 25,50,100"
+                         ) from None
+    if min(budgets) < 1:
+        raise InputError(f"--budgets {budget_text!r}: each budget >= 1")
+    params = _world(world, settings)
+    seeds = _seed_range(seed_text)
+    _writable_folder(out_dir, "--out")
+    total = len(learners) * len(seeds)
+    with progress_bar("learning curves", total, enabled=not as_json) as bar:
+        task = bar.add_task("sessions", total=total)
+        curves = learning_curves(learners, params, seeds=seeds, budgets=budgets, runs=runs,
+                                 max_hits=max_hits, out_dir=out_dir,
+                                 executor=_executor(jobs, scheduler),
+                                 progress=lambda n: bar.update(task, completed=n))
+    if as_json:
+        emit_json(curves.to_dict())
+        return
+    table = Table(title=f"Learning curves: {params.name}, {len(seeds)} seeds x {runs} runs")
+    table.add_column("learner")
+    for budget in curves.settings["budgets"]:
+        table.add_column(f"{budget} hits", justify="right")
+    for label in curves.settings["learners"]:
+        cells = []
+        for budget in curves.settings["budgets"]:
+            stats = curves.points[(label, budget)]
+            ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.0f}-{stats.ci95[1]:.0f})"
+            cells.append(f"{stats.mean:.1f}{ci}")
+        table.add_row(label, *cells)
+    Console().print(table)
+    Console().print(f"written to {out_dir}: learning_curve.png, curve.json, stores/")
+
+
 def _headless_gl() -> None:
     """MuJoCo picks its OpenGL backend when first imported: without a screen, use EGL."""
     import os

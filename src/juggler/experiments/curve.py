@@ -1,0 +1,118 @@
+"""Learning curves: mean hits against practice hits, one curve per learner (``juggler curve``).
+
+For every learner and seed: one practice session up to the largest budget (stored in
+``out/stores/``), then, for each budget N, the learner fitted on the first N hits it learned
+from (what it knew after N practice hits: every learner's ``fit`` forgets, then learns from
+the records in order) evaluated on the seed's evaluation runs, as in ``juggler compare``.
+The curve's points pool the seeds: mean hits with a 95 % bootstrap interval.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from juggler.experiments.compare import EVALUATION_STREAM, CompareEntry, _slug
+from juggler.experiments.juggle import juggle
+from juggler.experiments.parallel import Executor
+from juggler.experiments.practice import practice
+from juggler.experiments.results import RunLengthStats, run_length_stats
+from juggler.learning import Learner, learner_from_description
+from juggler.world.params import WorldParams
+
+
+def curve_task(params: WorldParams, learner: Learner, label: str, seed: int,
+               budgets: tuple[int, ...], runs: int, max_hits: int,
+               store: str) -> list[tuple[int, CompareEntry]]:
+    """Practise once up to the largest budget; evaluate after each budget: ``(budget,
+    entry)`` pairs (the entry's ``practice_hits`` is less if the session learned less)."""
+    from juggler.experiments.store import ExperienceStore
+
+    path = Path(store)
+    practice(params, copy.deepcopy(learner), hits=max(budgets), seed=seed, store_path=path,
+             resume=path.exists())
+    with ExperienceStore.open(path) as opened:
+        records = opened.learned_records()
+        description = opened.session()["learner"]
+    evaluation_seed = np.random.SeedSequence(seed, spawn_key=(EVALUATION_STREAM,))
+    entries = []
+    for budget in budgets:
+        fitted = learner_from_description(description).fit(records[:budget])
+        results = juggle(params, lambda fitted=fitted: fitted, runs=runs, max_hits=max_hits,
+                         seed=evaluation_seed)
+        stats = run_length_stats([r.hits for r in results], max_hits=max_hits,
+                                 seed=evaluation_seed)
+        entries.append((budget, CompareEntry(learner=label, world=params.name, seed=seed,
+                                    practice_hits=min(budget, len(records)), practice_runs=0,
+                                    run_hits=stats.hits, max_hits=max_hits,
+                                    mean_hits=stats.mean, median_hits=stats.median,
+                                    ci95=stats.ci95, capped_runs=stats.capped_runs,
+                                    store=str(path))))
+    return entries
+
+
+@dataclass(frozen=True)
+class LearningCurves:
+    entries: tuple[CompareEntry, ...]
+    points: dict[tuple[str, int], RunLengthStats]
+    settings: dict[str, Any]
+
+    def to_dict(self) -> dict[str, Any]:
+        return {**self.settings, "results": [e.to_dict() for e in self.entries],
+                "curves": [{"learner": learner, "practice_hits": budget, **stats.to_dict()}
+                           for (learner, budget), stats in self.points.items()]}
+
+
+def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams, *,
+                    seeds: Sequence[int], budgets: Sequence[int], runs: int, max_hits: int,
+                    out_dir: str | Path, executor: Executor | None = None,
+                    progress: Callable[[int], None] | None = None) -> LearningCurves:
+    budgets = tuple(sorted(set(budgets)))
+    out = Path(out_dir)
+    (out / "stores").mkdir(parents=True, exist_ok=True)
+    tasks = [(world, learner, label, seed, budgets, runs, max_hits,
+              str(out / "stores" / f"{_slug(label)}--{_slug(world.name)}--seed{seed}.db"))
+             for label, learner in learners for seed in seeds]
+    pairs = [pair for group in (executor or Executor()).map(curve_task, tasks, progress)
+             for pair in group]
+    entries = tuple(entry for _, entry in pairs)
+    points = {}
+    for label, _ in learners:
+        for budget in budgets:
+            hits = [h for b, e in pairs if e.learner == label and b == budget
+                    for h in e.run_hits]
+            points[(label, budget)] = run_length_stats(hits, max_hits=max_hits, seed=min(seeds))
+    curves = LearningCurves(entries=entries, points=points, settings={
+        "world": world.name, "world_version": world.version,
+        "world_hash": world.parameter_hash(), "learners": [label for label, _ in learners],
+        "seeds": list(seeds), "budgets": list(budgets), "runs": runs, "max_hits": max_hits})
+    (out / "curve.json").write_text(json.dumps(curves.to_dict(), indent=2) + "\n")
+    _plot(curves, out / "learning_curve.png")
+    return curves
+
+
+def _plot(curves: LearningCurves, path: Path) -> None:
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.0, 3.8), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.add_subplot()
+    for label in curves.settings["learners"]:
+        budgets = curves.settings["budgets"]
+        stats = [curves.points[(label, b)] for b in budgets]
+        means = np.array([s.mean for s in stats])
+        low = means - np.array([s.ci95[0] if s.ci95 else s.mean for s in stats])
+        high = np.array([s.ci95[1] if s.ci95 else s.mean for s in stats]) - means
+        ax.errorbar(budgets, means, yerr=[low, high], capsize=3, marker="o", label=label)
+    ax.set_xlabel("practice hits")
+    ax.set_ylabel("mean hits per run (95 % CI)")
+    ax.set_title(f"Learning curves, {curves.settings['world']}")
+    ax.legend(fontsize="small")
+    fig.savefig(path, dpi=120)
