@@ -40,12 +40,9 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from juggler.learning import features as F
-from juggler.learning.base import Learner
+from juggler.learning.memory import MemoryLearner
 from juggler.learning.records import HitRecord, HitState
 from juggler.validation import int_parameter, positive_float_parameter
-
-RETUNE_GROWTH = 1.25
-"""``update`` re-selects and refits the hyperparameters once the records grew by this factor."""
 
 
 def _regressor(n_features: int, kernel: Any = None):
@@ -101,7 +98,7 @@ def _normalise(v: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return (v - mean) / scale, mean, scale
 
 
-class GaussianProcessLearner(Learner):
+class GaussianProcessLearner(MemoryLearner):
     """One GP per correction component over the state, shrunk to the constant where unsure.
 
     Parameters
@@ -177,29 +174,6 @@ class GaussianProcessLearner(Learner):
         weight = np.clip((1.0 - ratio) / (1.0 - self.uncertain_ratio), 0.0, 1.0)
         return constant + weight * (mean - constant)
 
-    def update(self, record: HitRecord) -> Self:
-        """Add ``record``; refit (re-selecting on schedule); return ``self``. A record off the
-        paddle's face (:func:`features.on_face`) is not learned from."""
-        if not F.on_face(self._check_record(record)):
-            return self
-        self.records_.append(record)
-        n = len(self.records_)
-        if n >= self.min_records and (not self.is_fitted
-                                      or n >= RETUNE_GROWTH * self.tuned_at_):
-            self._tune()
-        elif self.is_fitted:
-            self._refit_posterior()
-        return self
-
-    def fit(self, records: Sequence[HitRecord]) -> Self:
-        """Forget, then select, tune and fit on ``records``; return ``self``."""
-        records = [self._check_record(record) for record in records]
-        self.reset()
-        self.records_ = [record for record in records if F.on_face(record)]
-        if len(self.records_) >= self.min_records:
-            self._tune()
-        return self
-
     def reset(self) -> Self:
         """Forget every hit and fitted GP; return ``self``."""
         self.records_: list[HitRecord] = []
@@ -245,7 +219,7 @@ class GaussianProcessLearner(Learner):
         _, self.means_, self.scales_ = _normalise(F.training_data(self.records_)[1])
         self.tuned_at_ = self.n_samples_ = len(self.records_)
 
-    def _refit_posterior(self) -> None:
+    def _refresh(self) -> None:
         z, v = F.training_data(self.records_)
         zs = _inputs(z, self.selected_features_)
         y, self.means_, self.scales_ = _normalise(v)

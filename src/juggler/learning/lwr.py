@@ -32,7 +32,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from juggler.learning import features as F
-from juggler.learning.base import Learner
+from juggler.learning.memory import MemoryLearner
 from juggler.learning.records import HitRecord, HitState
 from juggler.validation import int_parameter
 
@@ -43,8 +43,6 @@ SLOPE_RIDGE = 1e-3
 """``ε``: keeps the local slope determined where the neighbours are few or on a line."""
 INTERCEPT_RIDGE = 1e-10
 """Keeps the local fit solvable far from every hit (it then returns the nearest hits' mean)."""
-RETUNE_GROWTH = 1.25
-"""``update`` re-selects and re-tunes once the memory has grown by this factor."""
 
 
 def local_linear(z: np.ndarray, v: np.ndarray, queries: np.ndarray, bandwidth: float,
@@ -69,7 +67,7 @@ def local_linear(z: np.ndarray, v: np.ndarray, queries: np.ndarray, bandwidth: f
     return (v - prediction) / np.maximum(1.0 - smoother, 1e-9)[:, None]
 
 
-class LocallyWeightedRegressionLearner(Learner):
+class LocallyWeightedRegressionLearner(MemoryLearner):
     """Local linear regression of ``result - aim`` over the state, widths by leave-one-out.
 
     Parameters
@@ -119,29 +117,6 @@ class LocallyWeightedRegressionLearner(Learner):
         return np.array([local_linear(self.memory_z_, self.memory_v_[:, [c]], query, h)[0, 0]
                          for c, h in enumerate(self.bandwidths_)])
 
-    def update(self, record: HitRecord) -> Self:
-        """Add ``record`` to memory (re-selecting and re-tuning on schedule); return self.
-        A record off the paddle's face (:func:`features.on_face`) is not learned from."""
-        if not F.on_face(self._check_record(record)):
-            return self
-        self.records_.append(record)
-        n = len(self.records_)
-        if n >= self.min_records and (not self.is_fitted
-                                      or n >= RETUNE_GROWTH * self.tuned_at_):
-            self._tune()
-        elif self.is_fitted:
-            self._remember()
-        return self
-
-    def fit(self, records: Sequence[HitRecord]) -> Self:
-        """Forget, then select, tune and remember ``records``; return ``self``."""
-        records = [self._check_record(record) for record in records]
-        self.reset()
-        self.records_ = [record for record in records if F.on_face(record)]
-        if len(self.records_) >= self.min_records:
-            self._tune()
-        return self
-
     def reset(self) -> Self:
         """Forget every hit; return ``self``."""
         self.records_: list[HitRecord] = []
@@ -159,7 +134,7 @@ class LocallyWeightedRegressionLearner(Learner):
         return self.n_samples_ > 0
 
     # ------------------------------------------------------------------ internals
-    def _remember(self) -> None:
+    def _refresh(self) -> None:
         z, v = F.training_data(self.records_)
         self.columns_ = F.columns(self.selected_features_)
         self.memory_z_, self.memory_v_ = z[:, self.columns_], v
@@ -184,4 +159,4 @@ class LocallyWeightedRegressionLearner(Learner):
         errors = loo(self.selected_features_)
         self.bandwidths_ = np.array(BANDWIDTHS)[np.argmin(errors, axis=0)]
         self.tuned_at_ = len(self.records_)
-        self._remember()
+        self._refresh()
