@@ -325,6 +325,18 @@ def _limits_section(results: ProtocolResults) -> str:
         "perfect models would reach in this world's noise alone (its noise-only twin);",
         f"- `juggler budget --world {world}`: each imperfection alone on that twin, ranked by "
         "the share of the gap to the floor it explains, with its first-hit error.",
+        "", "## Beyond the paper", "",
+        "Learners the paper did not have (`juggler learners`: Newton, locally weighted "
+        "regression, recursive least squares, Gaussian processes) against its polynomial and "
+        "the noise floor, and how fast each learns (they take longer than this protocol, so "
+        "the report points to them):", "",
+        f"- `juggler compare --learners polynomial,newton,lwr,rls,gp --worlds {world} "
+        "--seeds 0-9 --practice-hits 105 --max-hits 1000`: mean hits with 95 % intervals "
+        "beside the noise floor;",
+        f"- `juggler curve --learners polynomial,lwr,rls,gp --world {world}`: mean hits "
+        "against practice hits;",
+        f"- `juggler reproduce --world {world} --first-hit-learner newton`: this protocol with "
+        "the first- and second-hit stages learned by the Newton correction.",
     ])
 
 
