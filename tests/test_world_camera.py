@@ -195,3 +195,54 @@ def test_camera_frame_shows_ball_at_exposure_time() -> None:
             assert np.abs(offset).max() < CENTROID_MAX_OFFSET_PX + 0.1
             checked += 1
     assert checked >= 2 * 14
+
+
+def _distorted_camera(projection: str, k: tuple[float, float]) -> tuple[TrueCamera, TrueCamera]:
+    """The x camera of the ideal world with ``projection``, without and with distortion k."""
+    cams = dataclasses.replace(load_world("ideal").cameras, projection=projection)
+    radius = geometry.BALL_DIAMETER_M / 2
+    return (TrueCamera("x", cams, radius),
+            TrueCamera("x", dataclasses.replace(cams, radial_distortion=k), radius))
+
+
+@pytest.mark.parametrize("projection", ["orthographic", "perspective"])
+def test_camera_distortion_moves_a_point_by_the_radial_formula(projection: str) -> None:
+    """A point's pixel displacement is (u - c) (k1 r^2 + k2 r^4), r = |u - c| / f,
+    f = (H/2) D / (V/2), to 1e-9 px; the principal point does not move."""
+    k1, k2 = 0.2, -0.3
+    plain, lens = _distorted_camera(projection, (k1, k2))
+    cams = lens.params
+    f = 0.5 * cams.resolution_px * cams.distance_m / (0.5 * cams.field_of_view_m)
+    centre = np.full(2, 0.5 * cams.resolution_px)
+    for point in _random_points(20, seed=3):
+        offset = plain.project(point) - centre
+        r2 = float(offset @ offset) / f**2
+        expected = offset * (k1 * r2 + k2 * r2 * r2)
+        np.testing.assert_allclose(lens.project(point) - plain.project(point), expected,
+                                   atol=1e-9)
+    on_axis = plain.centre_m + 3.0 * plain.rotation[:, 2]
+    np.testing.assert_allclose(lens.project(on_axis), centre, atol=1e-9)
+
+
+@pytest.mark.parametrize("projection", ["orthographic", "perspective"])
+def test_camera_distorted_render_centroid_follows_the_distorted_projection(
+        projection: str) -> None:
+    """The rasterizer images each pixel through the inverse distortion: the rendered ball's
+    centroid is at the distorted projection (CENTROID_MAX_OFFSET_PX), and with a strong
+    lens (k1 = 1: up to 2 px at these points) it is well away from the undistorted one."""
+    plain, lens = _distorted_camera(projection, (1.0, 0.5))
+    moved = []
+    for point in _random_points(40, seed=4):
+        image = lens.render(point, None)
+        c = centroid_px(image)
+        if c is None:
+            continue
+        assert np.abs(c - lens.project(point)).max() < CENTROID_MAX_OFFSET_PX
+        moved.append(np.abs(lens.project(point) - plain.project(point)).max())
+    assert len(moved) > 30 and max(moved) > 1.0
+
+
+def test_camera_distortion_is_refused_with_the_opengl_renderer() -> None:
+    cams = load_world("ideal").cameras
+    with pytest.raises(ValueError, match="radial_distortion"):
+        dataclasses.replace(cams, renderer="mujoco", radial_distortion=(0.1, 0.0))

@@ -5,6 +5,10 @@ there. On a surface of height c y^2 / 2 the plane is tilted by a = atan(c y) abo
 frictionless bounce leaves with its tangential velocity kept and its normal one reversed and
 scaled by e:  v_out = v_in - (1 + e) (v_in . n) n,  n = (0, -sin a, cos a).
 The rim's loss lowers e to e - loss (x^2 + y^2) / half^2.
+A Gaussian bump h = a exp(-|p - c|^2 / (2 w^2)) met on its flank at x = c_x - w has the slope
+s = (a / w) exp(-1/2) along x: the normal tilts by t = atan(s) about y (towards -x), and a
+ball dropped straight down leaves at v_x / v_z = -(1 + e) tan t / (e - tan^2 t).
+Restitution that falls with impact speed: e(v) = e0 - k (|v_n| - v0) (Cross 1999).
 """
 
 from __future__ import annotations
@@ -110,3 +114,92 @@ def test_release_position_places_the_ball_over_that_point() -> None:
 def test_release_position_off_the_paddle_range_is_refused() -> None:
     with pytest.raises(WorldFileError, match=r"position_m = \[0.5, 0.0\]"):
         apply_overrides(load_world("ideal"), {"release": {"position_m": [0.5, 0.0]}}, "w.toml")
+
+
+BUMP = (0.1, 0.0, 0.005, 0.05)  # centre x, y, amplitude, width (m): the steepest bump allowed
+                                # at this width, slope 0.061 on its flank
+
+
+def test_bump_flank_deflects_the_ball_by_the_normal_angle() -> None:
+    """Dropped on the rising flank of a bump (one width before its centre), the ball leaves
+    tilted towards -x at the analytic angle of the bounce off the tangent plane, within 3 %."""
+    cx, cy, a, w = BUMP
+    lab = _world(bumps=(BUMP,))
+    impact = _drop_at(lab, cx - w, cy)
+    slope = a / w * math.exp(-0.5)
+    t = math.atan(slope)
+    assert impact.tilt_rad == pytest.approx((0.0, -t), abs=1e-3)
+    e = lab.params.paddle.restitution
+    v_out = impact.outgoing_velocity_mps
+    expected_ratio = -(1 + e) * math.tan(t) / (e - math.tan(t) ** 2)
+    assert v_out[0] / v_out[2] == pytest.approx(expected_ratio, rel=0.03)
+    assert abs(v_out[1]) < 1e-3
+    # The ball meets the surface raised by the bump there, a exp(-1/2).
+    z_touch = impact.position_m[2] - lab.params.ball_radius_m
+    rise = a * math.exp(-0.5) + lab.params.ball_radius_m * (1 / math.cos(t) - 1)
+    assert z_touch == pytest.approx(rise, abs=1e-3)
+
+
+def test_bump_top_and_far_field_bounce_straight() -> None:
+    """On the bump's top (zero slope) and far from it the bounce is straight up."""
+    lab = _world(bumps=(BUMP,))
+    for x in (BUMP[0], -0.15):
+        v_out = _drop_at(lab, x, 0.0).outgoing_velocity_mps
+        assert np.abs(v_out[:2]).max() < 2e-3, x
+
+
+def test_dent_slopes_the_other_way() -> None:
+    """A dent (amplitude < 0) on the same spot sends the ball towards +x, as much."""
+    cx, cy, a, w = BUMP
+    v_bump = _drop_at(_world(bumps=(BUMP,)), cx - w, cy).outgoing_velocity_mps
+    v_dent = _drop_at(_world(bumps=((cx, cy, -a, w),)), cx - w, cy).outgoing_velocity_mps
+    assert v_dent[0] == pytest.approx(-v_bump[0], rel=0.03)
+
+
+def test_bump_slope_matches_finite_differences() -> None:
+    """The surface's analytic gradient (two overlapping bumps) against central differences."""
+    bumps = ((0.05, -0.02, 0.004, 0.06), (-0.03, 0.04, -0.003, 0.04))
+    surface = _world(bumps=bumps).surface
+    h = 1e-6
+    for x, y in [(0.0, 0.0), (0.08, -0.05), (-0.05, 0.06)]:
+        _, sx, sy = surface.bump_height_and_slope(x, y)
+        fx = (surface.bump_height_and_slope(x + h, y)[0]
+              - surface.bump_height_and_slope(x - h, y)[0]) / (2 * h)
+        fy = (surface.bump_height_and_slope(x, y + h)[0]
+              - surface.bump_height_and_slope(x, y - h)[0]) / (2 * h)
+        assert (sx, sy) == pytest.approx((fx, fy), abs=1e-7)
+
+
+@pytest.mark.parametrize("bumps", [[[0.0, 0.0, 0.006, 0.05]], [[0.0, 0.0, 0.004, 0.01]],
+                                   [[0.0, 0.0, 0.004]], [[0.0, 0.0, 0.001, 0.05]] * 17])
+def test_bumps_out_of_range_are_refused(bumps: list) -> None:
+    with pytest.raises(WorldFileError, match=r"w.toml: \[paddle\]: bumps = "):
+        apply_overrides(load_world("ideal"), {"paddle": {"bumps": bumps}}, "w.toml")
+
+
+SPEED_SLOPE = 0.03  # s/m: exaggerated (tennis balls lose ~0.005-0.01 per m/s) to stand clear
+                    # of the contact's own +-1 % accuracy
+
+
+@pytest.mark.parametrize("speed_mps", [5.4, 3.0])
+def test_restitution_falls_with_impact_speed(speed_mps: float) -> None:
+    """Drops at two heights (impact ~5.5 and ~3.2 m/s) bounce with e0 - k (|v_n| - v0): the
+    impact's coefficient to 0.002 and the measured bounce within 1.5 %; at 3.0 m/s that is
+    0.07 above the faster bounce, five times the tolerance."""
+    e0 = 0.75
+    lab = _world(restitution=e0, restitution_speed_slope_s_per_m=SPEED_SLOPE,
+                 restitution_reference_speed_mps=5.4)
+    impact = _drop_at(lab, 0.0, 0.0, speed_mps=speed_mps)
+    v_in = -impact.incoming_velocity_mps[2]
+    assert v_in == pytest.approx(speed_mps, rel=0.06)  # _drop_at falls 5 cm further
+    expected = e0 - SPEED_SLOPE * (v_in - 5.4)
+    assert impact.restitution == pytest.approx(expected, abs=2e-3)
+    measured = impact.outgoing_velocity_mps[2] / v_in
+    assert measured == pytest.approx(expected, rel=0.015)
+
+
+def test_speed_dependent_restitution_is_clipped_to_the_allowed_range() -> None:
+    """A slow impact on a steep law stays within RESTITUTION_RANGE (0.95 at most)."""
+    lab = _world(restitution=0.9, restitution_speed_slope_s_per_m=0.05,
+                 restitution_reference_speed_mps=10.0)
+    assert _drop_at(lab, 0.0, 0.0, speed_mps=3.0).restitution == pytest.approx(0.95)

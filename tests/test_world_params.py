@@ -210,14 +210,17 @@ def test_params_dependent_limits_are_described() -> None:
         "simulation.control_period_s": "a whole multiple of simulation.timestep_s",
         "paddle.restitution_edge_loss": "at most (paddle.restitution - 0.3) / 2",
         "release.height_m": "more than the ball radius, ball.diameter_m / 2",
+        "arm.encoder_counts_per_rev": "0 (exact) or at least 1024",
+        "cameras.radial_distortion": "(0, 0) with cameras.renderer = 'mujoco'",
     }
 
 
 @pytest.mark.parametrize("world", BUILTIN_WORLDS)
 def test_params_builtin_worlds_state_their_version(world: str) -> None:
-    """Version 2: the adaptive step changed every built-in world's numbers."""
+    """Version 2: the adaptive step changed ideal's and lab1989's numbers; workshop is new."""
     text = resources.files("juggler.world").joinpath("worlds", f"{world}.toml").read_text()
-    assert tomllib.loads(text)["version"] == load_world(world).version == 2
+    expected = {"ideal": 2, "lab1989": 2, "workshop": 1}[world]
+    assert tomllib.loads(text)["version"] == load_world(world).version == expected
 
 
 def test_params_step_mode_and_flight_integrator_are_checked() -> None:
@@ -262,9 +265,12 @@ def test_params_hash_ignores_name_and_version_and_follows_every_parameter() -> N
     assert load_world("ideal").parameter_hash() != digest
 
 
-IDEAL_HASH = "cec0ffd0973b8bbd6c1d11f9f180612095279aa39e6b6fb4ee6bd6f12f07b0fe"
-"""The ideal world's parameter hash, written down when it was introduced and again when
-``simulation.step_mode`` and ``simulation.flight_integrator`` were added (world version 2)."""
+IDEAL_HASH = "bb5c300373371b9080a2ca62111160eec56f7438ab4d33798480da459aa07b64"
+"""The ideal world's parameter hash, written down when it was introduced, again when
+``simulation.step_mode`` and ``simulation.flight_integrator`` were added (world version 2), and
+again when the imperfections of issue 11 were added, each off (bumps, speed-dependent
+restitution, lens distortion, encoder counts, the zero offsets' warm-up): same numbers, same
+version, a new hash."""
 
 
 def test_params_hash_is_stable_across_processes() -> None:

@@ -29,6 +29,11 @@ def _value(row: dict, draw) -> str:
     """A TOML value for one parameter, uniformly inside its documented range."""
     if row["choices"]:
         return json.dumps(draw(st.sampled_from(row["choices"])))
+    if row["rows"]:  # a list of rows, each component within its own range (paddle bumps)
+        rows = [[draw(st.floats(min_value=lo, max_value=hi, allow_nan=False))
+                 for lo, hi in zip(row["low"], row["high"], strict=True)]
+                for _ in range(draw(st.integers(min_value=0, max_value=min(row["rows"], 4))))]
+        return json.dumps(rows)
     low, high = float(row["low"]), float(row["high"])
     number = st.floats(min_value=low, max_value=high, allow_nan=False)
     if isinstance(row["default"], int) and not isinstance(row["default"], bool):

@@ -14,6 +14,16 @@ Orthographic:  u = cx + X/s,    v = cy + Y/s,    s = V / H  (metres per pixel)
 
 where (X, Y, Z) is the point in camera coordinates (image right, image down, forward), D the
 camera distance and V the vertical field of view at the paddle centre (m).
+
+Radial lens distortion (``radial_distortion`` = (k1, k2); the robot's model has none) moves
+each image point along its ray from the principal point, in normalized image coordinates
+x = (u - cx) / f, y = (v - cy) / f (f as above, for either projection):
+
+    x_d = x (1 + k1 r^2 + k2 r^4),  y_d = y (1 + k1 r^2 + k2 r^4),  r^2 = x^2 + y^2
+
+The rasterizer asks, for each pixel centre (x_d, y_d), which undistorted ray it sees: the
+inverse by fixed-point iteration x = x_d / (1 + k1 r^2 + k2 r^4), r from the last iterate
+(UNDISTORT_ITERATIONS; it contracts by ~3 |k1| r^2, under 0.4 over the image for |k| <= 1).
 """
 
 from __future__ import annotations
@@ -24,6 +34,29 @@ import numpy as np
 
 from juggler import geometry
 from juggler.world.params import CameraParams
+
+UNDISTORT_ITERATIONS = 8
+"""Fixed-point iterations of the inverse distortion. At the image corner (r ~ 0.35, the
+field of view at 5 m) with k1 = k2 = 1 each step shrinks the error ~2.7x, so 8 steps leave
+under 1e-4 px; a typical lens (|k1 r^2| ~ 0.01) converges to rounding in four."""
+
+
+def distort(x: np.ndarray, y: np.ndarray, k1: float, k2: float) -> tuple[np.ndarray, np.ndarray]:
+    """Radially distort normalized image coordinates: (x, y) (1 + k1 r^2 + k2 r^4)."""
+    r2 = x * x + y * y
+    scale = 1.0 + r2 * (k1 + k2 * r2)
+    return x * scale, y * scale
+
+
+def undistort(x_d: np.ndarray, y_d: np.ndarray, k1: float,
+              k2: float) -> tuple[np.ndarray, np.ndarray]:
+    """The inverse of :func:`distort`, by UNDISTORT_ITERATIONS fixed-point steps."""
+    x, y = x_d, y_d
+    for _ in range(UNDISTORT_ITERATIONS):
+        r2 = x * x + y * y
+        scale = 1.0 + r2 * (k1 + k2 * r2)
+        x, y = x_d / scale, y_d / scale
+    return x, y
 
 
 def centroid_px(image: np.ndarray) -> np.ndarray | None:
@@ -69,6 +102,11 @@ class TrueCamera:
             self.focal_px = half * params.distance_m / (0.5 * params.field_of_view_m)
         else:
             self.metres_per_px = params.field_of_view_m / params.resolution_px
+        self.k1, self.k2 = params.radial_distortion
+        self.distorted = bool(self.k1 or self.k2)
+        # The focal length that normalizes image coordinates for the distortion (both
+        # projections: the perspective camera's own).
+        self.distortion_focal_px = half * params.distance_m / (0.5 * params.field_of_view_m)
 
     def to_camera(self, points_m: np.ndarray) -> np.ndarray:
         """Paddle coordinates (..., 3) -> camera coordinates (..., 3): (right, down, forward)."""
@@ -78,8 +116,14 @@ class TrueCamera:
         """Image coordinates (u, v) in pixels of points in paddle coordinates (..., 3)."""
         c = self.to_camera(points_m)
         if self.perspective:
-            return self.principal_point_px + self.focal_px * c[..., :2] / c[..., 2:3]
-        return self.principal_point_px + c[..., :2] / self.metres_per_px
+            offset = self.focal_px * c[..., :2] / c[..., 2:3]
+        else:
+            offset = c[..., :2] / self.metres_per_px
+        if self.distorted:
+            f = self.distortion_focal_px
+            x_d, y_d = distort(offset[..., 0] / f, offset[..., 1] / f, self.k1, self.k2)
+            offset = np.stack([x_d * f, y_d * f], axis=-1)
+        return self.principal_point_px + offset
 
     def render(self, ball_centre_m: np.ndarray, rng: np.random.Generator | None) -> np.ndarray:
         """Binary image of the ball: exact ray-sphere test at each pixel centre.
@@ -107,6 +151,17 @@ class TrueCamera:
             s = self.metres_per_px
             centre_u, centre_v = u0 + cx / s, v0 + cy / s
             radius_px = self.ball_radius_m / s
+        if self.distorted:
+            # The ball's outline moves with the distortion: its centre by the formula, its
+            # size by at most the local stretch d(r (1 + k1 r^2 + k2 r^4))/dr (or the
+            # tangential stretch 1 + k1 r^2 + k2 r^4), bounded over the ball's extent.
+            fd = self.distortion_focal_px
+            xn, yn = (centre_u - u0) / fd, (centre_v - v0) / fd
+            xd, yd = distort(xn, yn, self.k1, self.k2)
+            centre_u, centre_v = u0 + xd * fd, v0 + yd * fd
+            r = math.hypot(xn, yn) + radius_px / fd
+            stretch = 1.0 + 3.0 * abs(self.k1) * r * r + 5.0 * abs(self.k2) * r ** 4
+            radius_px *= stretch
         margin = radius_px + 3.0
         j0 = max(math.floor(centre_u - margin), 0)
         j1 = min(math.ceil(centre_u + margin), n)
@@ -117,6 +172,11 @@ class TrueCamera:
         # Broadcast a row of columns against a column of rows: no meshgrid, few temporaries.
         u = np.arange(j0, j1) + (0.5 - u0)
         v = (np.arange(i0, i1) + (0.5 - v0))[:, None]
+        if self.distorted:
+            # Each pixel centre sees the undistorted ray through undistort(its coordinates).
+            fd = self.distortion_focal_px
+            un, vn = undistort(u[None, :] / fd, v / fd, self.k1, self.k2)
+            u, v = un * fd, vn * fd
         if self.perspective:
             # Ray through a pixel centre: (a, b, 1), a = u/f, b = v/f; the ball centre C is at
             # distance sqrt(|C|^2 - (C.r)^2) from it, with C.r = (Cx a + Cy b + Cz)/|(a, b, 1)|.

@@ -25,6 +25,18 @@ the ticks are fine, and a long juggling run costs ~2.7x less CPU.
 Randomness: ``reset(seed)`` spawns independent generators (``numpy.random.SeedSequence``) for
 the solenoid, the impacts and each camera's sensor noise, so the same seed gives the same
 numbers bit for bit.
+
+A session's clock: what drifts over a session (``arm.zero_offset_warmup_rad``) is a function
+of the run's index in its session, the last element of the run seed's spawn key (0 for an
+int seed or a root SeedSequence). Every experiment numbers its runs that way (run ``r`` of
+``juggle``, ``practice`` and ``evaluate`` has ``spawn_key=(..., r)``), so the drift is
+reproducible from the seed and the same for any ``--jobs`` and any order the runs are done
+in; a clock the Lab kept across resets would depend on which process ran which runs.
+
+Encoders (``arm.encoder_counts_per_rev``): the angles the robot reads are whole counts,
+``q = q_step round((q_true - offset) / q_step)``, ``q_step = 2 pi / counts``; the rates are the
+tachometers', unquantized. The joint servos close their loop on the true angle (MuJoCo's
+actuators): the drives' own feedback, not the robot's reading.
 """
 
 from __future__ import annotations
@@ -94,7 +106,11 @@ class Lab:
         self._held_step_max_ticks = max(1, math.floor(
             HELD_STEP_MAX_S / params.simulation.control_period_s + WHOLE_NUMBER_TOLERANCE))
         self.control_period_s = params.simulation.control_period_s
-        self.zero_offset_rad = np.asarray(params.arm.joint_zero_offset_rad, dtype=float)
+        self._cold_zero_offset_rad = np.asarray(params.arm.joint_zero_offset_rad, dtype=float)
+        self.zero_offset_rad = self._cold_zero_offset_rad
+        """This run's joint zero offsets, true angle minus encoder reading (rad)."""
+        counts = params.arm.encoder_counts_per_rev
+        self._encoder_step_rad = 2.0 * math.pi / counts if counts else 0.0
         # MuJoCo clamps each joint's summed actuator force to the motor's limit: a force that
         # close to it is a saturated motor.
         self._saturation_nm = (np.asarray(params.arm.torque_limit_nm, dtype=float)
@@ -123,6 +139,9 @@ class Lab:
         """Start a run: the arm at rest at ``arm_positions_rad`` (encoder angles) held by its
         servos with gravity compensation, and the ball just released by the solenoid."""
         seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+        self.session_run = int(seq.spawn_key[-1]) if seq.spawn_key else 0
+        """The run's index in its session (module docstring), the clock of the drifts."""
+        self.zero_offset_rad = self.zero_offset_at(self.session_run)
         release_seq, impact_seq, camera_seq = seq.spawn(3)
         physics = self.physics
         m, d, p = physics.model, physics.data, self.params
@@ -157,6 +176,15 @@ class Lab:
         self.impacts.reset(release)
         self.sensors.reset(camera_seq)
         self.surface.reset(impact_seq)
+
+    def zero_offset_at(self, run: int) -> np.ndarray:
+        """Joint zero offsets (3,), rad, of run ``run`` of a session, the motors warming:
+        offset + warmup (1 - exp(-run / warmup_runs)) (the cold offsets if there is none)."""
+        arm = self.params.arm
+        if not any(arm.zero_offset_warmup_rad):
+            return self._cold_zero_offset_rad
+        warmed = 1.0 - math.exp(-run / arm.zero_offset_warmup_runs)
+        return self._cold_zero_offset_rad + warmed * np.asarray(arm.zero_offset_warmup_rad)
 
     # ------------------------------------------------------------------ time
     @property
@@ -317,8 +345,10 @@ class Lab:
 
     def read_encoders(self) -> EncoderReading:
         physics = self.physics
-        return EncoderReading(physics.joint_positions_rad() - self.zero_offset_rad,
-                              physics.joint_velocities_radps())
+        angles = physics.joint_positions_rad() - self.zero_offset_rad
+        if self._encoder_step_rad:
+            angles = self._encoder_step_rad * np.round(angles / self._encoder_step_rad)
+        return EncoderReading(angles, physics.joint_velocities_radps())
 
     def faults(self) -> dict[str, int]:
         """What went wrong in the physics since the reset (ground truth, for evaluation):

@@ -2,15 +2,23 @@
 
 Each impact draws its own coefficient of restitution and a small random tilt of the contact
 normal (ball and paddle irregularity). The paddle may also be bowed
-(``surface_curvature_per_m``: height ``(c_x x^2 + c_y y^2) / 2``) and deader towards its rim
-(``restitution_edge_loss``). MuJoCo collides the ball with a flat box, so while the ball comes
-down the box is re-posed within the paddle body to the tangent plane of the warped surface
-under the ball, and the contact pair's damping set to the restitution there:
+(``surface_curvature_per_m``: height ``(c_x x^2 + c_y y^2) / 2``), dented and bumped
+(``bumps``: Gaussian height deviations), deader towards its rim (``restitution_edge_loss``),
+and the ball deader at higher impact speed (``restitution_speed_slope_s_per_m``). MuJoCo
+collides the ball with a flat box, so while the ball comes down the box is re-posed within the
+paddle body to the tangent plane of the warped surface under the ball, and the contact pair's
+damping set to the restitution there:
 
-    tilt about x: t_x + atan(c_y y),   tilt about y: t_y - atan(c_x x)
-    e(x, y) = max(e_drawn - loss (x^2 + y^2) / half^2, MIN_CONTACT_RESTITUTION)
+    h(x, y) = (c_x x^2 + c_y y^2) / 2 + sum_i a_i exp(-|p - c_i|^2 / (2 w_i^2))
+    tilt about x: t_x + atan(dh/dy),   tilt about y: t_y - atan(dh/dx)
+    e_v = clip(e_drawn - k (|v_n| - v_0), RESTITUTION_RANGE)          (k > 0 only)
+    e(x, y) = max(e_v - loss (x^2 + y^2) / half^2, MIN_CONTACT_RESTITUTION)
 
-with (t_x, t_y) the drawn tilt and half the paddle's half side.
+with (t_x, t_y) the drawn tilt, half the paddle's half side, (c_i, a_i, w_i) each bump's
+centre, amplitude and width, and |v_n| the ball's approach speed along the paddle's normal
+relative to the paddle point under it, taken on the last tick before the touch. A single
+slope dh/dx = s tilts the normal by exactly atan(s); for slopes in both directions the two
+tilts compose as one rotation vector (to first order in the slopes, the surface normal).
 """
 
 from __future__ import annotations
@@ -62,8 +70,13 @@ class PaddleSurface:
         self._paddle_geom_pos = m.geom_pos[geom].copy()
         self._curvature = np.asarray(params.surface_curvature_per_m, dtype=float)
         self._half_m = 0.5 * params.size_m
-        self.shaped = bool(np.any(self._curvature != 0.0) or params.restitution_edge_loss > 0.0)
-        """Whether the contact depends on where the ball touches (a warp or a dead rim)."""
+        # Bumps as columns: centres x, y, amplitudes, widths (None: a paddle without any).
+        self._bumps = np.array(params.bumps, dtype=float).T if params.bumps else None
+        self._speed_slope = params.restitution_speed_slope_s_per_m
+        self.shaped = bool(np.any(self._curvature != 0.0) or params.restitution_edge_loss > 0.0
+                           or self._bumps is not None or self._speed_slope > 0.0)
+        """Whether the contact depends on where (or how fast) the ball touches: a warp, bumps,
+        a dead rim or a speed-dependent restitution."""
         self.reset(seed)
 
     def reset(self, seed: np.random.SeedSequence | int) -> None:
@@ -87,19 +100,43 @@ class PaddleSurface:
         """Pose the contact for the paddle point under the approaching ball (clamped to the
         paddle's face); nothing once the ball is below the surface plane (past it, a miss:
         it cannot meet the face any more)."""
-        local = self._physics.ball_in_paddle_frame()
+        physics = self._physics
+        local = physics.ball_in_paddle_frame()
         if local[2] < 0.0:
             return
         half = self._half_m
+        speed = None
+        if self._speed_slope > 0.0:
+            position, velocity = physics.ball_state()
+            normal = physics.paddle_pose()[1][:, 2]
+            speed = abs(float(normal @ (velocity - physics.paddle_point_velocity(position))))
         self.apply_at(min(max(float(local[0]), -half), half),
-                      min(max(float(local[1]), -half), half))
+                      min(max(float(local[1]), -half), half), normal_speed_mps=speed)
 
-    def apply_at(self, x_m: float, y_m: float) -> None:
-        """Set the contact for a touch at (x, y) on the paddle (paddle body frame, m).
+    def bump_height_and_slope(self, x_m: float, y_m: float) -> tuple[float, float, float]:
+        """The bumps' height h_b (m) at (x, y) and its slopes (dh_b/dx, dh_b/dy):
+
+            h_b = sum_i a_i g_i,  dh_b/dx = -sum_i a_i g_i (x - c_ix) / w_i^2,
+            g_i = exp(-((x - c_ix)^2 + (y - c_iy)^2) / (2 w_i^2))
+
+        (0, 0, 0) on a paddle without bumps."""
+        if self._bumps is None:
+            return 0.0, 0.0, 0.0
+        cx, cy, a, w = self._bumps
+        dx, dy = x_m - cx, y_m - cy
+        inv_w2 = 1.0 / (w * w)
+        ag = a * np.exp(-0.5 * (dx * dx + dy * dy) * inv_w2)
+        return (float(ag.sum()), float(-(ag * dx * inv_w2).sum()),
+                float(-(ag * dy * inv_w2).sum()))
+
+    def apply_at(self, x_m: float, y_m: float, *,
+                 normal_speed_mps: float | None = None) -> None:
+        """Set the contact for a touch at (x, y) on the paddle (paddle body frame, m), by a
+        ball approaching at ``normal_speed_mps`` (None: the reference speed, e undrifted).
 
         The surface there is the tangent plane of the (possibly warped) paddle: its normal is
-        tilted from the paddle's by the random tilt plus the warp's slope (module docstring),
-        and the plane passes through the warped surface point (x, y, (c_x x^2 + c_y y^2) / 2).
+        tilted from the paddle's by the random tilt plus the surface's slope (module
+        docstring), and the plane passes through the surface point (x, y, h(x, y)).
         """
         p = self.params
         physics = self._physics
@@ -107,12 +144,23 @@ class PaddleSurface:
         geom = physics.paddle_geom
         cx, cy = self._curvature
         half = self._half_m
-        e = max(self._drawn_restitution - p.restitution_edge_loss * (x_m * x_m + y_m * y_m)
+        e = self._drawn_restitution
+        if normal_speed_mps is not None:
+            e = min(max(e - self._speed_slope * (normal_speed_mps
+                                                 - p.restitution_reference_speed_mps),
+                        RESTITUTION_RANGE[0]), RESTITUTION_RANGE[1])
+        e = max(e - p.restitution_edge_loss * (x_m * x_m + y_m * y_m)
                 / (half * half), MIN_CONTACT_RESTITUTION)
         m.pair_solref[physics.ball_paddle_pair, 1] = -restitution_damping(
             e, p.contact_stiffness)
-        rotvec = np.array([self._drawn_tilt[0] + math.atan(cy * y_m),
-                           self._drawn_tilt[1] - math.atan(cx * x_m), 0.0])
+        if self._bumps is None:
+            bump_height = 0.0
+            rotvec = np.array([self._drawn_tilt[0] + math.atan(cy * y_m),
+                               self._drawn_tilt[1] - math.atan(cx * x_m), 0.0])
+        else:
+            bump_height, slope_x, slope_y = self.bump_height_and_slope(x_m, y_m)
+            rotvec = np.array([self._drawn_tilt[0] + math.atan(cy * y_m + slope_y),
+                               self._drawn_tilt[1] - math.atan(cx * x_m + slope_x), 0.0])
         angle = float(np.linalg.norm(rotvec))
         quat = np.empty(4)
         mujoco.mju_axisAngle2Quat(quat, rotvec / max(angle, TINY_ANGLE_RAD), angle)
@@ -124,7 +172,8 @@ class PaddleSurface:
             rotation = np.empty(9)
             mujoco.mju_quat2Mat(rotation, out)
             normal = rotation.reshape(3, 3)[:, 2]
-            surface = np.array([x_m, y_m, 0.5 * (cx * x_m * x_m + cy * y_m * y_m)])
+            surface = np.array([x_m, y_m,
+                                0.5 * (cx * x_m * x_m + cy * y_m * y_m) + bump_height])
             shift = float(normal @ (surface - self._paddle_geom_pos)) - 0.5 * p.thickness_m
             m.geom_pos[geom] = self._paddle_geom_pos + shift * normal
         self.restitution = e

@@ -57,6 +57,23 @@ WHOLE_NUMBER_TOLERANCE = 1e-9
 rounding error of dividing decimal times (~1e-16 relative), far below any real mismatch."""
 
 
+BUMPS_MAX = 16
+"""Most dents and bumps a paddle may have (``paddle.bumps``): enough for a worn face."""
+BUMP_AMPLITUDE_MAX_M = 0.005
+"""Largest height of a paddle bump or depth of a dent: 5 mm, a dent a hard knock leaves in a
+wooden or aluminium paddle. With the narrowest width the steepest slope is then
+0.005 / 0.03 exp(-1/2) = 0.10 (5.8 degrees)."""
+BUMP_WIDTH_MIN_M = 0.03
+"""Narrowest bump (its Gaussian width w): about the ball's radius. The ball feels the surface
+as the tangent plane at the point under its centre, which is right for bumps wider than the
+ball; a much narrower one the ball would bridge rather than follow."""
+
+
+ENCODER_COUNTS_MIN = 1024
+"""Coarsest joint encoder a world may have: 1024 counts a revolution (6 mrad, 4.7 mm at the
+paddle), already coarser than any arm of the kind."""
+
+
 class WorldParameterError(ValueError):
     """A world parameter is wrong; the message is one line, names the key, the value and what
     was expected."""
@@ -75,18 +92,22 @@ def param(
     high: float | None = None,
     choices: tuple[str, ...] | None = None,
     length: int | None = None,
+    rows: int | None = None,
     limit: str | None = None,
     random: bool = False,
 ) -> Any:
     """A dataclass field with its documentation and allowed range (inclusive bounds).
 
+    ``length`` makes the value a vector of that many numbers, each within [low, high];
+    ``rows`` a list of at most ``rows`` such vectors (``low`` and ``high`` then give one bound
+    per component, e.g. the paddle's bumps ``[[x, y, amplitude, width], ...]``).
     ``limit`` states a further bound that depends on other parameters (checked by the
     section's or the world's ``__post_init__``), as ``juggler params`` shows it. ``random``
     marks the size of a random term (a noise that no learner can learn away): a world's
     noise-only twin keeps exactly these (``juggler.world.twins``).
     """
     meta = {"unit": unit, "doc": doc, "low": low, "high": high, "choices": choices,
-            "length": length, "limit": limit, "random": random}
+            "length": length, "rows": rows, "limit": limit, "random": random}
     return field(default=default, metadata=meta)
 
 
@@ -111,6 +132,26 @@ def _checked_value(section: str, f: dataclasses.Field, value: Any) -> Any:
     def is_number(x: Any) -> bool:
         return not isinstance(x, bool) and isinstance(x, int | float)
 
+    if meta.get("rows"):
+        n, most = meta["length"], meta["rows"]
+        lows, highs = meta["low"], meta["high"]
+        expected = f"a list of at most {most} lists of {n} numbers{unit}"
+        if not isinstance(value, list | tuple) or len(value) > most:
+            raise fail(expected)
+        checked = []
+        for row in value:
+            if (not isinstance(row, list | tuple) or len(row) != n
+                    or not all(is_number(x) for x in row)):
+                raise fail(expected)
+            if not all(math.isfinite(x) for x in row):
+                raise fail("finite numbers")
+            for x, low, high in zip(row, lows, highs, strict=True):
+                if not low <= x <= high:
+                    raise fail("each row within [" + ", ".join(f"{a}..{b}" for a, b
+                                                              in zip(lows, highs, strict=True))
+                               + f"]{unit}")
+            checked.append(tuple(float(x) for x in row))
+        return tuple(checked)
     if meta.get("choices"):
         if value not in meta["choices"]:
             raise fail("one of " + ", ".join(repr(c) for c in meta["choices"]))
@@ -226,6 +267,23 @@ class PaddleParams(_Section):
         doc="drop of the restitution at the middle of a paddle edge (half the side from the "
             "centre), growing with the squared distance from the centre mount",
         limit=f"at most (paddle.restitution - {RESTITUTION_RANGE[0]}) / 2")
+    restitution_speed_slope_s_per_m: float = param(
+        0.0, unit="s/m", low=0.0, high=0.05,
+        doc="fall of the restitution with normal impact speed (tennis balls, Cross 1999): "
+            "e = restitution - slope (|v_n| - restitution_reference_speed_mps), clipped to "
+            f"[{RESTITUTION_RANGE[0]}, {RESTITUTION_RANGE[1]}]; |v_n| relative to the paddle "
+            "(0 = the same e at every speed)")
+    restitution_reference_speed_mps: float = param(
+        5.4, unit="m/s", low=0.5, high=10.0,
+        doc="normal impact speed at which the restitution is paddle.restitution: 5.4 m/s, "
+            "the 1.5 m drop's, so that the drop test measures restitution itself")
+    bumps: tuple[tuple[float, float, float, float], ...] = param(
+        (), unit="m", rows=BUMPS_MAX, length=4,
+        low=(-0.5, -0.5, -BUMP_AMPLITUDE_MAX_M, BUMP_WIDTH_MIN_M),
+        high=(0.5, 0.5, BUMP_AMPLITUDE_MAX_M, 0.2),
+        doc="dents (< 0) and bumps (> 0) of the paddle face, [[x, y, amplitude, width], ...] "
+            "in paddle coordinates: height sum a exp(-|p - c|^2 / (2 w^2)) on top of the "
+            "curvature's; the contact normal follows the surface gradient")
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -265,6 +323,28 @@ class ArmParams(_Section):
     servo_kv_nms_per_rad: tuple[float, float, float] = param(
         (150.0, 8.0, 200.0), unit="N m s/rad", low=0.0, high=1e5, length=3,
         doc="servo velocity gain of each joint")
+    encoder_counts_per_rev: int = param(
+        0, unit="counts/rev", low=0, high=2**24,
+        doc="joint encoder resolution: each angle the robot reads is a whole number of "
+            "2 pi / counts (rounded); direct drive has no gearbox, so no gear backlash, but "
+            "also none to multiply the motor encoder's counts. 0 = exact readings",
+        limit=f"0 (exact) or at least {ENCODER_COUNTS_MIN}")
+    zero_offset_warmup_rad: tuple[float, float, float] = param(
+        (0.0, 0.0, 0.0), unit="rad", low=-0.05, high=0.05, length=3,
+        doc="drift of the joint zero offsets over a session as the motors and drives warm: "
+            "run r of a session has joint_zero_offset_rad + warmup (1 - exp(-r / "
+            "zero_offset_warmup_runs)), r the last element of the run seed's spawn key")
+    zero_offset_warmup_runs: float = param(
+        10.0, unit="runs", low=1.0, high=1000.0,
+        doc="time constant of the zero offsets' warm-up, in runs of a session")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        counts = self.encoder_counts_per_rev
+        if 0 < counts < ENCODER_COUNTS_MIN:
+            raise WorldParameterError(
+                f"[arm] encoder_counts_per_rev = {counts!r}: expected 0 (exact) or at least "
+                f"{ENCODER_COUNTS_MIN}")
 
 
 @dataclass(frozen=True)
@@ -322,6 +402,19 @@ class CameraParams(_Section):
     pose_error_y_camera: tuple[float, ...] = param(
         (0.0,) * 6, unit="m, rad", low=-0.5, high=0.5, length=6,
         doc="camera viewing along -x: position error (x, y, z) then rotation (roll, pitch, yaw)")
+    radial_distortion: tuple[float, float] = param(
+        (0.0, 0.0), unit="1", low=-1.0, high=1.0, length=2,
+        doc="radial lens distortion (k1, k2) of both true cameras: an image point at "
+            "normalized coordinates x (from the principal point, in focal lengths) is seen at "
+            "x (1 + k1 r^2 + k2 r^4), r = |x|; the robot's model has none",
+        limit="(0, 0) with cameras.renderer = 'mujoco'")
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.renderer == "mujoco" and any(self.radial_distortion):
+            raise WorldParameterError(
+                f"[cameras] radial_distortion = {list(self.radial_distortion)!r}: expected "
+                "[0, 0] with renderer = 'mujoco' (OpenGL renders a perfect lens)")
 
 
 @dataclass(frozen=True)
@@ -492,7 +585,8 @@ def load_world(spec: str | Path) -> WorldParams:
 
 
 def describe_parameters() -> list[dict[str, Any]]:
-    """Every world parameter with its section, unit, default (ideal), range, the limit it has
+    """Every world parameter with its section, unit, default (ideal), range (per component
+    for a list of rows: ``rows`` is then the most rows allowed, else None), the limit it has
     from other parameters (or None) and meaning."""
     rows = []
     for section, cls in SECTIONS.items():
@@ -501,6 +595,7 @@ def describe_parameters() -> list[dict[str, Any]]:
             rows.append({
                 "key": f"{section}.{f.name}", "unit": m["unit"], "default": f.default,
                 "low": m["low"], "high": m["high"], "choices": m["choices"],
-                "limit": m["limit"], "random": m["random"], "doc": m["doc"],
+                "rows": m["rows"], "limit": m["limit"], "random": m["random"],
+                "doc": m["doc"],
             })
     return rows
