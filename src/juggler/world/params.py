@@ -2,7 +2,7 @@
 
 A world file is TOML. It names a built-in world to start from and overrides any parameter::
 
-    base = "lab1989"          # or "ideal"
+    base = "lab1989"          # or "ideal", "workshop"
     [ball]
     mass_kg = 0.07
     [cameras]
@@ -45,7 +45,7 @@ from typing import Any
 from juggler import geometry
 from juggler.validation import finite_vector, int_parameter
 
-BUILTIN_WORLDS = ("ideal", "lab1989")
+BUILTIN_WORLDS = ("ideal", "lab1989", "workshop")
 DEFAULT_WORLD = "lab1989"
 
 RESTITUTION_RANGE = (0.3, 0.95)
@@ -553,7 +553,8 @@ def _parse(text: str, source: str) -> dict[str, Any]:
 
 
 def load_world(spec: str | Path) -> WorldParams:
-    """Load a built-in world by name (``"ideal"``, ``"lab1989"``) or a TOML world file.
+    """Load a built-in world by name (``"ideal"``, ``"lab1989"``, ``"workshop"``) or a TOML
+    world file.
 
     A file may say ``base = "<built-in name>"`` to start from that world (default: ideal).
     """
@@ -561,7 +562,14 @@ def load_world(spec: str | Path) -> WorldParams:
     if spec_str in BUILTIN_WORLDS:
         data = _parse(_builtin_text(spec_str), f"{spec_str}.toml")
         data.setdefault("name", spec_str)
-        return apply_overrides(WorldParams(), data, f"built-in world {spec_str!r}")
+        # A built-in world may build on an earlier one (workshop on lab1989), never on itself.
+        base = data.get("base", "ideal")
+        earlier = BUILTIN_WORLDS[:BUILTIN_WORLDS.index(spec_str)]
+        if base != "ideal" and base not in earlier:
+            raise WorldFileError(f"built-in world {spec_str!r}: base = {base!r}: expected "
+                                 f"'ideal' or an earlier built-in world")
+        start = WorldParams() if base == "ideal" else load_world(base)
+        return apply_overrides(start, data, f"built-in world {spec_str!r}")
     path = Path(spec_str)
     if path.suffix != ".toml" and not path.exists():
         raise WorldFileError(
