@@ -181,21 +181,24 @@ SPEED_SLOPE = 0.03  # s/m: exaggerated (tennis balls lose ~0.005-0.01 per m/s) t
                     # of the contact's own +-1 % accuracy
 
 
-@pytest.mark.parametrize("speed_mps", [5.4, 3.0])
-def test_restitution_falls_with_impact_speed(speed_mps: float) -> None:
-    """Drops at two heights (impact ~5.5 and ~3.2 m/s) bounce with e0 - k (|v_n| - v0): the
-    impact's coefficient to 0.002 and the measured bounce within 1.5 %; at 3.0 m/s that is
-    0.07 above the faster bounce, five times the tolerance."""
+def test_restitution_falls_with_impact_speed() -> None:
+    """Drops from two heights (impact ~5.5 and ~3.2 m/s) bounce with e0 - k (|v_n| - v0): the
+    impact's coefficient to 0.002 and the measured bounce within 2 % (the contact's own
+    accuracy, as for a constant e); the slower bounce is livelier by 0.07, four times that.
+    Measured: 0.7581 against 0.7473 at 5.49 m/s, 0.8218 against 0.8172 at 3.16 m/s."""
     e0 = 0.75
     lab = _world(restitution=e0, restitution_speed_slope_s_per_m=SPEED_SLOPE,
                  restitution_reference_speed_mps=5.4)
-    impact = _drop_at(lab, 0.0, 0.0, speed_mps=speed_mps)
-    v_in = -impact.incoming_velocity_mps[2]
-    assert v_in == pytest.approx(speed_mps, rel=0.06)  # _drop_at falls 5 cm further
-    expected = e0 - SPEED_SLOPE * (v_in - 5.4)
-    assert impact.restitution == pytest.approx(expected, abs=2e-3)
-    measured = impact.outgoing_velocity_mps[2] / v_in
-    assert measured == pytest.approx(expected, rel=0.015)
+    measured = []
+    for speed_mps in (5.4, 3.0):
+        impact = _drop_at(lab, 0.0, 0.0, speed_mps=speed_mps)
+        v_in = -impact.incoming_velocity_mps[2]
+        assert v_in == pytest.approx(speed_mps, rel=0.06)  # _drop_at falls 5 cm further
+        expected = e0 - SPEED_SLOPE * (v_in - 5.4)
+        assert impact.restitution == pytest.approx(expected, abs=2e-3)
+        measured.append(impact.outgoing_velocity_mps[2] / v_in)
+        assert measured[-1] == pytest.approx(expected, rel=0.02)
+    assert measured[1] - measured[0] > 0.05
 
 
 def test_speed_dependent_restitution_is_clipped_to_the_allowed_range() -> None:
