@@ -68,7 +68,8 @@ def test_workshop_dents_are_gentle() -> None:
 
 def test_workshop_20_runs_without_learning_fail_like_lab1989() -> None:
     """Calibration target: 20 runs without learning (seed 0) average within lab1989's band
-    1.3-3.5 hits (measured 2.30, max 13; lab1989 on seed 0: 1.50, max 6)."""
+    1.3-3.5 hits (measured 2.30, max 13; lab1989 on seed 0: 1.50, max 6; seeds 0-5 average
+    1.56 against lab1989's 1.87)."""
     hits = [r.hits for r in juggle(load_world("workshop"), NoLearner, runs=20, max_hits=100,
                                    seed=0)]
     assert 1.3 <= np.mean(hits) <= 3.5, hits
@@ -77,7 +78,8 @@ def test_workshop_20_runs_without_learning_fail_like_lab1989() -> None:
 @pytest.mark.slow
 def test_workshop_polynomial_reaches_at_most_40_percent_of_the_floor(tmp_path: Path) -> None:
     """Calibration target: the paper's polynomial after 160 practice hits (seed 0) juggles at
-    most 40 % of the noise floor, mean over 20 runs capped at 1000 (measured: 67.2, 22 %)."""
+    most 40 % of the noise floor, mean over 20 runs capped at 1000 (measured: 67.2, 22 %;
+    seeds 0-5 average 43.1, 14 %; lab1989 seeds 0-3 207.9, 67 %)."""
     store = str(tmp_path / "workshop.db")
     runner = CliRunner()
     practised = runner.invoke(main, ["practice", "--world", "workshop", "--learner",
