@@ -28,7 +28,7 @@ import numpy as np
 import juggler
 from juggler.experiments.juggle import juggle, summarize
 from juggler.experiments.parallel import Executor
-from juggler.experiments.results import run_length_stats
+from juggler.experiments.results import Faults, run_length_stats
 from juggler.experiments.runner import Episode, choose_aim
 from juggler.experiments.store import ExperienceStore, StoreError, hit_values
 from juggler.learning import Learner, describe_learner, learner_from_description
@@ -74,11 +74,15 @@ class PracticeSummary:
     resumed: bool
     records_sha256: str
     elapsed_s: float
+    faults: Faults = Faults()
+    """Faults of the runs this call juggled (a resumed session's earlier runs are not
+    juggled again, so not counted again)."""
 
     def to_dict(self) -> dict[str, Any]:
         from dataclasses import asdict
 
         out = asdict(self)
+        out["faults"] = self.faults.to_dict()
         out["run_hits"] = list(self.run_hits)
         out["ci95"] = None if self.ci95 is None else list(self.ci95)
         return out
@@ -137,6 +141,7 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
                               if s.run < len(finished))
         lab = Lab(params)
         run = len(finished)
+        faults = Faults()
         while learned < hits and run < max_runs:
             outcome = _practice_run(lab, learner, store, run=run, seed=seed,
                                     budget=hits - learned,
@@ -144,6 +149,7 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
                                     (lambda n, base=learned: progress(base + n, hits)))
             learned += outcome.learned
             aimed_at_target += outcome.aimed_at_target
+            faults = faults + outcome.faults
             run_lengths.append((outcome.hits, outcome.max_hits))
             run += 1
         # Runs that ended by a miss; the others were stopped by the goal (or their cap).
@@ -161,7 +167,7 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
             ci95=None if stats is None else stats.ci95,
             reached_goal=learned >= hits, resumed=resume,
             records_sha256=store.records_sha256(),
-            elapsed_s=time.perf_counter() - started)
+            elapsed_s=time.perf_counter() - started, faults=faults)
 
 
 @dataclass(frozen=True)
@@ -170,6 +176,7 @@ class _RunOutcome:
     max_hits: int
     learned: int
     aimed_at_target: int
+    faults: Faults
 
 
 def _practice_run(lab: Lab, learner: Learner, store: ExperienceStore, *, run: int,
@@ -202,7 +209,7 @@ def _practice_run(lab: Lab, learner: Learner, store: ExperienceStore, *, run: in
     result = episode.result()
     store.end_run(run, hits=result.hits, max_hits=result.max_hits, learned=len(learned_hits))
     return _RunOutcome(hits=result.hits, max_hits=result.max_hits, learned=len(learned_hits),
-                       aimed_at_target=aimed_at_target)
+                       aimed_at_target=aimed_at_target, faults=result.faults)
 
 
 # ---------------------------------------------------------------------- evaluation

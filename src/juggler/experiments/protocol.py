@@ -31,6 +31,7 @@ from juggler.experiments import paper
 from juggler.experiments.drop import drop_test
 from juggler.experiments.parallel import Executor, juggling_run
 from juggler.experiments.results import (
+    Faults,
     HitResult,
     RunLengthStats,
     RunResult,
@@ -258,6 +259,8 @@ class ProtocolResults:
     elapsed_s: float
     checks: tuple[Check, ...]
     other_seeds: tuple[SeedSummary, ...] = field(default=())
+    faults: dict[str, Faults] = field(default_factory=dict)
+    """Per juggling condition, the faults its runs saw."""
     # Every hit, in the order made: ``hits.csv``, not ``results.json``.
     hits: tuple[ProtocolHit, ...] = field(default=(), repr=False)
 
@@ -292,6 +295,8 @@ class ProtocolResults:
             "elapsed_s": self.elapsed_s,
             "checks": [asdict(c) for c in self.checks],
         }
+        if self.faults:
+            out["faults"] = {c: f.to_dict() for c, f in self.faults.items()}
         if self.other_seeds:
             out["other_seeds"] = [s.to_dict() for s in self.other_seeds]
         return out
@@ -334,6 +339,7 @@ class Protocol:
         (self._drop_seed, self._first_seed, self._second_seed,
          *self._juggle_seeds) = np.random.SeedSequence(seed).spawn(3 + len(CONDITIONS))
         self._hits: list[ProtocolHit] = []
+        self._faults: dict[str, Faults] = {}
 
     # ------------------------------------------------------------------ stages
     def bounce_variability(self) -> BounceVariability:
@@ -447,6 +453,7 @@ class Protocol:
             lambda n: self.progress(f"juggling: {condition}", n, cfg.juggling_runs))
         for i, run in enumerate(runs):
             self._keep_hits(condition, i, run)
+        self._faults[condition] = sum((run.faults for run in runs), Faults())
         return runs
 
     def _stats(self, condition: str, runs: list[RunResult]) -> RunLengthStats:
@@ -497,7 +504,7 @@ class Protocol:
             state_model=model, juggling=juggling, error_maps=maps,
             elapsed_s=time.perf_counter() - started,
             checks=checks(first=first, second=second, juggling=juggling, sigma=self.sigma),
-            hits=tuple(self._hits))
+            hits=tuple(self._hits), faults=dict(self._faults))
 
     def _keep_hits(self, condition: str, run: int, result: RunResult) -> None:
         self._hits.extend(ProtocolHit(condition=condition, run=run, hit=row)
