@@ -205,3 +205,19 @@ def test_view_runs_the_episode_in_the_viewer(monkeypatch: pytest.MonkeyPatch,
         assert fake.cam.distance == video.SceneView().distance_m
     else:
         assert result is None and fake.syncs == close_after
+
+
+def test_video_cli_headless_without_mujoco_gl_set(opengl: None, tmp_path: Path) -> None:
+    """`juggler video` in a fresh process with no display and no MUJOCO_GL: the command
+    chooses EGL before anything imports MuJoCo, and renders."""
+    import os
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY", "PYOPENGL_PLATFORM")}
+    out = tmp_path / "run.gif"
+    proc = subprocess.run([sys.executable, "-m", "juggler.cli", "video", "--world", "ideal",
+                           "--hits", "1", "--width", "64", "--height", "48", "--out", str(out)],
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert len(imageio.mimread(out)) > 10

@@ -29,6 +29,19 @@ from juggler.world.params import (
 console = Console(stderr=True)
 
 
+def _headless_gl() -> None:
+    """MuJoCo picks its OpenGL backend when it is first imported, and any command may import
+    it (the world does): without a screen, choose EGL before that happens. This only names the
+    backend; nothing needs OpenGL unless it renders."""
+    import os
+
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+_headless_gl()
+
+
 class InputError(ValueError):
     """A problem with what the user asked for (reported in one line, exit status 2)."""
 
@@ -773,14 +786,6 @@ def curve(learner_specs: str, world: str, settings: tuple[str, ...], seed_text: 
         table.add_row(label, *cells)
     Console().print(table)
     Console().print(f"written to {out_dir}: learning_curve.png, curve.json, stores/")
-
-
-def _headless_gl() -> None:
-    """MuJoCo picks its OpenGL backend when first imported: without a screen, use EGL."""
-    import os
-
-    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        os.environ.setdefault("MUJOCO_GL", "egl")
 
 
 def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
