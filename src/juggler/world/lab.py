@@ -247,8 +247,10 @@ class Lab:
         rows, start = self._ctrl_rows, self._schedule_start
         n_rows = len(rows)
         ctrl, qpos, qvel = d.ctrl, d.qpos, d.qvel
-        qfrc_actuator, arm_dof, saturation = (d.qfrc_actuator, physics.arm_dof,
-                                              self._saturation_nm)
+        # Joint forces by index, scalars: a numpy expression here would allocate every tick.
+        force = d.qfrc_actuator.item  # a Python float by index: no numpy scalar made
+        (j1, s1), (j2, s2), (j3, s3) = zip(physics.arm_dof.tolist(),
+                                           self._saturation_nm.tolist(), strict=True)
         saturated = 0
         z_index = physics.ball_qpos + 2
         vz_index = physics.ball_dof + 2
@@ -291,7 +293,8 @@ class Lab:
             else:
                 step(m, d)
                 tick += 1
-            if swinging and (np.abs(qfrc_actuator[arm_dof]) >= saturation).any():
+            if swinging and (abs(force(j1)) >= s1 or abs(force(j2)) >= s2
+                             or abs(force(j3)) >= s3):
                 saturated += 1  # a motor at its torque limit: the swing is not the plan
             z = qpos[z_index]
             if z > apex:
