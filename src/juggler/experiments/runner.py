@@ -22,6 +22,7 @@ count as a hit.
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -234,7 +235,7 @@ class Episode:
                    and hits[upto + 1].plan.time_s + PAIRING_WINDOW_S < now_s):
                 upto += 1
         successful = self.referee.successful_hits()
-        rows = [self._row(k, successful) for k in range(self._settled, upto)]
+        rows = self._rows(range(self._settled, upto), successful)
         self._settled = max(self._settled, upto)
         return rows
 
@@ -253,7 +254,7 @@ class Episode:
         if not self.over:
             raise RuntimeError("the run is not over: step it with next_hit() until it is None")
         hits = self.referee.successful_hits()
-        rows = tuple(self._row(k, hits) for k in range(len(self.robot.hits)))
+        rows = tuple(self._rows(range(len(self.robot.hits)), hits))
         return RunResult(hits=hits, max_hits=self.referee.max_hits, rows=rows,
                          faults=self.faults(rows))
 
@@ -267,12 +268,16 @@ class Episode:
                          tunnelling=self.referee.tunnelling,
                          refused=[row.note for row in rows if not row.executed])
 
-    def _row(self, k: int, successful_hits: int) -> HitResult:
-        """Hit ``k`` (from 0) beside ground truth; it succeeded if it is among the first
-        ``successful_hits``."""
-        aimed = self._aimed_at_target[k] if k < len(self._aimed_at_target) else False
-        return _hit_result(self.robot.hits[k], self.lab.truth.impacts,
-                           success=k < successful_hits, aimed_at_target=aimed)
+    def _rows(self, ks: range, successful_hits: int) -> list[HitResult]:
+        """Hits ``ks`` (from 0) beside ground truth; hit k succeeded if it is among the first
+        ``successful_hits``. The impacts are grouped into contacts once for all of them."""
+        grouped = contacts(self.lab.truth.impacts)
+        starts = [contact[0].time_s for contact in grouped]
+        aimed = self._aimed_at_target
+        return [_hit_result(self.robot.hits[k], grouped, starts,
+                            success=k < successful_hits,
+                            aimed_at_target=aimed[k] if k < len(aimed) else False)
+                for k in ks]
 
 
 def contacts(impacts: list[Impact]) -> list[list[Impact]]:
@@ -287,22 +292,23 @@ def contacts(impacts: list[Impact]) -> list[list[Impact]]:
     return grouped
 
 
-def _paired_contact(time_s: float, grouped: list[list[Impact]]) -> int | None:
-    """Index of the contact nearest ``time_s``, if it starts within ``PAIRING_WINDOW_S``."""
-    if not grouped:
+def _paired_contact(time_s: float, starts: list[float]) -> int | None:
+    """Index of the contact whose start (``starts``, in time order) is nearest ``time_s``, if
+    within ``PAIRING_WINDOW_S``."""
+    i = bisect.bisect_left(starts, time_s)
+    candidates = [j for j in (i - 1, i) if 0 <= j < len(starts)]
+    if not candidates:
         return None
-    gaps = [abs(contact[0].time_s - time_s) for contact in grouped]
-    best = int(np.argmin(gaps))
-    return best if gaps[best] <= PAIRING_WINDOW_S else None
+    best = min(candidates, key=lambda j: abs(starts[j] - time_s))  # the earlier on a tie
+    return best if abs(starts[best] - time_s) <= PAIRING_WINDOW_S else None
 
 
-def _hit_result(log: HitLog, impacts: list[Impact], *, success: bool,
-                aimed_at_target: bool) -> HitResult:
+def _hit_result(log: HitLog, grouped: list[list[Impact]], starts: list[float], *,
+                success: bool, aimed_at_target: bool) -> HitResult:
     """A hit beside ground truth: its contact (paired by time), the apex of the flight after
     that contact's last impact, and where the next contact began."""
     plan = log.plan
-    grouped = contacts(impacts)
-    j = _paired_contact(plan.time_s, grouped)
+    j = _paired_contact(plan.time_s, starts)
     true_x = true_y = true_z = None
     if j is not None:
         apex = grouped[j][-1].apex_after_m
