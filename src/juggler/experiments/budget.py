@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 
 from juggler.experiments.parallel import Executor, juggling_run
+from juggler.experiments.plotting import new_figure
 from juggler.experiments.results import RunLengthStats, mean_confidence_interval, run_length_stats
 from juggler.learning import NoLearner
 from juggler.world.params import SECTIONS, WorldParameterError, WorldParams, load_world
@@ -55,22 +56,9 @@ def imperfections(params: WorldParams) -> tuple[str, ...]:
             continue
         for f in dataclasses.fields(cls):
             key = f"{section}.{f.name}"
-            if key not in noise and (getattr(getattr(params, section), f.name)
-                                     != getattr(getattr(ideal, section), f.name)):
+            if key not in noise and params.value(key) != ideal.value(key):
                 keys.append(key)
     return tuple(keys)
-
-
-def _set(params: WorldParams, key: str, value: Any, name: str) -> WorldParams:
-    section, field = key.split(".")
-    return dataclasses.replace(
-        params, name=name,
-        **{section: dataclasses.replace(getattr(params, section), **{field: value})})
-
-
-def _value(params: WorldParams, key: str) -> Any:
-    section, field = key.split(".")
-    return getattr(getattr(params, section), field)
 
 
 @dataclass(frozen=True)
@@ -128,10 +116,10 @@ def error_budget(params: WorldParams, *, mode: str = "alone", drops: int = 10, r
     for key in imperfections(params):
         try:
             if mode == "alone":
-                world = _set(twin, key, _value(params, key), f"twin + {key}")
+                world = twin.with_value(key, params.value(key), name=f"twin + {key}")
             else:
-                world = _set(params, key, _value(load_world("ideal"), key),
-                             f"{params.name} - {key}")
+                world = params.with_value(key, load_world("ideal").value(key),
+                                          name=f"{params.name} - {key}")
             worlds.append((world.name, key, world, ""))
         except WorldParameterError as exc:  # a value valid only beside another parameter's
             worlds.append((key, key, None, f"not measurable {mode}: {exc}"))
@@ -221,12 +209,8 @@ def markdown_table(budget: Budget) -> str:
 
 
 def _plot(budget: Budget, path: Path) -> None:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
     parts = [c for c in budget.conditions if c.share_of_gap is not None]
-    fig = Figure(figsize=(7.0, 0.35 * max(len(parts), 3) + 1.2), layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = new_figure(figsize=(7.0, 0.35 * max(len(parts), 3) + 1.2))
     ax = fig.add_subplot()
     y = np.arange(len(parts))[::-1]
     ax.barh(y, [100 * c.share_of_gap for c in parts])

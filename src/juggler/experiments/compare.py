@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import copy
 import csv
+import dataclasses
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
@@ -27,6 +28,7 @@ import numpy as np
 
 from juggler.experiments.juggle import juggle
 from juggler.experiments.parallel import Executor
+from juggler.experiments.plotting import new_figure
 from juggler.experiments.practice import practice
 from juggler.experiments.results import RunLengthStats, run_length_stats
 from juggler.learning import Learner, describe_learner
@@ -64,6 +66,21 @@ class CompareEntry:
         return out
 
 
+def evaluation_entry(params: WorldParams, make_learner: Callable[[], Learner], *, label: str,
+                     seed: int, runs: int, max_hits: int, practice_hits: int,
+                     practice_runs: int, store: str) -> CompareEntry:
+    """``runs`` frozen runs on ``seed``'s evaluation stream, as one entry."""
+    evaluation_seed = np.random.SeedSequence(seed, spawn_key=(EVALUATION_STREAM,))
+    results = juggle(params, make_learner, runs=runs, max_hits=max_hits, seed=evaluation_seed)
+    stats = run_length_stats([r.hits for r in results], max_hits=max_hits,
+                             seed=evaluation_seed)
+    return CompareEntry(learner=label, world=params.name, seed=seed,
+                        practice_hits=practice_hits, practice_runs=practice_runs,
+                        run_hits=stats.hits, max_hits=max_hits, mean_hits=stats.mean,
+                        median_hits=stats.median, ci95=stats.ci95,
+                        capped_runs=stats.capped_runs, store=store)
+
+
 def compare_task(params: WorldParams, learner: Learner, label: str, seed: int,
                  practice_hits: int, runs: int, max_hits: int, store: str) -> CompareEntry:
     """Practise ``learner`` in ``params`` with ``seed`` (resuming the store if it exists),
@@ -77,16 +94,9 @@ def compare_task(params: WorldParams, learner: Learner, label: str, seed: int,
 
     with ExperienceStore.open(path) as opened:
         learned, _ = fitted_learner(opened)
-    evaluation_seed = np.random.SeedSequence(seed, spawn_key=(EVALUATION_STREAM,))
-    results = juggle(params, lambda: learned, runs=runs, max_hits=max_hits,
-                     seed=evaluation_seed)
-    stats = run_length_stats([r.hits for r in results], max_hits=max_hits,
-                             seed=evaluation_seed)
-    return CompareEntry(learner=label, world=params.name, seed=seed,
-                        practice_hits=session.hits_learned, practice_runs=session.runs,
-                        run_hits=stats.hits, max_hits=max_hits, mean_hits=stats.mean,
-                        median_hits=stats.median, ci95=stats.ci95,
-                        capped_runs=stats.capped_runs, store=str(path))
+    return evaluation_entry(params, lambda: learned, label=label, seed=seed, runs=runs,
+                            max_hits=max_hits, practice_hits=session.hits_learned,
+                            practice_runs=session.runs, store=str(path))
 
 
 FLOOR_LABEL = "noise floor"
@@ -99,15 +109,10 @@ def floor_task(params: WorldParams, seed: int, runs: int, max_hits: int) -> Comp
     from juggler.learning import NoLearner
     from juggler.world.twins import noise_only_twin
 
-    evaluation_seed = np.random.SeedSequence(seed, spawn_key=(EVALUATION_STREAM,))
-    results = juggle(noise_only_twin(params), NoLearner, runs=runs, max_hits=max_hits,
-                     seed=evaluation_seed)
-    stats = run_length_stats([r.hits for r in results], max_hits=max_hits,
-                             seed=evaluation_seed)
-    return CompareEntry(learner=FLOOR_LABEL, world=params.name, seed=seed, practice_hits=0,
-                        practice_runs=0, run_hits=stats.hits, max_hits=max_hits,
-                        mean_hits=stats.mean, median_hits=stats.median, ci95=stats.ci95,
-                        capped_runs=stats.capped_runs, store="")
+    entry = evaluation_entry(noise_only_twin(params), NoLearner, label=FLOOR_LABEL, seed=seed,
+                             runs=runs, max_hits=max_hits, practice_hits=0, practice_runs=0,
+                             store="")
+    return dataclasses.replace(entry, world=params.name)  # the row of the world, not the twin
 
 
 @dataclass(frozen=True)
@@ -212,20 +217,11 @@ def markdown_table(comparison: Comparison) -> str:
     return "\n".join(lines) + "\n"
 
 
-def _new_figure(**kwargs: Any):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(layout="constrained", **kwargs)
-    FigureCanvasAgg(fig)
-    return fig
-
-
 def _plot_means(comparison: Comparison, path: Path) -> None:
     """Mean hits with their 95 % intervals, one group of bars per world."""
     learners = list(dict.fromkeys(learner for learner, _ in comparison.pooled))
     worlds = list(dict.fromkeys(world for _, world in comparison.pooled))
-    fig = _new_figure(figsize=(1.8 + 1.6 * len(worlds) * max(1, len(learners)) / 2, 3.6))
+    fig = new_figure(figsize=(1.8 + 1.6 * len(worlds) * max(1, len(learners)) / 2, 3.6))
     ax = fig.add_subplot()
     width = 0.8 / len(learners)
     for i, learner in enumerate(learners):
@@ -243,7 +239,7 @@ def _plot_means(comparison: Comparison, path: Path) -> None:
 
 def _plot_survival(comparison: Comparison, path: Path) -> None:
     """Fraction of runs still going after n hits, per learner and world (runs of all seeds)."""
-    fig = _new_figure(figsize=(6.0, 3.8))
+    fig = new_figure(figsize=(6.0, 3.8))
     ax = fig.add_subplot()
     max_hits = comparison.settings["max_hits"]
     n = np.arange(0, max_hits + 1)

@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from juggler.experiments.compare import EVALUATION_STREAM, CompareEntry, _slug
-from juggler.experiments.juggle import juggle
+from juggler.experiments.compare import CompareEntry, _slug, evaluation_entry
 from juggler.experiments.parallel import Executor
+from juggler.experiments.plotting import new_figure
 from juggler.experiments.practice import practice
 from juggler.experiments.results import RunLengthStats, run_length_stats
 from juggler.learning import Learner, learner_from_description
@@ -40,20 +40,13 @@ def curve_task(params: WorldParams, learner: Learner, label: str, seed: int,
     with ExperienceStore.open(path) as opened:
         records = opened.learned_records()
         description = opened.session()["learner"]
-    evaluation_seed = np.random.SeedSequence(seed, spawn_key=(EVALUATION_STREAM,))
     entries = []
     for budget in budgets:
         fitted = learner_from_description(description).fit(records[:budget])
-        results = juggle(params, lambda fitted=fitted: fitted, runs=runs, max_hits=max_hits,
-                         seed=evaluation_seed)
-        stats = run_length_stats([r.hits for r in results], max_hits=max_hits,
-                                 seed=evaluation_seed)
-        entries.append((budget, CompareEntry(learner=label, world=params.name, seed=seed,
-                                    practice_hits=min(budget, len(records)), practice_runs=0,
-                                    run_hits=stats.hits, max_hits=max_hits,
-                                    mean_hits=stats.mean, median_hits=stats.median,
-                                    ci95=stats.ci95, capped_runs=stats.capped_runs,
-                                    store=str(path))))
+        entries.append((budget, evaluation_entry(
+            params, lambda fitted=fitted: fitted, label=label, seed=seed, runs=runs,
+            max_hits=max_hits, practice_hits=min(budget, len(records)), practice_runs=0,
+            store=str(path))))
     return entries
 
 
@@ -98,11 +91,7 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
 
 
 def _plot(curves: LearningCurves, path: Path) -> None:
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(6.0, 3.8), layout="constrained")
-    FigureCanvasAgg(fig)
+    fig = new_figure(figsize=(6.0, 3.8))
     ax = fig.add_subplot()
     for label in curves.settings["learners"]:
         budgets = curves.settings["budgets"]

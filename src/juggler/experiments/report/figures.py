@@ -14,21 +14,12 @@ from typing import Any
 import numpy as np
 
 from juggler.experiments import paper
+from juggler.experiments.plotting import new_figure
 from juggler.experiments.protocol import CONDITIONS, ErrorMaps, LearningStage
 from juggler.experiments.results import RunLengthStats
 from juggler.task import COMPONENTS
 
 _DPI = 120
-
-
-def _new_figure(**kwargs: Any):
-    """A constrained-layout Figure drawn by the Agg canvas."""
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(layout="constrained", **kwargs)
-    FigureCanvasAgg(fig)
-    return fig
 
 
 def plot_learning_errors(stage: LearningStage, path: str | Path, *, title: str,
@@ -45,7 +36,7 @@ def plot_learning_errors(stage: LearningStage, path: str | Path, *, title: str,
     path = Path(path)
     errors = np.array([it.error for it in stage.iterations])
     steps = np.arange(1, len(errors) + 1)
-    fig = _new_figure(figsize=(6.4, 7.2))
+    fig = new_figure(figsize=(6.4, 7.2))
     axes = fig.subplots(3, 1, sharex=True)
     for k, (ax, comp) in enumerate(zip(axes, COMPONENTS, strict=True)):
         s = float(sigma_m[k])
@@ -96,7 +87,7 @@ def plot_error_maps(maps: ErrorMaps, path: str | Path) -> Path:
     cmap = matplotlib.colormaps["RdBu_r"].with_extremes(bad="0.78")
     half = paper.PADDLE_SIDE_M / 2
 
-    fig = _new_figure(figsize=(8.6, 10.4))
+    fig = new_figure(figsize=(8.6, 10.4))
     axes = fig.subplots(3, 2, sharex=True, sharey=True)
     for r, comp in enumerate(COMPONENTS):
         grids = {p: np.full((n, n), np.nan) if m is None else m.mean[..., r]
@@ -146,7 +137,7 @@ def plot_hits_per_run(juggling: Mapping[str, RunLengthStats], path: str | Path) 
     path = Path(path)
     order = [c for c in CONDITIONS if c in juggling]
     rng = np.random.default_rng(0)  # jitter of the strip plot only
-    fig = _new_figure(figsize=(7.2, 4.8))
+    fig = new_figure(figsize=(7.2, 4.8))
     ax = fig.subplots()
     labels_done: set[str] = set()
 
