@@ -30,10 +30,6 @@ def noise_floor(params: WorldParams, *, runs: int, max_hits: int, seed: int = 0,
     summary.update(world=params.name, world_version=params.version,
                    world_hash=params.parameter_hash(), twin_base=TWIN_BASE,
                    twin_hash=twin.parameter_hash(), max_hits_per_run=max_hits,
-                   random_terms={key: _value(params, key) for key in random_terms()})
+                   random_terms={key: params.value(key) for key in random_terms()})
     return summary
 
-
-def _value(params: WorldParams, key: str) -> Any:
-    section, name = key.split(".")
-    return getattr(getattr(params, section), name)

@@ -453,6 +453,18 @@ class WorldParams:
     def to_dict(self) -> dict[str, Any]:
         return dataclasses.asdict(self)
 
+    def value(self, key: str) -> Any:
+        """The parameter ``"section.key"`` (as ``juggler params`` lists it)."""
+        section, name = key.split(".")
+        return getattr(getattr(self, section), name)
+
+    def with_value(self, key: str, value: Any, *, name: str | None = None) -> WorldParams:
+        """A copy with parameter ``"section.key"`` set to ``value`` (checked), and renamed."""
+        section, field_name = key.split(".")
+        changed = dataclasses.replace(getattr(self, section), **{field_name: value})
+        return dataclasses.replace(self, name=self.name if name is None else name,
+                                   **{section: changed})
+
     def parameter_hash(self) -> str:
         """SHA-256 (hex) of every parameter but ``name`` and ``version``, as canonical JSON
         (keys sorted, no spaces, floats by their shortest round-trip repr): two worlds hash

@@ -27,10 +27,6 @@ def random_terms() -> tuple[str, ...]:
 def noise_only_twin(params: WorldParams) -> WorldParams:
     """``TWIN_BASE`` with ``params``' random terms, named ``"<name> noise-only twin"``."""
     twin = load_world(TWIN_BASE)
-    changes: dict[str, dict[str, object]] = {}
     for key in random_terms():
-        section, name = key.split(".")
-        changes.setdefault(section, {})[name] = getattr(getattr(params, section), name)
-    sections = {section: dataclasses.replace(getattr(twin, section), **values)
-                for section, values in changes.items()}
-    return dataclasses.replace(twin, name=f"{params.name} noise-only twin", **sections)
+        twin = twin.with_value(key, params.value(key))
+    return dataclasses.replace(twin, name=f"{params.name} noise-only twin")
