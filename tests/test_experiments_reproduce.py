@@ -84,3 +84,37 @@ def test_reproduce_rejects_bad_other_seeds() -> None:
         assert result.exit_code == 2, (bad, result.output)
         assert "--other-seeds" in result.output, result.output
         assert "Traceback" not in result.output
+
+
+def test_reproduce_beyond_adds_the_learners_table_and_curves(tmp_path: Path,
+                                                             monkeypatch) -> None:
+    """--beyond practises each learner once, evaluates it after each budget beside the noise
+    floor on the same runs, and the report and results.json carry the table and the curve.
+    Budgets shrunk to 6 and 12 hits (the real ones are 25-210) to keep the test short."""
+    from juggler.experiments import beyond
+
+    monkeypatch.setattr(beyond, "LEARNERS", ("polynomial", "rls", "gp"))
+    monkeypatch.setattr(beyond, "BUDGETS", (6, 12))
+    monkeypatch.setattr(beyond, "HALF_BUDGET", 6)
+    monkeypatch.setattr(beyond, "PAPER_BUDGET", 12)
+    monkeypatch.setattr(beyond, "NEEDS", {"gp": ("no_such_module_here", "juggler[gp]")})
+    out = tmp_path / "out"
+    result = CliRunner().invoke(main, ["reproduce", "--seed", "1", "--drops", "10", "--runs",
+                                       "2", "--max-hits", "4", "--beyond", "--beyond-runs",
+                                       "2", "--beyond-max-hits", "6", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    extra = json.loads((out / "results.json").read_text())["beyond"]
+    assert extra["budgets"] == [6, 12] and extra["runs"] == 2 and extra["max_hits"] == 6
+    points = {(p["learner"], p["practice_hits"]): p for p in extra["curves"]}
+    assert set(points) == {(n, b) for n in ("polynomial", "rls") for b in (6, 12)}
+    assert all(len(p["hits"]) == 2 and all(0 <= h <= 6 for h in p["hits"])
+               for p in points.values())
+    assert len(extra["noise_floor"]["hits"]) == 2
+    assert "gp" in extra["skipped"] and "juggler[gp]" in extra["skipped"]["gp"]
+    report = (out / "report.md").read_text()
+    section = report[report.index("## Beyond the paper"):]
+    assert "| polynomial | " in section and "| rls | " in section
+    assert "noise floor" in section and "Left out: gp" in section
+    assert "![mean hits against practice hits" in section
+    assert (out / "beyond" / "learning_curve.png").is_file()
+    assert "Half the practice: rls" in section

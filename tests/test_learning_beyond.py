@@ -68,6 +68,53 @@ def test_sensitivity_first_hit_overshoots_sideways() -> None:
     assert jacobian[2, 2] == pytest.approx(1.0, abs=0.02)
 
 
+def test_identified_restitution_recovers_the_ball_of_a_chain_world() -> None:
+    """Records made by the chain itself with a livelier ball (e_w = 0.80 against the plan's
+    0.72), at scattered states and aims: the identification finds 0.80. With 0.72 the apex
+    is predicted low: falling at 5.3 m/s, sent up at ~4.3 m/s, the paddle is planned at
+    s = (4.3 - 0.72 * 5.3) / 1.72 = 0.28 m/s, and the ball leaves at 1.8 s + 0.8 * 5.3 =
+    4.75 m/s: 1.10 times faster, its apex 1.2 times higher."""
+    from juggler.robot.sensitivity import identify_restitution
+
+    rng = np.random.default_rng(3)
+    records = []
+    for _ in range(6):
+        state = HitState(1, tuple(rng.uniform(-0.1, 0.1, 2)),
+                         (rng.normal(0, 0.2), rng.normal(0, 0.2), -5.3 + rng.normal(0, 0.1)))
+        aim = np.array(TARGET) + rng.normal(0.0, 0.05, 3)
+        result = predicted_result(aim, state, response_restitution=0.80)
+        records.append(HitRecord(state, TARGET, tuple(aim), tuple(result)))
+    assert identify_restitution(records) == pytest.approx(0.80, abs=1e-4)
+    nominal = predicted_result(records[0].aim, records[0].state)
+    assert records[0].result[2] / nominal[2] == pytest.approx(1.2, abs=0.03)
+    assert identify_restitution([]) is None
+
+
+def test_newton_identified_converges_in_one_step_on_a_chain_world() -> None:
+    """On the chain with a livelier ball, one step of the identified J lands on the target
+    to second order; the plain model J overshoots the apex by about 9 %."""
+    state = HitState(1, (0.02, -0.03), (0.0, 0.0, -math.sqrt(2 * G * 1.47)))
+
+    def hit(learner):
+        aim = learner.propose_aim(TARGET, state)
+        result = predicted_result(aim, state, response_restitution=0.80) + [0.2, -0.25, 0]
+        return HitRecord(state, TARGET, tuple(aim), tuple(result))
+
+    after = {}
+    for kind in ("identified", "model"):
+        learner = NewtonCorrectionLearner(jacobian=kind, per_hit_index=False)
+        first = hit(learner)  # error about (0.19, -0.24, 0.21) m
+        learner.update(first)
+        after[kind] = np.abs(hit(learner).error)
+        if kind == "identified":
+            assert learner.restitutions_[0] == pytest.approx(0.80, abs=1e-4)
+    # measured: identified (0.013, 0.016, 0.002) m, what is left is the chain's curvature
+    # over a 0.3 m step; model (0.047, 0.059, 0.035) m
+    assert np.all(after["identified"] < 0.08 * np.abs(first.error))
+    assert np.all(after["model"] > 3 * after["identified"])
+    assert after["model"][2] > 10 * after["identified"][2]
+
+
 # ---------------------------------------------------------------------- newton
 def _linear_world(j: np.ndarray, b: np.ndarray):
     def hit(learner, state):

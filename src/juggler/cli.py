@@ -239,13 +239,24 @@ def _seed_list(text: str, seed: int) -> list[int]:
 @click.option("--first-hit-learner", "first_hit_learner",
               type=click.Choice(["constant", "newton"]), default="constant", show_default=True,
               help="Learner of the first- and second-hit stages: the paper's constant "
-                   "correction (equations 4-6) or the Newton correction.")
+                   "correction (equations 4-6) or the Newton correction (its Jacobian from "
+                   "the robot's model chain, with the ball's restitution identified from the "
+                   "stage's own trials).")
+@click.option("--beyond", is_flag=True,
+              help="Also practise and evaluate the learners beyond the paper (newton, lwr, "
+                   "rls, gp) beside the polynomial and the noise floor on this world and seed, "
+                   "and add the table and the learning curves to the report (minutes more).")
+@click.option("--beyond-runs", "beyond_runs", type=click.IntRange(min=1), default=5,
+              show_default=True, help="With --beyond: evaluation runs per learner and budget.")
+@click.option("--beyond-max-hits", "beyond_max_hits", type=click.IntRange(min=1), default=500,
+              show_default=True, help="With --beyond: the cap of an evaluation run.")
 @jobs_option
 @scheduler_option
 @json_option
 @friendly_errors
 def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, drops: int,
               runs: int, max_hits: int, other_seeds: str, first_hit_learner: str,
+              beyond: bool, beyond_runs: int, beyond_max_hits: int,
               jobs: int | None, scheduler: str | None, as_json: bool) -> None:
     """Run the paper's whole protocol and write the report (the main job)."""
     import dataclasses
@@ -285,6 +296,14 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
             others = executor.map(seed_summary, [(params, s, config) for s in extra_seeds],
                                   lambda n: progress(stage, n, len(extra_seeds)))
             results = dataclasses.replace(results, other_seeds=tuple(others))
+        if beyond:
+            from juggler.experiments.beyond import beyond_the_paper
+
+            extra = beyond_the_paper(params, seed=seed, report_dir=out_dir, runs=beyond_runs,
+                                     max_hits=beyond_max_hits, executor=executor,
+                                     progress=lambda n, total: progress("beyond the paper",
+                                                                        n, total))
+            results = dataclasses.replace(results, beyond=extra)
     paths = write_report(results, out_dir)
     if as_json:
         emit_json(results.to_dict())

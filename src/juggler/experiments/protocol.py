@@ -22,7 +22,7 @@ import dataclasses
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import asdict, dataclass, field, fields
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -53,6 +53,9 @@ from juggler.robot.config import RobotConfig
 from juggler.task import COMPONENTS, TARGET
 from juggler.validation import int_parameter
 from juggler.world.params import WorldParams
+
+if TYPE_CHECKING:  # beyond imports the compare and curve machinery, which needs none of this
+    from juggler.experiments.beyond import BeyondPaper
 
 CONDITIONS: tuple[str, ...] = tuple(paper.JUGGLING)
 """The juggling conditions, the paper's, in its order: no learning, the learned constant first-
@@ -261,6 +264,8 @@ class ProtocolResults:
     other_seeds: tuple[SeedSummary, ...] = field(default=())
     faults: dict[str, Faults] = field(default_factory=dict)
     """Per juggling condition, the faults its runs saw."""
+    beyond: BeyondPaper | None = None
+    """``juggler reproduce --beyond``: this project's learners on the same world and seed."""
     # Every hit, in the order made: ``hits.csv``, not ``results.json``.
     hits: tuple[ProtocolHit, ...] = field(default=(), repr=False)
 
@@ -299,6 +304,8 @@ class ProtocolResults:
             out["faults"] = {c: f.to_dict() for c, f in self.faults.items()}
         if self.other_seeds:
             out["other_seeds"] = [s.to_dict() for s in self.other_seeds]
+        if self.beyond is not None:
+            out["beyond"] = self.beyond.to_dict()
         return out
 
 
@@ -520,8 +527,11 @@ def _stage_learner(name: str, *, trials: int, initial: tuple[float, ...] | None 
     if name == "newton":
         from juggler.learning.newton import NewtonCorrectionLearner
 
+        # The identified chain: its J answers with the restitution the robot measured on
+        # the stage's own trials (lab1989's 0.80 ball against the model's 0.72; with the plain
+        # model J a full step overshoots the apex by ~9 %, more than the 9 mm criterion).
         return NewtonCorrectionLearner(trials_per_iteration=trials, per_hit_index=False,
-                                       initial_correction=initial)
+                                       initial_correction=initial, jacobian="identified")
     return ConstantCorrectionLearner(trials_per_iteration=trials, initial_correction=initial)
 
 

@@ -29,6 +29,13 @@ Where J comes from (``jacobian``):
   and mean result (Broyden's "good" rank-one update). A step shorter than 1 mm is too noisy to
   learn from and is skipped; an update that would make ``J`` singular or ill-conditioned
   (condition number above 100, or a determinant of the other sign) is refused.
+- ``"identified"``: the model chain with the ball's coefficient of restitution identified
+  from the group's own records (the last IDENTIFY_RECORDS of them): the paddle is still
+  planned with the robot's estimate ``e``, but the chain answers with the ``e_w`` under which
+  it predicts the apex heights the robot measured
+  (:func:`juggler.robot.sensitivity.identify_restitution`). The model's J misses a livelier
+  ball (lab1989's 0.80 against 0.72): its ``∂apex/∂aim_z`` is then about 9 % low, and a full
+  step overshoots the apex by that much, more than the bounce variability's 9 mm.
 - ``"identity"``: ``J = I``, the paper's assumption (a damped constant correction).
 - a 3 x 3 matrix (nested lists, m/m): a fixed J identified beforehand, e.g. by
   :func:`juggler.learning.stability.estimate_jacobian` from an earlier session's records
@@ -54,13 +61,16 @@ from juggler.learning.base import Learner
 from juggler.learning.records import TASK_VECTOR, HitRecord, HitState
 from juggler.validation import finite_vector, int_parameter, positive_float_parameter
 
-JACOBIANS = ("model", "broyden", "identity")
+JACOBIANS = ("model", "identified", "broyden", "identity")
 """Where the Newton learner's Jacobian comes from."""
 BROYDEN_MIN_STEP_M = 1e-3
 """Broyden learns nothing from an aim change shorter than this (m): the result's change is
 then mostly noise."""
 BROYDEN_MAX_CONDITION = 100.0
 """Broyden refuses an update whose Jacobian's condition number would exceed this."""
+IDENTIFY_RECORDS = 50
+"""``jacobian="identified"`` identifies the restitution from at most this many of a group's
+latest records (enough to average the apex noise; a bound on the cost per step)."""
 RHO_MIN_RECORDS = 10
 """With ``rho_max``, the damping is adapted once a group has this many records."""
 
@@ -73,7 +83,8 @@ class NewtonCorrectionLearner(Learner):
     damping
         ``α`` in (0, 1]: 1 is the full Newton step; smaller averages noise over iterations.
     jacobian
-        ``"model"``, ``"broyden"``, ``"identity"`` or a fixed 3 x 3 matrix (see the module).
+        ``"model"``, ``"identified"``, ``"broyden"``, ``"identity"`` or a fixed 3 x 3
+        matrix (see the module).
     per_hit_index
         One correction for the first hit and one for the rest (True), or one for all.
     trials_per_iteration
@@ -96,6 +107,9 @@ class NewtonCorrectionLearner(Learner):
         The α each group steps with (``damping`` unless ``rho_max`` adapted it).
     iterations_ : numpy.ndarray of int, shape (groups,)
         Updates applied per group.
+    restitutions_ : numpy.ndarray, shape (groups,)
+        With ``jacobian="identified"``, the coefficient each group's J last used (NaN before
+        its first step).
     """
 
     name: ClassVar[str] = "newton"
@@ -192,6 +206,7 @@ class NewtonCorrectionLearner(Learner):
         self.jacobians_ = np.tile(np.eye(3), (groups, 1, 1))
         self.dampings_ = np.full(groups, self.damping)
         self.iterations_ = np.zeros(groups, dtype=int)
+        self.restitutions_ = np.full(groups, np.nan)
         self.pending_: list[list[HitRecord]] = [[] for _ in range(groups)]
         self.records_: list[list[HitRecord]] = [[] for _ in range(groups)]
         self.last_iterate_: list[tuple[np.ndarray, np.ndarray] | None] = [None] * groups
@@ -238,6 +253,13 @@ class NewtonCorrectionLearner(Learner):
             return np.eye(3)
         if self.jacobian == "broyden" and self.iterations_[g] > 0:
             return self._broyden(g, aim, result)
+        if self.jacobian == "identified":
+            from juggler.robot.sensitivity import identify_restitution
+
+            e = identify_restitution(self.records_[g][-IDENTIFY_RECORDS:])
+            if e is not None:
+                self.restitutions_[g] = e
+            return _model_jacobian(trials, fallback=self.jacobians_[g], response_restitution=e)
         return _model_jacobian(trials, fallback=self.jacobians_[g])
 
     def _broyden(self, g: int, aim: np.ndarray, result: np.ndarray) -> np.ndarray:
@@ -277,9 +299,11 @@ def _on_face(record: HitRecord) -> bool:
     return on_face(record)
 
 
-def _model_jacobian(trials: list[HitRecord], *, fallback: np.ndarray) -> np.ndarray:
-    """Mean model Jacobian over the trials (the robot's nominal chain); ``fallback`` where the
-    models have no answer for a trial."""
+def _model_jacobian(trials: list[HitRecord], *, fallback: np.ndarray,
+                    response_restitution: float | None = None) -> np.ndarray:
+    """Mean model Jacobian over the trials (the robot's nominal chain, the ball answering with
+    ``response_restitution``: see :func:`~juggler.robot.sensitivity.predicted_result`);
+    ``fallback`` where the models have no answer for a trial."""
     # Imported here: juggler.robot.controller imports juggler.learning.records, and the
     # learning package imports the registry, which imports this module.
     from juggler.robot.sensitivity import model_jacobian
@@ -287,7 +311,8 @@ def _model_jacobian(trials: list[HitRecord], *, fallback: np.ndarray) -> np.ndar
     matrices = []
     for record in trials:
         try:
-            matrices.append(model_jacobian(record.aim, record.state))
+            matrices.append(model_jacobian(record.aim, record.state,
+                                           response_restitution=response_restitution))
         except ValueError:
             matrices.append(fallback)
     return np.mean(matrices, axis=0)

@@ -20,32 +20,47 @@ Only the robot's nominal models and its :class:`~juggler.robot.config.RobotConfi
 never the world. The contact is taken at the flat-plane landing point ``(x, y, r)`` of the
 state (the controller's re-finding of the contact on the posed paddle is left out: it moves
 the contact by millimetres).
+
+The world's ball may be livelier or deader than the robot's estimate ``e`` (lab1989's is
+0.80 against the paper's 0.72): the paddle speed is planned with ``e``, but the ball leaves
+with its own. :func:`identify_restitution` finds, from the robot's own records (aims, states
+and the results its cameras measured), the coefficient ``e_w`` under which this chain predicts
+the measured apex heights; ``predicted_result(..., response_restitution=e_w)`` and
+``model_jacobian(..., response_restitution=e_w)`` then plan with ``e`` and answer with
+``e_w``. Along the normal the ball leaves at ``v_out' = (1 + e_w) s + e_w v_in`` for the
+planned paddle speed ``s = (v_out - e v_in) / (1 + e)``, so ``∂v_out' / ∂v_out =
+(1 + e_w) / (1 + e)`` and the apex gains more: the first hit of lab1989 (0.80 against 0.72)
+overshoots its apex by about 9 % of a step taken with the nominal J.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
 
 from juggler.geometry import GRAVITY_MPS2
-from juggler.learning.records import HitState
+from juggler.learning.records import HitRecord, HitState
 from juggler.robot.config import RobotConfig
 from juggler.robot.inverse_ballistics import InverseBallistics
 from juggler.robot.kinematics import Kinematics
 from juggler.robot.restitution import RestitutionModel
 from juggler.validation import finite_vector, positive_float_parameter
 
-__all__ = ["model_jacobian", "predicted_result"]
+__all__ = ["identify_restitution", "model_jacobian", "predicted_result"]
 
 DEFAULT_STEP_M = 1e-3
 """Finite-difference step on each aim component (m): far above rounding, far below the
 curvature of the chain (its second derivatives are of order 1 / m)."""
+RESTITUTION_BOUNDS = (0.05, 1.0)
+"""Range searched by :func:`identify_restitution` (a coefficient of restitution)."""
 
 
 def predicted_result(aim: ArrayLike, state: HitState, *,
-                     config: RobotConfig | None = None) -> np.ndarray:
+                     config: RobotConfig | None = None,
+                     response_restitution: float | None = None) -> np.ndarray:
     """Result ``(x_m, y_m, apex_z_m)`` the nominal models predict for ``aim`` in ``state``.
 
     Parameters
@@ -57,6 +72,9 @@ def predicted_result(aim: ArrayLike, state: HitState, *,
         (m/s, falling).
     config
         The robot's nominal configuration; the design values when None.
+    response_restitution
+        Coefficient of restitution the ball answers with (the impact law's ``e``); the
+        plan always uses ``config.restitution_estimate``. None: the same as the plan's.
 
     Raises
     ------
@@ -76,6 +94,8 @@ def predicted_result(aim: ArrayLike, state: HitState, *,
     surface = contact - r * motion.normal
     rate = kinematics.joint3_rate(surface, motion.normal, motion.normal_speed_mps)
     paddle_velocity = kinematics.surface_velocity(surface, rate)
+    if response_restitution is not None:
+        restitution = RestitutionModel(coefficient=response_restitution)
     v_res = restitution.outgoing_velocity(v_in, motion.normal, paddle_velocity)
     vz = float(v_res[2])
     if not vz > 0.0:
@@ -87,11 +107,12 @@ def predicted_result(aim: ArrayLike, state: HitState, *,
 
 
 def model_jacobian(aim: ArrayLike, state: HitState, *, config: RobotConfig | None = None,
-                   step_m: float = DEFAULT_STEP_M) -> np.ndarray:
+                   step_m: float = DEFAULT_STEP_M,
+                   response_restitution: float | None = None) -> np.ndarray:
     """``J[i, j] = ∂result_i / ∂aim_j`` of :func:`predicted_result`, shape (3, 3) (m/m).
 
     Central differences: ``J[:, j] = (f(aim + h e_j) - f(aim - h e_j)) / (2 h)``, error
-    ``O(h²)``.
+    ``O(h²)``. ``response_restitution`` as in :func:`predicted_result`.
     """
     h = positive_float_parameter("step_m", step_m)
     a = finite_vector("aim", aim, 3)
@@ -99,6 +120,49 @@ def model_jacobian(aim: ArrayLike, state: HitState, *, config: RobotConfig | Non
     for j in range(3):
         dh = np.zeros(3)
         dh[j] = h
-        jacobian[:, j] = (predicted_result(a + dh, state, config=config)
-                          - predicted_result(a - dh, state, config=config)) / (2.0 * h)
+        jacobian[:, j] = (
+            predicted_result(a + dh, state, config=config,
+                             response_restitution=response_restitution)
+            - predicted_result(a - dh, state, config=config,
+                               response_restitution=response_restitution)) / (2.0 * h)
     return jacobian
+
+
+def identify_restitution(records: Sequence[HitRecord], *,
+                         config: RobotConfig | None = None) -> float | None:
+    """The ball's effective coefficient of restitution, from the robot's own records:
+
+        e_w = argmin_e  sum_k (apex_k(e) - z_k)²,   e in RESTITUTION_BOUNDS
+
+    with ``apex_k(e)`` the apex :func:`predicted_result` gives for record ``k``'s aim and
+    state when the ball answers with ``e``, and ``z_k`` the apex the robot measured. It is an
+    *effective* coefficient: it also absorbs what the drag-free chain leaves out of the apex
+    (air drag, the paddle's own imperfections). None when no record has an answer.
+    """
+    usable = []
+    for record in records:
+        try:
+            predicted_result(record.aim, record.state, config=config)
+        except ValueError:
+            continue
+        usable.append(record)
+    if not usable:
+        return None
+
+    def cost(e: float) -> float:
+        total = 0.0
+        for record in usable:
+            try:
+                apex = predicted_result(record.aim, record.state, config=config,
+                                        response_restitution=e)[2]
+            except ValueError:  # a ball that would not rise: far from the measured apex
+                apex = 0.0
+            total += (apex - float(record.result[2])) ** 2
+        return total
+
+    # Imported here: scipy.optimize is slow to import, and only this function needs it.
+    from scipy.optimize import minimize_scalar
+
+    found = minimize_scalar(cost, bounds=RESTITUTION_BOUNDS, method="bounded",
+                            options={"xatol": 1e-5})
+    return float(found.x)

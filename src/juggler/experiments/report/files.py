@@ -66,6 +66,13 @@ def write_report(results: ProtocolResults, out_dir: str | Path) -> dict[str, Pat
     if maps.before is not None or maps.after is not None:
         paths["error_maps"] = plot_error_maps(maps, out / FILES["error_maps"])
     figures = {name: path.name for name, path in paths.items() if path.suffix == ".png"}
+    if results.beyond is not None:
+        from juggler.experiments.beyond import FOLDER
+
+        # Drawn by ``reproduce --beyond`` into the report's sub-folder, beside its curve.json.
+        curve = out / FOLDER / "learning_curve.png"
+        if curve.exists():
+            figures["beyond_learning_curve"] = f"{FOLDER}/{curve.name}"
     report = out / FILES["report"]
     report.write_text(render_markdown(results, figures), encoding="utf-8")
     return {"report": report, **paths}

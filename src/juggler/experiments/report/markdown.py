@@ -47,6 +47,7 @@ def render_markdown(results: ProtocolResults, figures: Mapping[str, str]) -> str
         _state_model_section(results.state_model),
         _error_maps_section(results, figures),
         _limits_section(results),
+        _beyond_section(results, figures),
         _footer_section(),
     ]
     return "\n\n".join(p.strip("\n") for p in parts) + "\n"
@@ -325,19 +326,81 @@ def _limits_section(results: ProtocolResults) -> str:
         "perfect models would reach in this world's noise alone (its noise-only twin);",
         f"- `juggler budget --world {world}`: each imperfection alone on that twin, ranked by "
         "the share of the gap to the floor it explains, with its first-hit error.",
-        "", "## Beyond the paper", "",
-        "Learners the paper did not have (`juggler learners`: Newton, locally weighted "
-        "regression, recursive least squares, Gaussian processes) against its polynomial and "
-        "the noise floor, and how fast each learns (they take longer than this protocol, so "
-        "the report points to them):", "",
+    ])
+
+
+def _beyond_section(results: ProtocolResults, figures: Mapping[str, str]) -> str:
+    """This project's learners against the paper's polynomial and the noise floor: measured
+    here with ``--beyond``, otherwise the commands that measure them."""
+    world = results.world
+    commands = [
         f"- `juggler compare --learners polynomial,newton,lwr,rls,gp --worlds {world} "
         "--seeds 0-9 --practice-hits 105 --max-hits 1000`: mean hits with 95 % intervals "
-        "beside the noise floor;",
+        "beside the noise floor, over ten seeds;",
         f"- `juggler curve --learners polynomial,lwr,rls,gp --world {world}`: mean hits "
         "against practice hits;",
         f"- `juggler reproduce --world {world} --first-hit-learner newton`: this protocol with "
         "the first- and second-hit stages learned by the Newton correction.",
-    ])
+    ]
+    lines = ["## Beyond the paper", ""]
+    beyond = results.beyond
+    if beyond is None:
+        return "\n".join([
+            *lines, "Learners the paper did not have (`juggler learners`: Newton, locally "
+            "weighted regression, recursive least squares, Gaussian processes) against its "
+            "polynomial and the noise floor, and how fast each learns. `juggler reproduce "
+            "--beyond` measures them on this world and seed (minutes more); for more seeds:",
+            "", *commands])
+    from juggler.experiments.beyond import FOLDER, HALF_BUDGET, PAPER_BUDGET
+
+    budgets = beyond.curves.settings["budgets"]
+    floor = beyond.floor
+    rows = [[name, *[_short_run_lengths(beyond.point(name, b)) for b in budgets]]
+            for name in beyond.learners]
+    rows.append(["noise floor (no learning, the world's noise only)",
+                 *[_short_run_lengths(floor)] * len(budgets)])
+    settings = beyond.curves.settings
+    lines += [
+        f"Each learner practised once on seed {results.seed} and, after each number of its "
+        f"practice hits, juggled {settings['runs']} runs with learning frozen (capped at "
+        f"{settings['max_hits']} hits), the same runs for every learner and for the noise "
+        "floor (`juggler floor`). Mean hits per run with the 95 % interval and the capped "
+        "runs (a mean with capped runs is a lower bound). The paper's protocol learns from "
+        f"about {PAPER_BUDGET} hits (≈ 50 learning trials and ≈ 160 practice hits).", "",
+        *table(["learner", *[f"after {b} practice hits" for b in budgets]], rows,
+               align="l" + "r" * len(budgets)),
+    ]
+    readings = []
+    best = beyond.best_at(HALF_BUDGET) if HALF_BUDGET in budgets else None
+    if best is not None and PAPER_BUDGET in budgets and "polynomial" in beyond.learners:
+        half, poly = beyond.point(best, HALF_BUDGET), beyond.point("polynomial", PAPER_BUDGET)
+        readings.append(
+            f"- Half the practice: {best}, the best after {HALF_BUDGET} hits, "
+            f"{half.mean:.1f} against the polynomial's {poly.mean:.1f} after {PAPER_BUDGET} "
+            f"({num(ratio(half.mean, poly.mean), 2)}×).")
+    if PAPER_BUDGET in budgets and floor.mean > 0:
+        shares = ", ".join(
+            f"{name} {100 * beyond.point(name, PAPER_BUDGET).mean / floor.mean:.0f} %"
+            for name in beyond.learners)
+        readings.append(f"- Share of the noise floor's mean after {PAPER_BUDGET} hits: "
+                        f"{shares}.")
+    if beyond.skipped:
+        readings.append("- Left out: " + "; ".join(f"{name} ({why})" for name, why
+                                                    in beyond.skipped.items()) + ".")
+    if readings:
+        lines += ["", *readings]
+    lines += ["", f"One seed makes wide intervals. The files (curve.json, the practice "
+              f"stores) are in `{FOLDER}/`; for more seeds:", "",
+              *commands]
+    lines += _figure_link(figures, "beyond_learning_curve",
+                          "mean hits against practice hits, one curve per learner")
+    return "\n".join(lines)
+
+
+def _short_run_lengths(stats: RunLengthStats) -> str:
+    """A table cell: ``mean (low-high), k capped``."""
+    ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.0f}-{stats.ci95[1]:.0f})"
+    return f"{stats.mean:.1f}{ci}, {stats.capped_runs} capped"
 
 
 def _footer_section() -> str:
