@@ -178,3 +178,26 @@ def test_fixed_step_mode_steps_every_tick_finely() -> None:
     lab.reset(0)
     lab.run_ticks(100)
     assert lab.fine_ticks == 100
+
+
+def test_flight_steps_skip_collision_detection_with_the_same_numbers() -> None:
+    """A flight step runs with MuJoCo's contact pass off (the ball is too far from the paddle
+    to touch within it); a lab whose flight steps keep it on gives the same state to the bit
+    over a drop, a bounce and the flight after it."""
+    labs = []
+    for skip in (True, False):
+        lab = Lab(load_world("lab1989"))
+        if not skip:
+            lab.physics.flight_disableflags = lab.physics.fine_disableflags
+        lab.reset(4)
+        lab.run_ticks(1400)  # released at 1.5 m: falls, bounces (~0.55 s), rises, falls
+        labs.append(lab)
+    skipping, checking = labs
+    assert skipping.physics.flight_disableflags & mujoco.mjtDisableBit.mjDSBL_CONTACT
+    assert len(skipping.truth.impacts) >= 1 and 0 < skipping.fine_ticks < 1400
+    np.testing.assert_array_equal(skipping.data.qpos, checking.data.qpos)
+    np.testing.assert_array_equal(skipping.data.qvel, checking.data.qvel)
+    assert [repr(i) for i in skipping.truth.impacts] == [repr(i) for i in
+                                                         checking.truth.impacts]
+    # the model's own option is restored on return, for code that steps it itself
+    assert skipping.model.opt.disableflags == skipping.physics.fine_disableflags

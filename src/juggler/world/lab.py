@@ -238,6 +238,7 @@ class Lab:
         flight = self._flight_tick
         fine_dt, fine_integrator = physics.fine_timestep_s, CONTACT_INTEGRATOR
         flight_dt, flight_integrator = physics.flight_timestep_s, physics.flight_integrator
+        fine_flags, flight_flags = physics.fine_disableflags, physics.flight_disableflags
         held_max = self._held_step_max_ticks
         gap_of = physics.ball_gap_m
         fine_gap = FINE_GAP_M
@@ -324,8 +325,10 @@ class Lab:
                 flight = next_flight
                 if flight:
                     opt.timestep, opt.integrator = flight_dt, flight_integrator
+                    opt.disableflags = flight_flags
                 else:
                     opt.timestep, opt.integrator = fine_dt, fine_integrator
+                    opt.disableflags = fine_flags
             if tick >= capture:
                 sensors.expose(tick)
                 capture = sensors.next_capture_tick

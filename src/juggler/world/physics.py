@@ -65,23 +65,33 @@ class Physics:
         self.fine_timestep_s = sim.timestep_s
         self.flight_timestep_s = sim.control_period_s
         self.flight_integrator = FLIGHT_INTEGRATORS[sim.flight_integrator]
+        self.fine_disableflags = int(m.opt.disableflags)
+        self.flight_disableflags = self.fine_disableflags | int(
+            mujoco.mjtDisableBit.mjDSBL_CONTACT)
+        """A flight step skips collision detection: the ball is then farther from the paddle
+        than it can close in one step (``juggler.world.lab.FINE_GAP_M``), so it would find
+        no contact, and MuJoCo's collision pass is ~6 % of a step (4 of them per RK4 step).
+        With no contact either way, the step's numbers are the same to the bit."""
 
     # ------------------------------------------------------------------ the step
     def use_fine_step(self) -> None:
-        """Step at ``simulation.timestep_s`` with implicitfast: contacts, and a fixed-step
-        world throughout (the model's own option, as built)."""
+        """Step at ``simulation.timestep_s`` with implicitfast and collision detection on:
+        contacts, and a fixed-step world throughout (the model's own options, as built)."""
         opt = self.model.opt
         opt.timestep = self.fine_timestep_s
         opt.integrator = CONTACT_INTEGRATOR
+        opt.disableflags = self.fine_disableflags
 
     def use_flight_step(self) -> None:
         """Step one control period at a time with ``simulation.flight_integrator``: free
-        flight, where only smooth forces act (gravity, drag, the servos, joint friction).
+        flight, where only smooth forces act (gravity, drag, the servos, joint friction), with
+        collision detection off.
         MuJoCo reads both options afresh at every ``mj_step``, and the solver's warm start is
         an acceleration, so switching between steps needs nothing else."""
         opt = self.model.opt
         opt.timestep = self.flight_timestep_s
         opt.integrator = self.flight_integrator
+        opt.disableflags = self.flight_disableflags
 
     # ------------------------------------------------------------------ ball
     def ball_state(self) -> tuple[np.ndarray, np.ndarray]:
