@@ -298,3 +298,59 @@ def test_envs_cem_example_runs_with_a_tiny_budget() -> None:
     assert out.returncode == 0, out.stderr
     assert "before (aim = target): mean hits 3.00" in out.stdout, out.stdout
     assert "after: mean hits" in out.stdout, out.stdout
+
+
+# ---------------------------------------------------------------------- learners as policies
+def _drive(env, policy, world_seed: int) -> tuple[list[np.ndarray], dict]:
+    obs, _ = env.reset(seed=0, options={"world_seed": world_seed})
+    aims = []
+    while True:
+        obs, _, terminated, truncated, info = env.step(policy.act(obs))
+        aims.append(info["aim_m"])
+        policy.observe({k: v for k, v in info.items() if k != "ground_truth"})
+        if terminated or truncated:
+            return aims, info
+
+
+def test_learner_policy_drives_the_env_as_the_runner_does() -> None:
+    """rls learning online through the env makes the runner's aims to the bit on the same
+    world seed (no action there reaches the box's edge), and the same hits."""
+    from juggler.envs import LearnerPolicy
+    from juggler.experiments.runner import run_episode
+    from juggler.learning import make_learner
+    from juggler.world.lab import Lab
+    from juggler.world.params import load_world
+
+    env = PaddleAimEnv("lab1989", max_hits=30)
+    policy = LearnerPolicy("rls")
+    aims, info = _drive(env, policy, world_seed=5)
+    env.close()
+    run = run_episode(Lab(load_world("lab1989")), make_learner("rls"), seed=5, max_hits=30,
+                      online_learning=True)
+    assert run.hits == info["ground_truth"]["successful_hits"] == 9
+    np.testing.assert_array_equal(np.array(aims), np.array([row.aim for row in run.rows]))
+    assert policy.learned == sum(row.executed and row.result is not None for row in run.rows)
+
+
+def test_learner_policy_frozen_and_checked() -> None:
+    from juggler.envs import LearnerPolicy
+    from juggler.learning import ConstantCorrectionLearner
+
+    learner = ConstantCorrectionLearner(initial_correction=(0.05, -0.02, 0.0))
+    policy = LearnerPolicy(learner, learn=False)
+    env = PaddleAimEnv("ideal", max_hits=4)
+    obs, _ = env.reset(seed=1)
+    np.testing.assert_allclose(policy.act(obs), (-0.05, 0.02, 0.0))
+    _, _, _, _, info = env.step(policy.act(obs))
+    record = policy.observe(info)
+    assert record is not None and policy.learned == 0
+    np.testing.assert_array_equal(learner.correction_, (0.05, -0.02, 0.0))  # not updated
+    env.close()
+    with pytest.raises(RuntimeError, match="follows act"):
+        policy.observe(info)
+    with pytest.raises(ValueError, match="parameters are for a learner given by name"):
+        LearnerPolicy(learner, min_records=3)
+    with pytest.raises(ValueError, match="Unknown learner"):
+        LearnerPolicy("nonesuch")
+    with pytest.raises(ValueError, match="shape \\(9,\\)"):
+        policy.act(np.zeros(4))

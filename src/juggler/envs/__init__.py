@@ -8,6 +8,8 @@ the action is the offset of the aim from the task target. Importing this package
 
     env = gym.make("juggler/PaddleAim-v0", world="lab1989")
 
+Any juggler learner drives it through :class:`juggler.envs.learner_policy.LearnerPolicy`.
+
 A behaviour change of an environment gets a new version id (``-v1``), never a silent edit.
 """
 
@@ -22,9 +24,10 @@ except ModuleNotFoundError as exc:
         "juggler.envs needs gymnasium, which is not installed: pip install 'juggler[gym]'"
     ) from None
 
+from juggler.envs.learner_policy import LearnerPolicy
 from juggler.envs.paddle_aim import PaddleAimEnv
 
-__all__ = ["PaddleAimEnv", "ENV_ID", "MAX_EPISODE_STEPS"]
+__all__ = ["ENV_ID", "LearnerPolicy", "MAX_EPISODE_STEPS", "PaddleAimEnv"]
 
 ENV_ID = "juggler/PaddleAim-v0"
 MAX_EPISODE_STEPS = 100

@@ -325,7 +325,7 @@ def _hit_result(log: HitLog, grouped: list[list[Impact]], starts: list[float], *
 
 
 @dataclass(frozen=True)
-class LearnerPolicy:
+class LearnerUpdates:
     """How a run uses its learner: ``online`` updates it after every measured, executed hit
     (practice); otherwise it is frozen (evaluation)."""
 
@@ -353,10 +353,10 @@ def run_episode(lab: Lab, learner: Learner, *, seed: SeedLike, max_hits: int,
     when ``online_learning``."""
     episode = Episode(lab, seed=seed, max_hits=max_hits, config=config, target=target,
                       on_frame=on_frame)
-    policy = LearnerPolicy(learner, online=online_learning)
+    updates = LearnerUpdates(learner, online=online_learning)
     while True:
         seen = episode.next_hit()
-        policy.learn(episode.take_measured())
+        updates.learn(episode.take_measured())
         if seen is None:
             break
         aim, fallback = choose_aim(learner, episode.target, seen.state)

@@ -1,0 +1,123 @@
+"""Any juggler learner as a policy of ``juggler/PaddleAim-v0``.
+
+The learners of :mod:`juggler.learning` and the environment speak of the same aim with
+opposite signs: a learner proposes ``aim = target - Δaim`` from the robot's state estimate,
+the environment takes ``action = aim - target``. :class:`LearnerPolicy` translates, so that a
+registered learner (by name, with its parameters) or your own instance can be run, compared
+and used as a baseline (or as the base of a residual policy: ``action = policy.act(obs) +
+your offset``) in the environment:
+
+    env = gym.make("juggler/PaddleAim-v0", world="lab1989")
+    policy = LearnerPolicy("rls")                 # learns online from every measured hit
+    obs, info = env.reset(seed=0)
+    while True:
+        obs, reward, terminated, truncated, info = env.step(policy.act(obs))
+        policy.observe(info)
+        if terminated or truncated:
+            break
+
+It sees what the environment's observation and ``info`` give the robot: the state estimate
+(observation indices 0-5), the aim the robot used (``info["aim_m"]``, after the action's
+clipping) and the result it measured (``info["measured_error_m"]`` plus the target); it never
+reads ``info["ground_truth"]``. It learns, like the episode runner's online learning, from a
+hit that was executed and measured, and from nothing else.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from juggler import task
+from juggler.learning import Learner, NotFittedError, make_learner
+from juggler.learning.records import HitRecord, HitState
+from juggler.validation import finite_vector
+
+
+class LearnerPolicy:
+    """A learner driving ``juggler/PaddleAim-v0``: ``act(observation) -> action``, then
+    ``observe(info)`` after the step.
+
+    Parameters
+    ----------
+    learner
+        A registered learner's name (``juggler learners``), ``module:Class`` or
+        ``file.py:Class``, or a learner instance (used as it is, not copied).
+    learn
+        Update the learner from every executed, measured hit (True), or keep it frozen.
+    target
+        The environment's task target ``(x_m, y_m, apex_z_m)`` (its ``target`` parameter).
+    **params
+        The learner's parameters, when it is given by name.
+
+    Attributes
+    ----------
+    learner : Learner
+    aimed_at_target : int
+        Hits for which the learner could not propose yet (``NotFittedError``): the action
+        was 0, the aim the target itself, as in the episode runner.
+    learned : int
+        Records the learner was updated with.
+    """
+
+    def __init__(self, learner: Learner | str, *, learn: bool = True,
+                 target: ArrayLike = task.TARGET, **params: Any) -> None:
+        if isinstance(learner, str):
+            learner = make_learner(learner, **params)
+        elif params:
+            raise ValueError("LearnerPolicy: parameters are for a learner given by name; "
+                             f"got an instance and {sorted(params)}")
+        if not isinstance(learner, Learner):
+            raise TypeError(f"LearnerPolicy needs a juggler Learner or a learner's name, got "
+                            f"{type(learner).__name__}")
+        if not isinstance(learn, bool):
+            raise ValueError(f"The 'learn' parameter must be true or false. Got {learn!r} "
+                             "instead.")
+        self.learner = learner
+        self.learn = learn
+        self.target = finite_vector("The 'target' parameter", target, 3, task.TASK_VECTOR)
+        self.aimed_at_target = 0
+        self.learned = 0
+        self._state: HitState | None = None
+
+    @staticmethod
+    def state_of(observation: ArrayLike) -> HitState:
+        """The robot's state estimate in an observation (its indices 0-5)."""
+        obs = np.asarray(observation, dtype=float)
+        if obs.shape != (9,):
+            raise ValueError(f"a PaddleAim-v0 observation has shape (9,), got {obs.shape}")
+        return HitState(int(round(obs[0])), (float(obs[1]), float(obs[2])),
+                        (float(obs[3]), float(obs[4]), float(obs[5])))
+
+    def act(self, observation: ArrayLike) -> np.ndarray:
+        """The action for the due hit: the learner's aim less the target (m), shape (3,)."""
+        state = self.state_of(observation)
+        self._state = state
+        try:
+            aim = np.asarray(self.learner.propose_aim(self.target, state), dtype=float)
+        except NotFittedError:
+            self.aimed_at_target += 1
+            return np.zeros(3)
+        return aim - self.target
+
+    def observe(self, info: dict[str, Any]) -> HitRecord | None:
+        """After ``env.step``: the hit's record (state, target, aim used, measured result),
+        learned from if ``learn``; None if the hit was not executed or not measured."""
+        state, self._state = self._state, None
+        if state is None:
+            raise RuntimeError("observe() follows act(): no hit was acted on")
+        if info.get("hit") != state.hit_index:
+            raise ValueError(f"info is of hit {info.get('hit')!r}, the last action was for "
+                             f"hit {state.hit_index}")
+        error = info.get("measured_error_m")
+        if not info.get("executed") or error is None:
+            return None
+        record = HitRecord(state, tuple(self.target.tolist()),
+                           tuple(np.asarray(info["aim_m"], dtype=float).tolist()),
+                           tuple((self.target + np.asarray(error, dtype=float)).tolist()))
+        if self.learn:
+            self.learner.update(record)
+            self.learned += 1
+        return record
