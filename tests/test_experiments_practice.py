@@ -184,3 +184,22 @@ def test_evaluate_fits_the_stored_learner_and_reports_run_lengths(uninterrupted)
                                        "--max-hits", "10", "--seed", "1", "--json"])
     assert result.exit_code == 0, result.output
     assert json.loads(result.output)["mean_hits"] == summary["mean_hits"]
+    assert "state_variables" not in summary  # the polynomial's variables are the paper's
+
+
+def test_evaluate_reports_the_state_variables_a_regression_learner_chose(lab1989,
+                                                                         tmp_path) -> None:
+    """lwr with features=auto picks its variables by leave-one-out; evaluate reports them
+    (measured on this seed: x and y, the paper's own choice) and their error."""
+    from juggler.learning.features import CANDIDATES
+
+    path = tmp_path / "lwr.db"
+    practice(lab1989, make_learner("lwr"), hits=30, seed=SEED, store_path=path)
+    chosen = evaluate(path, runs=1, max_hits=3, seed=1)["state_variables"]
+    assert chosen["features"] == "auto"
+    assert chosen["selected"] and set(chosen["selected"]) <= set(CANDIDATES)
+    assert 0.0 < chosen["cv_error_m2"] < 1.0
+    result = CliRunner().invoke(main, ["evaluate", "--store", str(path), "--runs", "1",
+                                       "--max-hits", "3", "--seed", "1"])
+    assert result.exit_code == 0, result.output
+    assert "state variables (auto): " + ", ".join(chosen["selected"]) in result.output

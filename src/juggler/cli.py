@@ -526,6 +526,12 @@ def evaluate(store_path: str, runs: int, max_hits: int, seed: int, jobs: int | N
                                    f"{summary['learner']['learner']} fitted on "
                                    f"{summary['fitted_on_hits']} hits, {runs} runs, "
                                    f"seed {seed}")
+    chosen = summary.get("state_variables")
+    if chosen is not None:
+        error = chosen["cv_error_m2"]
+        Console().print(f"state variables ({chosen['features']}): "
+                        f"{', '.join(chosen['selected']) or 'none (a constant correction)'}"
+                        + ("" if error is None else f"; leave-one-out error {error:.3g} m²"))
 
 
 def _seed_range(text: str) -> list[int]:

@@ -17,6 +17,7 @@ checks each against what it holds) and the session goes on: no hit lost, none do
 from __future__ import annotations
 
 import copy
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -249,4 +250,20 @@ def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
                    store=str(store_path), learner=session["learner"],
                    fitted_on_hits=fitted_on, records_sha256=digest,
                    max_hits_per_run=max_hits)
+    chosen = state_variables(learner)
+    if chosen is not None:
+        summary["state_variables"] = chosen
     return summary
+
+
+def state_variables(learner: Any) -> dict[str, Any] | None:
+    """The state variables a fitted regression learner (lwr, rls, gp) uses, and their
+    leave-one-out error (``cv_error_m2``: mean squared error of the needed correction, summed
+    over x, y, z, m²; None if the learner has not selected yet); None for a learner that
+    does not choose its variables."""
+    selected = getattr(learner, "selected_features_", None)
+    if selected is None:
+        return None
+    error = float(getattr(learner, "cv_error_", float("nan")))
+    return {"features": getattr(learner, "features", None), "selected": list(selected),
+            "cv_error_m2": error if math.isfinite(error) else None}
