@@ -20,3 +20,8 @@ def test_bench_long_runs_reports_hits_per_cpu_second_and_the_ratio() -> None:
     assert r["simulated_s"] > 4 * 0.8  # four hit cycles and the drop
     assert 0.0 < r["fine_tick_fraction"] < 0.1
     assert r["step_mode"] == "adaptive"
+    # MuJoCo's step timer: part of the closed loop (a wall clock against CPU time, so only
+    # bounded loosely), and per hit the same figures
+    assert 0.0 < r["physics_s"] and 0.0 < r["physics_share"] < 1.5
+    assert r["ms_per_hit"] == pytest.approx(1000 * r["closed_loop_cpu_s"] / r["hits"])
+    assert r["physics_ms_per_hit"] == pytest.approx(1000 * r["physics_s"] / r["hits"])

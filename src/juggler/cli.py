@@ -971,7 +971,9 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, as_json: bool) ->
                   f"{w['bare_mj_step_s']:.3f}", f"{w['ratio']:.2f}")
     Console().print(table)
     Console().print(f"long runs: {long_runs['hits_per_s']:.1f} hits per CPU-second "
-                    f"(bare fixed step: {long_runs['bare_fixed_step_hits_per_s']:.1f})")
+                    f"(bare fixed step: {long_runs['bare_fixed_step_hits_per_s']:.1f}); "
+                    f"{long_runs['ms_per_hit']:.1f} ms a hit, of which physics (mj_step) "
+                    f"{long_runs['physics_ms_per_hit']:.1f} ms")
 
 
 if __name__ == "__main__":  # pragma: no cover

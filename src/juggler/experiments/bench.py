@@ -131,6 +131,10 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
         bare_fixed_step_hits_per_s = hits / bare CPU s,   ratio = their quotient.
 
     CPU time is the process's (``time.process_time``), so a loaded machine shows less.
+    ``physics_s`` is the long runs' time inside ``mj_step`` by MuJoCo's own step timer (a
+    wall clock), ``physics_share`` its part of the closed loop's CPU time and
+    ``physics_ms_per_hit`` / ``ms_per_hit`` the same per hit: what the Python around the
+    engine (vision, planning, learning, the step loop) costs is the rest.
     """
     from juggler.experiments.runner import run_episode
     from juggler.learning.polynomial import PolynomialStateLearner
@@ -148,11 +152,13 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
 
     seeds = run_seq.spawn(runs)
     hits, capped, ticks, fine_ticks = [], 0, [], 0
-    loop_s = 0.0
+    loop_s = physics_s = 0.0
+    step_timer = lab.physics.data.timer[mujoco.mjtTimer.mjTIMER_STEP]
     for child in seeds:
         t0 = time.process_time()
         result = run_episode(lab, learner, seed=child, max_hits=max_hits, online_learning=True)
         loop_s += time.process_time() - t0
+        physics_s += step_timer.duration  # this run's mj_step time (the reset zeroes it)
         hits.append(result.hits)
         capped += result.hits >= max_hits
         ticks.append(lab.tick)
@@ -179,6 +185,10 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
         "simulated_s": float(sum(ticks)) * lab.control_period_s,
         "fine_tick_fraction": fine_ticks / max(sum(ticks), 1),
         "closed_loop_cpu_s": loop_s,
+        "physics_s": physics_s,
+        "physics_share": physics_s / loop_s,
+        "ms_per_hit": 1000.0 * loop_s / max(total, 1),
+        "physics_ms_per_hit": 1000.0 * physics_s / max(total, 1),
         "bare_fixed_step_cpu_s": bare_s,
         "hits_per_s": total / loop_s,
         "bare_fixed_step_hits_per_s": total / bare_s,
