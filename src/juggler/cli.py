@@ -956,7 +956,7 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, as_json: bool) ->
         emit_json(result)
         return
     loop, long_runs, w = result["closed_loop"], result["long_runs"], result["world"]
-    table = Table(title=f"juggler bench ({params.name}, median of {repeats}; long runs once)")
+    table = Table(title=f"juggler bench ({params.name}, the median of {repeats} repeats)")
     table.add_column("benchmark")
     table.add_column("juggler (s)", justify="right")
     table.add_column("bare mj_step (s)", justify="right")
@@ -973,7 +973,8 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, as_json: bool) ->
     Console().print(f"long runs: {long_runs['hits_per_s']:.1f} hits per CPU-second "
                     f"(bare fixed step: {long_runs['bare_fixed_step_hits_per_s']:.1f}); "
                     f"{long_runs['ms_per_hit']:.1f} ms a hit, of which physics (mj_step) "
-                    f"{long_runs['physics_ms_per_hit']:.1f} ms")
+                    f"{long_runs['physics_ms_per_hit']:.1f} ms; ratio over the repeats "
+                    f"{long_runs['ratio_min_max'][0]:.2f}-{long_runs['ratio_min_max'][1]:.2f}")
 
 
 if __name__ == "__main__":  # pragma: no cover

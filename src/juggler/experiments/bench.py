@@ -198,10 +198,12 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
 
 def bench_report(params: WorldParams, *, repeats: int = 3) -> dict:
     """Everything ``juggler bench --json`` reports: the headline figures of the short closed
-    loop, the median-of-``repeats`` short closed loop and free-flight world, and the long runs
-    (measured once: their runs are long enough to average out the noise of one)."""
+    loop, and the median-of-``repeats`` short closed loop, free-flight world and long runs
+    (each the repeat with the median ratio, with the ratio's range: on a virtual machine one
+    long-run measurement varies by well over 10 %; on this project's 2-core VM 43-56 hits per
+    CPU-second from one run to the next, the machine otherwise idle)."""
     loop = bench_median(bench_closed_loop, repeats, params=params)
     return {**{k: loop[k] for k in ("hits_per_s", "bare_physics_hits_per_s", "ratio")},
             "closed_loop": loop,
             "world": bench_median(bench_world, repeats, params=params),
-            "long_runs": bench_long_runs(params)}
+            "long_runs": bench_median(bench_long_runs, repeats, params=params)}
