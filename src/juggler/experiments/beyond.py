@@ -36,6 +36,7 @@ BUDGETS = (25, 50, 105, 210)
 PAPER_BUDGET = 210
 """About the protocol's own learning: ~50 first- and second-hit trials + ~160 practice hits."""
 HALF_BUDGET = 105
+"""Half of :data:`PAPER_BUDGET`: the issue's "the polynomial's mean with half its practice"."""
 FOLDER = "beyond"
 """Sub-folder of the report for the curve's files and practice stores."""
 
