@@ -4,11 +4,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from juggler.robot.trajectory import (
     HitTrajectory,
     JointLimits,
     PlanInfeasible,
+    _bernstein_within,
     evaluate_quintic,
     plan_hit,
     quintic_coefficients,
@@ -272,3 +275,27 @@ def test_joint_limits_rejects_bad_fields(kwargs: dict, message: str) -> None:
     fields = {"position_rad": (-1.0, 1.0), "velocity_radps": 1.0, "acceleration_radps2": 1.0}
     with pytest.raises(ValueError, match=message):
         JointLimits(**{**fields, **kwargs})
+
+
+def _exact_within(plan: HitTrajectory, limits: list[JointLimits]) -> bool:
+    low, high = plan.position_range_rad()
+    speed, accel = plan.peak_velocity_radps(), plan.peak_acceleration_radps2()
+    return all(lim.position_rad[0] <= low[j] and high[j] <= lim.position_rad[1]
+               and speed[j] <= lim.velocity_radps and accel[j] <= lim.acceleration_radps2
+               for j, lim in enumerate(limits))
+
+
+@settings(max_examples=300, deadline=None)
+@given(q_start=st.floats(-0.5, 0.5), q_hit=st.floats(-0.5, 0.5), qd_hit=st.floats(-6.0, 6.0),
+       q_end=st.floats(-0.5, 0.5), speedup=st.floats(0.05, 0.5), slowdown=st.floats(0.05, 0.5),
+       position=st.floats(0.05, 1.5), speed=st.floats(0.5, 12.0), accel=st.floats(5.0, 800.0))
+def test_bernstein_bound_decides_as_the_exact_ranges(q_start, q_hit, qd_hit, q_end, speedup,
+                                                     slowdown, position, speed, accel) -> None:
+    """The cheap limit test (Bernstein bounds, exact ranges only where they cannot clear a
+    piece) accepts exactly the plans whose exact extremes keep every limit."""
+    plan = plan_hit(q_start=[q_start, 0.0], q_hit=[q_hit, 0.0], qd_hit=[qd_hit, 0.0],
+                    q_end=[q_end, 0.0], t_hit_s=1.0, speedup_s=speedup, contact_s=0.01,
+                    slowdown_s=slowdown)
+    limits = [JointLimits((-position, position), speed, accel),
+              JointLimits((-0.01, 0.01), 8.0, 250.0)]  # a joint that never moves, as lab1989's 1
+    assert _bernstein_within(plan, limits) == _exact_within(plan, limits)

@@ -246,3 +246,45 @@ def test_camera_distortion_is_refused_with_the_opengl_renderer() -> None:
     cams = load_world("ideal").cameras
     with pytest.raises(ValueError, match="radial_distortion"):
         dataclasses.replace(cams, renderer="mujoco", radial_distortion=(0.1, 0.0))
+
+
+def _brute_force_image(camera: TrueCamera, point: np.ndarray) -> np.ndarray:
+    """The ball's noiseless image, pixel by pixel over the whole frame: the undistorted ray of
+    each pixel centre (perspective: through the camera centre; orthographic: along the axis)
+    and whether it passes within one ball radius of the ball's centre."""
+    n = camera.resolution_px
+    centre = camera.to_camera(point)
+    jj, ii = np.meshgrid(np.arange(n) + 0.5 - n / 2, np.arange(n) + 0.5 - n / 2)
+    fd = camera.distortion_focal_px
+    x, y = jj / fd, ii / fd
+    if camera.distorted:
+        from juggler.world.camera import undistort
+
+        x, y = undistort(x, y, camera.k1, camera.k2)
+    if camera.perspective:
+        rays = np.stack([x * fd / camera.focal_px, y * fd / camera.focal_px, np.ones_like(x)],
+                        axis=-1)
+        rays /= np.linalg.norm(rays, axis=-1, keepdims=True)
+        along = rays @ centre
+        distance = np.sqrt(np.maximum(centre @ centre - along**2, 0.0))
+    else:
+        s = camera.metres_per_px
+        distance = np.hypot(x * fd * s - centre[0], y * fd * s - centre[1])
+    return distance < camera.ball_radius_m
+
+
+@pytest.mark.parametrize("projection", ["orthographic", "perspective"])
+@pytest.mark.parametrize("k", [(0.0, 0.0), (-0.15, 0.0), (1.0, 0.5)])
+def test_camera_render_matches_a_whole_frame_brute_force(projection: str, k) -> None:
+    """The rasterizer (per-pixel rays made once per camera, a box around the ball per frame)
+    makes the image a whole-frame, pixel-by-pixel ray test makes; the second frame of a
+    camera (its rays kept) as well as its first."""
+    _, camera = _distorted_camera(projection, k)
+    differing = []
+    for point in _random_points(30, seed=7):
+        image = camera.render(point, None)
+        expected = _brute_force_image(camera, point)
+        # A pixel centre within rounding of the silhouette may go either way.
+        differing.append(int((image != expected).sum()))
+        assert image.sum() > 10 or not expected.any()
+    assert sum(differing) <= 2, differing

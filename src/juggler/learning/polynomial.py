@@ -142,6 +142,7 @@ class PolynomialStateLearner(Learner):
     def update(self, record: HitRecord) -> Self:
         """Add ``record``; refit on all records once there are ``min_records``; return self."""
         self.records_.append(self._check_record(record))
+        self._rows.append(_design_row(record))
         if len(self.records_) >= self.min_records:
             self._fit_records()
         return self
@@ -169,6 +170,7 @@ class PolynomialStateLearner(Learner):
     def reset(self) -> Self:
         """Forget the records and the surfaces; return ``self``."""
         self.records_: list[HitRecord] = []
+        self._rows: list[tuple[np.ndarray, np.ndarray]] = []
         self.coefficients_ = np.full((len(COMPONENTS), len(TERMS)), np.nan)
         self.r2_ = np.full(len(COMPONENTS), np.nan)
         self.n_samples_ = 0
@@ -201,11 +203,20 @@ class PolynomialStateLearner(Learner):
         }
 
     def _fit_records(self) -> None:
-        features = state_features([record.state.contact_xy_m for record in self.records_])
-        needed = np.array([record.correction_needed for record in self.records_])
+        # Each record's design row and needed correction are made once, when it comes in (the
+        # online learner refits after every hit); rebuilt if ``records_`` was set directly.
+        if len(self._rows) != len(self.records_):
+            self._rows = [_design_row(record) for record in self.records_]
+        features = np.array([row for row, _ in self._rows])
+        needed = np.array([correction for _, correction in self._rows])
         # One lstsq call solves all three components: the columns of `needed` are independent
         # right-hand sides sharing the design matrix.
         solution, *_ = np.linalg.lstsq(features, needed, rcond=None)
         self.coefficients_ = solution.T
         self.r2_ = coefficient_of_determination(needed, features @ solution)
         self.n_samples_ = len(self.records_)
+
+
+def _design_row(record: HitRecord) -> tuple[np.ndarray, np.ndarray]:
+    """One record's row of the fit: its terms (6,) and the correction it needed (3,), m."""
+    return state_features(record.state.contact_xy_m), record.correction_needed

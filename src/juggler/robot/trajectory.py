@@ -12,6 +12,8 @@ are in rad, velocities in rad/s, accelerations in rad/s^2, times in s.
 
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -371,7 +373,66 @@ def _joint_vector(value: ArrayLike, name: str) -> np.ndarray:
     return finite_vector(name, value)
 
 
+BOUND_MARGIN = 1e-9
+"""Relative margin of :func:`_bernstein_within`, far above the rounding (~1e-16) of the bound,
+so that a piece the bound clears never sits on a limit."""
+
+
+@functools.cache
+def _bernstein_matrix(degree: int) -> np.ndarray:
+    """M with ``b = M a``: the Bernstein coefficients b on [0, 1] of the polynomial with
+    ascending power coefficients a, ``b_i = sum_{k <= i} C(i, k) / C(n, k) a_k``."""
+    return np.array([[math.comb(i, k) / math.comb(degree, k) if k <= i else 0.0
+                      for k in range(degree + 1)] for i in range(degree + 1)])
+
+
+def _bernstein_within(plan: HitTrajectory, limits: Sequence[JointLimits]) -> bool:
+    """Whether the plan keeps every limit, decided as :func:`_check_limits`' exact test would,
+    mostly without its 18 polynomial root finds.
+
+    A polynomial on ``[0, T]`` lies within the range of its Bernstein coefficients (the convex
+    hull property; ``p(T s) = sum_i b_i C(n, i) s^i (1 - s)^(n - i)``). Each quintic phase's
+    position, velocity and acceleration is bounded so, all joints at once; only a piece the
+    bound cannot clear gets its exact range (:func:`_polynomial_range`, on the same
+    coefficients as :meth:`HitTrajectory._phase_ranges`, so the same numbers).
+    """
+    lower = np.array([lim.position_rad[0] for lim in limits])
+    upper = np.array([lim.position_rad[1] for lim in limits])
+    bounds = (np.array([lim.velocity_radps for lim in limits]),
+              np.array([lim.acceleration_radps2 for lim in limits]))
+    half_contact = plan.contact_end_s - plan.t_hit_s
+    q_hit, qd_hit = plan.q_hit, plan.qd_hit
+    ends = (q_hit - qd_hit * half_contact, q_hit + qd_hit * half_contact)
+    if not (np.all(np.minimum(*ends) >= lower) and np.all(np.maximum(*ends) <= upper)
+            and np.all(np.abs(qd_hit) <= bounds[0])):
+        return False
+    for coefficients, duration in (
+            (plan.speedup_coefficients, plan.contact_start_s - plan.t_start_s),
+            (plan.slowdown_coefficients, plan.t_end_s - plan.contact_end_s)):
+        c = coefficients
+        for derivative in range(3):
+            n = c.shape[0] - 1
+            b = _bernstein_matrix(n) @ (c * (duration ** np.arange(n + 1))[:, None])
+            lo, hi = b.min(axis=0), b.max(axis=0)
+            slack = BOUND_MARGIN * np.maximum(np.abs(lo), np.abs(hi)) + BOUND_MARGIN
+            if derivative == 0:
+                unclear = (lo - slack < lower) | (hi + slack > upper)
+            else:
+                unclear = np.maximum(-lo, hi) + slack > bounds[derivative - 1]
+            for j in np.flatnonzero(unclear):
+                low_j, high_j = _polynomial_range(c[:, j], duration)
+                if derivative == 0:
+                    if low_j < lower[j] or high_j > upper[j]:
+                        return False
+                elif max(-low_j, high_j) > bounds[derivative - 1][j]:
+                    return False
+            c = np.arange(1, n + 1)[:, None] * c[1:]
+    return True
+
+
 def _check_limits(plan: HitTrajectory, limits: Sequence[JointLimits]) -> None:
+    if _bernstein_within(plan, limits):
+        return  # else the exact ranges, in the order the errors are raised
     low, high = plan.position_range_rad()
     peak_velocity = plan.peak_velocity_radps()
     peak_acceleration = plan.peak_acceleration_radps2()

@@ -72,6 +72,14 @@ def centroid_px(image: np.ndarray) -> np.ndarray | None:
     return np.array([cols.mean() + 0.5, rows.mean() + 0.5])
 
 
+def _box(grid: np.ndarray, i0: int, i1: int, j0: int, j1: int) -> np.ndarray:
+    """Rows i0:i1 and columns j0:j1 of a per-pixel grid, which may be a broadcast row (1, n)
+    or column (n, 1)."""
+    rows = slice(None) if grid.shape[0] == 1 else slice(i0, i1)
+    cols = slice(None) if grid.shape[1] == 1 else slice(j0, j1)
+    return grid[rows, cols]
+
+
 def error_rotation(roll_rad: float, pitch_rad: float, yaw_rad: float) -> np.ndarray:
     """Rotation of a camera's pose error in its own frame: roll about the optical axis, pitch
     about image-right, yaw about image-down (``R = Rz(roll) Rx(pitch) Ry(yaw)``)."""
@@ -107,6 +115,7 @@ class TrueCamera:
         # The focal length that normalizes image coordinates for the distortion (both
         # projections: the perspective camera's own).
         self.distortion_focal_px = half * params.distance_m / (0.5 * params.field_of_view_m)
+        self._rays: tuple[np.ndarray, ...] | None = None  # made on the first frame
 
     def to_camera(self, points_m: np.ndarray) -> np.ndarray:
         """Paddle coordinates (..., 3) -> camera coordinates (..., 3): (right, down, forward)."""
@@ -169,24 +178,17 @@ class TrueCamera:
         i1 = min(math.ceil(centre_v + margin), n)
         if j0 >= j1 or i0 >= i1:
             return image
-        # Broadcast a row of columns against a column of rows: no meshgrid, few temporaries.
-        u = np.arange(j0, j1) + (0.5 - u0)
-        v = (np.arange(i0, i1) + (0.5 - v0))[:, None]
-        if self.distorted:
-            # Each pixel centre sees the undistorted ray through undistort(its coordinates).
-            fd = self.distortion_focal_px
-            un, vn = undistort(u[None, :] / fd, v / fd, self.k1, self.k2)
-            u, v = un * fd, vn * fd
+        rays = self._pixel_rays()
         if self.perspective:
             # Ray through a pixel centre: (a, b, 1), a = u/f, b = v/f; the ball centre C is at
             # distance sqrt(|C|^2 - (C.r)^2) from it, with C.r = (Cx a + Cy b + Cz)/|(a, b, 1)|.
-            a, b = u / f, v / f
-            norm2 = a * a + b * b + 1.0
-            along = (cx * a + cy * b + cz) / np.sqrt(norm2)
+            a, b, length = (_box(ray, i0, i1, j0, j1) for ray in rays)
+            along = (cx * a + cy * b + cz) / length
             off_axis = np.sqrt(np.maximum(centre_c @ centre_c - along * along, 0.0))
             signed_px = (off_axis - self.ball_radius_m) * f / along
         else:
-            off_axis = np.hypot(u * s - cx, v * s - cy)
+            us, vs = (_box(ray, i0, i1, j0, j1) for ray in rays)
+            off_axis = np.hypot(us - cx, vs - cy)
             signed_px = (off_axis - self.ball_radius_m) / s
         if rng is None or self.params.pixel_noise_std == 0.0:
             bright = signed_px < 0.0
@@ -197,6 +199,36 @@ class TrueCamera:
             bright = level > 0.5
         image[i0:i1, j0:j1] = bright
         return image
+
+    def _pixel_rays(self) -> tuple[np.ndarray, ...]:
+        """Each pixel centre's ray, over the whole image, made on the first frame and kept:
+        they depend on the camera alone, and the undistortion's fixed point alone is ~50
+        numpy operations a frame.
+
+        With u = j + 1/2 - u0, v = i + 1/2 - v0 (undistorted first, if the lens distorts:
+        (u, v) = f_d undistort(u / f_d, v / f_d)), a perspective camera's rays are
+        ``(a, b, |(a, b, 1)|)`` with a = u / f, b = v / f, an orthographic camera's their
+        offsets ``(u s, v s)`` in metres. Row and column broadcast, as (1, n) and (n, 1)
+        arrays, where no lens couples them; slicing gives each frame's box the numbers a
+        computation on the box alone would give, to the bit.
+        """
+        if self._rays is not None:
+            return self._rays
+        n = self.resolution_px
+        u0, v0 = self.principal_point_px
+        u = (np.arange(n) + (0.5 - u0))[None, :]
+        v = (np.arange(n) + (0.5 - v0))[:, None]
+        if self.distorted:
+            # Each pixel centre sees the undistorted ray through undistort(its coordinates).
+            fd = self.distortion_focal_px
+            un, vn = undistort(u / fd, v / fd, self.k1, self.k2)
+            u, v = un * fd, vn * fd
+        if self.perspective:
+            a, b = u / self.focal_px, v / self.focal_px
+            self._rays = (a, b, np.sqrt(a * a + b * b + 1.0))
+        else:
+            self._rays = (u * self.metres_per_px, v * self.metres_per_px)
+        return self._rays
 
     def mjcf_attributes(self) -> dict[str, str]:
         """Attributes of a MuJoCo ``<camera>`` with this true pose and projection.
