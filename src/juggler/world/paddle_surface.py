@@ -68,6 +68,8 @@ class PaddleSurface:
         # compiler marked it as sharing a frame with the body and would skip geom_quat.
         m.geom_sameframe[geom] = 0
         self._paddle_geom_pos = m.geom_pos[geom].copy()
+        # Buffers MuJoCo's quaternion functions write into (copied into the model each time).
+        self._quat, self._out, self._rotation = np.empty(4), np.empty(4), np.empty(9)
         self._curvature = np.asarray(params.surface_curvature_per_m, dtype=float)
         self._half_m = 0.5 * params.size_m
         # Bumps as columns: centres x, y, amplitudes, widths (None: a paddle without any).
@@ -161,15 +163,15 @@ class PaddleSurface:
             bump_height, slope_x, slope_y = self.bump_height_and_slope(x_m, y_m)
             rotvec = np.array([self._drawn_tilt[0] + math.atan(cy * y_m + slope_y),
                                self._drawn_tilt[1] - math.atan(cx * x_m + slope_x), 0.0])
-        angle = float(np.linalg.norm(rotvec))
-        quat = np.empty(4)
+        # |rotvec| as np.linalg.norm computes it (sqrt of the dot product), minus its wrapper:
+        # this runs on every tick the ball is near the paddle.
+        angle = math.sqrt(rotvec.dot(rotvec))
+        quat, out, rotation = self._quat, self._out, self._rotation
         mujoco.mju_axisAngle2Quat(quat, rotvec / max(angle, TINY_ANGLE_RAD), angle)
-        out = np.empty(4)
         mujoco.mju_mulQuat(out, quat, self._paddle_quat)
         m.geom_quat[geom] = out
         if self.shaped:
             # Move the box along its normal so that its top face is the tangent plane.
-            rotation = np.empty(9)
             mujoco.mju_quat2Mat(rotation, out)
             normal = rotation.reshape(3, 3)[:, 2]
             surface = np.array([x_m, y_m,
