@@ -58,9 +58,20 @@ def _iterate(protocol: Protocol, seeds, correction: np.ndarray, trials: int,
     return _mean_error(records)
 
 
-def measure(seed: int, *, oracle_trials: int, repeats: int, jobs: int) -> dict:
+def replay_first_two(protocol: Protocol, seeds) -> tuple[np.ndarray, np.ndarray]:
+    """The Newton first-hit stage's first two iterations afresh, on trial seeds ``seeds``:
+    the mean errors (m) of iteration 1 (the unlearned aim) and of iteration 2 (one step)."""
+    learner = NewtonCorrectionLearner(trials_per_iteration=5, per_hit_index=False,
+                                      jacobian="identified")
+    first = _iterate(protocol, seeds, learner.correction_.copy(), 5, learner)
+    return first, _iterate(protocol, seeds, learner.correction_.copy(), 5)
+
+
+def measure(seed: int, *, oracle_trials: int, repeats: int, jobs: int | None,
+            drops: int = 200) -> dict:
     params = load_world("lab1989")
-    protocol = Protocol(params, seed=seed, config=ProtocolConfig(first_hit_learner="newton"),
+    protocol = Protocol(params, seed=seed,
+                        config=ProtocolConfig(first_hit_learner="newton", drops=drops),
                         executor=Executor(jobs=jobs))
     protocol.bounce_variability()
     sigma = np.asarray(protocol.sigma)
@@ -77,13 +88,8 @@ def measure(seed: int, *, oracle_trials: int, repeats: int, jobs: int) -> dict:
     check = _iterate(protocol, seeds, best, oracle_trials)  # the oracle aim's own mean error
 
     at_best = [_iterate(protocol, seeds, best, 5) for _ in range(repeats)]
-    one_step = []
-    for _ in range(repeats):
-        # The protocol's stage afresh: the unlearned aim, then one Newton step.
-        learner = NewtonCorrectionLearner(trials_per_iteration=5, per_hit_index=False,
-                                          jacobian="identified")
-        _iterate(protocol, seeds, learner.correction_.copy(), 5, learner)
-        one_step.append(_iterate(protocol, seeds, learner.correction_.copy(), 5))
+    # The protocol's stage afresh: the unlearned aim, then one Newton step.
+    one_step = [replay_first_two(protocol, seeds)[1] for _ in range(repeats)]
 
     def passes(errors) -> int:
         return int(sum(bool(np.all(np.abs(e) < sigma)) for e in errors))

@@ -1,0 +1,50 @@
+"""The benchmark scripts in ``benchmarks/``: their machinery, on small numbers."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from juggler.experiments.parallel import Executor
+from juggler.experiments.protocol import Protocol, ProtocolConfig, _children
+from juggler.world.params import load_world
+
+BENCHMARKS = Path(__file__).resolve().parents[1] / "benchmarks"
+
+
+def _script(name: str):
+    spec = importlib.util.spec_from_file_location(name, BENCHMARKS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def noise_limit():
+    return _script("first_hit_noise_limit")
+
+
+def test_first_hit_replay_is_the_protocols_stage(noise_limit) -> None:
+    """Replayed on the protocol's own first-hit trial seeds, the script's two iterations are
+    the protocol's first two, to the bit: what it repeats on fresh seeds is that stage."""
+    protocol = Protocol(load_world("lab1989"), seed=0,
+                        config=ProtocolConfig(first_hit_learner="newton", drops=40),
+                        executor=Executor(jobs=1))
+    protocol.bounce_variability()
+    stage = protocol.first_hit()
+    # The protocol's first-hit seeds are the children of the second of its root's children.
+    fresh = _children(np.random.SeedSequence(0).spawn(2)[1])
+    first, second = noise_limit.replay_first_two(protocol, fresh)
+    assert first.tolist() == list(stage.iterations[0].error)
+    assert second.tolist() == list(stage.iterations[1].error)
+
+
+def test_first_hit_noise_limit_measures_pass_counts(noise_limit) -> None:
+    row = noise_limit.measure(1, oracle_trials=10, repeats=2, jobs=1, drops=40)
+    assert row["seed"] == 1 and row["repeats"] == 2
+    assert 0 <= row["at_oracle_passes"] <= 2 and 0 <= row["one_step_passes"] <= 2
+    assert row["newton_iterations"] >= 2  # the unlearned first hit misses by ~0.2 m
+    assert all(s > 0 for s in row["sigma_m"])
