@@ -25,3 +25,18 @@ def test_bench_long_runs_reports_hits_per_cpu_second_and_the_ratio() -> None:
     assert 0.0 < r["physics_s"] and 0.0 < r["physics_share"] < 1.5
     assert r["ms_per_hit"] == pytest.approx(1000 * r["closed_loop_cpu_s"] / r["hits"])
     assert r["physics_ms_per_hit"] == pytest.approx(1000 * r["physics_s"] / r["hits"])
+
+
+def test_bench_profile_ranks_the_long_runs_functions_by_own_time() -> None:
+    """The profile of a tiny long run: the top functions by own time, in order, their shares
+    of the profiled whole (all functions' own times add up to it), MuJoCo's step among them."""
+    from juggler.experiments.bench import bench_profile
+
+    r = bench_profile(load_world("ideal"), top=8, runs=1, max_hits=4, practice_hits=6)
+    assert r["hits"] == 4 and len(r["top"]) == 8
+    own = [row["own_s"] for row in r["top"]]
+    assert own == sorted(own, reverse=True)
+    assert 0.0 < sum(row["own_share"] for row in r["top"]) <= 1.0 + 1e-9
+    assert all(row["cumulative_s"] >= row["own_s"] and row["calls"] >= 1 for row in r["top"])
+    assert any("mj_step" in row["function"] for row in r["top"])
+    assert any(row["function"].startswith("juggler/") for row in r["top"])

@@ -942,16 +942,21 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
 @world_option
 @set_option
 @click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True)
+@click.option("--profile", type=click.IntRange(min=1), default=None, metavar="N",
+              help="Also profile the long runs (cProfile) and list their N costliest "
+                   "functions by own time.")
 @json_option
 @friendly_errors
-def bench(world: str, settings: tuple[str, ...], repeats: int, as_json: bool) -> None:
+def bench(world: str, settings: tuple[str, ...], repeats: int, profile: int | None,
+          as_json: bool) -> None:
     """Speed of the world (and closed loop) against bare mujoco.mj_step on the same model."""
     from juggler.experiments.bench import bench_report
 
     params = _world(world, settings)
     with progress_bar("benchmarking", 1, enabled=not as_json) as bar:
-        bar.add_task("short and long runs", total=None)
-        result = bench_report(params, repeats=repeats)
+        bar.add_task("short and long runs" + (", then profiled" if profile else ""),
+                     total=None)
+        result = bench_report(params, repeats=repeats, profile=profile)
     if as_json:
         emit_json(result)
         return
@@ -975,6 +980,16 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, as_json: bool) ->
                     f"{long_runs['ms_per_hit']:.1f} ms a hit, of which physics (mj_step) "
                     f"{long_runs['physics_ms_per_hit']:.1f} ms; ratio over the repeats "
                     f"{long_runs['ratio_min_max'][0]:.2f}-{long_runs['ratio_min_max'][1]:.2f}")
+    if profile:
+        prof = result["profile"]
+        table = Table(title=f"long runs under cProfile: {prof['hits']} hits, "
+                            f"{prof['profiled_s']:.1f} s (the profiler inflates Python calls)")
+        for column in ("function", "calls", "own s", "own share", "cumulative s"):
+            table.add_column(column, justify="left" if column == "function" else "right")
+        for row in prof["top"]:
+            table.add_row(row["function"], str(row["calls"]), f"{row['own_s']:.3f}",
+                          f"{100 * row['own_share']:.1f} %", f"{row['cumulative_s']:.3f}")
+        Console(width=140).print(table)  # whole function names, even without a terminal
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -112,6 +112,76 @@ PRACTICE_RUN_HITS = 30
 """Cap of a practice run (lab1989's unlearned runs end after a few hits anyway)."""
 
 
+def _practised(lab: Lab, practice_hits: int, seed: int):
+    """The long runs' learner, practised online (untimed): ``(learner, hits practised,
+    practice runs, the seed of the timed runs)``."""
+    from juggler.experiments.runner import run_episode
+    from juggler.learning.polynomial import PolynomialStateLearner
+
+    practice_seq, run_seq = np.random.SeedSequence(seed).spawn(2)
+    learner = PolynomialStateLearner()
+    practised = practice_runs = 0
+    while practised < practice_hits:
+        child = practice_seq.spawn(1)[0]
+        result = run_episode(lab, learner, seed=child, max_hits=PRACTICE_RUN_HITS,
+                             online_learning=True)
+        practised += result.hits
+        practice_runs += 1
+    return learner, practised, practice_runs, run_seq
+
+
+def bench_profile(params: WorldParams, *, top: int = 15, runs: int = 2,
+                  max_hits: int = LONG_RUN_HITS, practice_hits: int = PRACTICE_HITS,
+                  seed: int = 0) -> dict:
+    """Where the long runs' time goes: the same runs as :func:`bench_long_runs` (practised
+    untimed), under Python's deterministic profiler (``cProfile``), the ``top`` functions by
+    their own time (``own_s``: time in the function itself, not in what it calls), each
+    with its share of the profiled total, its calls and its cumulative time.
+
+    The profiler adds a cost to every Python call and none inside C, so it overstates the
+    Python around the engine against ``mj_step``: read the shares as a ranking, the long
+    runs' ``physics_share`` (MuJoCo's own timer, no profiler) as the split.
+    """
+    import cProfile
+    import pstats
+
+    from juggler.experiments.runner import run_episode
+
+    lab = Lab(params)
+    learner, _, _, run_seq = _practised(lab, practice_hits, seed)
+    profiler = cProfile.Profile()
+    hits = 0
+    for child in run_seq.spawn(runs):
+        profiler.enable()
+        result = run_episode(lab, learner, seed=child, max_hits=max_hits, online_learning=True)
+        profiler.disable()
+        hits += result.hits
+    stats = pstats.Stats(profiler)
+    total = sum(row[2] for row in stats.stats.values())  # own times add up to the whole
+    rows = sorted(stats.stats.items(), key=lambda item: -item[1][2])[:top]
+    return {
+        "world": params.name, "runs": runs, "max_hits": max_hits, "hits": hits,
+        "profiled_s": total,
+        "top": [{"function": _function_name(key), "calls": int(row[1]), "own_s": row[2],
+                 "own_share": row[2] / total if total else 0.0, "cumulative_s": row[3]}
+                for key, row in rows],
+    }
+
+
+def _function_name(key: tuple[str, int, str]) -> str:
+    """``juggler/world/lab.py:212(run_ticks)`` for juggler's own functions (the path from the
+    package), the profiler's own name for built-ins (``{built-in method ...}``)."""
+    filename, line, name = key
+    if filename == "~":
+        return name
+    parts = filename.replace("\\", "/").split("/")
+    if "juggler" in parts:
+        filename = "/".join(parts[len(parts) - 1 - parts[::-1].index("juggler"):])
+    else:
+        filename = "/".join(parts[-2:])
+    return f"{filename}:{line}({name})"
+
+
 def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_RUN_HITS,
                     practice_hits: int = PRACTICE_HITS, seed: int = 0) -> dict:
     """Hits per CPU-second of the whole robot in long runs, against bare fixed-step physics.
@@ -137,19 +207,9 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
     engine (vision, planning, learning, the step loop) costs is the rest.
     """
     from juggler.experiments.runner import run_episode
-    from juggler.learning.polynomial import PolynomialStateLearner
 
     lab = Lab(params)
-    practice_seq, run_seq = np.random.SeedSequence(seed).spawn(2)
-    learner = PolynomialStateLearner()
-    practised = practice_runs = 0
-    while practised < practice_hits:
-        child = practice_seq.spawn(1)[0]
-        result = run_episode(lab, learner, seed=child, max_hits=PRACTICE_RUN_HITS,
-                             online_learning=True)
-        practised += result.hits
-        practice_runs += 1
-
+    learner, practised, practice_runs, run_seq = _practised(lab, practice_hits, seed)
     seeds = run_seq.spawn(runs)
     hits, capped, ticks, fine_ticks = [], 0, [], 0
     loop_s = physics_s = 0.0
@@ -196,14 +256,18 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
     }
 
 
-def bench_report(params: WorldParams, *, repeats: int = 3) -> dict:
+def bench_report(params: WorldParams, *, repeats: int = 3, profile: int | None = None) -> dict:
     """Everything ``juggler bench --json`` reports: the headline figures of the short closed
     loop, and the median-of-``repeats`` short closed loop, free-flight world and long runs
     (each the repeat with the median ratio, with the ratio's range: on a virtual machine one
     long-run measurement varies by well over 10 %; on this project's 2-core VM 43-56 hits per
-    CPU-second from one run to the next, the machine otherwise idle)."""
+    CPU-second from one run to the next, the machine otherwise idle); with ``profile``, also
+    the long runs' ``profile`` costliest functions (:func:`bench_profile`)."""
     loop = bench_median(bench_closed_loop, repeats, params=params)
-    return {**{k: loop[k] for k in ("hits_per_s", "bare_physics_hits_per_s", "ratio")},
-            "closed_loop": loop,
-            "world": bench_median(bench_world, repeats, params=params),
-            "long_runs": bench_median(bench_long_runs, repeats, params=params)}
+    report = {**{k: loop[k] for k in ("hits_per_s", "bare_physics_hits_per_s", "ratio")},
+              "closed_loop": loop,
+              "world": bench_median(bench_world, repeats, params=params),
+              "long_runs": bench_median(bench_long_runs, repeats, params=params)}
+    if profile is not None:
+        report["profile"] = bench_profile(params, top=profile)
+    return report
