@@ -146,6 +146,32 @@ def test_newton_groups_first_hit_and_the_rest() -> None:
     np.testing.assert_allclose(learner.propose_aim(TARGET, later), (0.0, 0.1, 1.0))
 
 
+def test_newton_rim_hit_is_a_trial_of_its_iteration_but_not_learned_from() -> None:
+    """Three trials an iteration, one of them over the paddle's edge: the iteration ends with
+    its third trial and steps from the two on the face (their mean error), and the next
+    iteration may average a different number of trials (the protocol's second-hit stage
+    switches from single trials to averages)."""
+    learner = NewtonCorrectionLearner(jacobian="identity", per_hit_index=False,
+                                      trials_per_iteration=3)
+    face = HitState(2, (0.0, 0.0), (0.0, 0.0, -4.4))
+    rim = HitState(2, (0.25, 0.0), (0.0, 0.0, -4.4))  # beyond the 0.23 m half side
+    assert F.on_face(HitRecord(face, TARGET, TARGET, TARGET))
+    assert not F.on_face(HitRecord(rim, TARGET, TARGET, TARGET))
+    learner.update(HitRecord(face, TARGET, TARGET, (0.1, 0.0, 1.0)))
+    learner.update(HitRecord(rim, TARGET, TARGET, (0.9, 0.9, 0.2)))
+    assert learner.iterations_[0] == 0
+    learner.update(HitRecord(face, TARGET, TARGET, (0.3, 0.0, 1.0)))
+    assert learner.iterations_[0] == 1
+    np.testing.assert_allclose(learner.correction_, (0.2, 0.0, 0.0), atol=1e-12)
+    learner.set_trials_per_iteration(1)  # nothing of the iteration is left over
+    # An iteration of rim hits only ends without a step.
+    learner.set_trials_per_iteration(2)
+    learner.update(HitRecord(rim, TARGET, TARGET, (0.9, 0.9, 0.2)))
+    learner.update(HitRecord(rim, TARGET, TARGET, (0.9, 0.9, 0.2)))
+    assert learner.iterations_[0] == 1
+    learner.set_trials_per_iteration(1)
+
+
 def test_newton_broyden_learns_the_jacobian_of_a_linear_world() -> None:
     """Broyden from the model's J on ``result = J aim + b``: the error falls far faster than
     under eq. 6, whose rate ρ(I - J) is 0.5 here."""

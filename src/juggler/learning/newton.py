@@ -157,9 +157,11 @@ class NewtonCorrectionLearner(Learner):
         return self._check_target(target) - self.corrections_[self.group(state)]
 
     def update(self, record: HitRecord) -> Self:
-        """Buffer ``record`` in its group; when the group's iteration is complete, step. A
-        record off the paddle's face (:func:`features.on_face`: a rim hit, whose result the
-        flat-paddle models cannot account for) is not learned from.
+        """Count ``record`` as a trial of its group's iteration and buffer it; once the
+        iteration has all its trials, step from the buffered ones. A record off the paddle's
+        face (:func:`features.on_face`: a rim hit, whose result the flat-paddle models cannot
+        account for) is a trial of the iteration but not learned from: the step averages the
+        others, and an iteration of rim hits only ends without one.
 
         Raises
         ------
@@ -167,19 +169,21 @@ class NewtonCorrectionLearner(Learner):
             If the record's target differs from the targets buffered in its group.
         """
         self._check_record(record)
-        if not _on_face(record):
-            return self
         g = self.group(record.state)
         pending = self.pending_[g]
         if pending and record.target != pending[0].target:
             raise ValueError(
                 f"All trials of one iteration must share a target: the buffered trials aimed "
                 f"at {pending[0].target}, this record at {record.target}.")
-        pending.append(record)
-        self.records_[g].append(record)
-        if len(pending) >= self.trials_per_iteration:
-            self._step(g, pending)
+        if _on_face(record):
+            pending.append(record)
+            self.records_[g].append(record)
+        self.trials_seen_[g] += 1
+        if self.trials_seen_[g] >= self.trials_per_iteration:
+            if pending:
+                self._step(g, pending)
             self.pending_[g] = []
+            self.trials_seen_[g] = 0
         return self
 
     def set_trials_per_iteration(self, trials_per_iteration: int) -> Self:
@@ -191,7 +195,7 @@ class NewtonCorrectionLearner(Learner):
             If trials of a current iteration are buffered.
         """
         trials = int_parameter("trials_per_iteration", trials_per_iteration, minimum=1)
-        if any(self.pending_):
+        if any(self.trials_seen_):
             raise RuntimeError("Cannot change 'trials_per_iteration' while trials of the "
                                "current iteration are buffered: finish the iteration first.")
         self.trials_per_iteration = trials
@@ -208,6 +212,8 @@ class NewtonCorrectionLearner(Learner):
         self.iterations_ = np.zeros(groups, dtype=int)
         self.restitutions_ = np.full(groups, np.nan)
         self.pending_: list[list[HitRecord]] = [[] for _ in range(groups)]
+        # Trials of each group's current iteration, rim hits included (they end it too).
+        self.trials_seen_ = [0] * groups
         self.records_: list[list[HitRecord]] = [[] for _ in range(groups)]
         self.last_iterate_: list[tuple[np.ndarray, np.ndarray] | None] = [None] * groups
         return self
