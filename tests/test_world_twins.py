@@ -9,7 +9,7 @@ from click.testing import CliRunner
 
 from juggler.cli import main
 from juggler.world.params import SECTIONS, load_world
-from juggler.world.twins import noise_only_twin, random_terms
+from juggler.world.twins import PHYSICAL_TERMS, noise_only_twin, physical_twin, random_terms
 
 
 def test_twin_is_ideal_plus_exactly_the_random_terms() -> None:
@@ -45,3 +45,37 @@ def test_floor_cli_reports_run_lengths_with_their_interval() -> None:
         assert key in summary
     assert summary["random_terms"]["paddle.surface_tilt_std_rad"] == 0.009
     assert json.loads(CliRunner().invoke(main, args).output) == summary
+
+
+def test_physical_twin_also_keeps_the_worlds_ball_air_and_paddle_contact() -> None:
+    """The physical twin is the noise-only twin plus exactly the PHYSICAL_TERMS of the world:
+    lab1989's 70 g ball with drag and spin, its air, its rubber paddle's friction and softer
+    contact; everything the robot could calibrate (cameras, arm, paddle shape, restitution)
+    stays ideal."""
+    lab, ideal = load_world("lab1989"), load_world("ideal")
+    twin = physical_twin(lab)
+    kept = set(random_terms()) | set(PHYSICAL_TERMS)
+    for section in SECTIONS:
+        for f in dataclasses.fields(getattr(ideal, section)):
+            key = f"{section}.{f.name}"
+            source = lab if key in kept else ideal
+            assert twin.value(key) == source.value(key), key
+    assert twin.paddle.friction == 0.4 and twin.ball.mass_kg == 0.07
+    assert twin.paddle.restitution == ideal.paddle.restitution  # the robot's own estimate
+    assert twin.arm.joint_zero_offset_rad == ideal.arm.joint_zero_offset_rad
+    assert twin.name == "lab1989 physical twin"
+    assert physical_twin(ideal).parameter_hash() == ideal.parameter_hash()
+
+
+def test_floor_cli_physical_twin_reports_its_terms() -> None:
+    args = ["floor", "--world", "lab1989", "--twin", "physical", "--runs", "2", "--max-hits",
+            "10", "--seed", "4", "--jobs", "1", "--json"]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.output)
+    assert summary["twin"] == "physical"
+    assert summary["physical_terms"]["paddle.friction"] == 0.4
+    assert summary["twin_hash"] == physical_twin(load_world("lab1989")).parameter_hash()
+    noise = json.loads(CliRunner().invoke(main, args[:3] + args[5:]).output)
+    assert noise["twin"] == "noise" and "physical_terms" not in noise
+    assert noise["twin_hash"] != summary["twin_hash"]

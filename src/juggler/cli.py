@@ -621,28 +621,38 @@ def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits:
 @click.option("--runs", type=click.IntRange(min=1), default=30, show_default=True)
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=2000,
               show_default=True, help="End a run after this many hits (the cap).")
+@click.option("--twin", type=click.Choice(["noise", "physical"]), default="noise",
+              show_default=True,
+              help="The noise-only twin (ideal + the world's random terms: the noise floor), "
+                   "or the physical twin (also the world's ball, air and paddle contact).")
 @seed_option
 @jobs_option
 @scheduler_option
 @json_option
 @friendly_errors
-def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, seed: int,
-          jobs: int | None, scheduler: str | None, as_json: bool) -> None:
+def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin: str,
+          seed: int, jobs: int | None, scheduler: str | None, as_json: bool) -> None:
     """The world's noise floor: its noise-only twin (ideal + its random terms), no learning."""
     from juggler.experiments.floor import noise_floor
 
     params = _world(world, settings)
-    with progress_bar("noise floor", runs, enabled=not as_json) as bar:
+    with progress_bar(f"{twin} twin", runs, enabled=not as_json) as bar:
         task = bar.add_task("runs", total=runs)
         summary = noise_floor(params, runs=runs, max_hits=max_hits, seed=seed,
                               progress=lambda n: bar.update(task, completed=n),
-                              executor=_executor(jobs, scheduler))
+                              executor=_executor(jobs, scheduler), twin=twin)
     if as_json:
         emit_json(summary)
         return
     out = Console()
     terms = ", ".join(f"{k} = {v:g}" for k, v in summary["random_terms"].items())
-    out.print(f"noise floor of {params.name} (v{params.version}): its noise-only twin "
+    if twin == "physical":
+        terms += ", " + ", ".join(f"{k} = {v:g}" for k, v in summary["physical_terms"].items())
+        label = "physical twin of"
+    else:
+        label = "noise floor of"
+    out.print(f"{label} {params.name} (v{params.version}): "
+              f"{'its physical' if twin == 'physical' else 'its noise-only'} twin "
               f"({summary['twin_base']} + {terms}), no learning, {runs} runs, seed {seed}")
     out.print(_run_length_line(summary))
 

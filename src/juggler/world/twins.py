@@ -1,11 +1,21 @@
-"""A world's noise-only twin: the ideal world plus only that world's random terms.
+"""A world's twins: the ideal world plus only that world's random terms (and its physics).
 
 The ideal world is exactly what the robot's models assume; a world's *random terms* (the
 parameters marked ``random`` in :mod:`juggler.world.params`: per-impact restitution and tilt
 noise, release jitter, pixel noise) are what no learner can learn away, since they differ from
-hit to hit. Juggling the twin without learning gives the world's **noise floor**: how long a
-robot whose models were perfect would keep the ball up in that world's noise, the reference
-any learner in the world should approach (DESIGN.md, section 8).
+hit to hit. Juggling the **noise-only twin** without learning gives the world's **noise
+floor**: how long a robot whose models were perfect would keep the ball up in that world's
+noise, the reference any learner in the world should approach (DESIGN.md, section 8).
+
+A learner that beats the floor by more than its uncertainty means the twin misses something
+that makes the world easier. On lab1989 it does (``juggler budget --world lab1989 --runs 20
+--max-hits 2000``, each term alone on the twin, mean hits against the twin's 286): the rubber
+paddle's friction (0.4) gives 1159 (6 of 20 runs at the cap), the 70 g ball 507, the softer
+contact 195; drag, spin and air change nothing. Those are PHYSICAL_TERMS: the ball, the air
+and the paddle's contact, what the world is made of rather than how the robot is
+miscalibrated. The **physical twin** keeps them as well, for a second reference: how long a
+robot calibrated perfectly (cameras, arm, paddle shape, restitution estimate) would juggle in
+the world's own physics and noise.
 """
 
 from __future__ import annotations
@@ -16,6 +26,14 @@ from juggler.world.params import SECTIONS, WorldParams, load_world
 
 TWIN_BASE = "ideal"
 """The world the twin starts from: the robot's models made real."""
+
+
+PHYSICAL_TERMS = ("ball.mass_kg", "ball.drag_coefficient", "ball.magnus_coefficient",
+                  "air.density_kgpm3", "air.viscosity_pas", "paddle.friction",
+                  "paddle.contact_stiffness")
+"""The world's make-up that the physical twin keeps: the ball's mass, drag and spin, the air,
+the paddle's friction and contact stiffness. The robot's models ignore every one of them, but
+no calibration of the robot changes them."""
 
 
 def random_terms() -> tuple[str, ...]:
@@ -30,3 +48,16 @@ def noise_only_twin(params: WorldParams) -> WorldParams:
     for key in random_terms():
         twin = twin.with_value(key, params.value(key))
     return dataclasses.replace(twin, name=f"{params.name} noise-only twin")
+
+
+def physical_twin(params: WorldParams) -> WorldParams:
+    """The noise-only twin with ``params``' PHYSICAL_TERMS as well, named
+    ``"<name> physical twin"``."""
+    twin = noise_only_twin(params)
+    for key in PHYSICAL_TERMS:
+        twin = twin.with_value(key, params.value(key))
+    return dataclasses.replace(twin, name=f"{params.name} physical twin")
+
+
+TWINS = {"noise": noise_only_twin, "physical": physical_twin}
+"""``juggler floor --twin``: the noise-only twin (the noise floor) or the physical twin."""
