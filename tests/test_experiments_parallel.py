@@ -84,6 +84,24 @@ def test_parallel_compare_json_and_files(tmp_path) -> None:
     assert again["results"] == one["results"]
 
 
+def test_compare_physical_twin_rows_follow_the_noise_floors(tmp_path) -> None:
+    """``--physical-twin`` adds each world's physical twin, juggled without learning on the
+    same evaluation runs as the learners and the noise floor, as rows of their own."""
+    from juggler.experiments.compare import floor_task
+
+    args = ["compare", "--learners", "none", "--worlds", "lab1989", "--seeds", "0",
+            "--practice-hits", "2", "--runs", "2", "--max-hits", "40", "--physical-twin",
+            "--jobs", "1", "--out", str(tmp_path), "--json"]
+    out = _json(*args)
+    assert out["physical_twin"] is True and out["noise_floor"] is True
+    assert [e["learner"] for e in out["results"]] == ["none", "noise floor", "physical twin"]
+    assert [p["learner"] for p in out["pooled"]] == ["none", "noise floor", "physical twin"]
+    direct = floor_task(load_world("lab1989"), 0, 2, 40, "physical").to_dict()
+    assert {k: v for k, v in out["results"][2].items() if k != "store"} == {
+        k: v for k, v in direct.items() if k != "store"}
+    assert out["results"][2]["world"] == "lab1989" and out["results"][2]["practice_hits"] == 0
+
+
 def test_parallel_errors_are_one_line() -> None:
     result = CliRunner().invoke(main, ["juggle", "--jobs", "0"])
     assert result.exit_code == 2 and "'--jobs': 0 is not in the range x>=1" in result.output

@@ -572,11 +572,16 @@ def _seed_range(text: str) -> list[int]:
 @click.option("--floor/--no-floor", "with_floor", default=True, show_default=True,
               help="Also juggle each world's noise-only twin on the same evaluation runs: "
                    "the noise floor the learners are read against.")
+@click.option("--physical-twin/--no-physical-twin", "with_physical", default=False,
+              show_default=True,
+              help="Also juggle each world's physical twin (its noise, ball, air and paddle "
+                   "contact on the ideal world: a robot calibrated perfectly) on the same "
+                   "evaluation runs.")
 @json_option
 @friendly_errors
 def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits: int,
             runs: int, max_hits: int, jobs: int | None, scheduler: str | None, out_dir: str,
-            with_floor: bool, as_json: bool) -> None:
+            with_floor: bool, with_physical: bool, as_json: bool) -> None:
     """Practise every learner in every world with every seed, then evaluate it: mean hits
     with 95 % CIs, survival curves."""
     from juggler.experiments.compare import FILES
@@ -593,12 +598,13 @@ def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits:
     seeds = _seed_range(seed_text)
     _writable_folder(out_dir, "--out")
     executor = _executor(jobs, scheduler)
-    total = (len(learners) + with_floor) * len(worlds) * len(seeds)
+    total = (len(learners) + with_floor + with_physical) * len(worlds) * len(seeds)
     with progress_bar("practise + evaluate", total, enabled=not as_json) as bar:
         task = bar.add_task("sessions", total=total)
         comparison = run_compare(learners, worlds, seeds=seeds, practice_hits=practice_hits,
                                  runs=runs, max_hits=max_hits, out_dir=out_dir,
                                  executor=executor, floor=with_floor,
+                                 physical_twin=with_physical,
                                  progress=lambda n: bar.update(task, completed=n))
     if as_json:
         emit_json(comparison.to_dict())

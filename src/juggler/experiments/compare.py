@@ -101,17 +101,22 @@ def compare_task(params: WorldParams, learner: Learner, label: str, seed: int,
 
 FLOOR_LABEL = "noise floor"
 """The row of each world's noise floor (its noise-only twin without learning)."""
+PHYSICAL_TWIN_LABEL = "physical twin"
+"""The row of each world's physical twin without learning (``juggler.world.twins``): its
+noise, ball, air and paddle contact on the ideal world, a robot calibrated perfectly."""
+TWIN_LABELS = {"noise": FLOOR_LABEL, "physical": PHYSICAL_TWIN_LABEL}
 
 
-def floor_task(params: WorldParams, seed: int, runs: int, max_hits: int) -> CompareEntry:
-    """The world's noise floor on the evaluation runs of ``seed``: the reference the learners'
-    rows are read against."""
+def floor_task(params: WorldParams, seed: int, runs: int, max_hits: int,
+               twin: str = "noise") -> CompareEntry:
+    """The world's noise floor (or, ``twin="physical"``, its physical twin) on the evaluation
+    runs of ``seed``: the reference the learners' rows are read against."""
     from juggler.learning import NoLearner
-    from juggler.world.twins import noise_only_twin
+    from juggler.world.twins import TWINS
 
-    entry = evaluation_entry(noise_only_twin(params), NoLearner, label=FLOOR_LABEL, seed=seed,
-                             runs=runs, max_hits=max_hits, practice_hits=0, practice_runs=0,
-                             store="")
+    entry = evaluation_entry(TWINS[twin](params), NoLearner, label=TWIN_LABELS[twin],
+                             seed=seed, runs=runs, max_hits=max_hits, practice_hits=0,
+                             practice_runs=0, store="")
     return dataclasses.replace(entry, world=params.name)  # the row of the world, not the twin
 
 
@@ -136,25 +141,28 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
             seeds: Sequence[int], practice_hits: int, runs: int, max_hits: int,
             out_dir: str | Path, executor: Executor | None = None,
             progress: Callable[[int], None] | None = None,
-            floor: bool = True) -> Comparison:
+            floor: bool = True, physical_twin: bool = False) -> Comparison:
     """Practise and evaluate every learner (``(label, fresh learner)``) in every world with
-    every seed, and (``floor``) juggle each world's noise-only twin on the same evaluation
-    runs; write the table, figures, JSON and CSV to ``out_dir``."""
+    every seed, and (``floor``) juggle each world's noise-only twin, and (``physical_twin``)
+    its physical twin, on the same evaluation runs; write the table, figures, JSON and CSV to
+    ``out_dir``."""
     out = Path(out_dir)
     stores = out / "stores"
     stores.mkdir(parents=True, exist_ok=True)
     tasks = [(params, learner, label, seed, practice_hits, runs, max_hits,
               str(stores / f"{_slug(label)}--{_slug(params.name)}--seed{seed}.db"))
              for label, learner in learners for params in worlds for seed in seeds]
-    floor_tasks = [(params, seed, runs, max_hits) for params in worlds for seed in seeds]
+    twins = [kind for kind, wanted in (("noise", floor), ("physical", physical_twin)) if wanted]
+    floor_tasks = [(params, seed, runs, max_hits, kind)
+                   for kind in twins for params in worlds for seed in seeds]
     executor = executor or Executor()
     entries = tuple(executor.map(compare_task, tasks, progress))
-    if floor:
+    if floor_tasks:
         offset = len(tasks)
         entries += tuple(executor.map(floor_task, floor_tasks,
                                       None if progress is None
                                       else lambda n: progress(offset + n)))
-    labels = [label for label, _ in learners] + ([FLOOR_LABEL] if floor else [])
+    labels = [label for label, _ in learners] + [TWIN_LABELS[kind] for kind in twins]
     pooled: dict[tuple[str, str], RunLengthStats] = {}
     for label in labels:
         for params in worlds:
@@ -168,7 +176,7 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
         "worlds": [{"name": p.name, "version": p.version, "hash": p.parameter_hash()}
                    for p in worlds],
         "seeds": list(seeds), "practice_hits": practice_hits, "runs": runs,
-        "max_hits": max_hits, "noise_floor": floor})
+        "max_hits": max_hits, "noise_floor": floor, "physical_twin": physical_twin})
     write_files(comparison, out)
     return comparison
 
