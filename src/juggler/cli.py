@@ -651,15 +651,12 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
         emit_json(summary)
         return
     out = Console()
-    terms = ", ".join(f"{k} = {v:g}" for k, v in summary["random_terms"].items())
-    if twin == "physical":
-        terms += ", " + ", ".join(f"{k} = {v:g}" for k, v in summary["physical_terms"].items())
-        label = "physical twin of"
-    else:
-        label = "noise floor of"
-    out.print(f"{label} {params.name} (v{params.version}): "
-              f"{'its physical' if twin == 'physical' else 'its noise-only'} twin "
-              f"({summary['twin_base']} + {terms}), no learning, {runs} runs, seed {seed}")
+    terms = {**summary["random_terms"], **summary.get("physical_terms", {})}
+    title = "physical twin" if twin == "physical" else "noise floor"
+    out.print(f"{title} of {params.name} (v{params.version}): {summary['world']}'s "
+              f"{'noise-only' if twin == 'noise' else twin} twin "
+              f"({summary['twin_base']} + {', '.join(f'{k} = {v:g}' for k, v in terms.items())}"
+              f"), no learning, {runs} runs, seed {seed}")
     out.print(_run_length_line(summary))
 
 

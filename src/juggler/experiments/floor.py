@@ -29,17 +29,16 @@ def noise_floor(params: WorldParams, *, runs: int, max_hits: int, seed: int = 0,
     terms the twin took from it."""
     if twin not in TWINS:
         raise ValueError(f"twin must be one of {', '.join(TWINS)}, got {twin!r}")
-    kind = twin
-    twin = TWINS[kind](params)
-    results = juggle(twin, NoLearner, runs=runs, max_hits=max_hits, seed=seed,
+    world = TWINS[twin](params)
+    results = juggle(world, NoLearner, runs=runs, max_hits=max_hits, seed=seed,
                      progress=progress, executor=executor)
-    summary = summarize(twin.name, seed, results)
+    summary = summarize(world.name, seed, results)
     summary.update(world=params.name, world_version=params.version,
                    world_hash=params.parameter_hash(), twin_base=TWIN_BASE,
-                   twin_hash=twin.parameter_hash(), max_hits_per_run=max_hits,
+                   twin_hash=world.parameter_hash(), max_hits_per_run=max_hits,
                    random_terms={key: params.value(key) for key in random_terms()},
-                   twin=kind)
-    if kind == "physical":
+                   twin=twin)
+    if twin == "physical":
         summary["physical_terms"] = {key: params.value(key) for key in PHYSICAL_TERMS}
     return summary
 

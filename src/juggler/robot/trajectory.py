@@ -116,6 +116,13 @@ def evaluate_quintic(
     return q, qd, qdd
 
 
+def _derivative(ascending: np.ndarray) -> np.ndarray:
+    """Ascending coefficients of the derivative: ``k a_k`` for k >= 1, along the first axis
+    (one polynomial, or one per column)."""
+    k = np.arange(1, ascending.shape[0])
+    return (k if ascending.ndim == 1 else k[:, None]) * ascending[1:]
+
+
 def _polynomial_range(ascending: np.ndarray, duration_s: float) -> tuple[float, float]:
     """Exact (min, max) of a polynomial with ascending coefficients over ``[0, duration]``.
 
@@ -325,27 +332,30 @@ class HitTrajectory:
         q, qd, qdd = self.evaluate(t)
         return t, q, qd, qdd
 
+    def _quintic_phases(self) -> tuple[tuple[np.ndarray, float], tuple[np.ndarray, float]]:
+        """The speed-up's and the slow-down's (coefficients (6, n), duration s)."""
+        return ((self.speedup_coefficients, self.contact_start_s - self.t_start_s),
+                (self.slowdown_coefficients, self.t_end_s - self.contact_end_s))
+
+    def _contact_ends(self) -> tuple[np.ndarray, np.ndarray]:
+        """Joint angles (n,) at the start and the end of the contact phase (rad)."""
+        half_contact = self.contact_end_s - self.t_hit_s
+        return self.q_hit - self.qd_hit * half_contact, self.q_hit + self.qd_hit * half_contact
+
     def _phase_ranges(self, derivative: int) -> tuple[np.ndarray, np.ndarray]:
         """Exact per-joint (min, max) of the ``derivative``-th time derivative over the plan."""
-        speedup_s = self.contact_start_s - self.t_start_s
-        slowdown_s = self.t_end_s - self.contact_end_s
-        half_contact = self.contact_end_s - self.t_hit_s
+        start, end = self._contact_ends()
         low = np.empty(self.n_joints)
         high = np.empty(self.n_joints)
         for j in range(self.n_joints):
-            speedup = self.speedup_coefficients[:, j]
-            slowdown = self.slowdown_coefficients[:, j]
-            for _ in range(derivative):
-                speedup = np.arange(1, speedup.size) * speedup[1:]
-                slowdown = np.arange(1, slowdown.size) * slowdown[1:]
-            ranges = [
-                _polynomial_range(speedup, speedup_s),
-                _polynomial_range(slowdown, slowdown_s),
-            ]
+            ranges = []
+            for coefficients, duration in self._quintic_phases():
+                c = coefficients[:, j]
+                for _ in range(derivative):
+                    c = _derivative(c)
+                ranges.append(_polynomial_range(c, duration))
             if derivative == 0:
-                q_hit, qd_hit = float(self.q_hit[j]), float(self.qd_hit[j])
-                ends = (q_hit - qd_hit * half_contact, q_hit + qd_hit * half_contact)
-                ranges.append((min(ends), max(ends)))
+                ranges.append((min(start[j], end[j]), max(start[j], end[j])))
             elif derivative == 1:
                 ranges.append((float(self.qd_hit[j]), float(self.qd_hit[j])))
             else:
@@ -400,16 +410,11 @@ def _bernstein_within(plan: HitTrajectory, limits: Sequence[JointLimits]) -> boo
     upper = np.array([lim.position_rad[1] for lim in limits])
     bounds = (np.array([lim.velocity_radps for lim in limits]),
               np.array([lim.acceleration_radps2 for lim in limits]))
-    half_contact = plan.contact_end_s - plan.t_hit_s
-    q_hit, qd_hit = plan.q_hit, plan.qd_hit
-    ends = (q_hit - qd_hit * half_contact, q_hit + qd_hit * half_contact)
+    ends = plan._contact_ends()
     if not (np.all(np.minimum(*ends) >= lower) and np.all(np.maximum(*ends) <= upper)
-            and np.all(np.abs(qd_hit) <= bounds[0])):
+            and np.all(np.abs(plan.qd_hit) <= bounds[0])):
         return False
-    for coefficients, duration in (
-            (plan.speedup_coefficients, plan.contact_start_s - plan.t_start_s),
-            (plan.slowdown_coefficients, plan.t_end_s - plan.contact_end_s)):
-        c = coefficients
+    for c, duration in plan._quintic_phases():
         for derivative in range(3):
             n = c.shape[0] - 1
             b = _bernstein_matrix(n) @ (c * (duration ** np.arange(n + 1))[:, None])
@@ -426,7 +431,7 @@ def _bernstein_within(plan: HitTrajectory, limits: Sequence[JointLimits]) -> boo
                         return False
                 elif max(-low_j, high_j) > bounds[derivative - 1][j]:
                     return False
-            c = np.arange(1, n + 1)[:, None] * c[1:]
+            c = _derivative(c)
     return True
 
 
