@@ -76,9 +76,14 @@ def test_parallel_compare_json_and_files(tmp_path) -> None:
         for key in ("practice_hits", "mean_hits", "median_hits", "ci95", "capped_runs"):
             assert key in entry
         assert entry["practice_hits"] == 6 and len(entry["run_hits"]) == 3
+        assert entry["unseen"]["measured_hits"] >= 1  # ground truth beside each evaluation
+    for pooled in one["pooled"]:  # the seeds' unseen errors added up
+        mine = [e["unseen"] for e in one["results"] if e["learner"] == pooled["learner"]]
+        assert pooled["unseen"]["contacts"] == sum(u["contacts"] for u in mine)
     for name in ("compare.json", "compare.csv", "compare.md", "mean_hits.png",
                  "survival.png"):
         assert (tmp_path / "one" / name).stat().st_size > 0
+    assert "What the robot cannot see" in (tmp_path / "one" / "compare.md").read_text()
     # Run again into the same folder: the stores are resumed (already complete), same numbers.
     again = _json(*args, "--jobs", "1", "--out", str(tmp_path / "one"))
     assert again["results"] == one["results"]

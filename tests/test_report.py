@@ -51,7 +51,8 @@ def _hit(hit: int, target=TARGET) -> HitResult:
     return HitResult(hit=hit, time_s=0.55 * hit, executed=True, success=hit < 3,
                      state=HitState(hit_index=hit, contact_xy_m=(0.01, -0.02),
                                     incoming_velocity_mps=(0.1, 0.0, -5.4)),
-                     target=target, aim=target, result=result, true_result=result)
+                     target=target, aim=target, result=result, true_result=result,
+                     true_contact_xy_m=(0.012, -0.018))
 
 
 def make_results(target=TARGET) -> ProtocolResults:

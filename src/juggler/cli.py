@@ -372,6 +372,8 @@ def _run_length_line(summary: dict[str, Any]) -> str:
 
 
 def _print_juggle_summary(summary: dict[str, Any], title: str) -> None:
+    from juggler.experiments.results import millimetres
+
     table = Table(title=title)
     table.add_column("run", justify="right")
     table.add_column("hits", justify="right")
@@ -385,6 +387,12 @@ def _print_juggle_summary(summary: dict[str, Any], title: str) -> None:
     rms = summary["landing_error_rms_m"]
     out.print(f"{_run_length_line(summary)}; landing error RMS "
               f"{'-' if rms is None else f'{rms:.3f} m'} (robot's own measurement)")
+    unseen = summary["unseen"]
+    if unseen["measured_hits"]:
+        out.print(f"unseen by the robot (ground truth): measured - true result "
+                  f"{millimetres(unseen['measurement_bias_m'])}; the ball met the paddle at "
+                  f"{millimetres(unseen['contact_mean_xy_m'])} on average, "
+                  f"{1000 * unseen['contact_rms_m']:.0f} mm rms from its centre")
 
 
 @main.command()
@@ -586,6 +594,7 @@ def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits:
     with 95 % CIs, survival curves."""
     from juggler.experiments.compare import FILES
     from juggler.experiments.compare import compare as run_compare
+    from juggler.experiments.results import millimetres
 
     learners = []
     for spec in (part.strip() for part in learner_specs.split(",")):
@@ -611,12 +620,17 @@ def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits:
         return
     table = Table(title=f"juggler compare: {len(seeds)} seeds x {runs} runs, practice "
                         f"{practice_hits} hits")
-    for col in ("learner", "world", "mean hits (95 % CI)", "median", "capped"):
+    for col in ("learner", "world", "mean hits (95 % CI)", "median", "capped",
+                "unseen: measured - true result", "met the paddle at (mean)"):
         table.add_column(col)
     for (learner, world), stats in comparison.pooled.items():
         ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})"
+        unseen = comparison.unseen(learner, world)
+        bias, mean = unseen.measurement_bias_m, unseen.contact_mean_xy_m
         table.add_row(learner, world, f"{stats.mean:.2f}{ci}", f"{stats.median:g}",
-                      f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}")
+                      f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}",
+                      "-" if bias is None else millimetres(bias),
+                      "-" if mean is None else millimetres(mean))
     Console().print(table)
     Console().print(f"written to {out_dir}: {', '.join(FILES.values())}, stores/")
 

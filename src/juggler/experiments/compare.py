@@ -30,7 +30,12 @@ from juggler.experiments.juggle import juggle
 from juggler.experiments.parallel import Executor
 from juggler.experiments.plotting import new_figure
 from juggler.experiments.practice import practice
-from juggler.experiments.results import RunLengthStats, run_length_stats
+from juggler.experiments.results import (
+    RunLengthStats,
+    UnseenErrors,
+    millimetres,
+    run_length_stats,
+)
 from juggler.learning import Learner, describe_learner
 from juggler.world.params import WorldParams
 
@@ -58,11 +63,13 @@ class CompareEntry:
     ci95: tuple[float, float] | None
     capped_runs: int
     store: str
+    unseen: UnseenErrors = UnseenErrors()
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
         out["run_hits"] = list(self.run_hits)
         out["ci95"] = None if self.ci95 is None else list(self.ci95)
+        out["unseen"] = self.unseen.to_dict()
         return out
 
 
@@ -78,7 +85,8 @@ def evaluation_entry(params: WorldParams, make_learner: Callable[[], Learner], *
                         practice_hits=practice_hits, practice_runs=practice_runs,
                         run_hits=stats.hits, max_hits=max_hits, mean_hits=stats.mean,
                         median_hits=stats.median, ci95=stats.ci95,
-                        capped_runs=stats.capped_runs, store=store)
+                        capped_runs=stats.capped_runs, store=store,
+                        unseen=UnseenErrors.of(row for r in results for row in r.rows))
 
 
 def compare_task(params: WorldParams, learner: Learner, label: str, seed: int,
@@ -128,11 +136,17 @@ class Comparison:
     pooled: dict[tuple[str, str], RunLengthStats]
     settings: dict[str, Any]
 
+    def unseen(self, learner: str, world: str) -> UnseenErrors:
+        """The unseen errors of one learner in one world, every seed's evaluation added up."""
+        return sum((e.unseen for e in self.entries if e.learner == learner and e.world == world),
+                   UnseenErrors())
+
     def to_dict(self) -> dict[str, Any]:
         return {
             **self.settings,
             "results": [e.to_dict() for e in self.entries],
-            "pooled": [{"learner": learner, "world": world, **stats.to_dict()}
+            "pooled": [{"learner": learner, "world": world, **stats.to_dict(),
+                        "unseen": self.unseen(learner, world).to_dict()}
                        for (learner, world), stats in self.pooled.items()],
         }
 
@@ -221,8 +235,22 @@ def markdown_table(comparison: Comparison) -> str:
         lines.append(f"| {learner} | {world} | {stats.mean:.2f}{ci} | {stats.median:g} | "
                      f"{stats.capped_runs} of {stats.runs} at {stats.max_hits} | "
                      f"{sum(practised)} ({len(practised)} sessions) |")
-    lines += ["", "A capped run is a lower bound, and so is a mean with capped runs."]
+    lines += ["", "A capped run is a lower bound, and so is a mean with capped runs.", "",
+              "## What the robot cannot see (ground truth, evaluation only)", "",
+              "| learner | world | measured - true result x, y, apex z | where the ball "
+              "met the paddle, mean x, y | its rms distance from the centre (mm) |",
+              "|---|---|---|---|--:|"]
+    for learner, world in comparison.pooled:
+        unseen = comparison.unseen(learner, world)
+        bias, mean, rms = (unseen.measurement_bias_m, unseen.contact_mean_xy_m,
+                           unseen.contact_rms_m)
+        lines.append(f"| {learner} | {world} | {millimetres(bias)} | {millimetres(mean)} | "
+                     f"{'-' if rms is None else f'{1000 * rms:.0f}'} |")
+    lines += ["", "A learner drives the *measured* result to the target. Where the cameras or "
+              "the arm are miscalibrated the measured result is biased, the robot cannot see "
+              "the bias, and the ball meets the real paddle off its centre."]
     return "\n".join(lines) + "\n"
+
 
 
 def _plot_means(comparison: Comparison, path: Path) -> None:

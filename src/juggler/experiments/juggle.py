@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from juggler.experiments.parallel import Executor, juggling_run
-from juggler.experiments.results import Faults, RunResult, run_length_stats
+from juggler.experiments.results import Faults, RunResult, UnseenErrors, run_length_stats
 from juggler.learning import Learner
 from juggler.robot.config import RobotConfig
 from juggler.world.params import WorldParams
@@ -42,7 +42,8 @@ def juggle(params: WorldParams, make_learner: Callable[[], Learner], *, runs: in
 def summarize(world: str, seed: int, results: list[RunResult]) -> dict[str, Any]:
     """The JSON summary of ``juggler juggle``: per-run hits and mean measured error, the
     run-length statistics (``mean_hits``, ``median_hits``, ``ci95``, ``capped_runs``) and the
-    landing error RMS of the successful hits (the robot's own measurement)."""
+    landing error RMS of the successful hits (the robot's own measurement), and from ground
+    truth what the robot cannot see (``unseen``: :class:`UnseenErrors`)."""
     stats = run_length_stats([r.hits for r in results], max_hits=results[0].max_hits,
                              seed=seed)
     successful = [row.error for r in results for row in r.rows
@@ -67,4 +68,5 @@ def summarize(world: str, seed: int, results: list[RunResult]) -> dict[str, Any]
         "max_hits": stats.max,
         "landing_error_rms_m": landing_rms,
         "faults": faults.to_dict(),
+        "unseen": UnseenErrors.of(row for r in results for row in r.rows).to_dict(),
     }

@@ -55,6 +55,10 @@ class HitResult:
     true_result
         Ground truth of the same: next landing x, y and apex of the flight after the hit
         (``None`` where it did not happen).
+    true_contact_xy_m
+        Ground truth: where this hit's ball really met the paddle, its centre on the face in
+        the paddle's own frame at first touch (m); None if the swing met no ball. The robot
+        never sees it: its own idea of the contact point is ``state.contact_xy_m``.
     aimed_at_target
         The learner could not propose yet (``NotFittedError``), so the aim was the target.
     note
@@ -72,6 +76,7 @@ class HitResult:
     true_result: OptionalVec3
     aimed_at_target: bool = False
     note: str = ""
+    true_contact_xy_m: tuple[float, float] | None = None
 
     @property
     def error(self) -> np.ndarray | None:
@@ -106,7 +111,89 @@ class HitResult:
                                       else self.result[i] - self.target[i])
         for axis, value in zip(task.COMPONENTS, self.true_result, strict=True):
             row[f"true_result_{axis}_m"] = value
+        contact = self.true_contact_xy_m or (None, None)
+        row["true_contact_x_m"], row["true_contact_y_m"] = contact
         return row
+
+
+@dataclass(frozen=True)
+class UnseenErrors:
+    """What the robot cannot see of its own hits, from ground truth (evaluation only).
+
+    A learner drives the robot's *measured* result toward the target. Where the robot's
+    cameras or arm are miscalibrated, the measured result differs from the true one by a bias
+    the robot has no way to observe, and the ball meets the real paddle off its centre.
+
+    - ``measurement_bias_m``: mean of ``result - true_result`` over the hits with both,
+      ``(x, y, apex z)`` (m); zero for a perfectly calibrated robot, up to the noise;
+    - ``contact_mean_xy_m``: mean of ``true_contact_xy_m`` over the hits that met the ball
+      (m); where, on average, the ball really met the paddle;
+    - ``contact_rms_m``: root mean square of its distance from the paddle's centre (m).
+
+    Kept as sums, so that the errors of several runs or evaluations add up (``+``).
+    """
+
+    measured_hits: int = 0
+    bias_sum_m: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    contacts: int = 0
+    contact_sum_m: tuple[float, float] = (0.0, 0.0)
+    contact_square_sum_m2: float = 0.0
+
+    @classmethod
+    def of(cls, rows: Iterable[HitResult]) -> UnseenErrors:
+        """The unseen errors of ``rows`` (hits of one or more runs)."""
+        bias, contact = [], []
+        for row in rows:
+            if row.true_contact_xy_m is not None:
+                contact.append(row.true_contact_xy_m)
+            if row.result is not None and None not in row.true_result:
+                bias.append(np.subtract(row.result, row.true_result))
+        bias_sum = np.sum(bias, axis=0) if bias else np.zeros(3)
+        xy = np.array(contact, dtype=float).reshape(-1, 2)
+        return cls(measured_hits=len(bias), bias_sum_m=tuple(float(v) for v in bias_sum),
+                   contacts=len(xy), contact_sum_m=tuple(float(v) for v in xy.sum(axis=0)),
+                   contact_square_sum_m2=float(np.sum(xy * xy)))
+
+    def __add__(self, other: UnseenErrors) -> UnseenErrors:
+        return UnseenErrors(
+            measured_hits=self.measured_hits + other.measured_hits,
+            bias_sum_m=tuple(float(a + b) for a, b in zip(self.bias_sum_m, other.bias_sum_m,
+                                                          strict=True)),
+            contacts=self.contacts + other.contacts,
+            contact_sum_m=tuple(float(a + b) for a, b in zip(
+                self.contact_sum_m, other.contact_sum_m, strict=True)),
+            contact_square_sum_m2=self.contact_square_sum_m2 + other.contact_square_sum_m2)
+
+    @property
+    def measurement_bias_m(self) -> Vec3 | None:
+        if not self.measured_hits:
+            return None
+        return tuple(v / self.measured_hits for v in self.bias_sum_m)
+
+    @property
+    def contact_mean_xy_m(self) -> tuple[float, float] | None:
+        if not self.contacts:
+            return None
+        return tuple(v / self.contacts for v in self.contact_sum_m)
+
+    @property
+    def contact_rms_m(self) -> float | None:
+        if not self.contacts:
+            return None
+        return float(np.sqrt(self.contact_square_sum_m2 / self.contacts))
+
+    def to_dict(self) -> dict[str, Any]:
+        bias, mean = self.measurement_bias_m, self.contact_mean_xy_m
+        return {"measured_hits": self.measured_hits,
+                "measurement_bias_m": None if bias is None else list(bias),
+                "contacts": self.contacts,
+                "contact_mean_xy_m": None if mean is None else list(mean),
+                "contact_rms_m": self.contact_rms_m}
+
+
+def millimetres(vector: Sequence[float] | None) -> str:
+    """``(+1.2, -3.4) mm`` for a vector in metres; ``-`` for None."""
+    return "-" if vector is None else "(" + ", ".join(f"{1000 * v:+.1f}" for v in vector) + ") mm"
 
 
 MEASURED_NUMBER = r"[-+]?\d+\.\d+(e[-+]?\d+)?|[-+]?\d+e[-+]?\d+"

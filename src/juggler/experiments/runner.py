@@ -310,7 +310,9 @@ def _hit_result(log: HitLog, grouped: list[list[Impact]], starts: list[float], *
     plan = log.plan
     j = _paired_contact(plan.time_s, starts)
     true_x = true_y = true_z = None
+    contact_xy = None
     if j is not None:
+        contact_xy = grouped[j][0].paddle_xy_m
         apex = grouped[j][-1].apex_after_m
         true_z = None if apex is None else float(apex)
         if j + 1 < len(grouped):
@@ -321,7 +323,7 @@ def _hit_result(log: HitLog, grouped: list[list[Impact]], starts: list[float], *
                      target=tuple(float(v) for v in plan.target),
                      aim=tuple(float(v) for v in plan.aim), result=result,
                      true_result=(true_x, true_y, true_z), aimed_at_target=aimed_at_target,
-                     note=plan.note)
+                     note=plan.note, true_contact_xy_m=contact_xy)
 
 
 @dataclass(frozen=True)

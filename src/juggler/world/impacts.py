@@ -40,6 +40,9 @@ class Impact:
     restitution: float = math.nan  # this impact's coefficient (drawn, less the rim's loss)
     # This impact's surface tilt about x and y: the drawn one plus the warp's local slope.
     tilt_rad: tuple[float, float] = (0.0, 0.0)
+    # Where the ball really met the paddle: its centre in the paddle body's frame at the first
+    # tick of contact, (x, y) on the face (m). The robot cannot see this; evaluation can.
+    paddle_xy_m: tuple[float, float] | None = None
 
 
 @dataclass
@@ -103,7 +106,8 @@ class ImpactRecorder:
         velocity[2] -= geometry.GRAVITY_MPS2 * tau
         impacts.append(Impact(time_s=pre_tick * self._period_s + tau, position_m=position,
                               incoming_velocity_mps=velocity, paddle_velocity_mps=v_point,
-                              restitution=restitution, tilt_rad=tilt_rad))
+                              restitution=restitution, tilt_rad=tilt_rad,
+                              paddle_xy_m=tuple(physics.ball_in_paddle_frame()[:2].tolist())))
 
     def left(self, tick: int) -> None:
         """The contact ended during the tick that ends at ``tick``: the last impact's outgoing
