@@ -48,3 +48,29 @@ def test_first_hit_noise_limit_measures_pass_counts(noise_limit) -> None:
     assert 0 <= row["at_oracle_passes"] <= 2 and 0 <= row["one_step_passes"] <= 2
     assert row["newton_iterations"] >= 2  # the unlearned first hit misses by ~0.2 m
     assert all(s > 0 for s in row["sigma_m"])
+
+
+@pytest.fixture(scope="module")
+def bias_cost():
+    return _script("unseen_bias_cost")
+
+
+def test_twin_aimed_off_by_a_bias_lands_off_by_it(bias_cost) -> None:
+    """Aiming the physical twin off by a bias b moves where the ball really meets the paddle
+    by about b, on the same runs: the shifted twin is where a learner's true results land."""
+    at_target = bias_cost.twin_with_bias("lab1989", None, runs=2, max_hits=6, jobs=1)
+    shifted = bias_cost.twin_with_bias("lab1989", (-0.04, 0.0, 0.0), runs=2, max_hits=6,
+                                       jobs=1)
+    x0 = at_target["unseen"]["contact_mean_xy_m"][0]
+    x1 = shifted["unseen"]["contact_mean_xy_m"][0]
+    assert x1 - x0 == pytest.approx(0.04, abs=0.012)
+    assert abs(at_target["unseen"]["measurement_bias_m"][0]) < 0.002  # the twin sees true
+
+
+def test_unseen_bias_cost_rows(bias_cost, tmp_path) -> None:
+    out = bias_cost.measure("lab1989", ["constant"], [0], practice_hits=4, runs=2,
+                            twin_runs=2, max_hits=4, jobs=1, out_dir=str(tmp_path))
+    row = out["learners"][0]
+    assert row["learner"] == "constant" and row["runs"] == 2
+    assert row["unseen"]["measurement_bias_m"][0] < -0.015  # lab1989's cameras, unlearnable
+    assert row["twin_with_bias"]["runs"] == 2 and out["twin"]["runs"] == 2
