@@ -36,6 +36,7 @@ import time
 
 import numpy as np
 
+from juggler.cli import seed_range
 from juggler.experiments.parallel import Executor
 from juggler.experiments.protocol import TARGET, Protocol, ProtocolConfig, _children, _fixed
 from juggler.learning.newton import NewtonCorrectionLearner
@@ -107,23 +108,16 @@ def measure(seed: int, *, oracle_trials: int, repeats: int, jobs: int | None,
     }
 
 
-def _seeds(text: str) -> list[int]:
-    if "-" in text:
-        lo, hi = text.split("-")
-        return list(range(int(lo), int(hi) + 1))
-    return [int(s) for s in text.split(",")]
-
-
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seeds", default="0-9")
+    ap.add_argument("--seeds", type=seed_range, default="0-9")
     ap.add_argument("--repeats", type=int, default=40)
     ap.add_argument("--oracle-trials", type=int, default=100)
     ap.add_argument("--jobs", type=int, default=None)
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     rows = []
-    for seed in _seeds(args.seeds):
+    for seed in args.seeds:
         t0 = time.perf_counter()
         row = measure(seed, oracle_trials=args.oracle_trials, repeats=args.repeats,
                       jobs=args.jobs)

@@ -31,6 +31,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from juggler.cli import seed_range
 from juggler.experiments.compare import compare
 from juggler.experiments.juggle import juggle, summarize
 from juggler.experiments.parallel import Executor
@@ -87,14 +88,6 @@ def _short(summary: dict) -> dict:
     return {"runs": len(summary["runs"]), **{k: summary[k] for k in keys}}
 
 
-def _seeds(text: str) -> list[int]:
-    out: list[int] = []
-    for part in text.split(","):
-        low, _, high = part.partition("-")
-        out += list(range(int(low), int(high or low) + 1))
-    return out
-
-
 def _hits(row: dict) -> str:
     ci = "" if row["ci95"] is None else f" ({row['ci95'][0]:.0f}-{row['ci95'][1]:.0f})"
     return f"{row['mean_hits']:.0f}{ci}, {row['capped_runs']} capped"
@@ -104,7 +97,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--world", default="lab1989")
     ap.add_argument("--learners", default="gp,rls")
-    ap.add_argument("--seeds", default="0-1")
+    ap.add_argument("--seeds", type=seed_range, default="0-1")
     ap.add_argument("--practice-hits", type=int, default=105)
     ap.add_argument("--runs", type=int, default=10)
     ap.add_argument("--twin-runs", type=int, default=30)
@@ -117,7 +110,7 @@ def main() -> None:
         if not args.json:
             print("practising and evaluating the learners, then juggling the twin ...",
                   flush=True)
-        summary = measure(args.world, args.learners.split(","), _seeds(args.seeds),
+        summary = measure(args.world, args.learners.split(","), args.seeds,
                           practice_hits=args.practice_hits, runs=args.runs,
                           twin_runs=args.twin_runs, max_hits=args.max_hits, jobs=args.jobs,
                           out_dir=out)

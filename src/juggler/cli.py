@@ -542,7 +542,7 @@ def evaluate(store_path: str, runs: int, max_hits: int, seed: int, jobs: int | N
                         + ("" if error is None else f"; leave-one-out error {error:.3g} m²"))
 
 
-def _seed_range(text: str) -> list[int]:
+def seed_range(text: str) -> list[int]:
     """``"0-9"`` -> 0..9, ``"1,3,5"`` -> [1, 3, 5], mixed ``"0-2,7"``; one-line errors."""
     seeds: list[int] = []
     try:
@@ -604,7 +604,7 @@ def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits:
     worlds = [load_world(part.strip()) for part in world_specs.split(",")]
     if len({w.name for w in worlds}) != len(worlds):
         raise InputError(f"--worlds {world_specs!r}: each world once")
-    seeds = _seed_range(seed_text)
+    seeds = seed_range(seed_text)
     _writable_folder(out_dir, "--out")
     executor = _executor(jobs, scheduler)
     total = (len(learners) + with_floor + with_physical) * len(worlds) * len(seeds)
@@ -629,8 +629,7 @@ def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits:
         bias, mean = unseen.measurement_bias_m, unseen.contact_mean_xy_m
         table.add_row(learner, world, f"{stats.mean:.2f}{ci}", f"{stats.median:g}",
                       f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}",
-                      "-" if bias is None else millimetres(bias),
-                      "-" if mean is None else millimetres(mean))
+                      millimetres(bias), millimetres(mean))
     Console().print(table)
     Console().print(f"written to {out_dir}: {', '.join(FILES.values())}, stores/")
 
@@ -813,7 +812,7 @@ def curve(learner_specs: str, world: str, settings: tuple[str, ...], seed_text: 
     if min(budgets) < 1:
         raise InputError(f"--budgets {budget_text!r}: each budget >= 1")
     params = _world(world, settings)
-    seeds = _seed_range(seed_text)
+    seeds = seed_range(seed_text)
     _writable_folder(out_dir, "--out")
     total = len(learners) * len(seeds)
     with progress_bar("learning curves", total, enabled=not as_json) as bar:

@@ -252,7 +252,6 @@ def markdown_table(comparison: Comparison) -> str:
     return "\n".join(lines) + "\n"
 
 
-
 def _plot_means(comparison: Comparison, path: Path) -> None:
     """Mean hits with their 95 % intervals, one group of bars per world."""
     learners = list(dict.fromkeys(learner for learner, _ in comparison.pooled))
