@@ -203,3 +203,22 @@ def test_evaluate_reports_the_state_variables_a_regression_learner_chose(lab1989
                                        "--max-hits", "3", "--seed", "1"])
     assert result.exit_code == 0, result.output
     assert "state variables (auto): " + ", ".join(chosen["selected"]) in result.output
+
+
+def test_evaluate_reports_the_sweet_spot_and_the_base_learners_variables(lab1989,
+                                                                         tmp_path) -> None:
+    """sweetspot on lab1989: evaluate reports the shift it found beside its base learner's
+    state variables; on lab1989 its peak is trusted after 40 hits (measured on this seed:
+    a shift of -27 mm in x, the side ground truth puts the true centre on)."""
+    path = tmp_path / "sweetspot.db"
+    practice(lab1989, make_learner("sweetspot", base="rls"), hits=40, seed=SEED,
+             store_path=path)
+    summary = evaluate(path, runs=1, max_hits=3, seed=1)
+    spot = summary["sweet_spot"]
+    assert spot["centre_se_m"] is not None and spot["centre_se_m"] <= 0.01
+    assert spot["shift_m"] == spot["centre_m"] and -0.05 < spot["shift_m"][0] < -0.01
+    assert summary["state_variables"]["features"] == "auto"
+    result = CliRunner().invoke(main, ["evaluate", "--store", str(path), "--runs", "1",
+                                       "--max-hits", "3", "--seed", "1"])
+    assert result.exit_code == 0, result.output
+    assert "sweet spot: landing target moved by (" in result.output

@@ -136,7 +136,7 @@ def test_make_learner_unknown_parameter_lists_accepted_ones() -> None:
 
 def test_learners_registry_keys_are_the_class_names() -> None:
     assert list(LEARNERS) == ["none", "constant", "lookup", "polynomial", "by_hit_index",
-                             "newton", "lwr", "rls", "gp"]
+                             "newton", "lwr", "rls", "gp", "sweetspot"]
     assert all(cls.name == key for key, cls in LEARNERS.items())
 
 

@@ -540,6 +540,13 @@ def evaluate(store_path: str, runs: int, max_hits: int, seed: int, jobs: int | N
         Console().print(f"state variables ({chosen['features']}): "
                         f"{', '.join(chosen['selected']) or 'none (a constant correction)'}"
                         + ("" if error is None else f"; leave-one-out error {error:.3g} m²"))
+    spot = summary.get("sweet_spot")
+    if spot is not None:
+        shift = ", ".join(f"{1000 * v:+.1f}" for v in spot["shift_m"])
+        se = spot["centre_se_m"]
+        Console().print(f"sweet spot: landing target moved by ({shift}) mm"
+                        + ("" if se is None else f"; the peak's standard error "
+                                                 f"{1000 * se:.1f} mm"))
 
 
 def seed_range(text: str) -> list[int]:

@@ -28,9 +28,9 @@ from juggler.experiments.parallel import Executor
 from juggler.experiments.results import RunLengthStats, run_length_stats
 from juggler.world.params import WorldParams
 
-LEARNERS = ("polynomial", "newton", "lwr", "rls", "gp")
-"""The paper's learner first, then this project's (``gp`` only with the ``juggler[gp]``
-extra)."""
+LEARNERS = ("polynomial", "newton", "lwr", "rls", "gp", "sweetspot")
+"""The paper's learner first, then this project's (``gp`` and ``sweetspot``, on its default
+``gp`` base, only with the ``juggler[gp]`` extra)."""
 BUDGETS = (25, 50, 105, 210)
 """Practice hits after which each learner is evaluated."""
 PAPER_BUDGET = 210
@@ -71,7 +71,7 @@ class BeyondPaper:
                 "skipped": dict(self.skipped)}
 
 
-NEEDS = {"gp": ("sklearn", "juggler[gp]")}
+NEEDS = {"gp": ("sklearn", "juggler[gp]"), "sweetspot": ("sklearn", "juggler[gp]")}
 """Learners that need an extra: the module they import, and the extra that brings it."""
 
 

@@ -250,14 +250,32 @@ def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
                    store=str(store_path), learner=session["learner"],
                    fitted_on_hits=fitted_on, records_sha256=digest,
                    max_hits_per_run=max_hits)
-    chosen = state_variables(learner)
+    chosen = state_variables(getattr(learner, "base", learner))
     if chosen is not None:
         summary["state_variables"] = chosen
+    spot = sweet_spot_found(learner)
+    if spot is not None:
+        summary["sweet_spot"] = spot
     return summary
 
 
+def sweet_spot_found(learner: Any) -> dict[str, Any] | None:
+    """What a fitted ``sweetspot`` learner found: the landing target's shift in use
+    (``shift_m``), the fitted peak (``centre_m``) and its standard error (``centre_se_m``),
+    both None without a peak; None for other learners."""
+    shift = getattr(learner, "shift_m_", None)
+    if shift is None:
+        return None
+    centre = learner.centre_m_
+    se = float(learner.centre_se_m_)
+    return {"shift_m": [float(v) for v in shift],
+            "centre_m": None if centre is None else [float(v) for v in centre],
+            "centre_se_m": se if math.isfinite(se) else None}
+
+
 def state_variables(learner: Any) -> dict[str, Any] | None:
-    """The state variables a fitted regression learner (lwr, rls, gp) uses, and their
+    """The state variables a fitted regression learner (lwr, rls, gp; sweetspot's base) uses,
+    and their
     leave-one-out error (``cv_error_m2``: mean squared error of the needed correction, summed
     over x, y, z, m²; None if the learner has not selected yet); None for a learner that
     does not choose its variables."""

@@ -12,6 +12,7 @@ Every learner proposes ``aim = target - Δaim(state)`` and learns ``Δaim`` from
 - ``lwr``          ``LocallyWeightedRegressionLearner``, "lwr": local linear fits, LOO widths.
 - ``rls``          ``RecursiveLeastSquaresLearner``, "rls": online, with forgetting.
 - ``gp``           ``GaussianProcessLearner``, "gp": Gaussian processes, cautious where unsure.
+- ``sweet_spot``   ``SweetSpotLearner``, "sweetspot": a base learner landing on the sweet spot.
 
 ``features`` chooses state variables by cross-validation (``features="auto"``), ``stability``
 gives the spectral radius of the iterative learners' error dynamics and a step rule.
@@ -48,6 +49,7 @@ from juggler.learning.registry import (
 )
 from juggler.learning.rls import RecursiveLeastSquaresLearner
 from juggler.learning.schedule import ByHitIndex
+from juggler.learning.sweet_spot import SweetSpotLearner
 
 __all__ = [
     "COMPONENTS",
@@ -68,6 +70,7 @@ __all__ = [
     "NotFittedError",
     "PolynomialStateLearner",
     "RecursiveLeastSquaresLearner",
+    "SweetSpotLearner",
     "cell_edges",
     "cell_index",
     "coefficient_of_determination",

@@ -36,6 +36,7 @@ from juggler.learning.no_learning import NoLearner
 from juggler.learning.polynomial import PolynomialStateLearner
 from juggler.learning.rls import RecursiveLeastSquaresLearner
 from juggler.learning.schedule import ByHitIndex
+from juggler.learning.sweet_spot import SweetSpotLearner
 
 LEARNERS: dict[str, type[Learner]] = {
     cls.name: cls
@@ -49,6 +50,7 @@ LEARNERS: dict[str, type[Learner]] = {
         LocallyWeightedRegressionLearner,
         RecursiveLeastSquaresLearner,
         GaussianProcessLearner,
+        SweetSpotLearner,
     )
 }
 """Every built-in learner class, keyed by its ``name``."""
@@ -63,6 +65,8 @@ SOURCES: dict[str, str] = {
     "lwr": "Atkeson, Moore & Schaal (1997), Locally Weighted Learning for Control",
     "rls": "Ljung & Soderstrom (1983); Astrom & Wittenmark, Adaptive Control, ch. 2",
     "gp": "Rasmussen & Williams (2006), Gaussian Processes for Machine Learning, ch. 2, 5",
+    "sweetspot": "Box & Wilson (1951), On the experimental attainment of optimum conditions "
+                 "(the peak of a fitted quadratic response surface)",
 }
 """Where each built-in learner comes from, for ``juggler learners``."""
 

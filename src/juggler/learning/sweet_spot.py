@@ -1,0 +1,220 @@
+"""Land the ball on the paddle's sweet spot, found from the robot's own records.
+
+A learner of the measured error drives the robot's *measured* landing point to the target.
+Where the cameras or the arm are miscalibrated (lab1989), the measured point is off the true
+one, so even a perfect learner lands the ball off the paddle's true centre, nearer one rim
+(``juggler.experiments.results.UnseenErrors`` measures this from ground truth). Nothing the
+robot senses shows the offset directly, but its records carry a trace of it: a paddle
+mounted at its centre is deader towards its rim, so the ball rises highest, for the same
+aim, where it truly meets the centre.
+
+This learner wraps a learner of the measured error (``base``, default ``gp``) and moves
+every landing target onto that sweet spot. Per hit on the paddle's face it keeps the
+predicted contact point ``p = (x, y)`` (m, the robot's paddle coordinates: the measured
+landing point of the hit before) and the apex residual
+
+    u = result_z - aim_z                                          (m)
+
+how much higher the ball rose than the robot's models aimed. It fits by least squares the
+quadratic response surface (Box & Wilson 1951)
+
+    u = b0 + b1 first + gᵀ p + ½ pᵀ H p + noise,     H = [[2 a, c], [c, 2 d]]
+
+(``first`` = 1 for the dropped ball's first hit, whose incoming state differs), whose
+stationary point, the surface's peak where H is negative definite, is the sweet spot
+
+    ĉ = -H⁻¹ g                                                    (m)
+
+It is trusted only when the peak is real and located: H negative definite, and ĉ's
+standard error (the delta method's, along its least certain direction) at most
+``max_centre_se_m``; otherwise (a flat or convex surface, a faint peak far off, too few
+records) the shift is zero and the learner is its base. The shift is
+ĉ clipped to a trust region of radius ``max_shift_m`` and every aim is the base learner's
+for the moved target:
+
+    s = ĉ · min(1, max_shift_m / |ĉ|),     aim = base.aim(target + (s, 0), state)
+
+The base learner learns from every record as given (it models ``result - aim``, which the
+shift does not change). Any other effect on the apex linear in ``p`` tilts the surface and
+moves ĉ off the true centre by ``-H⁻¹`` times its slope, which no fit of the apexes alone
+can tell apart. On the ideal world with lab1989's rim loss, the rubber face's friction (and
+its 70 g ball) moved ĉ by 14 mm in y; on lab1989 itself ĉ lies about 1 mm from the true
+centre in x and 14 mm in y (README).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import ClassVar, Self
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from juggler.learning import features as F
+from juggler.learning.base import Learner
+from juggler.learning.records import HitRecord, HitState
+from juggler.validation import int_parameter, positive_float_parameter
+
+SCALE_M = 0.1
+"""Contact coordinates are divided by this before the fit, for a well-conditioned design."""
+N_COEFFICIENTS = 7
+"""b0, b1, g (2), a, c, d."""
+
+
+def sweet_spot(contacts_m: np.ndarray, residuals_m: np.ndarray, first: np.ndarray
+               ) -> tuple[np.ndarray | None, float]:
+    """The peak ``ĉ = -H⁻¹ g`` of the fitted response surface (module docstring), and its
+    standard error.
+
+    The error is the delta method's: with θ = (g, a, c, d) and their covariance ``Σ`` from the
+    least-squares fit, ``dĉ = -H⁻¹ (dg + dH ĉ)`` gives the Jacobian ``D = ∂ĉ/∂θ`` and the
+    covariance ``D Σ Dᵀ``; the standard error returned is the square root of its larger
+    eigenvalue (m), the uncertainty along the least certain direction.
+
+    Parameters
+    ----------
+    contacts_m
+        Predicted contact points, shape (n, 2) (m).
+    residuals_m
+        Apex residuals ``result_z - aim_z``, shape (n,) (m).
+    first
+        1.0 for a first hit, else 0.0, shape (n,).
+
+    Returns
+    -------
+    (centre, standard_error)
+        ``centre`` (m, shape (2,)) is None where the surface has no peak (H not negative
+        definite) or cannot be fitted (fewer than 8 points, or a singular design), and the
+        standard error is then ``inf``.
+    """
+    n = len(residuals_m)
+    if n <= N_COEFFICIENTS:
+        return None, float("inf")
+    x, y = (np.asarray(contacts_m) / SCALE_M).T
+    design = np.column_stack([np.ones(n), first, x, y, x * x, x * y, y * y])
+    coefficients, _, rank, _ = np.linalg.lstsq(design, residuals_m, rcond=None)
+    if rank < N_COEFFICIENTS:
+        return None, float("inf")
+    a, c, d = coefficients[4:]
+    hessian = np.array([[2.0 * a, c], [c, 2.0 * d]])
+    if np.linalg.eigvalsh(hessian)[-1] >= 0.0:
+        return None, float("inf")
+    inverse = np.linalg.inv(hessian)
+    centre = -inverse @ coefficients[2:4]
+    residual = residuals_m - design @ coefficients
+    covariance = (residual @ residual / (n - N_COEFFICIENTS)
+                  * np.linalg.inv(design.T @ design))[2:, 2:]
+    # Columns: ∂ĉ/∂g1, ∂ĉ/∂g2, ∂ĉ/∂a, ∂ĉ/∂c, ∂ĉ/∂d (dH/da = [[2, 0], [0, 0]], ...).
+    jacobian = -inverse @ np.column_stack(
+        [[1.0, 0.0], [0.0, 1.0], [2.0 * centre[0], 0.0], [centre[1], centre[0]],
+         [0.0, 2.0 * centre[1]]])
+    variance = np.linalg.eigvalsh(jacobian @ covariance @ jacobian.T)[-1]
+    return centre * SCALE_M, float(np.sqrt(max(variance, 0.0))) * SCALE_M
+
+
+class SweetSpotLearner(Learner):
+    """A base learner that lands the ball on the sweet spot, where the apexes peak.
+
+    Every landing target is moved onto the peak of the records' apex residuals over the
+    paddle (module docstring).
+
+    Parameters
+    ----------
+    base
+        The learner of the measured error that chooses the aims, or its registered name
+        (the command line's ``--param base=rls``); default ``"gp"``.
+    min_records
+        Hits on the paddle's face before the sweet spot is fitted, ``>= 8``.
+    max_shift_m
+        Radius of the trust region of the target's shift (m).
+    max_centre_se_m
+        The largest standard error of the fitted peak (m) for it to be trusted.
+
+    Attributes
+    ----------
+    shift_m_ : numpy.ndarray, shape (2,)
+        The shift of the landing target now in use (m); zero before a peak is trusted.
+    centre_m_ : numpy.ndarray or None
+        The last fitted sweet spot ĉ (m) before clipping; None while there is no peak.
+    centre_se_m_ : float
+        The fitted peak's standard error (m); ``inf`` while there is no peak.
+    """
+
+    name: ClassVar[str] = "sweetspot"
+
+    def __init__(self, base: Learner | str = "gp", *, min_records: int = 30,
+                 max_shift_m: float = 0.05, max_centre_se_m: float = 0.01) -> None:
+        if isinstance(base, str):
+            from juggler.learning.registry import make_learner  # the registry imports us
+
+            base = make_learner(base)
+        if not isinstance(base, Learner):
+            raise TypeError(f"The 'base' parameter must be a Learner. Got "
+                            f"{type(base).__name__} instead.")
+        self.base = base
+        self.min_records = int_parameter("min_records", min_records,
+                                         minimum=N_COEFFICIENTS + 1)
+        self.max_shift_m = positive_float_parameter("max_shift_m", max_shift_m)
+        self.max_centre_se_m = positive_float_parameter("max_centre_se_m", max_centre_se_m)
+        self.reset()
+
+    def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:
+        """Return the base learner's aim for the target moved by ``(shift_m_, 0)`` (m)."""
+        moved = self._check_target(target) + np.append(self.shift_m_, 0.0)
+        return self.base.propose_aim(moved, self._check_state(state))
+
+    def update(self, record: HitRecord) -> Self:
+        """Teach the base learner ``record``; keep it (if on the face) and refit the sweet
+        spot; return ``self``."""
+        self.base.update(self._check_record(record))
+        if self._keep(record):
+            self._refit()
+        return self
+
+    def fit(self, records: Sequence[HitRecord]) -> Self:
+        """Forget, fit the base learner to ``records`` and the sweet spot to those on the
+        face; return ``self``."""
+        records = [self._check_record(record) for record in records]
+        self.reset()
+        self.base.fit(records)
+        for record in records:
+            self._keep(record)
+        self._refit()
+        return self
+
+    def reset(self) -> Self:
+        """Forget the records, the sweet spot and the base learner's state; return ``self``."""
+        self.base.reset()
+        self._contacts: list[tuple[float, float]] = []
+        self._residuals: list[float] = []
+        self._first: list[float] = []
+        self.shift_m_ = np.zeros(2)
+        self.centre_m_: np.ndarray | None = None
+        self.centre_se_m_ = float("inf")
+        return self
+
+    @property
+    def is_fitted(self) -> bool:
+        """Whether the base learner can propose (the shift itself needs no data)."""
+        return self.base.is_fitted
+
+    def _keep(self, record: HitRecord) -> bool:
+        if not F.on_face(record):
+            return False
+        self._contacts.append(record.state.contact_xy_m)
+        self._residuals.append(record.result[2] - record.aim[2])
+        self._first.append(1.0 if record.state.hit_index == 1 else 0.0)
+        return True
+
+    def _refit(self) -> None:
+        if len(self._residuals) < self.min_records:
+            return
+        centre, self.centre_se_m_ = sweet_spot(np.array(self._contacts),
+                                               np.array(self._residuals),
+                                               np.array(self._first))
+        self.centre_m_ = centre
+        if centre is None or not self.centre_se_m_ <= self.max_centre_se_m:
+            self.shift_m_ = np.zeros(2)
+            return
+        radius = float(np.hypot(*centre))
+        self.shift_m_ = centre * min(1.0, self.max_shift_m / radius) if radius > 0 else centre

@@ -1,0 +1,163 @@
+"""The sweet-spot learner: its response-surface peak on records with a known sweet spot, its
+refusal where there is none, the shift it hands its base learner, and the rim loss it reads
+in the lab1989 world."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from juggler.learning import (
+    ConstantCorrectionLearner,
+    HitRecord,
+    HitState,
+    LearnerSpecError,
+    NoLearner,
+    SweetSpotLearner,
+    describe_learner,
+    learner_from_description,
+    make_learner,
+)
+from juggler.learning.sweet_spot import sweet_spot
+
+TARGET = (0.0, 0.0, 1.0)
+CENTRE = np.array([-0.03, 0.02])
+
+
+def _records(n: int, *, curvature: float = -2.0, noise_m: float = 0.01, seed: int = 0,
+             tilt: float = 0.0) -> list[HitRecord]:
+    """Hits aimed at the target whose apex falls by ``-curvature |p - CENTRE|²`` (m, p in m)
+    away from ``CENTRE``, plus ``tilt * x`` and noise; landing x, y on target."""
+    rng = np.random.default_rng(seed)
+    records = []
+    for k in range(n):
+        p = rng.normal(0.0, 0.065, size=2)
+        apex = 1.0 + curvature * np.sum((p - CENTRE) ** 2) + tilt * p[0] + rng.normal(0, noise_m)
+        state = HitState(1 if k % 10 == 0 else 2, tuple(p), (0.0, 0.0, -4.6))
+        records.append(HitRecord(state, TARGET, TARGET, (0.0, 0.0, apex)))
+    return records
+
+
+def _arrays(records: list[HitRecord]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``sweet_spot``'s inputs from records: contacts, apex residuals, first-hit flags."""
+    return (np.array([r.state.contact_xy_m for r in records]),
+            np.array([r.result[2] - r.aim[2] for r in records]),
+            np.array([1.0 if r.state.hit_index == 1 else 0.0 for r in records]))
+
+
+def test_sweet_spot_finds_the_peak_of_a_known_surface() -> None:
+    """400 hits with 5 mm of apex noise and a 2 /m curvature: the peak is found within 5 mm
+    of the true centre (its error is 1.5 mm on average over 100 seeds, 4.8 mm at most), and
+    its standard error says so: over 100 seeds the error is within 3 standard errors in all
+    but a few."""
+    centre, se = sweet_spot(*_arrays(_records(400, noise_m=0.005)))
+    assert centre is not None and np.linalg.norm(centre - CENTRE) < 0.005
+    assert 0.0005 < se < 0.005
+    within = 0
+    for seed in range(100):
+        centre, se = sweet_spot(*_arrays(_records(200, seed=seed)))
+        within += np.linalg.norm(centre - CENTRE) <= 3 * se
+    assert within >= 95
+
+
+def test_sweet_spot_refuses_a_flat_or_convex_surface() -> None:
+    """No rim loss (a flat surface, noise only) or a surface that rises towards the rim:
+    no peak is trusted and the learner is its base, unshifted."""
+    for curvature in (0.0, +2.0):
+        learner = SweetSpotLearner(ConstantCorrectionLearner()).fit(
+            _records(200, curvature=curvature, seed=1))
+        np.testing.assert_array_equal(learner.shift_m_, [0.0, 0.0])
+        assert not learner.centre_se_m_ <= learner.max_centre_se_m
+    assert sweet_spot(np.zeros((5, 2)), np.zeros(5), np.zeros(5)) == (None, float("inf"))
+
+
+def test_the_target_is_moved_by_the_sweet_spot_and_the_base_learns_as_given() -> None:
+    """After 400 hits the aim is the base learner's for ``target + (ĉ, 0)``; the base learner
+    (a constant correction) learned the same records as it would alone."""
+    records = _records(400, noise_m=0.005)
+    learner = SweetSpotLearner(ConstantCorrectionLearner())
+    for record in records:
+        learner.update(record)
+    alone = ConstantCorrectionLearner()
+    for record in records:
+        alone.update(record)
+    assert np.linalg.norm(learner.shift_m_ - CENTRE) < 0.005
+    state = HitState(2, (0.0, 0.0), (0.0, 0.0, -4.6))
+    moved = np.array(TARGET) + np.append(learner.shift_m_, 0.0)
+    np.testing.assert_allclose(learner.propose_aim(TARGET, state),
+                               alone.propose_aim(moved, state))
+
+
+def test_online_updates_and_fit_agree_on_the_sweet_spot() -> None:
+    records = _records(120, seed=2)
+    online = SweetSpotLearner(ConstantCorrectionLearner())
+    for record in records:
+        online.update(record)
+    refitted = SweetSpotLearner(ConstantCorrectionLearner()).fit(records)
+    np.testing.assert_allclose(online.shift_m_, refitted.shift_m_)
+    np.testing.assert_allclose(online.centre_m_, refitted.centre_m_)
+
+
+def test_shift_waits_for_min_records_and_stays_in_the_trust_region() -> None:
+    records = _records(200)
+    learner = SweetSpotLearner(ConstantCorrectionLearner(), min_records=50).fit(records[:49])
+    np.testing.assert_array_equal(learner.shift_m_, [0.0, 0.0])
+    small = SweetSpotLearner(ConstantCorrectionLearner(), max_shift_m=0.01).fit(records)
+    assert np.linalg.norm(small.shift_m_) == pytest.approx(0.01)
+    np.testing.assert_allclose(small.shift_m_ / 0.01,
+                               small.centre_m_ / np.linalg.norm(small.centre_m_))
+
+
+def test_a_tilted_surface_moves_the_estimate_as_its_docstring_says() -> None:
+    """A term linear in x (an effect other than the rim) moves the peak by tilt / (2 |k|)
+    along x: the stated limit of the method, checked with tilt 0.04, k = -2 (10 mm)."""
+    records = _records(400, tilt=0.04, noise_m=0.002)
+    learner = SweetSpotLearner(ConstantCorrectionLearner()).fit(records)
+    np.testing.assert_allclose(learner.centre_m_, CENTRE + [0.04 / 4.0, 0.0], atol=0.002)
+
+
+def test_parameters_are_checked_and_the_base_round_trips_by_name() -> None:
+    with pytest.raises(LearnerSpecError, match="min_records.*>= 8"):
+        make_learner("sweetspot", min_records=3)
+    with pytest.raises(LearnerSpecError, match="max_shift_m"):
+        make_learner("sweetspot", max_shift_m=-0.1)
+    with pytest.raises(LearnerSpecError, match="Unknown learner 'nope'"):
+        make_learner("sweetspot", base="nope")
+    learner = make_learner("sweetspot", base="rls", min_records=20)
+    rebuilt = learner_from_description(describe_learner(learner))
+    assert rebuilt.base.name == "rls" and rebuilt.min_records == 20
+    assert make_learner("sweetspot").base.name == "gp"
+
+
+def _ideal_with(**paddle) -> tuple[list[HitRecord], np.ndarray]:
+    """Two runs of 150 hits without learning on the ideal world with lab1989's paddle tilt
+    noise (so the hits spread over the paddle), ``paddle`` settings, and the x camera 20 mm
+    off along x; the records, and from ground truth the true centre in the robot's
+    coordinates (minus the mean of true minus predicted contact point, m)."""
+    from juggler.experiments.juggle import juggle
+    from juggler.world.params import apply_overrides, load_world
+
+    world = apply_overrides(load_world("ideal"), {
+        "paddle": {"surface_tilt_std_rad": 0.009, **paddle},
+        "cameras": {"pose_error_x_camera": [0.02, 0.0, 0.0, 0.0, 0.0, 0.0]}}, "test")
+    rows = [row for run in juggle(world, NoLearner, runs=2, max_hits=150, seed=4)
+            for row in run.rows]
+    records = [row.record() for row in rows if row.record() is not None]
+    offsets = [np.subtract(row.true_contact_xy_m, row.state.contact_xy_m) for row in rows
+               if row.executed and row.true_contact_xy_m is not None]
+    return records, -np.mean(offsets, axis=0)
+
+
+def test_in_a_world_with_a_rim_loss_the_learner_finds_the_true_centre() -> None:
+    """lab1989's rim loss on the ideal world, seen through a camera 20 mm off: the true
+    centre lies 20 mm off in the robot's coordinates, and the learner's sweet spot is there
+    within 3 mm (measured: 0.2 mm in x, 1.3 mm in y); without the rim loss it finds no peak
+    it trusts and does not move the target."""
+    records, truth = _ideal_with(restitution_edge_loss=0.085)
+    assert abs(truth[0] + 0.02) < 0.002  # the camera's error, as ground truth sees it
+    learner = SweetSpotLearner(NoLearner()).fit(records)
+    assert learner.centre_se_m_ < 0.003
+    np.testing.assert_allclose(learner.shift_m_, truth, atol=0.003)
+    flat, _ = _ideal_with(restitution_edge_loss=0.0)
+    unmoved = SweetSpotLearner(NoLearner()).fit(flat)
+    np.testing.assert_array_equal(unmoved.shift_m_, [0.0, 0.0])
