@@ -38,8 +38,8 @@ The base learner learns from every record as given (it models ``result - aim``, 
 shift does not change). Any other effect on the apex linear in ``p`` tilts the surface and
 moves ĉ off the true centre by ``-H⁻¹`` times its slope, which no fit of the apexes alone
 can tell apart. On the ideal world with lab1989's rim loss, the rubber face's friction (and
-its 70 g ball) moved ĉ by 14 mm in y; on lab1989 itself ĉ lies about 1 mm from the true
-centre in x and 14 mm in y (README).
+its 70 g ball) put ĉ 14 mm off the true centre in y, against 2 mm without them; on lab1989
+itself ĉ lies about 1-2 mm from the true centre in x and 14 mm in y (README).
 """
 
 from __future__ import annotations
