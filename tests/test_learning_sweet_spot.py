@@ -161,3 +161,15 @@ def test_in_a_world_with_a_rim_loss_the_learner_finds_the_true_centre() -> None:
     flat, _ = _ideal_with(restitution_edge_loss=0.0)
     unmoved = SweetSpotLearner(NoLearner()).fit(flat)
     np.testing.assert_array_equal(unmoved.shift_m_, [0.0, 0.0])
+
+
+def test_records_without_a_first_hit_fit_the_same_surface() -> None:
+    """All hits later ones (no first-hit offset to fit): the peak is still found, and the
+    same records with every tenth hit a first hit give nearly the same peak."""
+    records = _records(400, noise_m=0.005)
+    contacts, residuals, first = _arrays(records)
+    with_first, se = sweet_spot(contacts, residuals, first)
+    without, se_without = sweet_spot(contacts, residuals, np.zeros(len(residuals)))
+    assert without is not None and np.linalg.norm(without - CENTRE) < 0.005
+    np.testing.assert_allclose(without, with_first, atol=0.001)
+    assert se_without == pytest.approx(se, rel=0.05)

@@ -275,10 +275,9 @@ def sweet_spot_found(learner: Any) -> dict[str, Any] | None:
 
 def state_variables(learner: Any) -> dict[str, Any] | None:
     """The state variables a fitted regression learner (lwr, rls, gp; sweetspot's base) uses,
-    and their
-    leave-one-out error (``cv_error_m2``: mean squared error of the needed correction, summed
-    over x, y, z, m²; None if the learner has not selected yet); None for a learner that
-    does not choose its variables."""
+    and their leave-one-out error (``cv_error_m2``: mean squared error of the needed
+    correction, summed over x, y, z, m²; None if the learner has not selected yet); None for
+    a learner that does not choose its variables."""
     selected = getattr(learner, "selected_features_", None)
     if selected is None:
         return None

@@ -91,19 +91,22 @@ def sweet_spot(contacts_m: np.ndarray, residuals_m: np.ndarray, first: np.ndarra
     if n <= N_COEFFICIENTS:
         return None, float("inf")
     x, y = (np.asarray(contacts_m) / SCALE_M).T
-    design = np.column_stack([np.ones(n), first, x, y, x * x, x * y, y * y])
+    # Records with no first hit, or only first hits, have no first-hit offset to fit.
+    offsets = [np.ones(n)] + ([first] if 0.0 < np.mean(first) < 1.0 else [])
+    design = np.column_stack([*offsets, x, y, x * x, x * y, y * y])
     coefficients, _, rank, _ = np.linalg.lstsq(design, residuals_m, rcond=None)
-    if rank < N_COEFFICIENTS:
+    if rank < design.shape[1]:
         return None, float("inf")
-    a, c, d = coefficients[4:]
+    k = len(offsets)  # the surface's terms g, a, c, d follow the offsets
+    gradient, (a, c, d) = coefficients[k:k + 2], coefficients[k + 2:]
     hessian = np.array([[2.0 * a, c], [c, 2.0 * d]])
     if np.linalg.eigvalsh(hessian)[-1] >= 0.0:
         return None, float("inf")
     inverse = np.linalg.inv(hessian)
-    centre = -inverse @ coefficients[2:4]
+    centre = -inverse @ gradient
     residual = residuals_m - design @ coefficients
-    covariance = (residual @ residual / (n - N_COEFFICIENTS)
-                  * np.linalg.inv(design.T @ design))[2:, 2:]
+    covariance = (residual @ residual / (n - design.shape[1])
+                  * np.linalg.inv(design.T @ design))[k:, k:]
     # Columns: ∂ĉ/∂g1, ∂ĉ/∂g2, ∂ĉ/∂a, ∂ĉ/∂c, ∂ĉ/∂d (dH/da = [[2, 0], [0, 0]], ...).
     jacobian = -inverse @ np.column_stack(
         [[1.0, 0.0], [0.0, 1.0], [2.0 * centre[0], 0.0], [centre[1], centre[0]],
