@@ -18,7 +18,7 @@ from juggler.learning import (
     learner_from_description,
     make_learner,
 )
-from juggler.learning.sweet_spot import sweet_spot
+from juggler.learning.sweet_spot import surface_data, sweet_spot
 
 TARGET = (0.0, 0.0, 1.0)
 CENTRE = np.array([-0.03, 0.02])
@@ -38,24 +38,17 @@ def _records(n: int, *, curvature: float = -2.0, noise_m: float = 0.01, seed: in
     return records
 
 
-def _arrays(records: list[HitRecord]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """``sweet_spot``'s inputs from records: contacts, apex residuals, first-hit flags."""
-    return (np.array([r.state.contact_xy_m for r in records]),
-            np.array([r.result[2] - r.aim[2] for r in records]),
-            np.array([1.0 if r.state.hit_index == 1 else 0.0 for r in records]))
-
-
 def test_sweet_spot_finds_the_peak_of_a_known_surface() -> None:
     """400 hits with 5 mm of apex noise and a 2 /m curvature: the peak is found within 5 mm
     of the true centre (its error is 1.5 mm on average over 100 seeds, 4.8 mm at most), and
     its standard error says so: over 100 seeds the error is within 3 standard errors in all
     but a few."""
-    centre, se = sweet_spot(*_arrays(_records(400, noise_m=0.005)))
+    centre, se = sweet_spot(*surface_data(_records(400, noise_m=0.005)))
     assert centre is not None and np.linalg.norm(centre - CENTRE) < 0.005
     assert 0.0005 < se < 0.005
     within = 0
     for seed in range(100):
-        centre, se = sweet_spot(*_arrays(_records(200, seed=seed)))
+        centre, se = sweet_spot(*surface_data(_records(200, seed=seed)))
         within += np.linalg.norm(centre - CENTRE) <= 3 * se
     assert within >= 95
 
@@ -167,7 +160,7 @@ def test_records_without_a_first_hit_fit_the_same_surface() -> None:
     """All hits later ones (no first-hit offset to fit): the peak is still found, and the
     same records with every tenth hit a first hit give nearly the same peak."""
     records = _records(400, noise_m=0.005)
-    contacts, residuals, first = _arrays(records)
+    contacts, residuals, first = surface_data(records)
     with_first, se = sweet_spot(contacts, residuals, first)
     without, se_without = sweet_spot(contacts, residuals, np.zeros(len(residuals)))
     assert without is not None and np.linalg.norm(without - CENTRE) < 0.005

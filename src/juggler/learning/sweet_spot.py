@@ -61,6 +61,14 @@ N_COEFFICIENTS = 7
 """b0, b1, g (2), a, c, d."""
 
 
+def surface_data(records: Sequence[HitRecord]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`sweet_spot`'s inputs from records: the predicted contact points (n, 2) (m),
+    the apex residuals ``result_z - aim_z`` (n,) (m) and the first-hit flags (n,)."""
+    return (np.array([r.state.contact_xy_m for r in records]).reshape(-1, 2),
+            np.array([r.result[2] - r.aim[2] for r in records]),
+            np.array([1.0 if r.state.hit_index == 1 else 0.0 for r in records]))
+
+
 def sweet_spot(contacts_m: np.ndarray, residuals_m: np.ndarray, first: np.ndarray
                ) -> tuple[np.ndarray | None, float]:
     """The peak ``ĉ = -H⁻¹ g`` of the fitted response surface (module docstring), and its
@@ -135,6 +143,8 @@ class SweetSpotLearner(Learner):
 
     Attributes
     ----------
+    records_ : list of HitRecord
+        The records on the paddle's face, which the sweet spot is fitted to.
     shift_m_ : numpy.ndarray, shape (2,)
         The shift of the landing target now in use (m); zero before a peak is trusted.
     centre_m_ : numpy.ndarray or None
@@ -170,7 +180,8 @@ class SweetSpotLearner(Learner):
         """Teach the base learner ``record``; keep it (if on the face) and refit the sweet
         spot; return ``self``."""
         self.base.update(self._check_record(record))
-        if self._keep(record):
+        if F.on_face(record):
+            self.records_.append(record)
             self._refit()
         return self
 
@@ -180,17 +191,14 @@ class SweetSpotLearner(Learner):
         records = [self._check_record(record) for record in records]
         self.reset()
         self.base.fit(records)
-        for record in records:
-            self._keep(record)
+        self.records_ = [record for record in records if F.on_face(record)]
         self._refit()
         return self
 
     def reset(self) -> Self:
         """Forget the records, the sweet spot and the base learner's state; return ``self``."""
         self.base.reset()
-        self._contacts: list[tuple[float, float]] = []
-        self._residuals: list[float] = []
-        self._first: list[float] = []
+        self.records_: list[HitRecord] = []
         self.shift_m_ = np.zeros(2)
         self.centre_m_: np.ndarray | None = None
         self.centre_se_m_ = float("inf")
@@ -201,20 +209,10 @@ class SweetSpotLearner(Learner):
         """Whether the base learner can propose (the shift itself needs no data)."""
         return self.base.is_fitted
 
-    def _keep(self, record: HitRecord) -> bool:
-        if not F.on_face(record):
-            return False
-        self._contacts.append(record.state.contact_xy_m)
-        self._residuals.append(record.result[2] - record.aim[2])
-        self._first.append(1.0 if record.state.hit_index == 1 else 0.0)
-        return True
-
     def _refit(self) -> None:
-        if len(self._residuals) < self.min_records:
+        if len(self.records_) < self.min_records:
             return
-        centre, self.centre_se_m_ = sweet_spot(np.array(self._contacts),
-                                               np.array(self._residuals),
-                                               np.array(self._first))
+        centre, self.centre_se_m_ = sweet_spot(*surface_data(self.records_))
         self.centre_m_ = centre
         if centre is None or not self.centre_se_m_ <= self.max_centre_se_m:
             self.shift_m_ = np.zeros(2)
