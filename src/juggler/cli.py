@@ -14,9 +14,10 @@ from typing import Any
 
 import click
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from juggler.progress import LoggedProgress
 from juggler.world.params import (
     DEFAULT_WORLD,
     WorldParameterError,
@@ -67,9 +68,12 @@ def friendly_errors(fn: Callable) -> Callable:
     return wrapper
 
 
-def progress_bar(description: str, total: int, *, enabled: bool = True) -> Progress:
-    return Progress(TextColumn(description), BarColumn(), MofNCompleteColumn(),
-                    TimeElapsedColumn(), console=console, disable=not enabled, transient=True)
+def progress_bar(description: str, total: int, *, enabled: bool = True) -> LoggedProgress:
+    """A live bar titled ``description`` on a terminal; plain lines in a log (the caller adds
+    the task, whose description is the unit counted)."""
+    return LoggedProgress(TextColumn(description), BarColumn(), MofNCompleteColumn(),
+                          TimeElapsedColumn(), console=console, title=description,
+                          disable=not enabled, transient=True)
 
 
 def emit_json(obj: Any) -> None:
@@ -276,8 +280,8 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
     executor = _executor(jobs, scheduler)
     config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits,
                             first_hit_learner=first_hit_learner)
-    with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                  TimeElapsedColumn(), console=console, disable=as_json) as bar:
+    with LoggedProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                        TimeElapsedColumn(), console=console, disable=as_json) as bar:
         tasks: dict[str, int] = {}
 
         def progress(stage: str, done: int, total: int) -> None:
