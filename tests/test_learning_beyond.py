@@ -68,6 +68,32 @@ def test_sensitivity_first_hit_overshoots_sideways() -> None:
     assert jacobian[2, 2] == pytest.approx(1.0, abs=0.02)
 
 
+def test_the_arm_recoils_more_under_a_heavier_ball_and_farther_from_joint_3() -> None:
+    """The recoil's coefficient against a hand computation, and the chain's answer: no mass,
+    the rigid arm to the bit; a 70 g ball, a lower apex, the lower the longer joint 3's lever
+    (the contact 0.1 m farther out, +y, than in)."""
+    from juggler.robot.sensitivity import recoiled_restitution
+
+    # r = 0.07 * 0.75**2 / 3.29 = 0.011968..., e' = (0.8 - r) / (1 + r)
+    r = 0.07 * 0.75 ** 2 / 3.29
+    assert recoiled_restitution(0.8, ball_mass_kg=0.07, lever_m=0.75, inertia_kgm2=3.29) == \
+        pytest.approx((0.8 - r) / (1.0 + r), rel=1e-12)
+    assert recoiled_restitution(0.8, ball_mass_kg=0.0, lever_m=0.75, inertia_kgm2=3.29) == 0.8
+    vz = -math.sqrt(2 * G * (1.0 - 0.032))
+    apexes = {}
+    for y in (-0.1, 0.0, 0.1):
+        state = HitState(2, (0.0, y), (0.0, 0.0, vz))
+        rigid = predicted_result(TARGET, state)
+        np.testing.assert_array_equal(predicted_result(TARGET, state, ball_mass_kg=0.0), rigid)
+        apexes[y] = predicted_result(TARGET, state, ball_mass_kg=0.07)[2] - rigid[2]
+    assert apexes[0.1] < apexes[0.0] < apexes[-0.1] < 0.0
+    # At the centre: falling at 4.36 m/s and sent back up as fast, the paddle is planned at
+    # s = 4.36 (1 - 0.72) / 1.72 = 0.71 m/s; with e' = (0.72 - r) / (1 + r) = 0.6996 the ball
+    # leaves at s + e' (s + 4.36) = 4.26 m/s, not 4.36: its apex (4.26 / 4.36)² = 0.953 times
+    # the 0.97 m above the contact, 4.5 cm lower.
+    assert -apexes[0.0] == pytest.approx(0.045, abs=0.002)
+
+
 def test_identified_restitution_recovers_the_ball_of_a_chain_world() -> None:
     """Records made by the chain itself with a livelier ball (e_w = 0.80 against the plan's
     0.72), at scattered states and aims: the identification finds 0.80. With 0.72 the apex

@@ -18,24 +18,31 @@ from juggler.learning import (
     learner_from_description,
     make_learner,
 )
-from juggler.learning.sweet_spot import surface_data, sweet_spot
+from juggler.learning.sweet_spot import recoil_apex_m, surface_data, sweet_spot
 
 TARGET = (0.0, 0.0, 1.0)
 CENTRE = np.array([-0.03, 0.02])
 
 
 def _records(n: int, *, curvature: float = -2.0, noise_m: float = 0.01, seed: int = 0,
-             tilt: float = 0.0) -> list[HitRecord]:
+             tilt: float = 0.0, ball_mass_kg: float = 0.0) -> list[HitRecord]:
     """Hits aimed at the target whose apex falls by ``-curvature |p - CENTRE|²`` (m, p in m)
-    away from ``CENTRE``, plus ``tilt * x`` and noise; landing x, y on target."""
+    away from ``CENTRE``, plus ``tilt * x``, the arm's recoil under a ball of
+    ``ball_mass_kg`` (as the robot's chain predicts it) and noise; landing x, y on target."""
     rng = np.random.default_rng(seed)
     records = []
     for k in range(n):
         p = rng.normal(0.0, 0.065, size=2)
         apex = 1.0 + curvature * np.sum((p - CENTRE) ** 2) + tilt * p[0] + rng.normal(0, noise_m)
         state = HitState(1 if k % 10 == 0 else 2, tuple(p), (0.0, 0.0, -4.6))
-        records.append(HitRecord(state, TARGET, TARGET, (0.0, 0.0, apex)))
+        recoil = recoil_apex_m(HitRecord(state, TARGET, TARGET, TARGET), ball_mass_kg)
+        records.append(HitRecord(state, TARGET, TARGET, (0.0, 0.0, apex + recoil)))
     return records
+
+
+def _rigid(base, **parameters) -> SweetSpotLearner:
+    """The learner for records without the arm's recoil in them (``ball_mass_kg=0``)."""
+    return SweetSpotLearner(base, ball_mass_kg=0.0, **parameters)
 
 
 def test_sweet_spot_finds_the_peak_of_a_known_surface() -> None:
@@ -57,7 +64,7 @@ def test_sweet_spot_refuses_a_flat_or_convex_surface() -> None:
     """No rim loss (a flat surface, noise only) or a surface that rises towards the rim:
     no peak is trusted and the learner is its base, unshifted."""
     for curvature in (0.0, +2.0):
-        learner = SweetSpotLearner(ConstantCorrectionLearner()).fit(
+        learner = _rigid(ConstantCorrectionLearner()).fit(
             _records(200, curvature=curvature, seed=1))
         np.testing.assert_array_equal(learner.shift_m_, [0.0, 0.0])
         assert not learner.centre_se_m_ <= learner.max_centre_se_m
@@ -68,7 +75,7 @@ def test_the_target_is_moved_by_the_sweet_spot_and_the_base_learns_as_given() ->
     """After 400 hits the aim is the base learner's for ``target + (ĉ, 0)``; the base learner
     (a constant correction) learned the same records as it would alone."""
     records = _records(400, noise_m=0.005)
-    learner = SweetSpotLearner(ConstantCorrectionLearner())
+    learner = _rigid(ConstantCorrectionLearner())
     for record in records:
         learner.update(record)
     alone = ConstantCorrectionLearner()
@@ -82,7 +89,7 @@ def test_the_target_is_moved_by_the_sweet_spot_and_the_base_learns_as_given() ->
 
 
 def test_online_updates_and_fit_agree_on_the_sweet_spot() -> None:
-    records = _records(120, seed=2)
+    records = _records(120, seed=2, ball_mass_kg=0.07)
     online = SweetSpotLearner(ConstantCorrectionLearner())
     for record in records:
         online.update(record)
@@ -93,9 +100,9 @@ def test_online_updates_and_fit_agree_on_the_sweet_spot() -> None:
 
 def test_shift_waits_for_min_records_and_stays_in_the_trust_region() -> None:
     records = _records(200)
-    learner = SweetSpotLearner(ConstantCorrectionLearner(), min_records=50).fit(records[:49])
+    learner = _rigid(ConstantCorrectionLearner(), min_records=50).fit(records[:49])
     np.testing.assert_array_equal(learner.shift_m_, [0.0, 0.0])
-    small = SweetSpotLearner(ConstantCorrectionLearner(), max_shift_m=0.01).fit(records)
+    small = _rigid(ConstantCorrectionLearner(), max_shift_m=0.01).fit(records)
     assert np.linalg.norm(small.shift_m_) == pytest.approx(0.01)
     np.testing.assert_allclose(small.shift_m_ / 0.01,
                                small.centre_m_ / np.linalg.norm(small.centre_m_))
@@ -105,7 +112,7 @@ def test_a_tilted_surface_moves_the_estimate_as_its_docstring_says() -> None:
     """A term linear in x (an effect other than the rim) moves the peak by tilt / (2 |k|)
     along x: the stated limit of the method, checked with tilt 0.04, k = -2 (10 mm)."""
     records = _records(400, tilt=0.04, noise_m=0.002)
-    learner = SweetSpotLearner(ConstantCorrectionLearner()).fit(records)
+    learner = _rigid(ConstantCorrectionLearner()).fit(records)
     np.testing.assert_allclose(learner.centre_m_, CENTRE + [0.04 / 4.0, 0.0], atol=0.002)
 
 
@@ -114,6 +121,10 @@ def test_parameters_are_checked_and_the_base_round_trips_by_name() -> None:
         make_learner("sweetspot", min_records=3)
     with pytest.raises(LearnerSpecError, match="max_shift_m"):
         make_learner("sweetspot", max_shift_m=-0.1)
+    with pytest.raises(LearnerSpecError, match="'ball_mass_kg' parameter must be a finite "
+                                               "float >= 0"):
+        make_learner("sweetspot", ball_mass_kg=-0.07)
+    assert make_learner("sweetspot", ball_mass_kg=0).ball_mass_kg == 0.0
     with pytest.raises(LearnerSpecError, match="Unknown learner 'nope'"):
         make_learner("sweetspot", base="nope")
     learner = make_learner("sweetspot", base="rls", min_records=20)
@@ -122,17 +133,21 @@ def test_parameters_are_checked_and_the_base_round_trips_by_name() -> None:
     assert make_learner("sweetspot").base.name == "gp"
 
 
-def _ideal_with(**paddle) -> tuple[list[HitRecord], np.ndarray]:
+def _ideal_with(ball_mass_kg: float | None = None, **paddle) -> tuple[list[HitRecord],
+                                                                      np.ndarray]:
     """Two runs of 150 hits without learning on the ideal world with lab1989's paddle tilt
-    noise (so the hits spread over the paddle), ``paddle`` settings, and the x camera 20 mm
-    off along x; the records, and from ground truth the true centre in the robot's
-    coordinates (minus the mean of true minus predicted contact point, m)."""
+    noise (so the hits spread over the paddle), ``paddle`` settings, the ball's mass (None:
+    the ideal world's 10 g) and the x camera 20 mm off along x; the records, and from ground
+    truth the true centre in the robot's coordinates (minus the mean of true minus predicted
+    contact point, m)."""
     from juggler.experiments.juggle import juggle
     from juggler.world.params import apply_overrides, load_world
 
-    world = apply_overrides(load_world("ideal"), {
-        "paddle": {"surface_tilt_std_rad": 0.009, **paddle},
-        "cameras": {"pose_error_x_camera": [0.02, 0.0, 0.0, 0.0, 0.0, 0.0]}}, "test")
+    changes = {"paddle": {"surface_tilt_std_rad": 0.009, **paddle},
+               "cameras": {"pose_error_x_camera": [0.02, 0.0, 0.0, 0.0, 0.0, 0.0]}}
+    if ball_mass_kg is not None:
+        changes["ball"] = {"mass_kg": ball_mass_kg}
+    world = apply_overrides(load_world("ideal"), changes, "test")
     rows = [row for run in juggle(world, NoLearner, runs=2, max_hits=150, seed=4)
             for row in run.rows]
     records = [row.record() for row in rows if row.record() is not None]
@@ -143,17 +158,45 @@ def _ideal_with(**paddle) -> tuple[list[HitRecord], np.ndarray]:
 
 def test_in_a_world_with_a_rim_loss_the_learner_finds_the_true_centre() -> None:
     """lab1989's rim loss on the ideal world, seen through a camera 20 mm off: the true
-    centre lies 20 mm off in the robot's coordinates, and the learner's sweet spot is there
-    within 3 mm (measured: 0.2 mm in x, 1.3 mm in y); without the rim loss it finds no peak
-    it trusts and does not move the target."""
+    centre lies 20 mm off in the robot's coordinates, and the learner's sweet spot (told the
+    world's 10 g ball) is there within 3 mm (measured: 0.1 mm in x, 1.6 mm in y); without
+    the rim loss it finds no peak it trusts and does not move the target."""
     records, truth = _ideal_with(restitution_edge_loss=0.085)
     assert abs(truth[0] + 0.02) < 0.002  # the camera's error, as ground truth sees it
-    learner = SweetSpotLearner(NoLearner()).fit(records)
+    learner = SweetSpotLearner(NoLearner(), ball_mass_kg=0.01).fit(records)
     assert learner.centre_se_m_ < 0.003
     np.testing.assert_allclose(learner.shift_m_, truth, atol=0.003)
     flat, _ = _ideal_with(restitution_edge_loss=0.0)
-    unmoved = SweetSpotLearner(NoLearner()).fit(flat)
+    unmoved = SweetSpotLearner(NoLearner(), ball_mass_kg=0.01).fit(flat)
     np.testing.assert_array_equal(unmoved.shift_m_, [0.0, 0.0])
+
+
+def test_the_recoil_correction_takes_most_of_a_heavy_balls_bias_out_of_the_peak() -> None:
+    """The same world with lab1989's 70 g ball: the arm's recoil deadens the paddle's far
+    side, so the apexes' peak lies 13.6 mm short of the true centre in y. The learner's
+    recoil correction (its default, the nominal 70 g ball) leaves 5.4 mm, past the centre:
+    the free-body recoil over-corrects, as its docstring says; x stays within 1 mm."""
+    records, truth = _ideal_with(ball_mass_kg=0.07, restitution_edge_loss=0.085)
+    rigid = SweetSpotLearner(NoLearner(), ball_mass_kg=0.0).fit(records)
+    assert truth[1] - rigid.centre_m_[1] > 0.010
+    corrected = SweetSpotLearner(NoLearner()).fit(records)
+    assert corrected.ball_mass_kg == 0.07
+    assert 0.0 < corrected.centre_m_[1] - truth[1] < 0.007
+    assert abs(corrected.centre_m_[0] - truth[0]) < 0.001
+    assert len(corrected.recoil_m_) == len(corrected.records_)
+    assert all(-0.1 < recoil < 0.0 for recoil in corrected.recoil_m_)
+
+
+def test_a_recoil_in_the_records_is_taken_out_with_the_balls_mass() -> None:
+    """Synthetic records with the arm's recoil under a 70 g ball added to their apexes, as
+    the robot's chain predicts it: told the mass, the learner finds the centre within 5 mm;
+    taking the arm as rigid, it is pulled more than 10 mm towards joint 3 (-y). (Measured:
+    0.2 mm, and 29.8 mm on this surface, whose curvature is milder than lab1989's rim.)"""
+    records = _records(400, noise_m=0.005, ball_mass_kg=0.07)
+    told = SweetSpotLearner(ConstantCorrectionLearner(), ball_mass_kg=0.07).fit(records)
+    assert np.linalg.norm(told.centre_m_ - CENTRE) < 0.005
+    rigid = _rigid(ConstantCorrectionLearner()).fit(records)
+    assert CENTRE[1] - rigid.centre_m_[1] > 0.010
 
 
 def test_records_without_a_first_hit_fit_the_same_surface() -> None:

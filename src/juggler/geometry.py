@@ -50,6 +50,10 @@ PADDLE_SIZE_M = 0.46
 """Side of the square paddle (m)."""
 BALL_DIAMETER_M = 0.064
 """Nominal platform tennis ball diameter (m)."""
+BALL_MASS_KG = 0.07
+"""Nominal platform tennis ball mass (kg): a sponge-rubber ball weighs about 70 g. The paper's
+models leave it out (they take the arm as infinitely heavy); only the sweet-spot learner's
+recoil correction uses it."""
 RESTITUTION = 0.72
 """Nominal (estimated) coefficient of restitution of the ball on the paddle."""
 RELEASE_HEIGHT_M = 1.5

@@ -25,16 +25,19 @@ def int_parameter(name: str, value: Any, *, minimum: int) -> int:
     return int(value)
 
 
-def positive_float_parameter(name: str, value: Any) -> float:
-    """Return ``value`` as a float, or raise if it is not a finite number ``> 0``."""
+def positive_float_parameter(name: str, value: Any, *, zero_allowed: bool = False) -> float:
+    """Return ``value`` as a float, or raise if it is not a finite number ``> 0`` (``>= 0``
+    with ``zero_allowed``)."""
     if (
         isinstance(value, bool)
         or not isinstance(value, numbers.Real)
         or not np.isfinite(value)
-        or value <= 0
+        or value < 0
+        or (value == 0 and not zero_allowed)
     ):
+        bound = ">= 0" if zero_allowed else "> 0"
         raise ValueError(
-            f"The {name!r} parameter must be a finite float > 0. Got {value!r} instead."
+            f"The {name!r} parameter must be a finite float {bound}. Got {value!r} instead."
         )
     return float(value)
 

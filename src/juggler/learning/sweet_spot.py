@@ -15,8 +15,9 @@ landing point of the hit before) and the apex residual
 
     u = result_z - aim_z                                          (m)
 
-how much higher the ball rose than the robot's models aimed. It fits by least squares the
-quadratic response surface (Box & Wilson 1951)
+how much higher the ball rose than the robot's models aimed, less what the arm's recoil
+explains (below). It fits by least squares the quadratic response surface (Box & Wilson
+1951)
 
     u = b0 + b1 first + gᵀ p + ½ pᵀ H p + noise,     H = [[2 a, c], [c, 2 d]]
 
@@ -35,11 +36,26 @@ for the moved target:
     s = ĉ · min(1, max_shift_m / |ĉ|),     aim = base.aim(target + (s, 0), state)
 
 The base learner learns from every record as given (it models ``result - aim``, which the
-shift does not change). Any other effect on the apex linear in ``p`` tilts the surface and
+shift does not change).
+
+**The arm's recoil.** Any other effect on the apex linear in ``p`` tilts the surface and
 moves ĉ off the true centre by ``-H⁻¹`` times its slope, which no fit of the apexes alone
-can tell apart. On the ideal world with lab1989's rim loss, the rubber face's friction (and
-its 70 g ball) put ĉ 14 mm off the true centre in y, against 2 mm without them; on lab1989
-itself ĉ lies about 1-2 mm from the true centre in x and 14 mm in y (README).
+can tell apart. The largest is the arm's recoil: a heavy ball meets an arm that gives way
+under it, the more so the longer joint 3's lever ``ℓ`` at the contact, so the bounce is
+deader on the paddle's far side (:mod:`juggler.robot.sensitivity`: ``e' = (e - r) / (1 + r)``,
+``r = m ℓ² / I3``). Measured on the ideal world with lab1989's rim loss and tilt noise (6
+runs of 150 hits without learning, an exploratory script), lab1989's 70 g ball put ĉ 14.1 mm
+off the true centre in y; its rubber face's friction alone 1.2 mm, both together 13.6 mm.
+So each residual is corrected by the apex change the robot's nominal chain predicts from
+the recoil,
+
+    u = result_z - aim_z - (apex(aim, state; m) - apex(aim, state; 0))      (m)
+
+with ``m`` = ``ball_mass_kg`` (the nominal ball's, ``juggler.geometry.BALL_MASS_KG``).
+The correction over-corrects: on that world (ball and friction) ĉ then lay 5.6 mm past
+the true centre in y (0.2 mm off in x). The likely reason is that the chain's free-body
+recoil leaves out joint 3's servo, which resists during the ~10 ms contact. For lab1989,
+see the README.
 """
 
 from __future__ import annotations
@@ -50,9 +66,11 @@ from typing import ClassVar, Self
 import numpy as np
 from numpy.typing import ArrayLike
 
+from juggler import geometry
 from juggler.learning import features as F
 from juggler.learning.base import Learner
 from juggler.learning.records import HitRecord, HitState
+from juggler.robot.sensitivity import predicted_result
 from juggler.validation import int_parameter, positive_float_parameter
 
 SCALE_M = 0.1
@@ -61,11 +79,28 @@ N_COEFFICIENTS = 7
 """b0, b1, g (2), a, c, d."""
 
 
-def surface_data(records: Sequence[HitRecord]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def recoil_apex_m(record: HitRecord, ball_mass_kg: float) -> float:
+    """The apex change (m, <= 0) the robot's nominal chain predicts for ``record``'s aim and
+    state from the arm's recoil under a ball of ``ball_mass_kg`` (module docstring); 0 where
+    the chain has no answer, or for a massless ball."""
+    if ball_mass_kg == 0.0:
+        return 0.0
+    try:
+        return float(predicted_result(record.aim, record.state, ball_mass_kg=ball_mass_kg)[2]
+                     - predicted_result(record.aim, record.state)[2])
+    except ValueError:
+        return 0.0
+
+
+def surface_data(records: Sequence[HitRecord], recoil_m: Sequence[float] | None = None
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """:func:`sweet_spot`'s inputs from records: the predicted contact points (n, 2) (m),
-    the apex residuals ``result_z - aim_z`` (n,) (m) and the first-hit flags (n,)."""
-    return (np.array([r.state.contact_xy_m for r in records]).reshape(-1, 2),
-            np.array([r.result[2] - r.aim[2] for r in records]),
+    the apex residuals ``result_z - aim_z - recoil`` (n,) (m), with each record's
+    :func:`recoil_apex_m` in ``recoil_m`` (none: no recoil), and the first-hit flags (n,)."""
+    residuals = np.array([r.result[2] - r.aim[2] for r in records])
+    if recoil_m is not None:
+        residuals = residuals - np.asarray(recoil_m, dtype=float)
+    return (np.array([r.state.contact_xy_m for r in records]).reshape(-1, 2), residuals,
             np.array([1.0 if r.state.hit_index == 1 else 0.0 for r in records]))
 
 
@@ -140,11 +175,17 @@ class SweetSpotLearner(Learner):
         Radius of the trust region of the target's shift (m).
     max_centre_se_m
         The largest standard error of the fitted peak (m) for it to be trusted.
+    ball_mass_kg
+        The ball's mass (kg) under which the arm recoils, for the residuals' recoil
+        correction; default the nominal platform tennis ball's; 0: no correction (a rigid
+        arm, the paper's assumption).
 
     Attributes
     ----------
     records_ : list of HitRecord
         The records on the paddle's face, which the sweet spot is fitted to.
+    recoil_m_ : list of float
+        Each of ``records_``'s apex change from the arm's recoil (m), :func:`recoil_apex_m`.
     shift_m_ : numpy.ndarray, shape (2,)
         The shift of the landing target now in use (m); zero before a peak is trusted.
     centre_m_ : numpy.ndarray or None
@@ -156,7 +197,8 @@ class SweetSpotLearner(Learner):
     name: ClassVar[str] = "sweetspot"
 
     def __init__(self, base: Learner | str = "gp", *, min_records: int = 30,
-                 max_shift_m: float = 0.05, max_centre_se_m: float = 0.01) -> None:
+                 max_shift_m: float = 0.05, max_centre_se_m: float = 0.01,
+                 ball_mass_kg: float = geometry.BALL_MASS_KG) -> None:
         if isinstance(base, str):
             from juggler.learning.registry import make_learner  # the registry imports us
 
@@ -169,6 +211,8 @@ class SweetSpotLearner(Learner):
                                          minimum=N_COEFFICIENTS + 1)
         self.max_shift_m = positive_float_parameter("max_shift_m", max_shift_m)
         self.max_centre_se_m = positive_float_parameter("max_centre_se_m", max_centre_se_m)
+        self.ball_mass_kg = positive_float_parameter("ball_mass_kg", ball_mass_kg,
+                                                     zero_allowed=True)
         self.reset()
 
     def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:
@@ -182,6 +226,7 @@ class SweetSpotLearner(Learner):
         self.base.update(self._check_record(record))
         if F.on_face(record):
             self.records_.append(record)
+            self.recoil_m_.append(recoil_apex_m(record, self.ball_mass_kg))
             self._refit()
         return self
 
@@ -192,6 +237,7 @@ class SweetSpotLearner(Learner):
         self.reset()
         self.base.fit(records)
         self.records_ = [record for record in records if F.on_face(record)]
+        self.recoil_m_ = [recoil_apex_m(record, self.ball_mass_kg) for record in self.records_]
         self._refit()
         return self
 
@@ -199,6 +245,7 @@ class SweetSpotLearner(Learner):
         """Forget the records, the sweet spot and the base learner's state; return ``self``."""
         self.base.reset()
         self.records_: list[HitRecord] = []
+        self.recoil_m_: list[float] = []
         self.shift_m_ = np.zeros(2)
         self.centre_m_: np.ndarray | None = None
         self.centre_se_m_ = float("inf")
@@ -212,7 +259,7 @@ class SweetSpotLearner(Learner):
     def _refit(self) -> None:
         if len(self.records_) < self.min_records:
             return
-        centre, self.centre_se_m_ = sweet_spot(*surface_data(self.records_))
+        centre, self.centre_se_m_ = sweet_spot(*surface_data(self.records_, self.recoil_m_))
         self.centre_m_ = centre
         if centre is None or not self.centre_se_m_ <= self.max_centre_se_m:
             self.shift_m_ = np.zeros(2)

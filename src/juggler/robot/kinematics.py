@@ -47,10 +47,15 @@ class Kinematics:
         n = np.asarray(normal, dtype=float)
         return math.asin(float(np.clip(n[0], -1.0, 1.0))), math.atan2(-n[1], n[2])
 
+    def joint3_lever_m(self, surface_point_m: np.ndarray, normal: np.ndarray) -> float:
+        """Normal speed of the paddle point per unit joint-3 rate, ``(e_x x (p - A)) . n``
+        (m/rad): the lever arm of joint 3 at that point, along the normal."""
+        return float(np.cross(E_X, np.asarray(surface_point_m) - self.axis_point_m) @ normal)
+
     def joint3_rate(self, surface_point_m: np.ndarray, normal: np.ndarray,
                     normal_speed_mps: float) -> float:
         """Joint-3 rate (rad/s) that moves the paddle point along its normal at the speed."""
-        lever = float(np.cross(E_X, np.asarray(surface_point_m) - self.axis_point_m) @ normal)
+        lever = self.joint3_lever_m(surface_point_m, normal)
         if abs(lever) < 1e-6:
             raise ValueError("the contact point lies on the joint-3 axis: no normal speed")
         return normal_speed_mps / lever

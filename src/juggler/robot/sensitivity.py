@@ -31,6 +31,19 @@ the measured apex heights; ``predicted_result(..., response_restitution=e_w)`` a
 planned paddle speed ``s = (v_out - e v_in) / (1 + e)``, so ``∂v_out' / ∂v_out =
 (1 + e_w) / (1 + e)`` and the apex gains more: the first hit of lab1989 (0.80 against 0.72)
 overshoots its apex by about 9 % of a step taken with the nominal J.
+
+The chain takes the arm as infinitely heavy, as the paper's restitution model does. A real
+arm recoils under the ball: along the normal at the contact it has the effective mass
+``M = I3 / ℓ²`` (joint 3's nominal inertia ``I3``, its lever ``ℓ = (e_x x (p_s - A)) . n``), and
+a ball of mass ``m`` meeting a free body of mass ``M`` leaves with the relative speed of
+the coefficient
+
+    e' = (e - r) / (1 + r),        r = m / M = m ℓ² / I3
+
+(momentum and the impact law along the normal). ``predicted_result(..., ball_mass_kg=m)``
+answers with ``e'``: the farther the contact from joint 3's axis, the deader the bounce. The
+free body is the limit of a short contact; it leaves out the joint's servo, which resists
+during a real one (:mod:`juggler.learning.sweet_spot` measures how far this model is off).
 """
 
 from __future__ import annotations
@@ -49,7 +62,7 @@ from juggler.robot.kinematics import Kinematics
 from juggler.robot.restitution import RestitutionModel
 from juggler.validation import finite_vector, positive_float_parameter
 
-__all__ = ["identify_restitution", "model_jacobian", "predicted_result"]
+__all__ = ["identify_restitution", "model_jacobian", "predicted_result", "recoiled_restitution"]
 
 DEFAULT_STEP_M = 1e-3
 """Finite-difference step on each aim component (m): far above rounding, far below the
@@ -58,9 +71,19 @@ RESTITUTION_BOUNDS = (0.05, 1.0)
 """Range searched by :func:`identify_restitution` (a coefficient of restitution)."""
 
 
+def recoiled_restitution(restitution: float, *, ball_mass_kg: float, lever_m: float,
+                         inertia_kgm2: float) -> float:
+    """The coefficient ``e' = (e - r) / (1 + r)``, ``r = m ℓ² / I`` (module docstring) with
+    which a ball of ``ball_mass_kg`` leaves a paddle point of lever ``lever_m`` (m/rad) on a
+    joint of inertia ``inertia_kgm2`` (kg m²) that recoils freely; ``e`` for ``m = 0``."""
+    ratio = ball_mass_kg * lever_m * lever_m / inertia_kgm2
+    return (restitution - ratio) / (1.0 + ratio)
+
+
 def predicted_result(aim: ArrayLike, state: HitState, *,
                      config: RobotConfig | None = None,
-                     response_restitution: float | None = None) -> np.ndarray:
+                     response_restitution: float | None = None,
+                     ball_mass_kg: float = 0.0) -> np.ndarray:
     """Result ``(x_m, y_m, apex_z_m)`` the nominal models predict for ``aim`` in ``state``.
 
     Parameters
@@ -75,6 +98,10 @@ def predicted_result(aim: ArrayLike, state: HitState, *,
     response_restitution
         Coefficient of restitution the ball answers with (the impact law's ``e``); the
         plan always uses ``config.restitution_estimate``. None: the same as the plan's.
+    ball_mass_kg
+        Mass of the ball under which the arm recoils (kg): the ball answers with the
+        recoiled coefficient of :func:`recoiled_restitution` at the contact's joint-3 lever.
+        0: the rigid arm of the paper's models.
 
     Raises
     ------
@@ -96,6 +123,11 @@ def predicted_result(aim: ArrayLike, state: HitState, *,
     paddle_velocity = kinematics.surface_velocity(surface, rate)
     if response_restitution is not None:
         restitution = RestitutionModel(coefficient=response_restitution)
+    if ball_mass_kg > 0.0:
+        restitution = RestitutionModel(coefficient=recoiled_restitution(
+            restitution.coefficient, ball_mass_kg=ball_mass_kg,
+            lever_m=kinematics.joint3_lever_m(surface, motion.normal),
+            inertia_kgm2=cfg.joint_inertia_kgm2[2]))
     v_res = restitution.outgoing_velocity(v_in, motion.normal, paddle_velocity)
     vz = float(v_res[2])
     if not vz > 0.0:
