@@ -70,7 +70,10 @@ from juggler import geometry
 from juggler.learning import features as F
 from juggler.learning.base import Learner
 from juggler.learning.records import HitRecord, HitState
-from juggler.robot.sensitivity import predicted_result
+
+# The module, not its function: juggler.robot.sensitivity imports juggler.learning.records, so
+# importing it first comes back here (via the learner registry) while it is half made.
+from juggler.robot import sensitivity
 from juggler.validation import int_parameter, positive_float_parameter
 
 SCALE_M = 0.1
@@ -86,8 +89,9 @@ def recoil_apex_m(record: HitRecord, ball_mass_kg: float) -> float:
     if ball_mass_kg == 0.0:
         return 0.0
     try:
-        return float(predicted_result(record.aim, record.state, ball_mass_kg=ball_mass_kg)[2]
-                     - predicted_result(record.aim, record.state)[2])
+        return float(sensitivity.predicted_result(record.aim, record.state,
+                                              ball_mass_kg=ball_mass_kg)[2]
+                     - sensitivity.predicted_result(record.aim, record.state)[2])
     except ValueError:
         return 0.0
 
