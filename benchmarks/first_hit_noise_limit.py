@@ -38,7 +38,14 @@ import numpy as np
 
 from juggler.cli import seed_range
 from juggler.experiments.parallel import Executor
-from juggler.experiments.protocol import TARGET, Protocol, ProtocolConfig, _children, _fixed
+from juggler.experiments.protocol import (
+    TARGET,
+    Protocol,
+    ProtocolConfig,
+    _children,
+    _fixed,
+    _stage_learner,
+)
 from juggler.learning.newton import NewtonCorrectionLearner
 from juggler.world.params import load_world
 
@@ -62,8 +69,7 @@ def _iterate(protocol: Protocol, seeds, correction: np.ndarray, trials: int,
 def replay_first_two(protocol: Protocol, seeds) -> tuple[np.ndarray, np.ndarray]:
     """The Newton first-hit stage's first two iterations afresh, on trial seeds ``seeds``:
     the mean errors (m) of iteration 1 (the unlearned aim) and of iteration 2 (one step)."""
-    learner = NewtonCorrectionLearner(trials_per_iteration=5, per_hit_index=False,
-                                      jacobian="identified")
+    learner = _stage_learner("newton", trials=5)  # the stage's own learner
     first = _iterate(protocol, seeds, learner.correction_.copy(), 5, learner)
     return first, _iterate(protocol, seeds, learner.correction_.copy(), 5)
 
@@ -80,9 +86,8 @@ def measure(seed: int, *, oracle_trials: int, repeats: int, jobs: int | None,
     # A stream of trial seeds of this script's own, apart from the protocol's stages.
     seeds = _children(np.random.SeedSequence([seed, 2026, 12, 16]))
 
-    oracle = NewtonCorrectionLearner(trials_per_iteration=oracle_trials, per_hit_index=False,
-                                     initial_correction=tuple(protocol.first_correction),
-                                     jacobian="identified")
+    oracle = _stage_learner("newton", trials=oracle_trials,
+                            initial=tuple(protocol.first_correction))
     for _ in range(2):
         _iterate(protocol, seeds, oracle.correction_.copy(), oracle_trials, oracle)
     best = oracle.correction_.copy()

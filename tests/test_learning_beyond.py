@@ -116,6 +116,75 @@ def test_identified_restitution_recovers_the_ball_of_a_chain_world() -> None:
     assert identify_restitution([]) is None
 
 
+def test_the_chain_flies_with_air_drag_to_first_order() -> None:
+    """The first-order drag flight against a converged integration of ``a = g - k |v| v``
+    (the nominal ball's k): a ~1 m apex and its landing within 0.5 mm, where drag itself moves
+    them by 15 mm and 8 mm; no drag is the drag-free closed form to the bit."""
+    from scipy.integrate import solve_ivp
+
+    from juggler.geometry import BALL_DRAG_PER_M as k
+    from juggler.robot.sensitivity import _flight_result
+
+    r = 0.032
+    contact, v = np.array([0.02, -0.03, r]), np.array([0.3, -0.4, 4.4])
+
+    def motion(_t, y):
+        return [*y[3:], *(np.array([0.0, 0.0, -G]) - k * np.linalg.norm(y[3:]) * y[3:])]
+
+    def apex(_t, y):
+        return y[5]
+
+    def landing(_t, y):
+        return y[2] - r
+    landing.terminal, landing.direction = True, -1
+    flight = solve_ivp(motion, (0.0, 2.0), [*contact, *v], rtol=1e-11, atol=1e-12,
+                       events=[apex, landing], dense_output=True)
+    t_apex, t_landing = flight.t_events[0][0], flight.t_events[1][0]
+    converged = np.array([*flight.sol(t_landing)[:2], flight.sol(t_apex)[2]])
+    with_drag = _flight_result(contact, v, r, k)
+    drag_free = _flight_result(contact, v, r, 0.0)
+    np.testing.assert_allclose(with_drag, converged, atol=5e-4)
+    assert drag_free[2] - converged[2] > 0.014
+    assert np.linalg.norm(drag_free[:2] - converged[:2]) > 0.008
+    t = 2.0 * v[2] / G
+    np.testing.assert_array_equal(
+        drag_free, [contact[0] + v[0] * t, contact[1] + v[1] * t, r + v[2] ** 2 / (2.0 * G)])
+
+
+def test_newton_with_drag_in_its_chain_lands_the_apex_where_drag_takes_it() -> None:
+    """The first hit of a chain world whose ball is livelier (0.80) and feels the nominal
+    drag: the aim at the target sends it ~19 cm too high. Identified without drag, the chain
+    takes the ball for a little deader (0.792: the drag it does not see) and for as steep at a
+    lower apex, where drag takes less: one step leaves the apex 3.3 mm high, as lab1989's
+    first hit was left +0.45 σ (~4 mm). With the drag in the chain it finds 0.80 and the step
+    is off by its curvature only (measured -1.1 mm)."""
+    from juggler.geometry import BALL_DRAG_PER_M as k
+
+    state = HitState(1, (0.02, -0.03), (0.0, 0.0, -math.sqrt(2 * G * 1.47)))
+
+    def hit(learner):
+        aim = learner.propose_aim(TARGET, state)
+        result = predicted_result(aim, state, response_restitution=0.80, drag_per_m=k)
+        return HitRecord(state, TARGET, tuple(aim), tuple(result))
+
+    left = {}
+    for drag in (0.0, k):
+        learner = NewtonCorrectionLearner(jacobian="identified", per_hit_index=False,
+                                          drag_per_m=drag)
+        first = hit(learner)
+        assert first.error[2] == pytest.approx(0.19, abs=0.01)
+        learner.update(first)
+        left[drag] = hit(learner).error[2]
+        if drag:
+            assert learner.restitutions_[0] == pytest.approx(0.80, abs=1e-4)
+        else:
+            assert learner.restitutions_[0] < 0.795
+    assert left[0.0] > 0.0025
+    assert abs(left[k]) < 0.0015
+    with pytest.raises(ValueError, match="'drag_per_m' parameter must be a finite float >= 0"):
+        NewtonCorrectionLearner(drag_per_m=-0.01)
+
+
 def test_newton_identified_converges_in_one_step_on_a_chain_world() -> None:
     """On the chain with a livelier ball, one step of the identified J lands on the target
     to second order; the plain model J overshoots the apex by about 9 %."""

@@ -50,7 +50,7 @@ def test_stability_newton_with_the_true_jacobian_converges_at_rate_one_minus_alp
         monkeypatch, alpha: float) -> None:
     """With ``J_m = J_true``: ``e_{n+1} = (1 - α) e_n`` exactly, and ρ(I - J G) = |1 - α|."""
     monkeypatch.setattr("juggler.learning.newton._model_jacobian",
-                        lambda trials, fallback: J_TRUE)
+                        lambda trials, fallback, **_: J_TRUE)
     learner = NewtonCorrectionLearner(damping=alpha)
     errors = _errors(learner, 6)
     norms = np.linalg.norm(errors, axis=1)

@@ -54,6 +54,16 @@ BALL_MASS_KG = 0.07
 """Nominal platform tennis ball mass (kg): a sponge-rubber ball weighs about 70 g. The paper's
 models leave it out (they take the arm as infinitely heavy); only the sweet-spot learner's
 recoil correction uses it."""
+AIR_DENSITY_KGPM3 = 1.2
+"""Air at sea level and about 20 degrees C (kg/m^3)."""
+BALL_DRAG_COEFFICIENT = 0.55
+"""Drag coefficient of a tennis ball at juggling speeds (Reynolds number ~2e4): published
+wind-tunnel figures lie between 0.5 and 0.6; this is the robot's book value, not any world's."""
+BALL_DRAG_PER_M = (AIR_DENSITY_KGPM3 * BALL_DRAG_COEFFICIENT * np.pi * (0.5 * BALL_DIAMETER_M) ** 2
+                   / (2.0 * BALL_MASS_KG))
+"""``k`` of the nominal ball's quadratic air drag, ``a = -k |v| v`` (1/m): ``k = rho Cd A / (2 m)``,
+about 0.015 1/m, which takes ~1.5 % (15 mm) off a 1 m apex. The paper's models leave drag out;
+the Newton learner's model chain can use it (``juggler.robot.sensitivity``)."""
 RESTITUTION = 0.72
 """Nominal (estimated) coefficient of restitution of the ball on the paddle."""
 RELEASE_HEIGHT_M = 1.5

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 import juggler
+from juggler import geometry
 from juggler.experiments import paper
 from juggler.experiments.drop import drop_test
 from juggler.experiments.parallel import Executor, juggling_run
@@ -530,8 +531,11 @@ def _stage_learner(name: str, *, trials: int, initial: tuple[float, ...] | None 
         # The identified chain: its J answers with the restitution the robot measured on
         # the stage's own trials (lab1989's 0.80 ball against the model's 0.72; with the plain
         # model J a full step overshoots the apex by ~9 %, more than the 9 mm criterion).
+        # The chain flies the ball with the nominal ball's air drag: without it, the chain
+        # identified at the first aim leaves the next apex ~4 mm high (juggler.learning.newton).
         return NewtonCorrectionLearner(trials_per_iteration=trials, per_hit_index=False,
-                                       initial_correction=initial, jacobian="identified")
+                                       initial_correction=initial, jacobian="identified",
+                                       drag_per_m=geometry.BALL_DRAG_PER_M)
     return ConstantCorrectionLearner(trials_per_iteration=trials, initial_correction=initial)
 
 

@@ -37,6 +37,12 @@ Where J comes from (``jacobian``):
   ball (lab1989's 0.80 against 0.72): its ``∂apex/∂aim_z`` is then about 9 % low, and a full
   step overshoots the apex by that much, more than the bounce variability's 9 mm.
 - ``"identity"``: ``J = I``, the paper's assumption (a damped constant correction).
+
+The model chain's flight is drag-free, as the paper's is, unless ``drag_per_m`` gives it the
+ball's air drag (``juggler.geometry.BALL_DRAG_PER_M`` for the nominal ball; see
+:mod:`juggler.robot.sensitivity`). Drag takes more off a higher apex, so a drag-free chain
+identified at one aim sees too steep an apex: on lab1989's first hit its first step left the
+apex +0.45 σ (~4 mm) high on average over seeds 0-29, with drag +0.16 σ.
 - a 3 x 3 matrix (nested lists, m/m): a fixed J identified beforehand, e.g. by
   :func:`juggler.learning.stability.estimate_jacobian` from an earlier session's records
   (the robot's own measurements, so it includes what the models miss).
@@ -96,6 +102,9 @@ class NewtonCorrectionLearner(Learner):
         Trust region: the largest change of Δaim per iteration (m, Euclidean); None: none.
     rho_max
         Bound on the estimated spectral radius, in (0, 1); None leaves ``α = damping``.
+    drag_per_m
+        ``k`` of the ball's quadratic air drag in the model chain's flight (1/m, ``>= 0``);
+        0, the default, is the paper's drag-free chain.
 
     Attributes
     ----------
@@ -117,7 +126,8 @@ class NewtonCorrectionLearner(Learner):
     def __init__(self, *, damping: float = 1.0, jacobian: str | list = "model",
                  per_hit_index: bool = True, trials_per_iteration: int = 1,
                  initial_correction: ArrayLike | None = None,
-                 max_step_m: float | None = None, rho_max: float | None = None) -> None:
+                 max_step_m: float | None = None, rho_max: float | None = None,
+                 drag_per_m: float = 0.0) -> None:
         damping = positive_float_parameter("damping", damping)
         if not damping <= 1.0:
             raise ValueError(f"The 'damping' parameter must be in (0, 1]. Got {damping!r} "
@@ -144,6 +154,8 @@ class NewtonCorrectionLearner(Learner):
                 raise ValueError(f"The 'rho_max' parameter must be in (0, 1). Got {rho_max!r} "
                                  "instead.")
         self.rho_max = rho_max
+        self.drag_per_m = positive_float_parameter("drag_per_m", drag_per_m,
+                                                   zero_allowed=True)
         self.reset()
 
     # ------------------------------------------------------------------ contract
@@ -262,11 +274,14 @@ class NewtonCorrectionLearner(Learner):
         if self.jacobian == "identified":
             from juggler.robot.sensitivity import identify_restitution
 
-            e = identify_restitution(self.records_[g][-IDENTIFY_RECORDS:])
+            e = identify_restitution(self.records_[g][-IDENTIFY_RECORDS:],
+                                     drag_per_m=self.drag_per_m)
             if e is not None:
                 self.restitutions_[g] = e
-            return _model_jacobian(trials, fallback=self.jacobians_[g], response_restitution=e)
-        return _model_jacobian(trials, fallback=self.jacobians_[g])
+            return _model_jacobian(trials, fallback=self.jacobians_[g], response_restitution=e,
+                                   drag_per_m=self.drag_per_m)
+        return _model_jacobian(trials, fallback=self.jacobians_[g],
+                               drag_per_m=self.drag_per_m)
 
     def _broyden(self, g: int, aim: np.ndarray, result: np.ndarray) -> np.ndarray:
         jacobian = self.jacobians_[g]
@@ -306,10 +321,12 @@ def _on_face(record: HitRecord) -> bool:
 
 
 def _model_jacobian(trials: list[HitRecord], *, fallback: np.ndarray,
-                    response_restitution: float | None = None) -> np.ndarray:
+                    response_restitution: float | None = None,
+                    drag_per_m: float = 0.0) -> np.ndarray:
     """Mean model Jacobian over the trials (the robot's nominal chain, the ball answering with
-    ``response_restitution``: see :func:`~juggler.robot.sensitivity.predicted_result`);
-    ``fallback`` where the models have no answer for a trial."""
+    ``response_restitution`` and flying with drag ``drag_per_m``: see
+    :func:`~juggler.robot.sensitivity.predicted_result`); ``fallback`` where the models have
+    no answer for a trial."""
     # Imported here: juggler.robot.controller imports juggler.learning.records, and the
     # learning package imports the registry, which imports this module.
     from juggler.robot.sensitivity import model_jacobian
@@ -318,7 +335,8 @@ def _model_jacobian(trials: list[HitRecord], *, fallback: np.ndarray,
     for record in trials:
         try:
             matrices.append(model_jacobian(record.aim, record.state,
-                                           response_restitution=response_restitution))
+                                           response_restitution=response_restitution,
+                                           drag_per_m=drag_per_m))
         except ValueError:
             matrices.append(fallback)
     return np.mean(matrices, axis=0)

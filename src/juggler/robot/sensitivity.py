@@ -44,6 +44,20 @@ the coefficient
 answers with ``e'``: the farther the contact from joint 3's axis, the deader the bounce. The
 free body is the limit of a short contact; it leaves out the joint's servo, which resists
 during a real one (:mod:`juggler.learning.sweet_spot` measures how far this model is off).
+
+The chain's flight is drag-free, as the paper's models are. ``drag_per_m = k`` adds the
+ball's quadratic air drag ``a = -k |v| v`` (``juggler.geometry.BALL_DRAG_PER_M`` for the
+nominal ball) to first order in ``k``, along the drag-free path ``v0(t) = v + g t``:
+
+    δv(t) = -k ∫_0^t |v0(u)| v0(u) du,        δp(t) = -k ∫_0^t (t - u) |v0(u)| v0(u) du
+    apex  = z0(t_a) + δz(t_a),  t_a = vz / g   (the apex time's shift is second order)
+    T     = T0 - δz(T0) / vz0(T0),  (x, y) = (x0, y0)(T0) + (vx, vy) (T - T0) + (δx, δy)(T0)
+
+by 16-point Gauss-Legendre quadrature. Drag takes ~1.5 % off a 1 m apex, and it grows with
+the square of the height, so a chain without it, its restitution identified at one aim, sees
+too steep an apex (measured: the Newton first hit's first step landed its apex ~4 mm high on
+lab1989). The first-order result is within 0.3 mm of a converged integration for a 1 m
+apex (``tests/test_learning_beyond.py``).
 """
 
 from __future__ import annotations
@@ -69,6 +83,37 @@ DEFAULT_STEP_M = 1e-3
 curvature of the chain (its second derivatives are of order 1 / m)."""
 RESTITUTION_BOUNDS = (0.05, 1.0)
 """Range searched by :func:`identify_restitution` (a coefficient of restitution)."""
+_NODES, _WEIGHTS = np.polynomial.legendre.leggauss(16)
+"""Gauss-Legendre quadrature on [-1, 1] for the drag integrals (module docstring)."""
+
+
+def _drag_changes(velocity_mps: np.ndarray, drag_per_m: float,
+                  time_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """First-order changes ``(δv, δp)`` (m/s, m) that drag ``-k |v| v`` makes by ``time_s``
+    along the drag-free path ``v0(u) = v + g u`` (module docstring)."""
+    u = 0.5 * time_s * (_NODES + 1.0)
+    w = 0.5 * time_s * _WEIGHTS
+    path = velocity_mps[None, :] + np.outer(u, (0.0, 0.0, -GRAVITY_MPS2))
+    acceleration = -drag_per_m * np.linalg.norm(path, axis=1)[:, None] * path
+    return w @ acceleration, (w * (time_s - u)) @ acceleration
+
+
+def _flight_result(contact_m: np.ndarray, velocity_mps: np.ndarray, landing_height_m: float,
+                   drag_per_m: float) -> np.ndarray:
+    """``(x, y, apex_z)`` of a flight from ``contact_m`` at ``velocity_mps`` (rising), landing
+    when the centre is back at ``landing_height_m``: drag-free, or with drag to first order."""
+    g = GRAVITY_MPS2
+    vz = float(velocity_mps[2])
+    flight_s = (vz + math.sqrt(vz * vz + 2.0 * g * (contact_m[2] - landing_height_m))) / g
+    apex_z = contact_m[2] + vz * vz / (2.0 * g)
+    if drag_per_m == 0.0:
+        return np.array([contact_m[0] + velocity_mps[0] * flight_s,
+                         contact_m[1] + velocity_mps[1] * flight_s, apex_z])
+    apex_z += _drag_changes(velocity_mps, drag_per_m, vz / g)[1][2]
+    _, shift = _drag_changes(velocity_mps, drag_per_m, flight_s)
+    flight_s -= shift[2] / (vz - g * flight_s)
+    return np.array([contact_m[0] + velocity_mps[0] * flight_s + shift[0],
+                     contact_m[1] + velocity_mps[1] * flight_s + shift[1], apex_z])
 
 
 def recoiled_restitution(restitution: float, *, ball_mass_kg: float, lever_m: float,
@@ -83,7 +128,7 @@ def recoiled_restitution(restitution: float, *, ball_mass_kg: float, lever_m: fl
 def predicted_result(aim: ArrayLike, state: HitState, *,
                      config: RobotConfig | None = None,
                      response_restitution: float | None = None,
-                     ball_mass_kg: float = 0.0) -> np.ndarray:
+                     ball_mass_kg: float = 0.0, drag_per_m: float = 0.0) -> np.ndarray:
     """Result ``(x_m, y_m, apex_z_m)`` the nominal models predict for ``aim`` in ``state``.
 
     Parameters
@@ -102,6 +147,9 @@ def predicted_result(aim: ArrayLike, state: HitState, *,
         Mass of the ball under which the arm recoils (kg): the ball answers with the
         recoiled coefficient of :func:`recoiled_restitution` at the contact's joint-3 lever.
         0: the rigid arm of the paper's models.
+    drag_per_m
+        ``k`` of the ball's quadratic air drag (1/m), taken to first order in the flight
+        after the hit (module docstring); 0: the drag-free flight of the paper's models.
 
     Raises
     ------
@@ -132,19 +180,17 @@ def predicted_result(aim: ArrayLike, state: HitState, *,
     vz = float(v_res[2])
     if not vz > 0.0:
         raise ValueError(f"the predicted outgoing ball does not rise (vz = {vz!r} m/s)")
-    g = GRAVITY_MPS2
-    flight_s = (vz + math.sqrt(vz * vz + 2.0 * g * (contact[2] - r))) / g
-    return np.array([contact[0] + v_res[0] * flight_s, contact[1] + v_res[1] * flight_s,
-                     contact[2] + vz * vz / (2.0 * g)])
+    return _flight_result(contact, v_res, r, drag_per_m)
 
 
 def model_jacobian(aim: ArrayLike, state: HitState, *, config: RobotConfig | None = None,
                    step_m: float = DEFAULT_STEP_M,
-                   response_restitution: float | None = None) -> np.ndarray:
+                   response_restitution: float | None = None,
+                   drag_per_m: float = 0.0) -> np.ndarray:
     """``J[i, j] = ∂result_i / ∂aim_j`` of :func:`predicted_result`, shape (3, 3) (m/m).
 
     Central differences: ``J[:, j] = (f(aim + h e_j) - f(aim - h e_j)) / (2 h)``, error
-    ``O(h²)``. ``response_restitution`` as in :func:`predicted_result`.
+    ``O(h²)``. ``response_restitution`` and ``drag_per_m`` as in :func:`predicted_result`.
     """
     h = positive_float_parameter("step_m", step_m)
     a = finite_vector("aim", aim, 3)
@@ -154,14 +200,16 @@ def model_jacobian(aim: ArrayLike, state: HitState, *, config: RobotConfig | Non
         dh[j] = h
         jacobian[:, j] = (
             predicted_result(a + dh, state, config=config,
-                             response_restitution=response_restitution)
+                             response_restitution=response_restitution, drag_per_m=drag_per_m)
             - predicted_result(a - dh, state, config=config,
-                               response_restitution=response_restitution)) / (2.0 * h)
+                               response_restitution=response_restitution,
+                               drag_per_m=drag_per_m)) / (2.0 * h)
     return jacobian
 
 
 def identify_restitution(records: Sequence[HitRecord], *,
-                         config: RobotConfig | None = None) -> float | None:
+                         config: RobotConfig | None = None,
+                         drag_per_m: float = 0.0) -> float | None:
     """The ball's effective coefficient of restitution, from the robot's own records:
 
         e_w = argmin_e  sum_k (apex_k(e) - z_k)²,   e in RESTITUTION_BOUNDS
@@ -169,12 +217,13 @@ def identify_restitution(records: Sequence[HitRecord], *,
     with ``apex_k(e)`` the apex :func:`predicted_result` gives for record ``k``'s aim and
     state when the ball answers with ``e``, and ``z_k`` the apex the robot measured. It is an
     *effective* coefficient: it also absorbs what the drag-free chain leaves out of the apex
-    (air drag, the paddle's own imperfections). None when no record has an answer.
+    (the paddle's own imperfections, and air drag unless ``drag_per_m`` gives the chain its
+    own, as in :func:`predicted_result`). None when no record has an answer.
     """
     usable = []
     for record in records:
         try:
-            predicted_result(record.aim, record.state, config=config)
+            predicted_result(record.aim, record.state, config=config, drag_per_m=drag_per_m)
         except ValueError:
             continue
         usable.append(record)
@@ -186,7 +235,7 @@ def identify_restitution(records: Sequence[HitRecord], *,
         for record in usable:
             try:
                 apex = predicted_result(record.aim, record.state, config=config,
-                                        response_restitution=e)[2]
+                                        response_restitution=e, drag_per_m=drag_per_m)[2]
             except ValueError:  # a ball that would not rise: far from the measured apex
                 apex = 0.0
             total += (apex - float(record.result[2])) ** 2
