@@ -55,9 +55,10 @@ nominal ball) to first order in ``k``, along the drag-free path ``v0(t) = v + g 
 
 by 16-point Gauss-Legendre quadrature. Drag takes ~1.5 % off a 1 m apex, and it grows with
 the square of the height, so a chain without it, its restitution identified at one aim, sees
-too steep an apex (measured: the Newton first hit's first step landed its apex ~4 mm high on
-lab1989). The first-order result is within 0.3 mm of a converged integration for a 1 m
-apex (``tests/test_learning_beyond.py``).
+too steep an apex (measured on lab1989: the Newton first hit's first step left its apex
++0.45 σ, ~4 mm, high on average over seeds 0-29; +0.16 σ with the drag). The first-order
+result is within 0.3 mm of a converged integration for a 1 m apex
+(``tests/test_learning_beyond.py``).
 """
 
 from __future__ import annotations
