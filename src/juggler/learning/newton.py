@@ -37,15 +37,15 @@ Where J comes from (``jacobian``):
   ball (lab1989's 0.80 against 0.72): its ``∂apex/∂aim_z`` is then about 9 % low, and a full
   step overshoots the apex by that much, more than the bounce variability's 9 mm.
 - ``"identity"``: ``J = I``, the paper's assumption (a damped constant correction).
+- a 3 x 3 matrix (nested lists, m/m): a fixed J identified beforehand, e.g. by
+  :func:`juggler.learning.stability.estimate_jacobian` from an earlier session's records
+  (the robot's own measurements, so it includes what the models miss).
 
 The model chain's flight is drag-free, as the paper's is, unless ``drag_per_m`` gives it the
 ball's air drag (``juggler.geometry.BALL_DRAG_PER_M`` for the nominal ball; see
 :mod:`juggler.robot.sensitivity`). Drag takes more off a higher apex, so a drag-free chain
 identified at one aim sees too steep an apex: on lab1989's first hit its first step left the
 apex +0.45 σ (~4 mm) high on average over seeds 0-29, with drag +0.16 σ.
-- a 3 x 3 matrix (nested lists, m/m): a fixed J identified beforehand, e.g. by
-  :func:`juggler.learning.stability.estimate_jacobian` from an earlier session's records
-  (the robot's own measurements, so it includes what the models miss).
 
 Like the paper's constant correction it learns one ``Δaim`` for every state, not a function of
 the state; with ``per_hit_index`` (the default) one for the first hit of the dropped ball and

@@ -89,9 +89,10 @@ def recoil_apex_m(record: HitRecord, ball_mass_kg: float) -> float:
     if ball_mass_kg == 0.0:
         return 0.0
     try:
-        return float(sensitivity.predicted_result(record.aim, record.state,
-                                              ball_mass_kg=ball_mass_kg)[2]
-                     - sensitivity.predicted_result(record.aim, record.state)[2])
+        recoiled = sensitivity.predicted_result(record.aim, record.state,
+                                                ball_mass_kg=ball_mass_kg)
+        rigid = sensitivity.predicted_result(record.aim, record.state)
+        return float(recoiled[2] - rigid[2])
     except ValueError:
         return 0.0
 
