@@ -25,6 +25,10 @@ def test_bench_long_runs_reports_hits_per_cpu_second_and_the_ratio() -> None:
     assert 0.0 < r["physics_s"] and 0.0 < r["physics_share"] < 1.5
     assert r["ms_per_hit"] == pytest.approx(1000 * r["closed_loop_cpu_s"] / r["hits"])
     assert r["physics_ms_per_hit"] == pytest.approx(1000 * r["physics_s"] / r["hits"])
+    # the bound with no Python at all: the physics alone, against the same bare figure
+    assert r["physics_only_hits_per_s"] == pytest.approx(r["hits"] / r["physics_s"])
+    assert r["physics_only_ratio"] == pytest.approx(r["bare_fixed_step_cpu_s"] / r["physics_s"])
+    assert r["physics_only_ratio"] > r["ratio"] / 1.5
 
 
 def test_bench_profile_ranks_the_long_runs_functions_by_own_time() -> None:

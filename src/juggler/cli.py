@@ -1016,7 +1016,10 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, profile: int | No
                     f"(bare fixed step: {long_runs['bare_fixed_step_hits_per_s']:.1f}); "
                     f"{long_runs['ms_per_hit']:.1f} ms a hit, of which physics (mj_step) "
                     f"{long_runs['physics_ms_per_hit']:.1f} ms; ratio over the repeats "
-                    f"{long_runs['ratio_min_max'][0]:.2f}-{long_runs['ratio_min_max'][1]:.2f}")
+                    f"{long_runs['ratio_min_max'][0]:.2f}-{long_runs['ratio_min_max'][1]:.2f}; "
+                    f"with no Python around the physics at all: "
+                    f"{long_runs['physics_only_hits_per_s']:.0f} hits per second, ratio "
+                    f"{long_runs['physics_only_ratio']:.2f}")
     if profile:
         prof = result["profile"]
         table = Table(title=f"long runs under cProfile: {prof['hits']} hits, "

@@ -204,7 +204,12 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
     ``physics_s`` is the long runs' time inside ``mj_step`` by MuJoCo's own step timer (a
     wall clock), ``physics_share`` its part of the closed loop's CPU time and
     ``physics_ms_per_hit`` / ``ms_per_hit`` the same per hit: what the Python around the
-    engine (vision, planning, learning, the step loop) costs is the rest.
+    engine (vision, planning, learning, the step loop) costs is the rest. The physics alone
+    bounds what any cut of that Python can reach with this step scheme:
+
+        physics_only_hits_per_s = hits / physics_s,   physics_only_ratio = bare CPU s / physics_s
+
+    (a wall clock against CPU time: on an otherwise idle machine the two agree).
     """
     from juggler.experiments.runner import run_episode
 
@@ -253,6 +258,8 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
         "hits_per_s": total / loop_s,
         "bare_fixed_step_hits_per_s": total / bare_s,
         "ratio": bare_s / loop_s,
+        "physics_only_hits_per_s": total / physics_s,
+        "physics_only_ratio": bare_s / physics_s,
     }
 
 
