@@ -74,11 +74,16 @@ def test_the_arm_recoils_more_under_a_heavier_ball_and_farther_from_joint_3() ->
     (the contact 0.1 m farther out, +y, than in)."""
     from juggler.robot.sensitivity import recoiled_restitution
 
-    # r = 0.07 * 0.75**2 / 3.29 = 0.011968..., e' = (0.8 - r) / (1 + r)
+    # free: r = 0.07 * 0.75**2 / 3.29 = 0.011968..., e' = (0.8 - r) / (1 + r)
     r = 0.07 * 0.75 ** 2 / 3.29
     assert recoiled_restitution(0.8, ball_mass_kg=0.07, lever_m=0.75, inertia_kgm2=3.29) == \
         pytest.approx((0.8 - r) / (1.0 + r), rel=1e-12)
     assert recoiled_restitution(0.8, ball_mass_kg=0.0, lever_m=0.75, inertia_kgm2=3.29) == 0.8
+    # held by joint 3's servo: r (1 - kv T / (2 I)) = r (1 - 200 * 0.0057 / 6.58) = 0.8267 r
+    held = r * (1.0 - 200.0 * 0.0057 / (2.0 * 3.29))
+    assert recoiled_restitution(0.8, ball_mass_kg=0.07, lever_m=0.75, inertia_kgm2=3.29,
+                                servo_kv_nms_per_rad=200.0, contact_s=0.0057) == \
+        pytest.approx((0.8 - held) / (1.0 + held), rel=1e-12)
     vz = -math.sqrt(2 * G * (1.0 - 0.032))
     apexes = {}
     for y in (-0.1, 0.0, 0.1):
@@ -88,10 +93,41 @@ def test_the_arm_recoils_more_under_a_heavier_ball_and_farther_from_joint_3() ->
         apexes[y] = predicted_result(TARGET, state, ball_mass_kg=0.07)[2] - rigid[2]
     assert apexes[0.1] < apexes[0.0] < apexes[-0.1] < 0.0
     # At the centre: falling at 4.36 m/s and sent back up as fast, the paddle is planned at
-    # s = 4.36 (1 - 0.72) / 1.72 = 0.71 m/s; with e' = (0.72 - r) / (1 + r) = 0.6996 the ball
-    # leaves at s + e' (s + 4.36) = 4.26 m/s, not 4.36: its apex (4.26 / 4.36)² = 0.953 times
-    # the 0.97 m above the contact, 4.5 cm lower.
-    assert -apexes[0.0] == pytest.approx(0.045, abs=0.002)
+    # s = 4.36 (1 - 0.72) / 1.72 = 0.71 m/s; with the design's servo r = 0.00989 and
+    # e' = (0.72 - r) / (1 + r) = 0.7031, the ball leaves at s + e' (s + 4.36) = 4.28 m/s, not
+    # 4.36: its apex (4.28 / 4.36)² = 0.961 times the 0.97 m above the contact, 3.8 cm lower.
+    assert -apexes[0.0] == pytest.approx(0.0376, abs=0.0005)
+
+
+def test_mujoco_arm_recoils_as_the_servo_held_model_says() -> None:
+    """Drops on the ideal world's still paddle (the design realised), a 70 g ball against a
+    1 g one, at joint-3 levers from 0.60 to 0.90 m: the restitution the heavy ball loses is
+    the servo-held model's to 3 % (measured: 0.83 of the free body's at every lever, the
+    model's 1 - δ = 0.827), and the free body's recoil is 20 % too large."""
+    from juggler.experiments.drop import drop_test
+    from juggler.robot.config import RobotConfig
+    from juggler.robot.kinematics import Kinematics
+    from juggler.robot.sensitivity import recoiled_restitution
+    from juggler.world.params import load_world
+
+    cfg = RobotConfig()
+    kinematics = Kinematics(link_length_m=cfg.link_length_m)
+    world = load_world("ideal")
+    for y in (-0.15, 0.0, 0.15):
+        e = {}
+        for mass in (0.001, 0.07):
+            drops = drop_test(world.with_value("ball.mass_kg", mass)
+                              .with_value("release.position_m", (0.0, y)), drops=1, seed=0)
+            e[mass] = float(drops.restitution[0])
+        lever = kinematics.joint3_lever_m(np.array([0.0, y, 0.0]), np.array([0.0, 0.0, 1.0]))
+        free, held = (recoiled_restitution(e[0.001], ball_mass_kg=0.07, lever_m=lever,
+                                           inertia_kgm2=cfg.joint_inertia_kgm2[2],
+                                           servo_kv_nms_per_rad=kv,
+                                           contact_s=cfg.ball_contact_s)
+                      for kv in (0.0, cfg.joint_servo_kv_nms_per_rad[2]))
+        lost = e[0.001] - e[0.07]
+        assert lost == pytest.approx(e[0.001] - held, rel=0.03)
+        assert e[0.001] - free > 1.15 * lost
 
 
 def test_identified_restitution_recovers_the_ball_of_a_chain_world() -> None:

@@ -42,9 +42,21 @@ def test_robot_config_dynamics_are_the_design_rounded(lab: Lab) -> None:
         + lab.params.paddle.mass_kg * geometry.LINK_LENGTH_M), rel=1e-9)
 
 
+def test_robot_config_servo_and_contact_are_the_designs(lab: Lab) -> None:
+    """The drives' velocity gains are the design's, and the ball's contact lasts the half
+    period of the design's contact spring, pi / sqrt(k) (to 1 %, the sheet's 5.7 ms)."""
+    config = RobotConfig()
+    assert config.joint_servo_kv_nms_per_rad == tuple(lab.params.arm.servo_kv_nms_per_rad)
+    assert config.ball_contact_s == pytest.approx(
+        np.pi / np.sqrt(lab.params.paddle.contact_stiffness), rel=0.01)
+
+
 @pytest.mark.parametrize(("change", "message"), [
     (dict(joint_inertia_kgm2=(1.8, 0.04)), r"joint_inertia_kgm2 must be 3 finite"),
     (dict(joint_inertia_kgm2=(1.8, -0.04, 3.3)), r"joint_inertia_kgm2 must be positive"),
+    (dict(joint_servo_kv_nms_per_rad=(150.0, -8.0, 200.0)),
+     r"joint_servo_kv_nms_per_rad must be >= 0"),
+    (dict(ball_contact_s=0.0), r"ball_contact_s"),
     (dict(speedup_s=0.0), r"speedup_s"),
     (dict(min_observations=2), r"min_observations"),
     (dict(restitution_estimate=1.5), r"restitution_estimate must be in \(0, 1\]"),

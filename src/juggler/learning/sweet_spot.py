@@ -43,7 +43,8 @@ moves ĉ off the true centre by ``-H⁻¹`` times its slope, which no fit of the
 can tell apart. The largest is the arm's recoil: a heavy ball meets an arm that gives way
 under it, the more so the longer joint 3's lever ``ℓ`` at the contact, so the bounce is
 deader on the paddle's far side (:mod:`juggler.robot.sensitivity`: ``e' = (e - r) / (1 + r)``,
-``r = m ℓ² / I3``). Measured on the ideal world with lab1989's rim loss and tilt noise (6
+``r = (m ℓ² / I3) (1 - kv T / (2 I3))``, joint 3's servo holding it through the contact).
+Measured on the ideal world with lab1989's rim loss and tilt noise (6
 runs of 150 hits without learning, an exploratory script), lab1989's 70 g ball put ĉ 14.1 mm
 off the true centre in y; its rubber face's friction alone 1.2 mm, both together 13.6 mm.
 So each residual is corrected by the apex change the robot's nominal chain predicts from
@@ -52,10 +53,13 @@ the recoil,
     u = result_z - aim_z - (apex(aim, state; m) - apex(aim, state; 0))      (m)
 
 with ``m`` = ``ball_mass_kg`` (the nominal ball's, ``juggler.geometry.BALL_MASS_KG``).
-The correction over-corrects: on that world (ball and friction) ĉ then lay 5.6 mm past
-the true centre in y (0.2 mm off in x). The likely reason is that the chain's free-body
-recoil leaves out joint 3's servo, which resists during the ~10 ms contact. For lab1989,
-see the README.
+With the free body's recoil (no servo) the correction over-corrected: on that world (ball and
+friction) ĉ lay 5.6 mm past the true centre in y (0.2 mm off in x), and on lab1989, from
+210 practice hits, 32-39 mm against the true centre's ~27. Drops on the still paddle showed
+why: the servo takes back 17 % of the free body's recoil. With it, lab1989's ĉ lies at
+29-34 mm (seeds 0-3, refitted from the same records); the rest is lab1989's softer ball,
+whose ~10 ms contact lets the servo take back ~30 %, more than the design's 5.7 ms the robot
+knows (with the world's own contact, 27-31 mm). See the README.
 """
 
 from __future__ import annotations

@@ -34,6 +34,12 @@ class RobotConfig:
     # tests/test_robot_config.py checks these against it).
     joint_inertia_kgm2: tuple[float, float, float] = (1.80, 0.0415, 3.29)
     joint3_gravity_torque_nm: float = 24.13
+    # The drives' velocity gains as tuned (N m s/rad, joints 1-3), and how long the ball stays
+    # on the paddle in a bounce as designed (s): the half period pi / sqrt(k) of the design's
+    # contact, k = 3e5 1/s^2. Only the recoil under a heavy ball uses them
+    # (juggler.robot.sensitivity).
+    joint_servo_kv_nms_per_rad: tuple[float, float, float] = (150.0, 8.0, 200.0)
+    ball_contact_s: float = 0.0057
     # Trajectory: the three phases of a hit (s) and the pose the arm waits in (rad).
     speedup_s: float = 0.20
     contact_s: float = 0.04
@@ -57,7 +63,7 @@ class RobotConfig:
         """Check every field where the configuration is built (``RobotConfig(...)`` and
         ``dataclasses.replace``): positive lengths, times and limits, finite vectors, ranges
         with ``low < high`` and a ready pose inside them."""
-        vectors = {"joint_inertia_kgm2": 3, "ready_pose_rad": 3,
+        vectors = {"joint_inertia_kgm2": 3, "joint_servo_kv_nms_per_rad": 3, "ready_pose_rad": 3,
                    "joint_acceleration_limit_radps2": 3, "joint2_range_rad": 2,
                    "joint3_range_rad": 2}
         for f in fields(self):
@@ -80,6 +86,9 @@ class RobotConfig:
             if min(getattr(self, name)) <= 0.0:
                 raise ValueError(f"RobotConfig.{name} must be positive. "
                                  f"Got {getattr(self, name)!r} instead.")
+        if min(self.joint_servo_kv_nms_per_rad) < 0.0:
+            raise ValueError("RobotConfig.joint_servo_kv_nms_per_rad must be >= 0. "
+                             f"Got {self.joint_servo_kv_nms_per_rad!r} instead.")
         for joint, name in ((2, "joint2_range_rad"), (3, "joint3_range_rad")):
             low, high = getattr(self, name)
             pose = self.ready_pose_rad[joint - 1]

@@ -40,10 +40,21 @@ the coefficient
 
     e' = (e - r) / (1 + r),        r = m / M = m ℓ² / I3
 
-(momentum and the impact law along the normal). ``predicted_result(..., ball_mass_kg=m)``
-answers with ``e'``: the farther the contact from joint 3's axis, the deader the bounce. The
-free body is the limit of a short contact; it leaves out the joint's servo, which resists
-during a real one (:mod:`juggler.learning.sweet_spot` measures how far this model is off).
+(momentum and the impact law along the normal). The arm is not free, though: joint 3's
+servo resists the recoil while the ball is on the paddle. Its velocity gain ``kv`` is a
+damper ``kv / ℓ²`` along the normal; over a contact of duration ``T`` whose push is
+symmetric in time, the recoil speed ``u(t)`` averages half its final value ``P / M``, so the
+damper takes back ``(kv / ℓ²) (P / M) T / 2`` of the impulse ``P`` and the arm recoils as a
+mass ``M / (1 - δ)``:
+
+    r = (m ℓ² / I3) (1 - δ),       δ = kv T / (2 I3)
+
+(the position gain's share over ``T``, ``kp T² / (2 I3)``, is second order: 3 % of δ). With
+the design's ``kv = 200 N m s/rad``, ``T = 5.7 ms`` and ``I3 = 3.29 kg m²``, ``1 - δ = 0.83``:
+MuJoCo's own drops of a 70 g ball on the ideal world's still paddle lose 0.83 of the
+free body's restitution at every lever from 0.60 to 0.90 m (``tests/test_learning_beyond.py``).
+``predicted_result(..., ball_mass_kg=m)`` answers with ``e'``: the farther the contact from
+joint 3's axis, the deader the bounce.
 
 The chain's flight is drag-free, as the paper's models are. ``drag_per_m = k`` adds the
 ball's quadratic air drag ``a = -k |v| v`` (``juggler.geometry.BALL_DRAG_PER_M`` for the
@@ -118,11 +129,15 @@ def _flight_result(contact_m: np.ndarray, velocity_mps: np.ndarray, landing_heig
 
 
 def recoiled_restitution(restitution: float, *, ball_mass_kg: float, lever_m: float,
-                         inertia_kgm2: float) -> float:
-    """The coefficient ``e' = (e - r) / (1 + r)``, ``r = m ℓ² / I`` (module docstring) with
-    which a ball of ``ball_mass_kg`` leaves a paddle point of lever ``lever_m`` (m/rad) on a
-    joint of inertia ``inertia_kgm2`` (kg m²) that recoils freely; ``e`` for ``m = 0``."""
-    ratio = ball_mass_kg * lever_m * lever_m / inertia_kgm2
+                         inertia_kgm2: float, servo_kv_nms_per_rad: float = 0.0,
+                         contact_s: float = 0.0) -> float:
+    """The coefficient ``e' = (e - r) / (1 + r)``, ``r = (m ℓ² / I) (1 - kv T / (2 I))``
+    (module docstring) with which a ball of ``ball_mass_kg`` leaves a paddle point of lever
+    ``lever_m`` (m/rad) on a joint of inertia ``inertia_kgm2`` (kg m²) held by a servo of
+    velocity gain ``servo_kv_nms_per_rad`` (N m s/rad) through a contact of ``contact_s``
+    (s); no servo (``kv = 0``) is the free body, and ``m = 0`` gives ``e``."""
+    held = max(1.0 - servo_kv_nms_per_rad * contact_s / (2.0 * inertia_kgm2), 0.0)
+    ratio = ball_mass_kg * lever_m * lever_m / inertia_kgm2 * held
     return (restitution - ratio) / (1.0 + ratio)
 
 
@@ -146,8 +161,9 @@ def predicted_result(aim: ArrayLike, state: HitState, *,
         plan always uses ``config.restitution_estimate``. None: the same as the plan's.
     ball_mass_kg
         Mass of the ball under which the arm recoils (kg): the ball answers with the
-        recoiled coefficient of :func:`recoiled_restitution` at the contact's joint-3 lever.
-        0: the rigid arm of the paper's models.
+        recoiled coefficient of :func:`recoiled_restitution` at the contact's joint-3 lever,
+        joint 3 held by its servo (``config.joint_servo_kv_nms_per_rad``) through the
+        contact (``config.ball_contact_s``). 0: the rigid arm of the paper's models.
     drag_per_m
         ``k`` of the ball's quadratic air drag (1/m), taken to first order in the flight
         after the hit (module docstring); 0: the drag-free flight of the paper's models.
@@ -176,7 +192,9 @@ def predicted_result(aim: ArrayLike, state: HitState, *,
         restitution = RestitutionModel(coefficient=recoiled_restitution(
             restitution.coefficient, ball_mass_kg=ball_mass_kg,
             lever_m=kinematics.joint3_lever_m(surface, motion.normal),
-            inertia_kgm2=cfg.joint_inertia_kgm2[2]))
+            inertia_kgm2=cfg.joint_inertia_kgm2[2],
+            servo_kv_nms_per_rad=cfg.joint_servo_kv_nms_per_rad[2],
+            contact_s=cfg.ball_contact_s))
     v_res = restitution.outgoing_velocity(v_in, motion.normal, paddle_velocity)
     vz = float(v_res[2])
     if not vz > 0.0:
