@@ -125,6 +125,8 @@ def test_parameters_are_checked_and_the_base_round_trips_by_name() -> None:
                                                "float >= 0"):
         make_learner("sweetspot", ball_mass_kg=-0.07)
     assert make_learner("sweetspot", ball_mass_kg=0).ball_mass_kg == 0.0
+    with pytest.raises(LearnerSpecError, match="'servo_held' parameter must be true or false"):
+        make_learner("sweetspot", servo_held="yes")
     with pytest.raises(LearnerSpecError, match="Unknown learner 'nope'"):
         make_learner("sweetspot", base="nope")
     learner = make_learner("sweetspot", base="rls", min_records=20)
@@ -174,15 +176,19 @@ def test_in_a_world_with_a_rim_loss_the_learner_finds_the_true_centre() -> None:
 def test_the_recoil_correction_takes_most_of_a_heavy_balls_bias_out_of_the_peak() -> None:
     """The same world with lab1989's 70 g ball: the arm's recoil deadens the paddle's far
     side, so the apexes' peak lies 13.6 mm short of the true centre in y. The learner's
-    recoil correction (its default, the nominal 70 g ball) leaves 5.4 mm, past the centre:
-    the free-body recoil over-corrects, as its docstring says; x stays within 1 mm."""
+    recoil correction (its default, the nominal 70 g ball, joint 3 held by its servo) leaves
+    2.2 mm, past the centre; a free arm's recoil (``servo_held=False``) over-corrects to
+    5.4 mm past, as the docstring says; x stays within 1 mm."""
     records, truth = _ideal_with(ball_mass_kg=0.07, restitution_edge_loss=0.085)
     rigid = SweetSpotLearner(NoLearner(), ball_mass_kg=0.0).fit(records)
     assert truth[1] - rigid.centre_m_[1] > 0.010
     corrected = SweetSpotLearner(NoLearner()).fit(records)
-    assert corrected.ball_mass_kg == 0.07
-    assert 0.0 < corrected.centre_m_[1] - truth[1] < 0.007
+    assert corrected.ball_mass_kg == 0.07 and corrected.servo_held
+    assert abs(corrected.centre_m_[1] - truth[1]) < 0.004
     assert abs(corrected.centre_m_[0] - truth[0]) < 0.001
+    free = SweetSpotLearner(NoLearner(), servo_held=False).fit(records)
+    assert 0.004 < free.centre_m_[1] - truth[1] < 0.007
+    assert free.centre_m_[1] > corrected.centre_m_[1]
     assert len(corrected.recoil_m_) == len(corrected.records_)
     assert all(-0.1 < recoil < 0.0 for recoil in corrected.recoil_m_)
 

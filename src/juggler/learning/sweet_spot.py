@@ -56,14 +56,17 @@ with ``m`` = ``ball_mass_kg`` (the nominal ball's, ``juggler.geometry.BALL_MASS_
 With the free body's recoil (no servo) the correction over-corrected: on that world (ball and
 friction) ĉ lay 5.6 mm past the true centre in y (0.2 mm off in x), and on lab1989, from
 210 practice hits, 32-39 mm against the true centre's ~27. Drops on the still paddle showed
-why: the servo takes back 17 % of the free body's recoil. With it, lab1989's ĉ lies at
-29-34 mm (seeds 0-3, refitted from the same records); the rest is lab1989's softer ball,
-whose ~10 ms contact lets the servo take back ~30 %, more than the design's 5.7 ms the robot
-knows (with the world's own contact, 27-31 mm). See the README.
+why: the servo takes back 17 % of the free body's recoil. With it (the default;
+``servo_held=False`` is the free arm), ĉ lies 2.2 mm past the centre on the tests' version
+of that world (5.4 mm with the free arm), and at 28-33 mm on lab1989 (seeds 0-9). The rest
+is lab1989's softer ball, whose ~10 ms contact lets the servo take back ~30 %, more than
+the design's 5.7 ms the robot knows (210-hit practice records of seeds 0-3 refitted with
+the world's own contact: 27-31 mm). See the README.
 """
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from typing import ClassVar, Self
 
@@ -78,6 +81,7 @@ from juggler.learning.records import HitRecord, HitState
 # The module, not its function: juggler.robot.sensitivity imports juggler.learning.records, so
 # importing it first comes back here (via the learner registry) while it is half made.
 from juggler.robot import sensitivity
+from juggler.robot.config import RobotConfig
 from juggler.validation import int_parameter, positive_float_parameter
 
 SCALE_M = 0.1
@@ -86,14 +90,21 @@ N_COEFFICIENTS = 7
 """b0, b1, g (2), a, c, d."""
 
 
-def recoil_apex_m(record: HitRecord, ball_mass_kg: float) -> float:
+FREE_ARM = dataclasses.replace(RobotConfig(), joint_servo_kv_nms_per_rad=(0.0, 0.0, 0.0))
+"""The robot's nominal configuration with its drives' velocity gains at zero: an arm that
+recoils as a free body while the ball is on the paddle (``servo_held=False``)."""
+
+
+def recoil_apex_m(record: HitRecord, ball_mass_kg: float, *, servo_held: bool = True) -> float:
     """The apex change (m, <= 0) the robot's nominal chain predicts for ``record``'s aim and
-    state from the arm's recoil under a ball of ``ball_mass_kg`` (module docstring); 0 where
-    the chain has no answer, or for a massless ball."""
+    state from the arm's recoil under a ball of ``ball_mass_kg`` (module docstring), joint 3
+    held by its servo through the contact (or, without ``servo_held``, free); 0 where the
+    chain has no answer, or for a massless ball."""
     if ball_mass_kg == 0.0:
         return 0.0
     try:
         recoiled = sensitivity.predicted_result(record.aim, record.state,
+                                                config=None if servo_held else FREE_ARM,
                                                 ball_mass_kg=ball_mass_kg)
         rigid = sensitivity.predicted_result(record.aim, record.state)
         return float(recoiled[2] - rigid[2])
@@ -188,6 +199,9 @@ class SweetSpotLearner(Learner):
         The ball's mass (kg) under which the arm recoils, for the residuals' recoil
         correction; default the nominal platform tennis ball's; 0: no correction (a rigid
         arm, the paper's assumption).
+    servo_held
+        Whether joint 3's servo holds the recoiling arm through the contact (the default),
+        or the arm recoils as a free body (the learner before the servo was modelled).
 
     Attributes
     ----------
@@ -207,7 +221,7 @@ class SweetSpotLearner(Learner):
 
     def __init__(self, base: Learner | str = "gp", *, min_records: int = 30,
                  max_shift_m: float = 0.05, max_centre_se_m: float = 0.01,
-                 ball_mass_kg: float = geometry.BALL_MASS_KG) -> None:
+                 ball_mass_kg: float = geometry.BALL_MASS_KG, servo_held: bool = True) -> None:
         if isinstance(base, str):
             from juggler.learning.registry import make_learner  # the registry imports us
 
@@ -222,6 +236,10 @@ class SweetSpotLearner(Learner):
         self.max_centre_se_m = positive_float_parameter("max_centre_se_m", max_centre_se_m)
         self.ball_mass_kg = positive_float_parameter("ball_mass_kg", ball_mass_kg,
                                                      zero_allowed=True)
+        if not isinstance(servo_held, bool):
+            raise ValueError(f"The 'servo_held' parameter must be true or false. Got "
+                             f"{servo_held!r} instead.")
+        self.servo_held = servo_held
         self.reset()
 
     def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:
@@ -235,7 +253,8 @@ class SweetSpotLearner(Learner):
         self.base.update(self._check_record(record))
         if F.on_face(record):
             self.records_.append(record)
-            self.recoil_m_.append(recoil_apex_m(record, self.ball_mass_kg))
+            self.recoil_m_.append(recoil_apex_m(record, self.ball_mass_kg,
+                                                servo_held=self.servo_held))
             self._refit()
         return self
 
@@ -246,7 +265,8 @@ class SweetSpotLearner(Learner):
         self.reset()
         self.base.fit(records)
         self.records_ = [record for record in records if F.on_face(record)]
-        self.recoil_m_ = [recoil_apex_m(record, self.ball_mass_kg) for record in self.records_]
+        self.recoil_m_ = [recoil_apex_m(record, self.ball_mass_kg, servo_held=self.servo_held)
+                          for record in self.records_]
         self._refit()
         return self
 
