@@ -161,7 +161,7 @@ def _ideal_with(ball_mass_kg: float | None = None, **paddle) -> tuple[list[HitRe
 def test_in_a_world_with_a_rim_loss_the_learner_finds_the_true_centre() -> None:
     """lab1989's rim loss on the ideal world, seen through a camera 20 mm off: the true
     centre lies 20 mm off in the robot's coordinates, and the learner's sweet spot (told the
-    world's 10 g ball) is there within 3 mm (measured: 0.1 mm in x, 1.6 mm in y); without
+    world's 10 g ball) is there within 3 mm (measured: 0.1 mm in x, 1.1 mm in y); without
     the rim loss it finds no peak it trusts and does not move the target."""
     records, truth = _ideal_with(restitution_edge_loss=0.085)
     assert abs(truth[0] + 0.02) < 0.002  # the camera's error, as ground truth sees it
