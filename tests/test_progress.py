@@ -77,3 +77,18 @@ def test_a_command_in_a_log_says_how_far_it_is_and_json_stays_clean():
     quiet = CliRunner().invoke(main, [*args, "--json"])
     assert quiet.exit_code == 0 and quiet.stderr == ""
     json.loads(quiet.stdout)
+
+
+def test_json_keeps_a_log_clean_but_a_terminal_still_sees_the_bar(monkeypatch):
+    """With ``--json`` a log (or a pipe) gets no progress, so the JSON is all there is; a
+    terminal still gets the live bar on stderr, so that a long command is never silent."""
+    from juggler import cli
+
+    for terminal in (True, False):
+        stream = io.StringIO()
+        monkeypatch.setattr(cli, "console", Console(file=stream, force_terminal=terminal,
+                                                     width=80))
+        with cli.progress_bar("juggling", 2, json_output=True) as bar:
+            bar.update(bar.add_task("runs", total=2), completed=2)
+            bar.refresh()
+        assert bool(stream.getvalue()) == terminal, (terminal, stream.getvalue())

@@ -68,12 +68,21 @@ def friendly_errors(fn: Callable) -> Callable:
     return wrapper
 
 
-def progress_bar(description: str, total: int, *, enabled: bool = True) -> LoggedProgress:
-    """A live bar titled ``description`` on a terminal; plain lines in a log (the caller adds
-    the task, whose description is the unit counted)."""
+def _progress_off(json_output: bool) -> bool:
+    """Whether a command's progress stays silent: with ``--json`` where stderr is not a
+    terminal, so that a script or a log gets the JSON alone. On a terminal the live bar still
+    shows, on stderr: stdout carries the JSON, and a long command is never silent there."""
+    return json_output and not console.is_terminal
+
+
+def progress_bar(description: str, total: int, *,
+                 json_output: bool = False) -> LoggedProgress:
+    """A live bar titled ``description`` on a terminal; plain lines in a log, unless the
+    command prints JSON (:func:`_progress_off`). The caller adds the task, whose description
+    is the unit counted."""
     return LoggedProgress(TextColumn(description), BarColumn(), MofNCompleteColumn(),
                           TimeElapsedColumn(), console=console, title=description,
-                          disable=not enabled, transient=True)
+                          disable=_progress_off(json_output), transient=True)
 
 
 def emit_json(obj: Any) -> None:
@@ -161,7 +170,7 @@ def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int
     from juggler.experiments.drop import drop_test
 
     params = _world(world, settings)
-    with progress_bar("dropping", drops, enabled=not as_json) as bar:
+    with progress_bar("dropping", drops, json_output=as_json) as bar:
         task = bar.add_task("drops", total=drops)
         result = drop_test(params, drops=drops, height_m=height, seed=seed,
                            progress=lambda n: bar.update(task, completed=n),
@@ -281,7 +290,8 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
     config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits,
                             first_hit_learner=first_hit_learner)
     with LoggedProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TimeElapsedColumn(), console=console, disable=as_json) as bar:
+                        TimeElapsedColumn(), console=console,
+                        disable=_progress_off(as_json)) as bar:
         tasks: dict[str, int] = {}
 
         def progress(stage: str, done: int, total: int) -> None:
@@ -426,7 +436,7 @@ def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, lear
 
     params = _world(world, settings)
     make = _learner_factory(learner_spec, learner_params)
-    with progress_bar("juggling", runs, enabled=not as_json) as bar:
+    with progress_bar("juggling", runs, json_output=as_json) as bar:
         task = bar.add_task("runs", total=runs)
         results = run_juggle(params, make, runs=runs, max_hits=max_hits, seed=seed,
                              online_learning=learn,
@@ -478,7 +488,7 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
     make = _learner_factory(learner_spec, learner_params)
     try:
         ExperienceStore.check_writable(store_path)
-        with progress_bar("practising", hits, enabled=not as_json) as bar:
+        with progress_bar("practising", hits, json_output=as_json) as bar:
             task = bar.add_task("hits learned", total=hits)
             summary = run_practice(params, make(), hits=hits, seed=seed,
                                    store_path=store_path, resume=resume, max_runs=max_runs,
@@ -524,7 +534,7 @@ def evaluate(store_path: str, runs: int, max_hits: int, seed: int, jobs: int | N
     from juggler.experiments.store import StoreError
 
     try:
-        with progress_bar("evaluating", runs, enabled=not as_json) as bar:
+        with progress_bar("evaluating", runs, json_output=as_json) as bar:
             task = bar.add_task("runs", total=runs)
             summary = run_evaluate(store_path, runs=runs, max_hits=max_hits, seed=seed,
                                    progress=lambda n: bar.update(task, completed=n),
@@ -619,7 +629,7 @@ def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits:
     _writable_folder(out_dir, "--out")
     executor = _executor(jobs, scheduler)
     total = (len(learners) + with_floor + with_physical) * len(worlds) * len(seeds)
-    with progress_bar("practise + evaluate", total, enabled=not as_json) as bar:
+    with progress_bar("practise + evaluate", total, json_output=as_json) as bar:
         task = bar.add_task("sessions", total=total)
         comparison = run_compare(learners, worlds, seeds=seeds, practice_hits=practice_hits,
                                  runs=runs, max_hits=max_hits, out_dir=out_dir,
@@ -666,7 +676,7 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
     from juggler.experiments.floor import noise_floor
 
     params = _world(world, settings)
-    with progress_bar(f"{twin} twin", runs, enabled=not as_json) as bar:
+    with progress_bar(f"{twin} twin", runs, json_output=as_json) as bar:
         task = bar.add_task("runs", total=runs)
         summary = noise_floor(params, runs=runs, max_hits=max_hits, seed=seed,
                               progress=lambda n: bar.update(task, completed=n),
@@ -714,7 +724,7 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
 
     params = _world(world, settings)
     _writable_folder(out_dir, "--out")
-    with progress_bar("error budget", 1, enabled=not as_json) as bar:
+    with progress_bar("error budget", 1, json_output=as_json) as bar:
         task = bar.add_task("runs", total=None)
         result = error_budget(params, mode=mode, drops=drops, runs=runs, max_hits=max_hits,
                               seed=seed, executor=_executor(jobs, scheduler),
@@ -751,7 +761,7 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     from juggler.experiments.soak import soak as run_soak
 
     params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
-    with progress_bar("soak", hits, enabled=not as_json) as bar:
+    with progress_bar("soak", hits, json_output=as_json) as bar:
         task = bar.add_task("hits", total=hits)
         result = run_soak(params, learner, hits=hits, seed=seed,
                           executor=_executor(jobs, scheduler),
@@ -826,7 +836,7 @@ def curve(learner_specs: str, world: str, settings: tuple[str, ...], seed_text: 
     seeds = seed_range(seed_text)
     _writable_folder(out_dir, "--out")
     total = len(learners) * len(seeds)
-    with progress_bar("learning curves", total, enabled=not as_json) as bar:
+    with progress_bar("learning curves", total, json_output=as_json) as bar:
         task = bar.add_task("sessions", total=total)
         curves = learning_curves(learners, params, seeds=seeds, budgets=budgets, runs=runs,
                                  max_hits=max_hits, out_dir=out_dir,
@@ -990,7 +1000,7 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, profile: int | No
     from juggler.experiments.bench import bench_report
 
     params = _world(world, settings)
-    with progress_bar("benchmarking", 1, enabled=not as_json) as bar:
+    with progress_bar("benchmarking", 1, json_output=as_json) as bar:
         bar.add_task("short and long runs" + (", then profiled" if profile else ""),
                      total=None)
         result = bench_report(params, repeats=repeats, profile=profile)
