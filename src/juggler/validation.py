@@ -25,6 +25,14 @@ def int_parameter(name: str, value: Any, *, minimum: int) -> int:
     return int(value)
 
 
+def bool_parameter(name: str, value: Any) -> bool:
+    """Return ``value``, or raise if it is not ``True`` or ``False`` (a 1, or the string
+    ``"yes"``, is a slip, not a flag)."""
+    if not isinstance(value, bool):
+        raise ValueError(f"The {name!r} parameter must be true or false. Got {value!r} instead.")
+    return value
+
+
 def positive_float_parameter(name: str, value: Any, *, zero_allowed: bool = False) -> float:
     """Return ``value`` as a float, or raise if it is not a finite number ``> 0`` (``>= 0``
     with ``zero_allowed``)."""

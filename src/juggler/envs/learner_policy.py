@@ -33,7 +33,7 @@ from numpy.typing import ArrayLike
 from juggler import task
 from juggler.learning import Learner, NotFittedError, make_learner
 from juggler.learning.records import HitRecord, HitState
-from juggler.validation import finite_vector
+from juggler.validation import bool_parameter, finite_vector
 
 
 class LearnerPolicy:
@@ -72,11 +72,8 @@ class LearnerPolicy:
         if not isinstance(learner, Learner):
             raise TypeError(f"LearnerPolicy needs a juggler Learner or a learner's name, got "
                             f"{type(learner).__name__}")
-        if not isinstance(learn, bool):
-            raise ValueError(f"The 'learn' parameter must be true or false. Got {learn!r} "
-                             "instead.")
         self.learner = learner
-        self.learn = learn
+        self.learn = bool_parameter("learn", learn)
         self.target = finite_vector("The 'target' parameter", target, 3, task.TASK_VECTOR)
         self.aimed_at_target = 0
         self.learned = 0

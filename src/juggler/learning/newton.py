@@ -65,7 +65,12 @@ from numpy.typing import ArrayLike
 
 from juggler.learning.base import Learner
 from juggler.learning.records import TASK_VECTOR, HitRecord, HitState
-from juggler.validation import finite_vector, int_parameter, positive_float_parameter
+from juggler.validation import (
+    bool_parameter,
+    finite_vector,
+    int_parameter,
+    positive_float_parameter,
+)
 
 JACOBIANS = ("model", "identified", "broyden", "identity")
 """Where the Newton learner's Jacobian comes from."""
@@ -134,10 +139,7 @@ class NewtonCorrectionLearner(Learner):
                              "instead.")
         self.damping = damping
         self.jacobian = _check_jacobian(jacobian)
-        if not isinstance(per_hit_index, bool):
-            raise ValueError(f"The 'per_hit_index' parameter must be true or false. Got "
-                             f"{per_hit_index!r} instead.")
-        self.per_hit_index = per_hit_index
+        self.per_hit_index = bool_parameter("per_hit_index", per_hit_index)
         self.trials_per_iteration = int_parameter("trials_per_iteration",
                                                   trials_per_iteration, minimum=1)
         if initial_correction is None:

@@ -82,7 +82,7 @@ from juggler.learning.records import HitRecord, HitState
 # importing it first comes back here (via the learner registry) while it is half made.
 from juggler.robot import sensitivity
 from juggler.robot.config import RobotConfig
-from juggler.validation import int_parameter, positive_float_parameter
+from juggler.validation import bool_parameter, int_parameter, positive_float_parameter
 
 SCALE_M = 0.1
 """Contact coordinates are divided by this before the fit, for a well-conditioned design."""
@@ -236,10 +236,7 @@ class SweetSpotLearner(Learner):
         self.max_centre_se_m = positive_float_parameter("max_centre_se_m", max_centre_se_m)
         self.ball_mass_kg = positive_float_parameter("ball_mass_kg", ball_mass_kg,
                                                      zero_allowed=True)
-        if not isinstance(servo_held, bool):
-            raise ValueError(f"The 'servo_held' parameter must be true or false. Got "
-                             f"{servo_held!r} instead.")
-        self.servo_held = servo_held
+        self.servo_held = bool_parameter("servo_held", servo_held)
         self.reset()
 
     def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:
@@ -253,8 +250,7 @@ class SweetSpotLearner(Learner):
         self.base.update(self._check_record(record))
         if F.on_face(record):
             self.records_.append(record)
-            self.recoil_m_.append(recoil_apex_m(record, self.ball_mass_kg,
-                                                servo_held=self.servo_held))
+            self.recoil_m_.append(self._recoil_m(record))
             self._refit()
         return self
 
@@ -265,10 +261,13 @@ class SweetSpotLearner(Learner):
         self.reset()
         self.base.fit(records)
         self.records_ = [record for record in records if F.on_face(record)]
-        self.recoil_m_ = [recoil_apex_m(record, self.ball_mass_kg, servo_held=self.servo_held)
-                          for record in self.records_]
+        self.recoil_m_ = [self._recoil_m(record) for record in self.records_]
         self._refit()
         return self
+
+    def _recoil_m(self, record: HitRecord) -> float:
+        """``record``'s apex change from the arm's recoil under this learner's ball (m)."""
+        return recoil_apex_m(record, self.ball_mass_kg, servo_held=self.servo_held)
 
     def reset(self) -> Self:
         """Forget the records, the sweet spot and the base learner's state; return ``self``."""
