@@ -125,3 +125,73 @@ def test_cli_learners_lists_the_registry_with_parameters_and_sources() -> None:
         assert isinstance(entry["parameters"], dict)
     newton = next(e for e in catalogue if e["name"] == "newton")
     assert newton["parameters"]["jacobian"] == "model"
+
+
+def test_cli_bad_values_are_refused_in_one_line_before_any_work(tmp_path) -> None:
+    """A negative seed, a malformed scheduler address, a repeated learner, budget or --set
+    key, an empty or folder world: each refused by name, before anything is run or
+    written."""
+    out = tmp_path / "out"
+    for command in ("juggle", "drop", "floor", "practice", "reproduce", "budget"):
+        extra = ["--store", str(tmp_path / "s.db"), "--hits", "3"] if command == "practice" else []
+        if command in ("reproduce", "budget"):
+            extra = ["--out", str(out)]
+        _one_line_error(_invoke(command, "--seed", "-1", *extra),
+                        "'--seed': -1 is not in the range x>=0")
+    assert not out.exists() and not (tmp_path / "s.db").exists()
+    for address in ("", "notaurl", "tcp://localhost"):
+        _one_line_error(_invoke("juggle", "--scheduler", address, "--runs", "1"),
+                        f"--scheduler {address!r}: not a Dask scheduler address")
+    curve = ["curve", "--seeds", "0-0", "--runs", "1", "--max-hits", "3", "--out", str(out)]
+    _one_line_error(_invoke(*curve, "--learners", "none,none", "--budgets", "3"),
+                    "'none' given twice")
+    _one_line_error(_invoke(*curve, "--learners", "none", "--budgets", "3,3"),
+                    "each budget once")
+    _one_line_error(_invoke("drop", "--set", "ball.mass_kg=0.07", "--set", "ball.mass_kg=0.06"),
+                    "--set ball.mass_kg given twice")
+    _one_line_error(_invoke("drop", "--world", ""), "world '': empty")
+    (tmp_path / "w.toml").mkdir()
+    _one_line_error(_invoke("drop", "--world", str(tmp_path / "w.toml")), "is a folder")
+    _one_line_error(_invoke("video", "--out", ""), "--out '': expected a video file name")
+    assert not out.exists()
+
+
+def test_cli_too_little_practice_for_a_learners_fit_is_refused(tmp_path) -> None:
+    """The polynomial fits six coefficients: compare and curve refuse fewer practice hits up
+    front; a store with fewer hits gets one line (and how to go on) from evaluate."""
+    out = tmp_path / "out"
+    _one_line_error(_invoke("compare", "--learners", "none,polynomial", "--practice-hits", "5",
+                            "--seeds", "0-0", "--out", str(out)),
+                    "--practice-hits 5: learner 'polynomial' needs at least 6 practice hits "
+                    "to fit, got 5")
+    _one_line_error(_invoke("curve", "--learners", "polynomial", "--budgets", "3,10",
+                            "--seeds", "0-0", "--out", str(out)),
+                    "--budgets 3,10: learner 'polynomial' needs at least 6")
+    assert not out.exists()
+    store = tmp_path / "p3.db"
+    practised = _invoke("practice", "--world", "lab1989", "--learner", "polynomial",
+                        "--hits", "3", "--store", str(store), "--json")
+    assert practised.exit_code == 0, practised.output
+    _one_line_error(_invoke("evaluate", "--store", str(store), "--runs", "1", "--jobs", "1"),
+                    "needs at least 6 records")
+
+
+def test_cli_other_seeds_take_ranges() -> None:
+    from juggler.cli import InputError, _seed_list
+
+    assert _seed_list("1-3,7", 0) == [1, 2, 3, 7]
+    assert _seed_list("", 0) == []
+    with pytest.raises(InputError, match="not the main --seed 2"):
+        _seed_list("1-3", 2)
+    with pytest.raises(InputError, match="--other-seeds '3-1'"):
+        _seed_list("3-1", 0)
+
+
+def test_cli_compare_takes_set_for_every_world(tmp_path) -> None:
+    result = _invoke("compare", "--learners", "none", "--worlds", "ideal,lab1989",
+                     "--set", "ball.mass_kg=0.06", "--seeds", "0-0", "--practice-hits", "1",
+                     "--runs", "1", "--max-hits", "2", "--no-floor", "--jobs", "1",
+                     "--out", str(tmp_path / "out"), "--json")
+    assert result.exit_code == 0, result.output
+    worlds = [entry["world"] for entry in json.loads(result.output)["results"]]
+    assert worlds == ["ideal (ball.mass_kg=0.06)", "lab1989 (ball.mass_kg=0.06)"]

@@ -222,3 +222,24 @@ def test_evaluate_reports_the_sweet_spot_and_the_base_learners_variables(lab1989
                                        "--max-hits", "3", "--seed", "1"])
     assert result.exit_code == 0, result.output
     assert "sweet spot: landing target moved by (" in result.output
+
+
+def test_store_leaves_a_file_that_is_not_a_store_as_it_was(tmp_path) -> None:
+    """Practice into an existing file that is no store, or opening it, says so and changes
+    nothing: no SQLite header written, no WAL files beside it."""
+    for content in (b"", b"some notes\n"):
+        path = tmp_path / "notes.txt"
+        path.write_bytes(content)
+        with pytest.raises(StoreError, match="exists and is not a juggler store"):
+            ExperienceStore.create(path, {"seed": 0})
+        with pytest.raises(StoreError, match="not a juggler store .not an SQLite file"):
+            ExperienceStore.open(path)
+        assert path.read_bytes() == content
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["notes.txt"]
+    foreign = tmp_path / "other.db"
+    with sqlite3.connect(foreign) as db:
+        db.execute("CREATE TABLE t (x)")
+    with pytest.raises(StoreError, match="no session/hits/runs tables"):
+        ExperienceStore.open(foreign)
+    with sqlite3.connect(foreign) as db:  # still in its own journal mode, not switched to WAL
+        assert db.execute("PRAGMA journal_mode").fetchone()[0] == "delete"

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 from pathlib import Path
 
 from click.testing import CliRunner
@@ -76,6 +77,9 @@ def test_reproduce_other_seeds_tabulated(tmp_path: Path) -> None:
     assert len(other["first_hit_error"]) == 3 and other["first_hit_iterations"] >= 1
     assert len(other["failed_checks"]) == 7 - other["checks_passed"]
     assert "| 2 | " in (out / "report.md").read_text()
+    # The closing line gives seed 1's protocol time (the report's) and the whole command's.
+    text = " ".join(result.output.split())  # rich wraps lines to the terminal's width
+    assert re.search(r"\(\d+ s for seed 1's protocol, \d+ s in all\)", text), text
 
 
 def test_reproduce_rejects_bad_other_seeds() -> None:

@@ -16,6 +16,7 @@ from juggler.learning import (
     Learner,
     LearnerSpecError,
     NotFittedError,
+    TooFewRecordsError,
     describe_learner,
     learner_class,
     learner_from_description,
@@ -54,6 +55,28 @@ def test_contract_update_fit_reset_return_self(name: str) -> None:
     assert learner.update(records[0]) is learner
     assert learner.fit(records) is learner
     assert learner.reset() is learner
+
+
+def test_contract_fit_minimum_is_what_fit_accepts(name: str) -> None:
+    """``fit`` takes ``fit_minimum`` records (one of each hit index at least) and refuses
+    fewer with TooFewRecordsError, a ValueError; 0 means any number, none included."""
+    learner = make_learner(name)
+    n = learner.fit_minimum
+    assert isinstance(n, int) and n >= 0
+    records = _records()
+    assert learner.fit(records[:max(n, 2)]) is learner
+    if n > 0:
+        with pytest.raises(TooFewRecordsError, match=f"at least {n}"):
+            learner.fit(records[:n - 1])
+        assert issubclass(TooFewRecordsError, ValueError)
+    else:
+        assert learner.fit([]) is learner
+
+
+def test_contract_fit_minimum_of_the_polynomial_and_what_wraps_it() -> None:
+    assert make_learner("polynomial").fit_minimum == 6
+    assert make_learner("polynomial", min_records=9).fit_minimum == 9
+    assert make_learner("sweetspot", base="polynomial").fit_minimum == 6
 
 
 def test_contract_proposes_a_finite_aim_or_says_not_fitted(name: str) -> None:

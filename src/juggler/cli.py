@@ -9,6 +9,7 @@ from __future__ import annotations
 import functools
 import json
 import sys
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -59,10 +60,12 @@ def friendly_errors(fn: Callable) -> Callable:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         from juggler.experiments.parallel import ClusterError
         from juggler.experiments.protocol import ProtocolError
+        from juggler.learning.base import TooFewRecordsError
 
         try:
             return fn(*args, **kwargs)
-        except (WorldParameterError, InputError, ClusterError, ProtocolError) as exc:
+        except (WorldParameterError, InputError, ClusterError, ProtocolError,
+                TooFewRecordsError) as exc:
             _fail(str(exc))
 
     return wrapper
@@ -96,7 +99,7 @@ set_option = click.option(
     "--set", "settings", multiple=True, metavar="SECTION.KEY=VALUE",
     help="Change one world parameter for this run, e.g. --set cameras.latency_s=0.02 "
          "(repeatable; `juggler params` lists the keys).")
-seed_option = click.option("--seed", type=int, default=0, show_default=True,
+seed_option = click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
                            help="Seed of every random draw of the run.")
 json_option = click.option("--json", "as_json", is_flag=True,
                            help="Print one JSON object instead of a table.")
@@ -118,10 +121,15 @@ def _executor(jobs: int | None, scheduler: str | None):
                          "workers")
     if scheduler is not None:
         try:
-            import distributed  # noqa: F401
+            from distributed.comm.addressing import get_address_host_port
         except ImportError:
             raise InputError("--scheduler needs dask.distributed: pip install "
                              "'juggler[dask]'") from None
+        try:  # the address's form only: whether it answers is known when the runs start
+            get_address_host_port(scheduler)
+        except ValueError as exc:
+            raise InputError(f"--scheduler {scheduler!r}: not a Dask scheduler address "
+                             f"({exc}); expected e.g. tcp://host:8786") from None
     return Executor(jobs=jobs, scheduler=scheduler)
 
 
@@ -218,19 +226,13 @@ def _writable_folder(path: str, option: str) -> None:
 
 
 def _seed_list(text: str, seed: int) -> list[int]:
-    """``"1,2,3"`` -> [1, 2, 3]; a one-line error for anything else or a repeated seed."""
+    """``"1,2,3"`` or ``"1-29"`` (as :func:`seed_range`) -> the seeds; empty -> []; a
+    one-line error for anything else, a repeated seed or the main seed."""
     if not text.strip():
         return []
-    try:
-        seeds = [int(part) for part in text.split(",")]
-    except ValueError:
-        raise click.BadParameter(f"{text!r}: expected comma-separated integers, e.g. 1,2,3",
-                                 param_hint="'--other-seeds'") from None
-    if any(s < 0 for s in seeds):
-        raise click.BadParameter(f"{text!r}: seeds must be >= 0", param_hint="'--other-seeds'")
-    if len(set(seeds)) != len(seeds) or seed in seeds:
-        raise click.BadParameter(f"{text!r}: each seed once, and not the main --seed {seed}",
-                                 param_hint="'--other-seeds'")
+    seeds = seed_range(text, "--other-seeds")
+    if seed in seeds:
+        raise InputError(f"--other-seeds {text!r}: not the main --seed {seed}")
     return seeds
 
 
@@ -246,7 +248,7 @@ def _seed_list(text: str, seed: int) -> list[int]:
               help="Juggling runs per condition.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
               show_default=True, help="End a juggling run after this many hits.")
-@click.option("--other-seeds", "other_seeds", default="", metavar="S1,S2,...",
+@click.option("--other-seeds", "other_seeds", default="", metavar="1-4",
               help="Also run the whole protocol with these seeds and tabulate their juggling "
                    "means and checks beside this run's (about 2 min each, one per worker).")
 @click.option("--first-hit-learner", "first_hit_learner",
@@ -257,8 +259,9 @@ def _seed_list(text: str, seed: int) -> list[int]:
                    "stage's own trials).")
 @click.option("--beyond", is_flag=True,
               help="Also practise and evaluate the learners beyond the paper (newton, lwr, "
-                   "rls, gp) beside the polynomial and the noise floor on this world and seed, "
-                   "and add the table and the learning curves to the report (minutes more).")
+                   "rls, gp, sweetspot) beside the polynomial and the noise floor on this "
+                   "world and seed, and add the table and the learning curves to the report "
+                   "(minutes more).")
 @click.option("--beyond-runs", "beyond_runs", type=click.IntRange(min=1), default=5,
               show_default=True, help="With --beyond: evaluation runs per learner and budget.")
 @click.option("--beyond-max-hits", "beyond_max_hits", type=click.IntRange(min=1), default=500,
@@ -289,6 +292,7 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
     executor = _executor(jobs, scheduler)
     config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits,
                             first_hit_learner=first_hit_learner)
+    started = time.perf_counter()
     with LoggedProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                         TimeElapsedColumn(), console=console,
                         disable=_progress_off(as_json)) as bar:
@@ -342,8 +346,12 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
         out.print("The state-based model was not fitted: the constant-correction runs gave "
                   "fewer practice hits than its 6 coefficients (raise --runs or --max-hits).")
     passed = sum(c.passed for c in results.checks)
+    # The report's run time is seed S's protocol; the other seeds and --beyond come on top.
+    took = f"{results.elapsed_s:.0f} s"
+    if extra_seeds or beyond:
+        took += f" for seed {seed}'s protocol, {time.perf_counter() - started:.0f} s in all"
     out.print(f"checks passed: {passed} of {len(results.checks)}; "
-              f"report: {paths['report']} ({results.elapsed_s:.0f} s)")
+              f"report: {paths['report']} ({took})")
 
 
 def _learner_help() -> str:
@@ -563,8 +571,28 @@ def evaluate(store_path: str, runs: int, max_hits: int, seed: int, jobs: int | N
                                                  f"{1000 * se:.1f} mm"))
 
 
-def seed_range(text: str) -> list[int]:
-    """``"0-9"`` -> 0..9, ``"1,3,5"`` -> [1, 3, 5], mixed ``"0-2,7"``; one-line errors."""
+def _learner_list(learner_specs: str) -> list[tuple[str, Any]]:
+    """``--learners A,B,...`` -> ``[(label, learner), ...]``, each learner once."""
+    learners: list[tuple[str, Any]] = []
+    for spec in (part.strip() for part in learner_specs.split(",")):
+        if any(label == spec for label, _ in learners):
+            raise InputError(f"--learners: {spec!r} given twice")
+        learners.append((spec, _learner_factory(spec, ())()))
+    return learners
+
+
+def _enough_practice(learners: list[tuple[str, Any]], hits: int, option: str) -> None:
+    """Refuse, before any practice, a budget below what a learner's ``fit`` needs: the
+    evaluation fits each learner on the hits it practised."""
+    for label, learner in learners:
+        if hits < learner.fit_minimum:
+            raise InputError(f"{option}: learner {label!r} needs at least "
+                             f"{learner.fit_minimum} practice hits to fit, got {hits}")
+
+
+def seed_range(text: str, option: str = "--seeds") -> list[int]:
+    """``"0-9"`` -> 0..9, ``"1,3,5"`` -> [1, 3, 5], mixed ``"0-2,7"``; one-line errors that
+    name ``option``."""
     seeds: list[int] = []
     try:
         for part in text.split(","):
@@ -574,10 +602,10 @@ def seed_range(text: str) -> list[int]:
                 raise ValueError
             seeds.extend(range(first, last + 1))
     except ValueError:
-        raise InputError(f"--seeds {text!r}: expected seeds >= 0 as 0-9, 1,3,5 or 0-2,7"
+        raise InputError(f"{option} {text!r}: expected seeds >= 0 as 0-9, 1,3,5 or 0-2,7"
                          ) from None
     if len(set(seeds)) != len(seeds):
-        raise InputError(f"--seeds {text!r}: each seed once")
+        raise InputError(f"{option} {text!r}: each seed once")
     return seeds
 
 
@@ -586,6 +614,7 @@ def seed_range(text: str) -> list[int]:
               help="Learners to compare, by name or module:Class / file.py:Class.")
 @click.option("--worlds", "world_specs", default=DEFAULT_WORLD, show_default=True,
               metavar="W1,W2,...", help="Built-in worlds or TOML world files.")
+@set_option
 @click.option("--seeds", "seed_text", default="0-9", show_default=True, metavar="0-9",
               help="One practice session and evaluation per seed.")
 @click.option("--practice-hits", "practice_hits", type=click.IntRange(min=1), default=300,
@@ -608,21 +637,19 @@ def seed_range(text: str) -> list[int]:
                    "evaluation runs.")
 @json_option
 @friendly_errors
-def compare(learner_specs: str, world_specs: str, seed_text: str, practice_hits: int,
-            runs: int, max_hits: int, jobs: int | None, scheduler: str | None, out_dir: str,
-            with_floor: bool, with_physical: bool, as_json: bool) -> None:
+def compare(learner_specs: str, world_specs: str, settings: tuple[str, ...], seed_text: str,
+            practice_hits: int, runs: int, max_hits: int, jobs: int | None,
+            scheduler: str | None, out_dir: str, with_floor: bool, with_physical: bool,
+            as_json: bool) -> None:
     """Practise every learner in every world with every seed, then evaluate it: mean hits
     with 95 % CIs, survival curves."""
     from juggler.experiments.compare import FILES
     from juggler.experiments.compare import compare as run_compare
     from juggler.experiments.results import millimetres
 
-    learners = []
-    for spec in (part.strip() for part in learner_specs.split(",")):
-        if any(label == spec for label, _ in learners):
-            raise InputError(f"--learners: {spec!r} given twice")
-        learners.append((spec, _learner_factory(spec, ())()))
-    worlds = [load_world(part.strip()) for part in world_specs.split(",")]
+    learners = _learner_list(learner_specs)
+    _enough_practice(learners, practice_hits, f"--practice-hits {practice_hits}")
+    worlds = [_world(part.strip(), settings) for part in world_specs.split(",")]
     if len({w.name for w in worlds}) != len(worlds):
         raise InputError(f"--worlds {world_specs!r}: each world once")
     seeds = seed_range(seed_text)
@@ -823,8 +850,7 @@ def curve(learner_specs: str, world: str, settings: tuple[str, ...], seed_text: 
     """Learning curves: mean hits (95 % CI) against practice hits, one curve per learner."""
     from juggler.experiments.curve import learning_curves
 
-    learners = [(spec.strip(), _learner_factory(spec.strip(), ())())
-                for spec in learner_specs.split(",")]
+    learners = _learner_list(learner_specs)
     try:
         budgets = [int(b) for b in budget_text.split(",")]
     except ValueError:
@@ -832,6 +858,9 @@ def curve(learner_specs: str, world: str, settings: tuple[str, ...], seed_text: 
                          ) from None
     if min(budgets) < 1:
         raise InputError(f"--budgets {budget_text!r}: each budget >= 1")
+    if len(set(budgets)) != len(budgets):
+        raise InputError(f"--budgets {budget_text!r}: each budget once")
+    _enough_practice(learners, min(budgets), f"--budgets {budget_text}")
     params = _world(world, settings)
     seeds = seed_range(seed_text)
     _writable_folder(out_dir, "--out")
@@ -910,6 +939,8 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
           learner_params: tuple[str, ...], store_path: str | None, hits: int, seed: int,
           out_path: str, fps: float | None, width: int, height: int, learn: bool) -> None:
     """Render a run to MP4 or GIF: the scene, the two cameras' binary images, the hit count."""
+    if not out_path.strip():
+        raise InputError("--out '': expected a video file name ending in .mp4 or .gif")
     _headless_gl()
     params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
     try:

@@ -32,7 +32,12 @@ from juggler.experiments.parallel import Executor
 from juggler.experiments.results import Faults, run_length_stats
 from juggler.experiments.runner import Episode, choose_aim
 from juggler.experiments.store import ExperienceStore, StoreError, hit_values
-from juggler.learning import Learner, describe_learner, learner_from_description
+from juggler.learning import (
+    Learner,
+    TooFewRecordsError,
+    describe_learner,
+    learner_from_description,
+)
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams, apply_overrides
 
@@ -229,7 +234,12 @@ def fitted_learner(store: ExperienceStore) -> tuple[Learner, int]:
     """The session's learner, fitted on every record it learned from; and their number."""
     records = store.learned_records()
     learner = learner_from_description(store.session()["learner"])
-    learner.fit(records)
+    try:
+        learner.fit(records)
+    except TooFewRecordsError as exc:
+        raise StoreError(f"store {store.path}: {exc} Practise on with juggler practice "
+                         "--resume (the same --world, --learner and --seed) and a larger "
+                         "--hits.") from None
     return learner, len(records)
 
 

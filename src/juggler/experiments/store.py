@@ -24,6 +24,7 @@ Tables
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import sqlite3
@@ -36,6 +37,8 @@ from juggler.experiments.results import HitResult
 from juggler.learning.records import HitRecord, HitState
 
 SCHEMA_VERSION = 1
+SQLITE_HEADER = b"SQLite format 3\x00"
+"""The first 16 bytes of every SQLite database file (sqlite.org/fileformat.html)."""
 
 ROBOT_COLUMNS = (
     "run", "hit", "time_s", "executed", "learned", "aimed_at_target", "note",
@@ -134,6 +137,9 @@ class ExperienceStore:
         """A new store holding ``session``; refuses a path that already exists."""
         path = cls.check_writable(path)
         if path.exists():
+            if cls._foreign(path) is not None:
+                raise StoreError(f"store {path}: the file exists and is not a juggler store: "
+                                 "choose another file")
             raise StoreError(f"store {path} already exists: continue its session with "
                              "--resume, or choose another file")
         db = cls._connect(path)
@@ -150,19 +156,32 @@ class ExperienceStore:
         path = Path(path)
         if not path.is_file():
             raise StoreError(f"store {path}: no such file")
-        try:
-            db = cls._connect(path)
-            tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
-        except sqlite3.DatabaseError as exc:
-            raise StoreError(f"store {path}: not a juggler store ({exc})") from None
-        if not {"session", "hits", "runs"} <= tables:
-            raise StoreError(f"store {path}: not a juggler store (no session/hits/runs tables)")
-        store = cls(path, db)
+        reason = cls._foreign(path)
+        if reason is not None:
+            raise StoreError(f"store {path}: not a juggler store ({reason})")
+        store = cls(path, cls._connect(path))
         version = store.session().get("schema_version")
         if version != SCHEMA_VERSION:
             raise StoreError(f"store {path}: schema version {version}, this juggler reads "
                              f"{SCHEMA_VERSION}")
         return store
+
+    @staticmethod
+    def _foreign(path: Path) -> str | None:
+        """Why the file at ``path`` is not a juggler store, or None if it is one. Read-only:
+        a file that is not a store is left exactly as it was (no WAL switch, no header)."""
+        with path.open("rb") as f:
+            if f.read(len(SQLITE_HEADER)) != SQLITE_HEADER:
+                return "not an SQLite file"
+        try:
+            with contextlib.closing(sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro",
+                                                    uri=True)) as db:
+                tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
+        except sqlite3.DatabaseError as exc:
+            return str(exc)
+        if not {"session", "hits", "runs"} <= tables:
+            return "no session/hits/runs tables"
+        return None
 
     @staticmethod
     def _connect(path: Path) -> sqlite3.Connection:

@@ -504,7 +504,10 @@ def render_run(world: str | WorldParams, learner: Learner, *, hits: int, seed: S
         if int(value) != value or value < 16:
             raise ValueError(f"{name} must be a whole number of pixels >= 16, got {value!r}")
     if not out.parent.is_dir():
-        raise ValueError(f"the directory of {str(out)!r} does not exist")
+        parent = str(out.parent)
+        why = (f"{parent!r} is a file, not a folder" if out.parent.exists()
+               else f"folder {parent!r} does not exist")
+        raise ValueError(f"cannot write {str(out)!r}: {why}")
     params = _world_params(world)
     camera_rate_hz = params.cameras.frame_rate_hz
     fps = camera_rate_hz if fps is None else float(fps)

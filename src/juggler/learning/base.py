@@ -39,6 +39,11 @@ class NotFittedError(RuntimeError):
     """Raised when a learner is asked for an aim before it has learned enough to give one."""
 
 
+class TooFewRecordsError(ValueError):
+    """Raised by ``fit`` when a learner is given fewer records than it needs (its
+    ``fit_minimum``)."""
+
+
 class Learner(ABC):
     """A task-level learner: proposes aims, learns from hit records.
 
@@ -78,6 +83,13 @@ class Learner(ABC):
     @abstractmethod
     def is_fitted(self) -> bool:
         """Whether ``propose_aim`` can be called for every state."""
+
+    @property
+    def fit_minimum(self) -> int:
+        """The fewest records ``fit`` accepts (0: any number); with fewer it raises
+        :class:`TooFewRecordsError`. Most learners accept any, aiming at the target (or a
+        fallback) until they know more."""
+        return 0
 
     def fit(self, records: Sequence[HitRecord]) -> Self:
         """Forget learned state, then learn from ``records`` in order; return ``self``."""

@@ -23,7 +23,7 @@ from typing import Any, ClassVar, Self
 import numpy as np
 from numpy.typing import ArrayLike
 
-from juggler.learning.base import Learner
+from juggler.learning.base import Learner, TooFewRecordsError
 from juggler.learning.records import HitRecord, HitState
 from juggler.task import COMPONENTS
 from juggler.validation import finite_vector, int_parameter
@@ -147,17 +147,22 @@ class PolynomialStateLearner(Learner):
             self._fit_records()
         return self
 
+    @property
+    def fit_minimum(self) -> int:
+        """``min_records``: six coefficients per component need at least six records."""
+        return self.min_records
+
     def fit(self, records: Sequence[HitRecord]) -> Self:
         """Forget, then fit the surfaces to ``records``; return ``self``.
 
         Raises
         ------
-        ValueError
+        TooFewRecordsError
             If there are fewer than ``min_records`` records (nothing is forgotten then).
         """
         records = [self._check_record(record) for record in records]
         if len(records) < self.min_records:
-            raise ValueError(
+            raise TooFewRecordsError(
                 f"PolynomialStateLearner needs at least {self.min_records} records to fit "
                 f"{len(TERMS)} coefficients per component (min_records={self.min_records}). "
                 f"Got {len(records)}."

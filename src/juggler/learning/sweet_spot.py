@@ -254,6 +254,11 @@ class SweetSpotLearner(Learner):
             self._refit()
         return self
 
+    @property
+    def fit_minimum(self) -> int:
+        """The base learner's: the sweet spot itself needs none (it waits for data)."""
+        return self.base.fit_minimum
+
     def fit(self, records: Sequence[HitRecord]) -> Self:
         """Forget, fit the base learner to ``records`` and the sweet spot to those on the
         face; return ``self``."""

@@ -529,6 +529,7 @@ def apply_settings(params: WorldParams, settings: Sequence[str]) -> WorldParams:
     Each setting is checked like a line of a world file. The world's name gains the settings,
     so every report and JSON output says which world was really run.
     """
+    seen: set[str] = set()
     for setting in settings:
         if not setting.isprintable():
             raise WorldFileError(f"--set {setting!r}: expected SECTION.KEY=VALUE on one line")
@@ -537,6 +538,10 @@ def apply_settings(params: WorldParams, settings: Sequence[str]) -> WorldParams:
         section, dot, name = key.strip().partition(".")
         if not equals or not dot or not section or not name:
             raise WorldFileError(f"{source}: expected SECTION.KEY=VALUE, e.g. ball.mass_kg=0.07")
+        # A key set twice would silently keep the last value: say which one is meant.
+        if key.strip() in seen:
+            raise WorldFileError(f"--set {key.strip()} given twice")
+        seen.add(key.strip())
         if section not in SECTIONS:
             raise WorldFileError(
                 f"{source}: unknown section {section!r}: expected one of {', '.join(SECTIONS)}")
@@ -571,6 +576,9 @@ def load_world(spec: str | Path) -> WorldParams:
     A file may say ``base = "<built-in name>"`` to start from that world (default: ideal).
     """
     spec_str = str(spec)
+    if not spec_str.strip():
+        raise WorldFileError(f"world {spec_str!r}: empty: expected one of "
+                             f"{', '.join(BUILTIN_WORLDS)} or a path to a .toml world file")
     if spec_str in BUILTIN_WORLDS:
         data = _parse(_builtin_text(spec_str), f"{spec_str}.toml")
         data.setdefault("name", spec_str)
@@ -587,6 +595,8 @@ def load_world(spec: str | Path) -> WorldParams:
         raise WorldFileError(
             f"unknown world {spec_str!r}: expected one of {', '.join(BUILTIN_WORLDS)} "
             "or a path to a .toml world file")
+    if path.is_dir():
+        raise WorldFileError(f"{spec_str}: is a folder, expected a .toml world file")
     if not path.is_file():
         raise WorldFileError(f"{spec_str}: world file not found")
     try:
