@@ -195,3 +195,19 @@ def test_cli_compare_takes_set_for_every_world(tmp_path) -> None:
     assert result.exit_code == 0, result.output
     worlds = [entry["world"] for entry in json.loads(result.output)["results"]]
     assert worlds == ["ideal (ball.mass_kg=0.06)", "lab1989 (ball.mass_kg=0.06)"]
+
+
+def test_cli_a_learner_breaking_the_contract_is_one_line(tmp_path, monkeypatch) -> None:
+    (tmp_path / "bad.py").write_text(
+        "import numpy as np\n"
+        "from juggler.learning import Learner\n"
+        "class Short(Learner):\n"
+        "    is_fitted = True\n"
+        "    def propose_aim(self, target, state): return np.asarray(target)[:2]\n"
+        "    def update(self, record): return self\n"
+        "    def reset(self): return self\n")
+    monkeypatch.chdir(tmp_path)
+    _one_line_error(_invoke("juggle", "--learner", "bad.py:Short", "--runs", "1",
+                            "--max-hits", "3", "--jobs", "1"),
+                    "learner Short broke the contract: its aim (propose_aim's return) must be "
+                    "3 finite numbers")

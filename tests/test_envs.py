@@ -352,5 +352,56 @@ def test_learner_policy_frozen_and_checked() -> None:
         LearnerPolicy(learner, min_records=3)
     with pytest.raises(ValueError, match="Unknown learner"):
         LearnerPolicy("nonesuch")
-    with pytest.raises(ValueError, match="shape \\(9,\\)"):
+    with pytest.raises(ValueError, match="observation must be 9 finite numbers"):
         policy.act(np.zeros(4))
+    with pytest.raises(ValueError, match="observation must be 9 finite numbers.*not finite"):
+        policy.act(np.full(9, np.nan))
+    with pytest.raises(ValueError, match="apex height must be above"):
+        LearnerPolicy("rls", target=(0.0, 0.0, 0.0))
+    with pytest.raises(TypeError, match="needs a learner"):
+        LearnerPolicy(ConstantCorrectionLearner)  # the class, not an instance
+
+
+def test_learner_policy_takes_a_learner_that_only_has_the_contracts_methods() -> None:
+    """As the registry does for a class: no subclassing of Learner needed."""
+    from types import SimpleNamespace
+
+    from juggler.envs import LearnerPolicy
+
+    duck = SimpleNamespace(is_fitted=True, update=None, reset=None, fit=None,
+                           propose_aim=lambda target, state: np.subtract(target, (0.01, 0, 0)))
+    np.testing.assert_allclose(LearnerPolicy(duck).act(np.r_[1.0, np.zeros(8)]),
+                               (-0.01, 0.0, 0.0))
+
+
+def test_envs_impossible_targets_are_refused_when_made() -> None:
+    with pytest.raises(ValueError, match="apex height must be above a resting ball's centre"):
+        PaddleAimEnv("ideal", target=(0.0, 0.0, -1.0))
+    with pytest.raises(ValueError, match="landing point .x, y. must lie on the paddle"):
+        PaddleAimEnv("ideal", target=(5.0, 5.0, 1.0))
+
+
+def test_envs_render_without_opengl_raises_one_clear_error_every_time(monkeypatch) -> None:
+    """The renderer is probed (in a child process) before MuJoCo's is made, once: without a
+    context every call raises RenderUnavailable naming MUJOCO_GL, and none retries (a
+    second attempt at a broken backend can abort the interpreter)."""
+    from juggler.experiments import video
+
+    probes = []
+
+    def no_gl() -> None:
+        probes.append(1)
+        raise video._unavailable("no context here")
+
+    def no_renderer(*args, **kwargs):
+        raise AssertionError("a mujoco.Renderer was made without a working context")
+
+    monkeypatch.setattr(video, "check_rendering", no_gl)
+    monkeypatch.setattr("mujoco.Renderer", no_renderer)
+    env = PaddleAimEnv("ideal", render_mode="rgb_array")
+    env.reset(seed=0)
+    for _ in range(2):
+        with pytest.raises(video.RenderUnavailable, match="set MUJOCO_GL=egl"):
+            env.render()
+    assert len(probes) == 1
+    env.close()

@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 
 import numpy as np
+import pytest
 
 from juggler.experiments.runner import Episode, choose_aim, contacts, run_episode
 from juggler.learning import NoLearner
@@ -65,3 +66,38 @@ def test_runner_contacts_groups_impacts_closer_than_the_window(lab: Lab) -> None
     assert [len(c) for c in contacts(impacts)] == [1] * len(impacts)
     gaps = np.diff([i.time_s for i in impacts])
     assert gaps.min() > 0.25  # real contacts are a flight apart
+
+
+class _AimOf:
+    """A learner whose every aim is ``aim`` (for the contract checks)."""
+
+    is_fitted = True
+
+    def __init__(self, aim):
+        self.aim = aim
+
+    def propose_aim(self, target, state):
+        return self.aim
+
+    def update(self, record):
+        return self
+
+    def reset(self):
+        return self
+
+    def fit(self, records):
+        return self
+
+
+def test_runner_a_learners_malformed_aim_is_a_contract_error_naming_it() -> None:
+    """Not a refused hit the run goes on from: a bug in the learner, said in one line."""
+    from juggler.learning import ContractError, HitState
+
+    state = HitState(1, (0.0, 0.0), (0.0, 0.0, -5.0))
+    for aim, why in (((0.0, 0.0), "shape \\(2,\\)"), ((0.0, 0.0, float("nan")), "not finite"),
+                     (None, "shape \\(\\)"), ("abc", "no array")):
+        with pytest.raises(ContractError, match=f"learner _AimOf broke the contract: its aim "
+                                                f".*3 finite numbers.*{why}"):
+            choose_aim(_AimOf(aim), np.array([0.0, 0.0, 1.0]), state)
+    aim, at_target = choose_aim(_AimOf([0.01, 0.0, 1.0]), np.array([0.0, 0.0, 1.0]), state)
+    assert aim.tolist() == [0.01, 0.0, 1.0] and not at_target

@@ -194,3 +194,14 @@ def test_user_learner_errors_name_the_problem(tmp_path) -> None:
         learner_class(f"{path}:NotALearner")
     with pytest.raises(LearnerSpecError, match="cannot import no_such_module_here"):
         learner_class("no_such_module_here:X")
+
+
+def test_contract_malformed_names_and_descriptions_are_spec_errors() -> None:
+    """Stored sessions are rebuilt through learner_from_description: anything that is not
+    describe_learner's output is refused by name, not with a KeyError from inside."""
+    for bad in ({}, {"learner": "rls", "params": None}, "rls", None):
+        with pytest.raises(LearnerSpecError, match="A learner description is"):
+            learner_from_description(bad)
+    for bad in (None, LEARNERS["none"]):
+        with pytest.raises(LearnerSpecError, match="A learner is named by a string"):
+            make_learner(bad)

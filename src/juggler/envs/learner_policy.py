@@ -31,8 +31,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from juggler import task
-from juggler.learning import Learner, NotFittedError, make_learner
+from juggler.experiments.runner import choose_aim
+from juggler.learning import Learner, make_learner
 from juggler.learning.records import HitRecord, HitState
+from juggler.learning.registry import CONTRACT
 from juggler.validation import bool_parameter, finite_vector
 
 
@@ -69,12 +71,13 @@ class LearnerPolicy:
         elif params:
             raise ValueError("LearnerPolicy: parameters are for a learner given by name; "
                              f"got an instance and {sorted(params)}")
-        if not isinstance(learner, Learner):
-            raise TypeError(f"LearnerPolicy needs a juggler Learner or a learner's name, got "
-                            f"{type(learner).__name__}")
+        # Any object with the contract's methods, as the registry accepts for a class.
+        if isinstance(learner, type) or not all(hasattr(learner, m) for m in CONTRACT):
+            raise TypeError(f"LearnerPolicy needs a learner (an instance with "
+                            f"{', '.join(CONTRACT)}) or a learner's name, got {learner!r}")
         self.learner = learner
         self.learn = bool_parameter("learn", learn)
-        self.target = finite_vector("The 'target' parameter", target, 3, task.TASK_VECTOR)
+        self.target = task.checked_target(target)
         self.aimed_at_target = 0
         self.learned = 0
         self._state: HitState | None = None
@@ -82,9 +85,7 @@ class LearnerPolicy:
     @staticmethod
     def state_of(observation: ArrayLike) -> HitState:
         """The robot's state estimate in an observation (its indices 0-5)."""
-        obs = np.asarray(observation, dtype=float)
-        if obs.shape != (9,):
-            raise ValueError(f"a PaddleAim-v0 observation has shape (9,), got {obs.shape}")
+        obs = finite_vector("a PaddleAim-v0 observation", observation, 9)
         return HitState(int(round(obs[0])), (float(obs[1]), float(obs[2])),
                         (float(obs[3]), float(obs[4]), float(obs[5])))
 
@@ -92,11 +93,8 @@ class LearnerPolicy:
         """The action for the due hit: the learner's aim less the target (m), shape (3,)."""
         state = self.state_of(observation)
         self._state = state
-        try:
-            aim = np.asarray(self.learner.propose_aim(self.target, state), dtype=float)
-        except NotFittedError:
-            self.aimed_at_target += 1
-            return np.zeros(3)
+        aim, at_target = choose_aim(self.learner, self.target, state)
+        self.aimed_at_target += at_target
         return aim - self.target
 
     def observe(self, info: dict[str, Any]) -> HitRecord | None:

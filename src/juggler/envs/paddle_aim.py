@@ -185,7 +185,7 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.hit_bonus = float(hit_bonus)
         self.error_cap = positive_float_parameter("error_cap", error_cap)
         self.error_scale_m = scale
-        self.target = finite_vector("The 'target' parameter", target, 3, task.TASK_VECTOR)
+        self.target = task.checked_target(target)
         self.width = int_parameter("width", width, minimum=1)
         self.height = int_parameter("height", height, minimum=1)
 
@@ -208,6 +208,7 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self._error = np.zeros(3)  # the last measured error (m)
         self._successes = 0  # hits the referee has seen come down, so far
         self._renderer: mujoco.Renderer | None = None
+        self._render_unavailable: Exception | bool | None = None  # None: not probed yet
         self._camera: mujoco.MjvCamera | None = None
 
     # ------------------------------------------------------------------ the Gymnasium API
@@ -278,11 +279,31 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     def render(self) -> np.ndarray | None:
         """An RGB frame (height, width, 3) of the lab now, from ``RENDER_CAMERA``; None
-        unless ``render_mode="rgb_array"``."""
+        unless ``render_mode="rgb_array"``.
+
+        Raises
+        ------
+        juggler.experiments.video.RenderUnavailable
+            Where no OpenGL context can be made (set ``MUJOCO_GL=egl`` on a headless
+            machine); again on every later call, without retrying.
+        """
         if self.render_mode != "rgb_array":
             return None
         if self._renderer is None:
-            # Made on first use: only rendering needs an OpenGL context.
+            # Made on first use: only rendering needs an OpenGL context. Probed first, in a
+            # child process, once per environment: without one, MuJoCo's renderer raises a
+            # FatalError and a second attempt can abort the interpreter.
+            from juggler.experiments.video import RenderUnavailable, check_rendering
+
+            if self._render_unavailable is None:
+                try:
+                    check_rendering()
+                except RenderUnavailable as exc:
+                    self._render_unavailable = exc
+                else:
+                    self._render_unavailable = False
+            if self._render_unavailable:
+                raise RenderUnavailable(str(self._render_unavailable))
             self._renderer = mujoco.Renderer(self.lab.model, self.height, self.width)
             self._camera = mujoco.MjvCamera()
             self._camera.lookat[:] = RENDER_CAMERA["lookat"]

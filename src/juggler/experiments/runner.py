@@ -32,8 +32,11 @@ from numpy.typing import ArrayLike
 from juggler import task
 from juggler.experiments.results import Faults, HitResult, RunResult
 from juggler.learning import Learner, NotFittedError
+from juggler.learning.base import ContractError
+from juggler.learning.records import TASK_VECTOR
 from juggler.robot.config import RobotConfig
 from juggler.robot.controller import HitLog, HitObservation, HitPlan, JugglingController
+from juggler.validation import finite_vector
 from juggler.world.ground_truth import GroundTruth
 from juggler.world.impacts import Impact
 from juggler.world.lab import Lab
@@ -105,11 +108,21 @@ def choose_aim(learner: Learner, target: np.ndarray, state) -> tuple[np.ndarray,
 
     Returns ``(aim, aimed_at_target)``, the second True when the learner raised
     ``NotFittedError``.
+
+    Raises
+    ------
+    ContractError
+        If the learner's aim is not three finite numbers.
     """
     try:
-        return np.asarray(learner.propose_aim(target, state), dtype=float), False
+        proposed = learner.propose_aim(target, state)
     except NotFittedError:
         return np.array(target, dtype=float), True
+    try:
+        return finite_vector("its aim (propose_aim's return)", proposed, 3, TASK_VECTOR), False
+    except ValueError as exc:
+        raise ContractError(f"learner {type(learner).__name__} broke the contract: {exc}"
+                            ) from None
 
 
 class Episode:

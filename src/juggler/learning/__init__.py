@@ -21,7 +21,7 @@ gives the spectral radius of the iterative learners' error dynamics and a step r
 ``registry`` the learners by name or import path.
 """
 
-from juggler.learning.base import Learner, NotFittedError, TooFewRecordsError
+from juggler.learning.base import ContractError, Learner, NotFittedError, TooFewRecordsError
 from juggler.learning.constant import ConstantCorrectionLearner
 from juggler.learning.gp import GaussianProcessLearner
 from juggler.learning.lookup import LookupTableLearner
@@ -57,6 +57,7 @@ __all__ = [
     "TERMS",
     "ByHitIndex",
     "ConstantCorrectionLearner",
+    "ContractError",
     "ErrorMap",
     "GaussianProcessLearner",
     "HitRecord",

@@ -39,6 +39,12 @@ class NotFittedError(RuntimeError):
     """Raised when a learner is asked for an aim before it has learned enough to give one."""
 
 
+class ContractError(ValueError):
+    """Raised when a learner breaks the contract below, e.g. ``propose_aim`` returns something
+    that is not three finite numbers: a bug in the learner, reported with its class's name
+    (a world or the robot cannot refuse such an aim the way it refuses one out of reach)."""
+
+
 class TooFewRecordsError(ValueError):
     """Raised by ``fit`` when a learner is given fewer records than it needs (its
     ``fit_minimum``)."""

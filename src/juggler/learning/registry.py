@@ -88,6 +88,9 @@ def learner_class(spec: str) -> type:
         If no such learner exists, the module or file cannot be imported, or the class does
         not follow the learner contract; the message says which.
     """
+    if not isinstance(spec, str):
+        raise LearnerSpecError(f"A learner is named by a string (a registered name, "
+                               f"module:Class or file.py:Class), got {spec!r}.")
     if spec in LEARNERS:
         return LEARNERS[spec]
     if ":" not in spec:
@@ -249,7 +252,17 @@ def describe_learner(learner: Any) -> dict[str, Any]:
 
 
 def learner_from_description(description: dict[str, Any]) -> Learner:
-    """Rebuild a (fresh, unfitted) learner from :func:`describe_learner`'s output."""
+    """Rebuild a (fresh, unfitted) learner from :func:`describe_learner`'s output.
+
+    Raises
+    ------
+    LearnerSpecError
+        If ``description`` is not such an output (``{"learner": name, "params": {...}}``), or
+        :func:`make_learner` refuses it.
+    """
+    if not (_is_description(description) and isinstance(description["params"], dict)):
+        raise LearnerSpecError(f"A learner description is {{'learner': name, 'params': "
+                               f"{{...}}}}, as describe_learner gives; got {description!r}.")
     params = {key: (learner_from_description(value) if _is_description(value) else value)
               for key, value in description["params"].items()}
     return make_learner(description["learner"], **params)
