@@ -87,6 +87,30 @@ def test_parallel_compare_json_and_files(tmp_path) -> None:
     # Run again into the same folder: the stores are resumed (already complete), same numbers.
     again = _json(*args, "--jobs", "1", "--out", str(tmp_path / "one"))
     assert again["results"] == one["results"]
+    # With less practice asked of the same folder, each learner is the one after that much
+    # practice (the first hits of its longer session), as in a fresh folder.
+    less = [*args[:args.index("--practice-hits")], "--practice-hits", "3",
+            *args[args.index("--practice-hits") + 2:], "--jobs", "1"]
+    reused = _json(*less, "--out", str(tmp_path / "one"))
+    fresh = _json(*less, "--out", str(tmp_path / "fresh"))
+    assert [e["practice_hits"] for e in reused["results"][:4]] == [3, 3, 3, 3]
+    assert ([{k: v for k, v in e.items() if k != "store"} for e in reused["results"]]
+            == [{k: v for k, v in e.items() if k != "store"} for e in fresh["results"]])
+
+
+def test_compare_refuses_a_folder_holding_another_settings_stores(tmp_path) -> None:
+    """A world file edited between two comparisons into one --out: one line, what to do."""
+    world = tmp_path / "w.toml"
+    world.write_text("[ball]\nmass_kg = 0.06\n")
+    args = ["compare", "--learners", "none", "--worlds", str(world), "--seeds", "0-0",
+            "--practice-hits", "2", "--runs", "1", "--max-hits", "2", "--no-floor",
+            "--jobs", "1", "--out", str(tmp_path / "out")]
+    assert CliRunner().invoke(main, args).exit_code == 0
+    world.write_text("[ball]\nmass_kg = 0.05\n")
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 2 and "Traceback" not in result.output
+    assert "holds a session with world_hash" in result.output
+    assert "choose another --out" in " ".join(result.output.split())
 
 
 def test_compare_physical_twin_rows_follow_the_noise_floors(tmp_path) -> None:

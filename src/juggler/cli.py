@@ -60,12 +60,13 @@ def friendly_errors(fn: Callable) -> Callable:
     def wrapper(*args: Any, **kwargs: Any) -> Any:
         from juggler.experiments.parallel import ClusterError
         from juggler.experiments.protocol import ProtocolError
+        from juggler.experiments.store import StoreError
         from juggler.learning.base import ContractError, TooFewRecordsError
 
         try:
             return fn(*args, **kwargs)
         except (WorldParameterError, InputError, ClusterError, ProtocolError,
-                TooFewRecordsError, ContractError) as exc:
+                TooFewRecordsError, ContractError, StoreError) as exc:
             _fail(str(exc))
 
     return wrapper

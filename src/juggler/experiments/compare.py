@@ -93,18 +93,38 @@ def compare_task(params: WorldParams, learner: Learner, label: str, seed: int,
                  practice_hits: int, runs: int, max_hits: int, store: str) -> CompareEntry:
     """Practise ``learner`` in ``params`` with ``seed`` (resuming the store if it exists),
     then evaluate what it learned."""
-    path = Path(store)
-    # A copy: the tasks share one prototype when they run in this process.
-    session = practice(params, copy.deepcopy(learner), hits=practice_hits, seed=seed,
-                       store_path=path, resume=path.exists())
     from juggler.experiments.practice import fitted_learner
     from juggler.experiments.store import ExperienceStore
 
+    path = Path(store)
+    # A copy: the tasks share one prototype when they run in this process.
+    session = resumed_practice(params, copy.deepcopy(learner), hits=practice_hits, seed=seed,
+                               store_path=path)
     with ExperienceStore.open(path) as opened:
-        learned, _ = fitted_learner(opened)
+        # A store kept from a longer comparison in the same --out holds more: the learner
+        # after practice_hits of them is the one asked for (its first hits are the same).
+        learned, fitted_on = fitted_learner(opened, practice_hits)
+        practice_runs = session.runs
+        if fitted_on < session.hits_learned:
+            practice_runs = opened.runs_to_learn(fitted_on)
     return evaluation_entry(params, lambda: learned, label=label, seed=seed, runs=runs,
-                            max_hits=max_hits, practice_hits=session.hits_learned,
-                            practice_runs=session.runs, store=str(path))
+                            max_hits=max_hits, practice_hits=fitted_on,
+                            practice_runs=practice_runs, store=str(path))
+
+
+def resumed_practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
+                     store_path: Path):
+    """:func:`juggler.experiments.practice.practice` into ``store_path``, resuming the store
+    if it exists (a comparison run again into the same folder goes on from its stores);
+    a store of another setting there is refused in one line that says what to do."""
+    from juggler.experiments.store import StoreError
+
+    try:
+        return practice(params, learner, hits=hits, seed=seed, store_path=store_path,
+                        resume=store_path.exists())
+    except StoreError as exc:
+        raise StoreError(f"{exc}: its folder holds the stores of another setting; choose "
+                         f"another --out, or delete {store_path.parent}") from None
 
 
 FLOOR_LABEL = "noise floor"

@@ -18,10 +18,14 @@ from typing import Any
 
 import numpy as np
 
-from juggler.experiments.compare import CompareEntry, _slug, evaluation_entry
+from juggler.experiments.compare import (
+    CompareEntry,
+    _slug,
+    evaluation_entry,
+    resumed_practice,
+)
 from juggler.experiments.parallel import Executor
 from juggler.experiments.plotting import new_figure
-from juggler.experiments.practice import practice
 from juggler.experiments.results import RunLengthStats, run_length_stats
 from juggler.learning import Learner, learner_from_description
 from juggler.world.params import WorldParams
@@ -35,8 +39,8 @@ def curve_task(params: WorldParams, learner: Learner, label: str, seed: int,
     from juggler.experiments.store import ExperienceStore
 
     path = Path(store)
-    practice(params, copy.deepcopy(learner), hits=max(budgets), seed=seed, store_path=path,
-             resume=path.exists())
+    resumed_practice(params, copy.deepcopy(learner), hits=max(budgets), seed=seed,
+                     store_path=path)
     with ExperienceStore.open(path) as opened:
         records = opened.learned_records()
         description = opened.session()["learner"]

@@ -230,9 +230,12 @@ def stored_world(store: ExperienceStore) -> WorldParams:
     return params
 
 
-def fitted_learner(store: ExperienceStore) -> tuple[Learner, int]:
-    """The session's learner, fitted on every record it learned from; and their number."""
+def fitted_learner(store: ExperienceStore, hits: int | None = None) -> tuple[Learner, int]:
+    """The session's learner, fitted on every record it learned from (with ``hits``, on the
+    first ``hits`` of them: the learner after that much practice); and their number."""
     records = store.learned_records()
+    if hits is not None:
+        records = records[:hits]
     learner = learner_from_description(store.session()["learner"])
     try:
         learner.fit(records)

@@ -268,6 +268,17 @@ class ExperienceStore:
                 records.append(stored.record())
         return records
 
+    def runs_to_learn(self, hits: int) -> int | None:
+        """Runs the session took to learn its first ``hits`` hits (the run of the last of
+        them, plus one: runs count from 0), or None if it learned fewer."""
+        seen = 0
+        for stored in self.hits():
+            if stored.values["learned"]:
+                seen += 1
+                if seen == hits:
+                    return stored.run + 1
+        return None
+
     def records_sha256(self) -> str:
         """SHA-256 of every stored hit in order, robot and ground-truth columns: two stores
         with the same digest hold the same records."""
