@@ -156,7 +156,7 @@ def test_cli_bad_values_are_refused_in_one_line_before_any_work(tmp_path) -> Non
     assert not out.exists()
 
 
-def test_cli_too_little_practice_for_a_learners_fit_is_refused(tmp_path) -> None:
+def test_cli_too_little_practice_for_a_learners_fit_is_refused(tmp_path, monkeypatch) -> None:
     """The polynomial fits six coefficients: compare and curve refuse fewer practice hits up
     front; a store with fewer hits gets one line (and how to go on) from evaluate."""
     out = tmp_path / "out"
@@ -174,6 +174,20 @@ def test_cli_too_little_practice_for_a_learners_fit_is_refused(tmp_path) -> None
     assert practised.exit_code == 0, practised.output
     _one_line_error(_invoke("evaluate", "--store", str(store), "--runs", "1", "--jobs", "1"),
                     "needs at least 6 records")
+    # A class of the user's with the contract's methods alone (no fit_minimum) is let through.
+    (tmp_path / "duck.py").write_text(
+        "import numpy as np\n"
+        "class Duck:\n"
+        "    is_fitted = True\n"
+        "    def propose_aim(self, target, state): return np.asarray(target, float)\n"
+        "    def update(self, record): return self\n"
+        "    def reset(self): return self\n"
+        "    def fit(self, records): return self\n")
+    monkeypatch.chdir(tmp_path)
+    ran = _invoke("compare", "--learners", "duck.py:Duck", "--practice-hits", "1",
+                  "--seeds", "0-0", "--runs", "1", "--max-hits", "2", "--no-floor",
+                  "--jobs", "1", "--out", str(out), "--json")
+    assert ran.exit_code == 0, ran.output
 
 
 def test_cli_other_seeds_take_ranges() -> None:

@@ -586,9 +586,10 @@ def _enough_practice(learners: list[tuple[str, Any]], hits: int, option: str) ->
     """Refuse, before any practice, a budget below what a learner's ``fit`` needs: the
     evaluation fits each learner on the hits it practised."""
     for label, learner in learners:
-        if hits < learner.fit_minimum:
-            raise InputError(f"{option}: learner {label!r} needs at least "
-                             f"{learner.fit_minimum} practice hits to fit, got {hits}")
+        needed = getattr(learner, "fit_minimum", 0)  # a class of the user's may not have it
+        if hits < needed:
+            raise InputError(f"{option}: learner {label!r} needs at least {needed} practice "
+                             f"hits to fit, got {hits}")
 
 
 def seed_range(text: str, option: str = "--seeds") -> list[int]:

@@ -119,10 +119,13 @@ def resumed_practice(params: WorldParams, learner: Learner, *, hits: int, seed: 
     a store of another setting there is refused in one line that says what to do."""
     from juggler.experiments.store import StoreError
 
+    resume = store_path.exists()
     try:
         return practice(params, learner, hits=hits, seed=seed, store_path=store_path,
-                        resume=store_path.exists())
+                        resume=resume)
     except StoreError as exc:
+        if not resume:
+            raise
         raise StoreError(f"{exc}: its folder holds the stores of another setting; choose "
                          f"another --out, or delete {store_path.parent}") from None
 
