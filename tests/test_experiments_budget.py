@@ -58,3 +58,14 @@ def test_budget_cli_writes_table_chart_and_json(tmp_path) -> None:
     assert [c["key"] for c in summary["imperfections"]] == ["paddle.restitution"]
     for name in ("budget.json", "budget.md", "budget.png"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+def test_budget_same_numbers_for_any_jobs() -> None:
+    """Every condition juggles the same seeds: in one process (the seed objects shared by
+    the conditions) as on workers (each task a copy of them). Before the seeds were spawned
+    without changing them (juggler.seeding), one process gave each later condition other
+    draws."""
+    world = load_world("lab1989")
+    one, two = (error_budget(world, mode="removed", drops=2, runs=2, max_hits=6, seed=1,
+                             executor=Executor(jobs)).to_dict() for jobs in (1, 2))
+    assert one == two

@@ -66,3 +66,27 @@ def test_determinism_closed_loop_every_builtin_world(world: str) -> None:
     other = _drop_json(*args, "--seed", "4")
     if world != "ideal":
         assert other["runs"] != first["runs"]
+
+
+def test_reset_leaves_the_callers_seed_as_it_was() -> None:
+    """A seed object reset from twice gives the same run both times, and is unchanged: the
+    lab draws from the children a first spawn would give, not from spawn itself."""
+    import numpy as np
+
+    from juggler.world.lab import Lab
+    from juggler.world.params import load_world
+
+    lab = Lab(load_world("lab1989"))
+    seed = np.random.SeedSequence(5).spawn(1)[0]
+    states = []
+    for _ in range(2):
+        lab.reset(seed)
+        lab.run_ticks(40)
+        states.append((lab.physics.data.qpos.copy(), lab.take_delivered()))
+    assert seed.n_children_spawned == 0
+    np.testing.assert_array_equal(states[0][0], states[1][0])
+    assert [f.image.tobytes() for f in states[0][1]] == [f.image.tobytes() for f in states[1][1]]
+    fresh = Lab(load_world("lab1989"))
+    fresh.reset(np.random.SeedSequence(5).spawn(1)[0])
+    fresh.run_ticks(40)
+    np.testing.assert_array_equal(fresh.physics.data.qpos, states[0][0])

@@ -16,9 +16,10 @@ from juggler.world.lab import Lab, LabPort
 from juggler.world.params import load_world
 
 PACKAGE_DIR = Path(juggler.__file__).parent
-SHARED = ("juggler.interface", "juggler.geometry", "juggler.validation", "juggler.task")
+SHARED = ("juggler.interface", "juggler.geometry", "juggler.validation", "juggler.task",
+          "juggler.seeding")
 """Modules of neither half: the port's types, the frames and nominal design values, the
-argument checks and the task's layout."""
+argument checks, the task's layout and the seeds' children."""
 ROBOT_ALLOWED = (*SHARED, "juggler.learning", "juggler.robot")
 """The juggler modules the robot may import (with their submodules)."""
 WORLD_FORBIDDEN = ("juggler.robot", "juggler.learning", "juggler.experiments", "juggler.cli")

@@ -16,6 +16,7 @@ from juggler.experiments.parallel import Executor, juggling_run
 from juggler.experiments.results import Faults, RunResult, UnseenErrors, run_length_stats
 from juggler.learning import Learner
 from juggler.robot.config import RobotConfig
+from juggler.seeding import spawned
 from juggler.world.params import WorldParams
 
 
@@ -31,9 +32,7 @@ def juggle(params: WorldParams, make_learner: Callable[[], Learner], *, runs: in
         raise ValueError(f"runs must be >= 1, got {runs}")
     if max_hits < 1:
         raise ValueError(f"max_hits must be >= 1, got {max_hits}")
-    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    children = [np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, i))
-                for i in range(runs)]  # root.spawn(runs), without changing root
+    children = spawned(seed, runs)
     tasks = [(params, make_learner(), child, max_hits, online_learning, config)
              for child in children]
     return (executor or Executor()).map(juggling_run, tasks, progress)

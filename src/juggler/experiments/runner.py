@@ -36,6 +36,7 @@ from juggler.learning.base import ContractError
 from juggler.learning.records import TASK_VECTOR
 from juggler.robot.config import RobotConfig
 from juggler.robot.controller import HitLog, HitObservation, HitPlan, JugglingController
+from juggler.seeding import SeedLike
 from juggler.validation import finite_vector
 from juggler.world.ground_truth import GroundTruth
 from juggler.world.impacts import Impact
@@ -49,7 +50,6 @@ PAIRING_WINDOW_S = 0.1
 Consecutive contacts of real hits are at least a flight (> 0.25 s, the planning lead) apart;
 an unexecuted swing leaves the paddle lower, so the ball touches some 10-20 ms late."""
 
-SeedLike = int | np.random.SeedSequence
 
 
 class Referee:

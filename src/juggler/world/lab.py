@@ -48,6 +48,7 @@ import numpy as np
 
 from juggler import geometry
 from juggler.interface import CameraFrame, EncoderReading, ServoSchedule
+from juggler.seeding import SeedLike, spawned
 from juggler.world.camera import TrueCamera
 from juggler.world.ground_truth import GroundTruth
 from juggler.world.impacts import Impact, ImpactRecorder, TruthLog
@@ -57,8 +58,6 @@ from juggler.world.physics import CONTACT_INTEGRATOR, Physics
 from juggler.world.sensors import CameraRig
 
 __all__ = ["BALL_LOST_HEIGHT_M", "NEAR_PADDLE_M", "Impact", "Lab", "LabPort", "TruthLog"]
-
-SeedLike = int | np.random.SeedSequence
 
 BALL_LOST_HEIGHT_M = -0.6
 """Below this height (paddle coordinates) the ball has fallen past the paddle: it is lost."""
@@ -142,7 +141,8 @@ class Lab:
         self.session_run = int(seq.spawn_key[-1]) if seq.spawn_key else 0
         """The run's index in its session (module docstring), the clock of the drifts."""
         self.zero_offset_rad = self.zero_offset_at(self.session_run)
-        release_seq, impact_seq, camera_seq = seq.spawn(3)
+        # Not seq.spawn(3): that would change the caller's seed (module juggler.seeding).
+        release_seq, impact_seq, camera_seq = spawned(seq, 3)
         physics = self.physics
         m, d, p = physics.model, physics.data, self.params
         release_rng = np.random.default_rng(release_seq)

@@ -20,6 +20,7 @@ import numpy as np
 
 from juggler import geometry
 from juggler.interface import CameraFrame
+from juggler.seeding import spawned
 from juggler.world.camera import MujocoFrameRenderer, TrueCamera
 from juggler.world.params import CameraParams
 from juggler.world.physics import Physics
@@ -65,7 +66,7 @@ class CameraRig:
     def reset(self, seed: np.random.SeedSequence) -> None:
         """Start a run: exposure 0 at t = 0, an empty queue, one noise generator per camera
         spawned from ``seed``."""
-        self._rngs = [np.random.default_rng(s) for s in seed.spawn(len(self.cameras))]
+        self._rngs = [np.random.default_rng(s) for s in spawned(seed, len(self.cameras))]
         self._next_exposure = 0
         self.next_capture_tick = 0
         self._pending: list[tuple[int, CameraFrame]] = []

@@ -1,0 +1,23 @@
+"""Seeds: every random draw of a run comes from a generator spawned from the run's seed.
+
+``numpy.random.SeedSequence.spawn`` counts the children it has made *in the object*, so a
+seed object handed to two runs in one process gives the second other children than a copy of
+it gives in a worker process: the numbers would depend on ``--jobs``. :func:`spawned` makes
+the same children as a first ``spawn`` without touching the object, so a seed means the same
+draws wherever and however often it is used.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+SeedLike = int | np.random.SeedSequence
+
+
+def spawned(seed: SeedLike, n: int) -> list[np.random.SeedSequence]:
+    """The ``n`` children ``SeedSequence(seed).spawn(n)`` gives on a fresh sequence (for a
+    SeedSequence, those of its first ``spawn``), leaving ``seed`` unchanged."""
+    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    return [np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, i),
+                                   pool_size=root.pool_size)
+            for i in range(n)]
