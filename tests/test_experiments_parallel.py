@@ -175,3 +175,13 @@ def test_learning_curve_points_and_files(tmp_path) -> None:
     assert [e["practice_hits"] for e in one["results"]] == [4, 8, 4, 8]
     assert (tmp_path / "one" / "learning_curve.png").stat().st_size > 0
     assert len(list((tmp_path / "one" / "stores").glob("*.db"))) == 2
+    # Each point's practice runs are those its first hits took: the whole session's runs at
+    # the largest budget (lab1989's unlearned runs last a few hits, so more than one).
+    from juggler.experiments.store import ExperienceStore
+
+    for learner in ("constant", "rls"):
+        runs = [e["practice_runs"] for e in one["results"] if e["learner"] == learner]
+        [store] = (tmp_path / "one" / "stores").glob(f"{learner}--*.db")
+        with ExperienceStore.open(store) as opened:
+            assert runs == [opened.runs_to_learn(4), len(opened.runs())]
+        assert 1 < runs[0] <= runs[1]

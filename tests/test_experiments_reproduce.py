@@ -76,6 +76,10 @@ def test_reproduce_other_seeds_tabulated(tmp_path: Path) -> None:
     assert 0.0 <= other["none_mean"] <= 4.0 and 0.0 <= other["constant_mean"] <= 4.0
     assert len(other["first_hit_error"]) == 3 and other["first_hit_iterations"] >= 1
     assert len(other["failed_checks"]) == 7 - other["checks_passed"]
+    for condition in ("none", "constant"):  # the statistics the report's table gives
+        stats = other["juggling"][condition]
+        assert stats["mean"] == other[f"{condition}_mean"] and len(stats["hits"]) == 2
+        assert {"ci95", "median", "capped_runs"} <= set(stats)
     assert "| 2 | " in (out / "report.md").read_text()
     # The closing line gives seed 1's protocol time (the report's) and the whole command's.
     text = " ".join(result.output.split())  # rich wraps lines to the terminal's width

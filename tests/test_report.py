@@ -185,7 +185,7 @@ def test_report_second_hit_table(written):
     second = _section(text, "## 3.", "## 4.")
     assert "| start aim (m) | (0.127, -0.158, 0.694) | (0.13, -0.16, 0.67) |" in second
     assert "| final aim (m) | (0.061, -0.118, 0.836) | (0.06, -0.12, 0.84) |" in second
-    assert "| iterations | 3 | ~9 |" in second
+    assert "| iterations | 3 | 9 |" in second  # "over nine learning iterations"
     assert "| 3 | 3 | (0.164, -0.180, 0.581) |" in second
     assert "| converged (every error component < 1σ) | no | yes |" in second
 
@@ -243,7 +243,17 @@ def test_report_state_model_table(written):
     assert "| Δaim_y | paper | 0.092 | 0.188 | -1.020 | -1.812 | 0.037 | 7.517 | 0.60 |" in model
     assert ("| Δaim_x | this run | -0.081 | 0.041 | -0.391 | -0.701 | 1.200 | -0.550 | 0.27 |"
             in model)
-    assert "Fitted to 52 hits (the paper: 160); 3 hits predicted over the paddle's rim" in model
+    assert ("Fitted to 52 hits (the paper: 160); 3 hits predicted over the paddle's rim were "
+            "left out" in model)
+
+
+def test_report_one_rim_hit_in_the_singular(tmp_path):
+    results = make_results()
+    one = dataclasses.replace(results, state_model=dataclasses.replace(
+        results.state_model, rim_hits_excluded=1))
+    write_report(one, tmp_path)
+    text = (tmp_path / "report.md").read_text(encoding="utf-8")
+    assert "; 1 hit predicted over the paddle's rim was left out" in text
 
 
 def test_report_error_map_summary(written):

@@ -204,7 +204,10 @@ def markdown_table(budget: Budget) -> str:
         lines.append(f"| {c.label} | {share} | {_error_text(c.first_hit_error_m)} | "
                      f"{_runs_text(c.runs)}{' ' + c.note if c.note else ''} |")
     lines += ["", "Share of the gap: of the run length the world loses to its noise floor, "
-              "how much this imperfection explains (interactions make the shares not add up)."]
+              "how much this imperfection explains (interactions make the shares not add up, "
+              "and one can pass 100 %: alone, an imperfection may cost more than the whole "
+              "world, whose other imperfections partly make up for it). Means of runs that "
+              "reached the cap are lower bounds, and so are shares built on them."]
     return "\n".join(lines) + "\n"
 
 

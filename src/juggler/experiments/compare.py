@@ -104,12 +104,19 @@ def compare_task(params: WorldParams, learner: Learner, label: str, seed: int,
         # A store kept from a longer comparison in the same --out holds more: the learner
         # after practice_hits of them is the one asked for (its first hits are the same).
         learned, fitted_on = fitted_learner(opened, practice_hits)
-        practice_runs = session.runs
-        if fitted_on < session.hits_learned:
-            practice_runs = opened.runs_to_learn(fitted_on)
+        practice_runs = practice_runs_to(opened, session, fitted_on)
     return evaluation_entry(params, lambda: learned, label=label, seed=seed, runs=runs,
                             max_hits=max_hits, practice_hits=fitted_on,
                             practice_runs=practice_runs, store=str(path))
+
+
+def practice_runs_to(store, session, hits: int) -> int:
+    """The practice runs a session took to learn its first ``hits`` hits: all its runs if
+    that is every hit it learned (the runs that learned nothing included), else up to the run
+    of the last of them."""
+    if hits < session.hits_learned:
+        return store.runs_to_learn(hits)
+    return session.runs
 
 
 def resumed_practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,

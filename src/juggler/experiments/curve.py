@@ -22,6 +22,7 @@ from juggler.experiments.compare import (
     CompareEntry,
     _slug,
     evaluation_entry,
+    practice_runs_to,
     resumed_practice,
 )
 from juggler.experiments.parallel import Executor
@@ -39,18 +40,20 @@ def curve_task(params: WorldParams, learner: Learner, label: str, seed: int,
     from juggler.experiments.store import ExperienceStore
 
     path = Path(store)
-    resumed_practice(params, copy.deepcopy(learner), hits=max(budgets), seed=seed,
-                     store_path=path)
+    session = resumed_practice(params, copy.deepcopy(learner), hits=max(budgets), seed=seed,
+                               store_path=path)
     with ExperienceStore.open(path) as opened:
         records = opened.learned_records()
         description = opened.session()["learner"]
+        practice_runs = {budget: practice_runs_to(opened, session, min(budget, len(records)))
+                         for budget in budgets}
     entries = []
     for budget in budgets:
         fitted = learner_from_description(description).fit(records[:budget])
         entries.append((budget, evaluation_entry(
             params, lambda fitted=fitted: fitted, label=label, seed=seed, runs=runs,
-            max_hits=max_hits, practice_hits=min(budget, len(records)), practice_runs=0,
-            store=str(path))))
+            max_hits=max_hits, practice_hits=min(budget, len(records)),
+            practice_runs=practice_runs[budget], store=str(path))))
     return entries
 
 

@@ -219,12 +219,14 @@ class SeedSummary:
     failed_checks: tuple[str, ...]
 
     def to_dict(self) -> dict[str, Any]:
-        """The row of ``results.json``'s ``other_seeds``: of the juggling, only the means
-        (``<condition>_mean``, None for a condition not run)."""
+        """The row of ``results.json``'s ``other_seeds``: the means (``<condition>_mean``,
+        None for a condition not run), and under ``juggling`` each condition's run-length
+        statistics in full (its CI, median and capped runs, as the report's table gives)."""
         return {"seed": self.seed, "first_hit_error": list(self.first_hit_error),
                 "first_hit_iterations": self.first_hit_iterations,
                 **{f"{c}_mean": self.juggling[c].mean if c in self.juggling else None
                    for c in CONDITIONS},
+                "juggling": {c: stats.to_dict() for c, stats in self.juggling.items()},
                 "state_r2": None if self.state_r2 is None else list(self.state_r2),
                 "checks_passed": self.checks_passed, "checks": self.checks,
                 "failed_checks": list(self.failed_checks)}

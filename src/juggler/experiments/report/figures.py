@@ -162,11 +162,16 @@ def plot_hits_per_run(juggling: Mapping[str, RunLengthStats], path: str | Path) 
                    label=once("mean, this run"))
         ref = paper.JUGGLING[cond]
         x = i + 0.36
-        low = ref.min if ref.min is not None else ref.mean
-        high = ref.max if ref.max is not None else ref.mean
-        ax.vlines(x, low, high, color="0.3", lw=1.5, label=once("paper: min–max"))
+        if ref.min is not None and ref.max is not None:
+            ax.vlines(x, ref.min, ref.max, color="0.3", lw=1.5, label=once("paper: min–max"))
+        # Where the paper gives one end only (no learning: its maximum), only that end is
+        # drawn: a bar from the mean would read as its minimum.
         ends = [v for v in (ref.min, ref.max) if v is not None]
-        ax.scatter([x] * len(ends), ends, marker="_", s=120, color="0.3")
+        one_end = len(ends) == 1
+        ax.scatter([x] * len(ends), ends, marker="_", s=120, color="0.3",
+                   label=once("paper: " + ("maximum (no minimum given)" if ref.min is None
+                                           else "minimum (no maximum given)"))
+                   if one_end else None)
         ax.scatter([x], [ref.mean], marker="*", s=140, color="black", zorder=4,
                    label=once("paper: mean"))
     ax.set_xticks(range(len(order)))

@@ -162,7 +162,7 @@ def _second_hit_section(results: ProtocolResults, figures: Mapping[str, str]) ->
             ["", "this run", "paper"],
             [["start aim (m)", vec(iterations[0].aim), vec(paper.SECOND_HIT_START_AIM, 2)],
              ["error at the start aim (m)", vec(iterations[0].error), DASH],
-             ["iterations", str(len(iterations)), f"~{paper.SECOND_HIT_ITERATIONS}"],
+             ["iterations", str(len(iterations)), str(paper.SECOND_HIT_ITERATIONS)],
              ["final aim (m)", vec(second.learned_aim), vec(paper.SECOND_HIT_FINAL_AIM, 2)],
              ["converged (every error component < 1σ)", _yes_no(second.converged), "yes"]],
             align="lll",
@@ -259,9 +259,10 @@ def _state_model_section(model: StateModel | None) -> str:
     if model is None:
         lines += ["The state-based model was not fitted in this run.", ""]
     else:
-        rim = (f"; {model.rim_hits_excluded} hits predicted over the paddle's rim were left "
-               "out, the flat-paddle models do not cover them" if model.rim_hits_excluded
-               else "")
+        n_rim = model.rim_hits_excluded
+        rim = (f"; {n_rim} {'hit' if n_rim == 1 else 'hits'} predicted over the paddle's rim "
+               f"{'was' if n_rim == 1 else 'were'} left out, the flat-paddle models do not "
+               "cover them" if n_rim else "")
         lines += [f"Fitted to {model.n_samples} hits (the paper: "
                   f"{paper.STATE_MODEL_SAMPLES}){rim}.", ""]
     rows = []
