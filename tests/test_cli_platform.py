@@ -39,7 +39,7 @@ def test_cli_juggle_runs_every_registered_learner(name: str) -> None:
     result = _invoke("juggle", "--world", "lab1989", "--learner", name, "--runs", "2",
                      "--max-hits", "3", "--learn", "--json")
     assert result.exit_code == 0, result.output
-    summary = json.loads(result.output)
+    summary = json.loads(result.stdout)
     assert summary["learner"] == name and summary["online_learning"] is True
     assert len(summary["runs"]) == 2
     for key in ("mean_hits", "median_hits", "ci95", "capped_runs", "max_hits_per_run"):
@@ -50,7 +50,7 @@ def test_cli_juggle_param_reaches_the_learner() -> None:
     result = _invoke("juggle", "--learner", "polynomial", "--param", "min_records=9",
                      "--runs", "1", "--max-hits", "2", "--json")
     assert result.exit_code == 0, result.output
-    assert json.loads(result.output)["learner_params"] == {"min_records": 9}
+    assert json.loads(result.stdout)["learner_params"] == {"min_records": 9}
 
 
 def test_cli_juggle_reports_the_cap_and_the_interval() -> None:
@@ -91,7 +91,7 @@ def test_cli_readme_learner_is_short_and_runs_from_the_command_line(tmp_path,
         result = _invoke("juggle", "--world", "lab1989", "--learner", spec, "--learn",
                          "--runs", "3", "--max-hits", "5", "--json")
         assert result.exit_code == 0, result.output
-        summary = json.loads(result.output)
+        summary = json.loads(result.stdout)
         assert summary["learner"] == spec and len(summary["runs"]) == 3
 
 
@@ -118,7 +118,7 @@ def test_cli_view_without_a_display_says_so_in_one_line(monkeypatch) -> None:
 def test_cli_learners_lists_the_registry_with_parameters_and_sources() -> None:
     result = _invoke("learners", "--json")
     assert result.exit_code == 0, result.output
-    catalogue = json.loads(result.output)
+    catalogue = json.loads(result.stdout)
     assert [entry["name"] for entry in catalogue] == list(LEARNERS)
     for entry in catalogue:
         assert entry["source"] and entry["summary"], entry["name"]
@@ -207,7 +207,7 @@ def test_cli_compare_takes_set_for_every_world(tmp_path) -> None:
                      "--runs", "1", "--max-hits", "2", "--no-floor", "--jobs", "1",
                      "--out", str(tmp_path / "out"), "--json")
     assert result.exit_code == 0, result.output
-    worlds = [entry["world"] for entry in json.loads(result.output)["results"]]
+    worlds = [entry["world"] for entry in json.loads(result.stdout)["results"]]
     assert worlds == ["ideal (ball.mass_kg=0.06)", "lab1989 (ball.mass_kg=0.06)"]
 
 

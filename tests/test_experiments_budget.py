@@ -52,7 +52,7 @@ def test_budget_cli_writes_table_chart_and_json(tmp_path) -> None:
         "--runs", "2", "--max-hits", "3", "--mode", "removed", "--jobs", "1", "--out",
         str(tmp_path), "--json"])
     assert result.exit_code == 0, result.output
-    summary = json.loads(result.output)
+    summary = json.loads(result.stdout)
     assert summary["mode"] == "removed"
     assert summary["world_version"] == load_world("ideal").version
     assert [c["key"] for c in summary["imperfections"]] == ["paddle.restitution"]

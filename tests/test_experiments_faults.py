@@ -77,10 +77,10 @@ def test_soak_cli_counts_and_is_the_same_for_any_jobs() -> None:
     args = ["soak", "--world", "lab1989", "--hits", "40", "--seed", "1", "--json"]
     one = CliRunner().invoke(main, [*args, "--jobs", "1"])
     assert one.exit_code == 0, one.output
-    summary = json.loads(one.output)
+    summary = json.loads(one.stdout)
     assert summary["hits"] >= 40 and summary["runs"] > 1
     assert set(summary["faults"]) >= {"nan", "instability", "tunnelling", "torque_saturation",
                                       "refused_hits"}
     assert summary["faults"]["nan"] == summary["faults"]["instability"] == 0
     two = CliRunner().invoke(main, [*args, "--jobs", "2"])
-    assert json.loads(two.output) == summary
+    assert json.loads(two.stdout) == summary

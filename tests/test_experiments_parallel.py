@@ -22,7 +22,7 @@ TINY = ProtocolConfig(drops=12, juggling_runs=3, max_hits=6)
 def _json(*args: str) -> dict:
     result = CliRunner().invoke(main, list(args))
     assert result.exit_code == 0, result.output
-    return json.loads(result.output)
+    return json.loads(result.stdout)
 
 
 def _without_elapsed(results: dict) -> dict:

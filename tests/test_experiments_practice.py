@@ -112,7 +112,7 @@ def test_practice_resumes_after_sigkill_with_identical_records(uninterrupted,
     assert killed_rows == _hits(whole_path)[:len(killed_rows)]  # what was kept is right
     result = CliRunner().invoke(main, command[3:] + ["--resume"])
     assert result.exit_code == 0, result.output
-    resumed = json.loads(result.output)
+    resumed = json.loads(result.stdout)
     assert resumed["resumed"] is True
     assert resumed["hits_stored"] == whole["hits_stored"]
     assert resumed["records_sha256"] == whole["records_sha256"]
@@ -183,7 +183,7 @@ def test_evaluate_fits_the_stored_learner_and_reports_run_lengths(uninterrupted)
     result = CliRunner().invoke(main, ["evaluate", "--store", str(path), "--runs", "4",
                                        "--max-hits", "10", "--seed", "1", "--json"])
     assert result.exit_code == 0, result.output
-    assert json.loads(result.output)["mean_hits"] == summary["mean_hits"]
+    assert json.loads(result.stdout)["mean_hits"] == summary["mean_hits"]
     assert "state_variables" not in summary  # the polynomial's variables are the paper's
 
 

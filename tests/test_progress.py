@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import time
 
 from click.testing import CliRunner
 from rich.console import Console
@@ -68,27 +69,41 @@ def test_a_terminal_gets_the_live_bar_and_disabled_progress_prints_nothing():
 
 
 def test_a_command_in_a_log_says_how_far_it_is_and_json_stays_clean():
+    """The lines go to stderr, with or without --json: stdout holds the table or the one
+    JSON object alone."""
     args = ["juggle", "--world", "ideal", "--runs", "2", "--max-hits", "3", "--jobs", "1"]
-    result = CliRunner().invoke(main, args)
-    assert result.exit_code == 0, result.output
-    lines = result.stderr.splitlines()
-    assert lines and all(line.startswith("juggling: ") for line in lines), lines
-    assert lines[-1].startswith("juggling: 2/2 runs (100 %)")
-    quiet = CliRunner().invoke(main, [*args, "--json"])
-    assert quiet.exit_code == 0 and quiet.stderr == ""
-    json.loads(quiet.stdout)
+    for extra in ([], ["--json"]):
+        result = CliRunner().invoke(main, [*args, *extra])
+        assert result.exit_code == 0, result.output
+        lines = result.stderr.splitlines()
+        assert lines and all(line.startswith("juggling: ") for line in lines), lines
+        assert lines[-1].startswith("juggling: 2/2 runs (100 %)")
+        assert "juggling:" not in result.stdout
+    json.loads(result.stdout)
 
 
-def test_json_keeps_a_log_clean_but_a_terminal_still_sees_the_bar(monkeypatch):
-    """With ``--json`` a log (or a pipe) gets no progress, so the JSON is all there is; a
-    terminal still gets the live bar on stderr, so that a long command is never silent."""
+def test_json_still_shows_progress_on_a_terminal_and_in_a_log(monkeypatch):
     from juggler import cli
 
     for terminal in (True, False):
         stream = io.StringIO()
         monkeypatch.setattr(cli, "console", Console(file=stream, force_terminal=terminal,
                                                      width=80))
-        with cli.progress_bar("juggling", 2, json_output=True) as bar:
+        with cli.progress_bar("juggling", 2) as bar:
             bar.update(bar.add_task("runs", total=2), completed=2)
             bar.refresh()
-        assert bool(stream.getvalue()) == terminal, (terminal, stream.getvalue())
+        assert stream.getvalue(), terminal
+
+
+def test_a_log_hears_from_a_task_that_is_slow_to_count():
+    """The heartbeat: a task silent for an interval gets a line, before its first count."""
+    console, stream = _log_console()
+    with LoggedProgress(console=console, title="practise + evaluate",
+                        log_interval_s=0.05) as bar:
+        bar.add_task("sessions", total=4)
+        time.sleep(0.3)
+        assert stream.getvalue().startswith("practise + evaluate: 0/4 sessions (0 %)")
+    console, stream = _log_console()
+    with LoggedProgress(console=console, log_interval_s=60.0) as bar:
+        bar.update(bar.add_task("runs", total=1), completed=1)
+    assert len(stream.getvalue().splitlines()) == 1  # quick work: its one line, no more

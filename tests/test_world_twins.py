@@ -38,13 +38,13 @@ def test_floor_cli_reports_run_lengths_with_their_interval() -> None:
             "--jobs", "1", "--json"]
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 0, result.output
-    summary = json.loads(result.output)
+    summary = json.loads(result.stdout)
     assert summary["world"] == "lab1989" and summary["twin_base"] == "ideal"
     assert summary["world_version"] == load_world("lab1989").version
     for key in ("mean_hits", "median_hits", "ci95", "capped_runs"):
         assert key in summary
     assert summary["random_terms"]["paddle.surface_tilt_std_rad"] == 0.009
-    assert json.loads(CliRunner().invoke(main, args).output) == summary
+    assert json.loads(CliRunner().invoke(main, args).stdout) == summary
 
 
 def test_physical_twin_also_keeps_the_worlds_ball_air_and_paddle_contact() -> None:
@@ -72,10 +72,10 @@ def test_floor_cli_physical_twin_reports_its_terms() -> None:
             "10", "--seed", "4", "--jobs", "1", "--json"]
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 0, result.output
-    summary = json.loads(result.output)
+    summary = json.loads(result.stdout)
     assert summary["twin"] == "physical"
     assert summary["physical_terms"]["paddle.friction"] == 0.4
     assert summary["twin_hash"] == physical_twin(load_world("lab1989")).parameter_hash()
-    noise = json.loads(CliRunner().invoke(main, args[:3] + args[5:]).output)
+    noise = json.loads(CliRunner().invoke(main, args[:3] + args[5:]).stdout)
     assert noise["twin"] == "noise" and "physical_terms" not in noise
     assert noise["twin_hash"] != summary["twin_hash"]

@@ -90,5 +90,5 @@ def test_workshop_polynomial_reaches_at_most_40_percent_of_the_floor(tmp_path: P
                                      "--max-hits", "1000", "--seed", "0", "--jobs", "1",
                                      "--json"])
     assert evaluated.exit_code == 0, evaluated.output
-    mean = json.loads(evaluated.output)["mean_hits"]
+    mean = json.loads(evaluated.stdout)["mean_hits"]
     assert mean <= 0.4 * NOISE_FLOOR_HITS, mean

@@ -72,21 +72,14 @@ def friendly_errors(fn: Callable) -> Callable:
     return wrapper
 
 
-def _progress_off(json_output: bool) -> bool:
-    """Whether a command's progress stays silent: with ``--json`` where stderr is not a
-    terminal, so that a script or a log gets the JSON alone. On a terminal the live bar still
-    shows, on stderr: stdout carries the JSON, and a long command is never silent there."""
-    return json_output and not console.is_terminal
-
-
-def progress_bar(description: str, total: int, *,
-                 json_output: bool = False) -> LoggedProgress:
-    """A live bar titled ``description`` on a terminal; plain lines in a log, unless the
-    command prints JSON (:func:`_progress_off`). The caller adds the task, whose description
-    is the unit counted."""
+def progress_bar(description: str, total: int) -> LoggedProgress:
+    """A live bar titled ``description`` on a terminal, plain lines in a log; on stderr, so
+    that stdout carries a command's table or ``--json`` object alone (a log of
+    ``juggler compare --json > r.json 2> log`` says how far the sweep is). The caller adds the
+    task, whose description is the unit counted."""
     return LoggedProgress(TextColumn(description), BarColumn(), MofNCompleteColumn(),
                           TimeElapsedColumn(), console=console, title=description,
-                          disable=_progress_off(json_output), transient=True)
+                          transient=True)
 
 
 def emit_json(obj: Any) -> None:
@@ -179,7 +172,7 @@ def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int
     from juggler.experiments.drop import drop_test
 
     params = _world(world, settings)
-    with progress_bar("dropping", drops, json_output=as_json) as bar:
+    with progress_bar("dropping", drops) as bar:
         task = bar.add_task("drops", total=drops)
         result = drop_test(params, drops=drops, height_m=height, seed=seed,
                            progress=lambda n: bar.update(task, completed=n),
@@ -295,8 +288,7 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
                             first_hit_learner=first_hit_learner)
     started = time.perf_counter()
     with LoggedProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                        TimeElapsedColumn(), console=console,
-                        disable=_progress_off(as_json)) as bar:
+                        TimeElapsedColumn(), console=console) as bar:
         tasks: dict[str, int] = {}
 
         def progress(stage: str, done: int, total: int) -> None:
@@ -385,10 +377,11 @@ def _learner_factory(spec: str, params: tuple[str, ...]) -> Callable[[], Any]:
 
 def _run_length_line(summary: dict[str, Any]) -> str:
     ci = summary["ci95"]
-    ci_text = "" if ci is None else f" (95 % CI {ci[0]:.2f}-{ci[1]:.2f})"
+    ci_text = (" (no 95 % CI from one run)" if ci is None
+               else f" (95 % CI {ci[0]:.2f}-{ci[1]:.2f})")
     capped = summary["capped_runs"]
     cap_text = (f"; {capped} of {len(summary['runs'])} runs reached the cap of "
-                f"{summary['max_hits_per_run']} (a lower bound)" if capped else "")
+                f"{summary['max_hits_per_run']}" + (" (a lower bound)" if capped else ""))
     return (f"hits per run: mean {summary['mean_hits']:.2f}{ci_text}, median "
             f"{summary['median_hits']:g}, min {summary['min_hits']}, max "
             f"{summary['max_hits']}{cap_text}")
@@ -445,7 +438,7 @@ def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, lear
 
     params = _world(world, settings)
     make = _learner_factory(learner_spec, learner_params)
-    with progress_bar("juggling", runs, json_output=as_json) as bar:
+    with progress_bar("juggling", runs) as bar:
         task = bar.add_task("runs", total=runs)
         results = run_juggle(params, make, runs=runs, max_hits=max_hits, seed=seed,
                              online_learning=learn,
@@ -497,7 +490,7 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
     make = _learner_factory(learner_spec, learner_params)
     try:
         ExperienceStore.check_writable(store_path)
-        with progress_bar("practising", hits, json_output=as_json) as bar:
+        with progress_bar("practising", hits) as bar:
             task = bar.add_task("hits learned", total=hits)
             summary = run_practice(params, make(), hits=hits, seed=seed,
                                    store_path=store_path, resume=resume, max_runs=max_runs,
@@ -519,8 +512,10 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
     if summary.mean_hits is not None:
         ci = summary.ci95
         ci_text = "" if ci is None else f" (95 % CI {ci[0]:.2f}-{ci[1]:.2f})"
+        stopped = summary.runs - summary.complete_runs
         out.print(f"hits per run over the {summary.complete_runs} runs that ended by a miss: "
-                  f"mean {summary.mean_hits:.2f}{ci_text}, median {summary.median_hits:g}")
+                  f"mean {summary.mean_hits:.2f}{ci_text}, median {summary.median_hits:g}; "
+                  f"{stopped} of {summary.runs} runs stopped at the goal, left out")
     out.print(f"store: {summary.store}: {summary.hits_stored} hits, records sha256 "
               f"{summary.records_sha256[:16]}...")
 
@@ -543,7 +538,7 @@ def evaluate(store_path: str, runs: int, max_hits: int, seed: int, jobs: int | N
     from juggler.experiments.store import StoreError
 
     try:
-        with progress_bar("evaluating", runs, json_output=as_json) as bar:
+        with progress_bar("evaluating", runs) as bar:
             task = bar.add_task("runs", total=runs)
             summary = run_evaluate(store_path, runs=runs, max_hits=max_hits, seed=seed,
                                    progress=lambda n: bar.update(task, completed=n),
@@ -658,7 +653,7 @@ def compare(learner_specs: str, world_specs: str, settings: tuple[str, ...], see
     _writable_folder(out_dir, "--out")
     executor = _executor(jobs, scheduler)
     total = (len(learners) + with_floor + with_physical) * len(worlds) * len(seeds)
-    with progress_bar("practise + evaluate", total, json_output=as_json) as bar:
+    with progress_bar("practise + evaluate", total) as bar:
         task = bar.add_task("sessions", total=total)
         comparison = run_compare(learners, worlds, seeds=seeds, practice_hits=practice_hits,
                                  runs=runs, max_hits=max_hits, out_dir=out_dir,
@@ -672,7 +667,7 @@ def compare(learner_specs: str, world_specs: str, settings: tuple[str, ...], see
                         f"{practice_hits} hits")
     for col in ("learner", "world", "mean hits (95 % CI)", "median", "capped",
                 "unseen: measured - true result", "met the paddle at (mean)"):
-        table.add_column(col)
+        table.add_column(col, overflow="fold")  # a narrow log wraps the CI, never cuts it
     for (learner, world), stats in comparison.pooled.items():
         ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})"
         unseen = comparison.unseen(learner, world)
@@ -705,7 +700,7 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
     from juggler.experiments.floor import noise_floor
 
     params = _world(world, settings)
-    with progress_bar(f"{twin} twin", runs, json_output=as_json) as bar:
+    with progress_bar(f"{twin} twin", runs) as bar:
         task = bar.add_task("runs", total=runs)
         summary = noise_floor(params, runs=runs, max_hits=max_hits, seed=seed,
                               progress=lambda n: bar.update(task, completed=n),
@@ -753,7 +748,7 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
 
     params = _world(world, settings)
     _writable_folder(out_dir, "--out")
-    with progress_bar("error budget", 1, json_output=as_json) as bar:
+    with progress_bar("error budget", 1) as bar:
         task = bar.add_task("runs", total=None)
         result = error_budget(params, mode=mode, drops=drops, runs=runs, max_hits=max_hits,
                               seed=seed, executor=_executor(jobs, scheduler),
@@ -790,7 +785,7 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     from juggler.experiments.soak import soak as run_soak
 
     params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
-    with progress_bar("soak", hits, json_output=as_json) as bar:
+    with progress_bar("soak", hits) as bar:
         task = bar.add_task("hits", total=hits)
         result = run_soak(params, learner, hits=hits, seed=seed,
                           executor=_executor(jobs, scheduler),
@@ -867,7 +862,7 @@ def curve(learner_specs: str, world: str, settings: tuple[str, ...], seed_text: 
     seeds = seed_range(seed_text)
     _writable_folder(out_dir, "--out")
     total = len(learners) * len(seeds)
-    with progress_bar("learning curves", total, json_output=as_json) as bar:
+    with progress_bar("learning curves", total) as bar:
         task = bar.add_task("sessions", total=total)
         curves = learning_curves(learners, params, seeds=seeds, budgets=budgets, runs=runs,
                                  max_hits=max_hits, out_dir=out_dir,
@@ -885,9 +880,11 @@ def curve(learner_specs: str, world: str, settings: tuple[str, ...], seed_text: 
         for budget in curves.settings["budgets"]:
             stats = curves.points[(label, budget)]
             ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.0f}-{stats.ci95[1]:.0f})"
-            cells.append(f"{stats.mean:.1f}{ci}")
+            cells.append(f"{stats.mean:.1f}{ci}, {stats.capped_runs}/{stats.runs} capped")
         table.add_row(label, *cells)
     Console().print(table)
+    Console().print(f"cells: mean hits (95 % CI) and the runs capped at {max_hits} (a capped "
+                    "mean is a lower bound)")
     Console().print(f"written to {out_dir}: learning_curve.png, curve.json, stores/")
 
 
@@ -909,6 +906,9 @@ def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
     try:
         with ExperienceStore.open(store_path) as store:
             params = stored_world(store)
+            # Before any bar: a learner such as sweetspot takes seconds to fit.
+            console.print(f"{store_path}: fitting its learner on its stored hits",
+                          markup=False, highlight=False, soft_wrap=True)
             learner, _ = fitted_learner(store)
     except StoreError as exc:
         raise InputError(str(exc)) from None
@@ -1033,10 +1033,11 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, profile: int | No
     from juggler.experiments.bench import bench_report
 
     params = _world(world, settings)
-    with progress_bar("benchmarking", 1, json_output=as_json) as bar:
-        bar.add_task("short and long runs" + (", then profiled" if profile else ""),
-                     total=None)
+    with progress_bar("benchmarking", 1) as bar:
+        task = bar.add_task("short and long runs" + (", then profiled" if profile else ""),
+                            total=None)
         result = bench_report(params, repeats=repeats, profile=profile)
+        bar.update(task, total=1, completed=1)  # its line in a log: done
     if as_json:
         emit_json(result)
         return

@@ -3,14 +3,16 @@
 rich draws its live bar only on a terminal. Where stderr goes to a file (a batch job, a
 cluster node, ``juggler compare ... 2> log``) it draws nothing until the end, and a
 forty-minute comparison would look hung. There, :class:`LoggedProgress` prints one plain
-line per task instead: at its first count, then at most every ``log_interval_s``, and when
-it completes::
+line per task instead: at its first count, then at most every ``log_interval_s``, at least
+that often while it runs (a task whose first count takes minutes still says it is under
+way), and when it completes::
 
     practise + evaluate: 12/40 sessions (30 %), 0:05:02 elapsed
 """
 
 from __future__ import annotations
 
+import threading
 import time
 from typing import Any
 
@@ -53,6 +55,31 @@ class LoggedProgress(Progress):
         self.log_interval_s = log_interval_s
         self._logged_at: dict[TaskID, float] = {}
         self._completed_logged: set[TaskID] = set()
+        self._log_lock = threading.Lock()
+        self._quiet = threading.Event()
+        self._heartbeat: threading.Thread | None = None
+
+    def start(self) -> None:
+        super().start()
+        if self.logs and self.log_interval_s > 0.0:
+            self._quiet.clear()
+            self._heartbeat = threading.Thread(target=self._beat, daemon=True)
+            self._heartbeat.start()
+
+    def stop(self) -> None:
+        if self._heartbeat is not None:
+            self._quiet.set()
+            self._heartbeat.join()
+            self._heartbeat = None
+        super().stop()
+
+    def _beat(self) -> None:
+        """In a log, a line for every unfinished task that has been silent for an interval:
+        the work between two counts (one practice session, one protocol) can take minutes."""
+        while not self._quiet.wait(self.log_interval_s):
+            for task in list(self.tasks):
+                if not task.finished:
+                    self._log(task.id)
 
     def add_task(self, description: str, *args: Any, **kwargs: Any) -> TaskID:
         task_id = super().add_task(description, *args, **kwargs)
@@ -68,6 +95,10 @@ class LoggedProgress(Progress):
             self._log(task_id)
 
     def _log(self, task_id: TaskID) -> None:
+        with self._log_lock:  # the heartbeat's thread logs too
+            self._log_unlocked(task_id)
+
+    def _log_unlocked(self, task_id: TaskID) -> None:
         task = next(t for t in self.tasks if t.id == task_id)
         done = task.total is not None and task.completed >= task.total
         now = time.monotonic()

@@ -184,9 +184,10 @@ def write_files(budget: Budget, out: Path) -> dict[str, Path]:
 def _runs_text(stats: RunLengthStats | None) -> str:
     if stats is None:
         return "-"
-    ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.1f}-{stats.ci95[1]:.1f})"
-    capped = f", {stats.capped_runs} capped" if stats.capped_runs else ""
-    return f"{stats.mean:.1f}{ci}{capped}"
+    ci = " (no CI: one run)" if stats.ci95 is None else (
+        f" ({stats.ci95[0]:.1f}-{stats.ci95[1]:.1f})")
+    return (f"{stats.mean:.1f}{ci}, {stats.capped_runs} of {stats.runs} capped at "
+            f"{stats.max_hits}")
 
 
 def _error_text(error: tuple[float, float, float] | None) -> str:

@@ -91,6 +91,9 @@ class PracticeSummary:
         out["faults"] = self.faults.to_dict()
         out["run_hits"] = list(self.run_hits)
         out["ci95"] = None if self.ci95 is None else list(self.ci95)
+        # The runs left out of the statistics: stopped when the goal was reached (each run's
+        # cap is the hits still to learn, so only a session's last run can be).
+        out["capped_runs"] = self.runs - self.complete_runs
         return out
 
 

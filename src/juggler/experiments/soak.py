@@ -6,9 +6,11 @@ ball going through the paddle, motors at their torque limits, refused hits by ca
 worlds must give no NaN, no instability and no tunnelling; saturations and refusals are
 expected now and then, and each is counted with its cause.
 
-Run ``r`` has the seed ``SeedSequence(seed, spawn_key=(r,))``. Runs go out in batches of
-``BATCH_RUNS`` whatever the number of workers, and are counted in order until the goal is
-reached (the rest of the last batch is dropped), so the counts are the same for any ``jobs``.
+Run ``r`` has the seed ``SeedSequence(seed, spawn_key=(r,))``. Runs go out in batches (one
+run per local worker, so that progress shows after every batch; ``CLUSTER_BATCH_RUNS`` on a
+Dask cluster) and are counted in order until the goal is reached (the rest of the last batch
+is dropped): the runs counted are runs 0, 1, 2, ... whatever the batches, so the counts are
+the same for any ``jobs``.
 """
 
 from __future__ import annotations
@@ -24,8 +26,8 @@ from juggler.experiments.results import Faults
 from juggler.learning import Learner, describe_learner
 from juggler.world.params import WorldParams
 
-BATCH_RUNS = 16
-"""Runs sent out at a time (fixed, so that the result does not depend on the workers)."""
+CLUSTER_BATCH_RUNS = 16
+"""Runs sent to a Dask cluster at a time (its workers are not counted here)."""
 
 
 @dataclass(frozen=True)
@@ -55,10 +57,11 @@ def soak(params: WorldParams, learner: Learner, *, hits: int, seed: int = 0,
     if hits < 1:
         raise ValueError(f"hits must be >= 1, got {hits}")
     executor = executor or Executor()
+    batch = CLUSTER_BATCH_RUNS if executor.scheduler is not None else executor.workers
     total, runs, planned, faults = 0, 0, 0, Faults()
     while total < hits:
         tasks = [(params, learner, np.random.SeedSequence(seed, spawn_key=(runs + i,)),
-                  min(max_hits_per_run, hits)) for i in range(BATCH_RUNS)]
+                  min(max_hits_per_run, hits)) for i in range(batch)]
         for result in executor.map(juggling_run, tasks):
             if total >= hits:
                 break
