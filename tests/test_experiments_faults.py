@@ -82,5 +82,8 @@ def test_soak_cli_counts_and_is_the_same_for_any_jobs() -> None:
     assert set(summary["faults"]) >= {"nan", "instability", "tunnelling", "torque_saturation",
                                       "refused_hits"}
     assert summary["faults"]["nan"] == summary["faults"]["instability"] == 0
+    lengths = summary["run_lengths"]  # the runs' hits, with their CI and capped count
+    assert sum(lengths["hits"]) == summary["hits"] and len(lengths["hits"]) == summary["runs"]
+    assert lengths["ci95"] is not None and lengths["capped_runs"] >= 0
     two = CliRunner().invoke(main, [*args, "--jobs", "2"])
     assert json.loads(two.stdout) == summary

@@ -797,6 +797,10 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     out = Console()
     out.print(f"soak: {result.world} v{result.world_version}, {result.hits} hits in "
               f"{result.runs} runs ({result.planned_hits} planned), seed {seed}")
+    lengths = result.run_lengths
+    ci = "" if lengths.ci95 is None else f" (95 % CI {lengths.ci95[0]:.2f}-{lengths.ci95[1]:.2f})"
+    out.print(f"hits per run: mean {lengths.mean:.2f}{ci}, {lengths.capped_runs} of "
+              f"{lengths.runs} runs capped at {lengths.max_hits}")
     out.print(f"faults: nan {f.nan}, instability {f.instability}, contact buffer full "
               f"{f.contact_full}, tunnelling {f.tunnelling}, torque saturation "
               f"{f.torque_saturation} ticks, refused hits {f.refused_hits}")

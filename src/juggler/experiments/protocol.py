@@ -615,7 +615,12 @@ def checks(*, first: LearningStage, second: LearningStage,
         const >= 2 * none)
     add("state-based at least 2x constant", ">= 2x", f"{state / max(const, 1e-9):.2f}x",
         state >= 2 * const)
-    add("state-based mean hits", ">= 15", f"{state:.2f}", state >= 15)
+    stats = juggling.get("state_based")
+    detail = "" if stats is None else (
+        ("" if stats.ci95 is None else f" (95 % CI {stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})")
+        + f", {stats.capped_runs} of {stats.runs} runs capped at {stats.max_hits}"
+        + (": a lower bound" if stats.capped_runs else ""))
+    add("state-based mean hits", ">= 15", f"{state:.2f}{detail}", state >= 15)
     return tuple(out)
 
 

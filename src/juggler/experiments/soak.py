@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from juggler.experiments.parallel import Executor, juggling_run
-from juggler.experiments.results import Faults
+from juggler.experiments.results import Faults, RunLengthStats, run_length_stats
 from juggler.learning import Learner, describe_learner
 from juggler.world.params import WorldParams
 
@@ -42,12 +42,15 @@ class SoakResult:
     runs: int
     planned_hits: int
     faults: Faults
+    run_lengths: RunLengthStats
+    """The runs' hits (each capped at ``max_hits_per_run``): mean, 95 % CI, capped runs."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"world": self.world, "world_version": self.world_version,
                 "world_hash": self.world_hash, "learner": self.learner, "seed": self.seed,
                 "hits_goal": self.hits_goal, "hits": self.hits, "runs": self.runs,
-                "planned_hits": self.planned_hits, "faults": self.faults.to_dict()}
+                "planned_hits": self.planned_hits, "faults": self.faults.to_dict(),
+                "run_lengths": self.run_lengths.to_dict()}
 
 
 def soak(params: WorldParams, learner: Learner, *, hits: int, seed: int = 0,
@@ -59,13 +62,16 @@ def soak(params: WorldParams, learner: Learner, *, hits: int, seed: int = 0,
     executor = executor or Executor()
     batch = CLUSTER_BATCH_RUNS if executor.scheduler is not None else executor.workers
     total, runs, planned, faults = 0, 0, 0, Faults()
+    run_hits: list[int] = []
+    cap = min(max_hits_per_run, hits)
     while total < hits:
         tasks = [(params, learner, np.random.SeedSequence(seed, spawn_key=(runs + i,)),
-                  min(max_hits_per_run, hits)) for i in range(batch)]
+                  cap) for i in range(batch)]
         for result in executor.map(juggling_run, tasks):
             if total >= hits:
                 break
             total += result.hits
+            run_hits.append(result.hits)
             runs += 1
             planned += len(result.rows)
             faults = faults + result.faults
@@ -74,4 +80,5 @@ def soak(params: WorldParams, learner: Learner, *, hits: int, seed: int = 0,
     return SoakResult(world=params.name, world_version=params.version,
                       world_hash=params.parameter_hash(), learner=describe_learner(learner),
                       seed=seed, hits_goal=hits, hits=total, runs=runs, planned_hits=planned,
-                      faults=faults)
+                      faults=faults,
+                      run_lengths=run_length_stats(run_hits, max_hits=cap, seed=seed))
