@@ -296,9 +296,14 @@ def _plot_means(comparison: Comparison, path: Path) -> None:
         low = np.array([s.mean - (s.ci95[0] if s.ci95 else s.mean) for s in stats])
         high = np.array([(s.ci95[1] if s.ci95 else s.mean) - s.mean for s in stats])
         ax.bar(x, means, width, yerr=[low, high], capsize=3, label=learner)
+        for xi, top, s in zip(x, means + high, stats, strict=True):
+            if s.capped_runs:  # a capped mean is a lower bound: say how many runs were cut
+                ax.annotate(f"{s.capped_runs}/{s.runs}\ncapped", (xi, top), fontsize=6,
+                            ha="center", va="bottom", xytext=(0, 2), textcoords="offset points")
+    ax.margins(y=0.15)  # room above the bars for the capped counts
     ax.set_xticks(np.arange(len(worlds)), worlds)
     ax.set_ylabel("mean hits per run (95 % CI)")
-    ax.legend(fontsize="small")
+    ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.savefig(path, dpi=120)
 
 

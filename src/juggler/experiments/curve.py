@@ -100,15 +100,23 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
 def _plot(curves: LearningCurves, path: Path) -> None:
     fig = new_figure(figsize=(6.0, 3.8))
     ax = fig.add_subplot()
-    for label in curves.settings["learners"]:
+    for k, label in enumerate(curves.settings["learners"]):
         budgets = curves.settings["budgets"]
         stats = [curves.points[(label, b)] for b in budgets]
         means = np.array([s.mean for s in stats])
         low = means - np.array([s.ci95[0] if s.ci95 else s.mean for s in stats])
         high = np.array([s.ci95[1] if s.ci95 else s.mean for s in stats]) - means
-        ax.errorbar(budgets, means, yerr=[low, high], capsize=3, marker="o", label=label)
+        line = ax.errorbar(budgets, means, yerr=[low, high], capsize=3, marker="o",
+                           label=label)
+        for budget, top, s in zip(budgets, means + high, stats, strict=True):
+            if s.capped_runs:  # a capped mean is a lower bound: say how many runs were cut
+                ax.annotate(f"{s.capped_runs}/{s.runs}", (budget, top), fontsize=6,
+                            color=line.lines[0].get_color(), ha="center", va="bottom",
+                            xytext=(0, 2 + 7 * k), textcoords="offset points")
+    ax.margins(y=0.15)  # room above the points for the capped counts
     ax.set_xlabel("practice hits")
     ax.set_ylabel("mean hits per run (95 % CI)")
-    ax.set_title(f"Learning curves, {curves.settings['world']}")
+    ax.set_title(f"Learning curves, {curves.settings['world']} (k/n: runs capped at "
+                 f"{curves.settings['max_hits']})", fontsize="medium")
     ax.legend(fontsize="small")
     fig.savefig(path, dpi=120)
