@@ -231,8 +231,16 @@ def test_report_other_seeds_table(written):
     assert (f"| 8 | (-0.21, 0.25, 0.12) | 4 | 2.00 (95 % CI {other.ci95[0]:.2f}-"
             f"{other.ci95[1]:.2f}), median 2, 0 of 3 capped at 70 |") in jug
     assert "| not run | – | 6 of 7 (failed: constant at least 2x none) |" in jug
-    # Means over seeds: none (2.17 + 2.00) / 2, constant (8.67 + 7.50) / 2, state-based alone.
-    assert "| **mean over seeds** |  |  | 2.08 | 8.08 | 25.83 |  |  |" in jug
+    # All seeds' runs pooled (here the seeds juggled different numbers of runs, so not the
+    # mean of their means), each with its interval and capped runs, as every other cell.
+    row = next(line for line in jug.splitlines() if line.startswith("| **all seeds' runs** |"))
+    cells = [c.strip() for c in row.split("|")[4:7]]
+    seeds = [results.summary(), *results.other_seeds]
+    for cell, condition in zip(cells, ("none", "constant", "state_based"), strict=True):
+        hits = [h for s in seeds if condition in s.juggling for h in s.juggling[condition].hits]
+        runs = len(hits)
+        assert cell.startswith(f"{sum(hits) / runs:.2f} (95 % CI "), cell
+        assert f" of {runs} capped at " in cell, cell
 
 
 def test_report_state_model_table(written):

@@ -26,7 +26,7 @@ from juggler.experiments.report.tables import (
     table,
     vec,
 )
-from juggler.experiments.results import RunLengthStats
+from juggler.experiments.results import RunLengthStats, run_length_stats
 from juggler.learning import ErrorMap
 from juggler.task import COMPONENTS
 
@@ -235,11 +235,15 @@ def _other_seeds(this_run: SeedSummary, others: Sequence[SeedSummary]) -> list[s
             DASH if s.state_r2 is None else ", ".join(num(v, 2) for v in s.state_r2),
             f"{s.checks_passed} of {s.checks}{failed}",
         ])
-    means = []
+    pooled = []
     for cond in CONDITIONS:
-        values = [m for _, s in summaries if (m := _mean(s.juggling, cond)) is not None]
-        means.append(num(float(np.mean(values)), 2) if values else DASH)
-    rows.append(["**mean over seeds**", "", "", *means, "", ""])
+        # Every seed juggles as many runs, so the pooled mean is the mean of the seeds'
+        # means; pooled, it has its interval and capped runs like every other cell.
+        stats = [s.juggling[cond] for _, s in summaries if cond in s.juggling]
+        pooled.append(run_lengths(run_length_stats(
+            [h for st in stats for h in st.hits], max_hits=stats[0].max_hits,
+            seed=this_run.seed)) if stats else DASH)
+    rows.append(["**all seeds' runs**", "", "", *pooled, "", ""])
     return ["", "### The same protocol with other seeds", "",
             *table(["seed", "first-hit error before learning", "first-hit iterations",
                     *(f"{paper.CONDITION_LABELS[c]}: hits per run" for c in CONDITIONS),
