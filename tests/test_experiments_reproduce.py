@@ -126,3 +126,5 @@ def test_reproduce_beyond_adds_the_learners_table_and_curves(tmp_path: Path,
     assert "![mean hits against practice hits" in section
     assert (out / "beyond" / "learning_curve.png").is_file()
     assert "Half the practice: rls" in section
+    half = next(line for line in section.splitlines() if "Half the practice" in line)
+    assert half.count("95 % CI") == 2 and half.count(" capped at ") == 2, half

@@ -381,13 +381,14 @@ def _beyond_section(results: ProtocolResults, figures: Mapping[str, str]) -> str
         half, poly = beyond.point(best, HALF_BUDGET), beyond.point("polynomial", PAPER_BUDGET)
         readings.append(
             f"- Half the practice: {best}, the best after {HALF_BUDGET} hits, "
-            f"{half.mean:.1f} against the polynomial's {poly.mean:.1f} after {PAPER_BUDGET} "
-            f"({num(ratio(half.mean, poly.mean), 2)}×).")
+            f"{run_lengths(half)}, against the polynomial's {run_lengths(poly)} after "
+            f"{PAPER_BUDGET} ({num(ratio(half.mean, poly.mean), 2)}×).")
     if PAPER_BUDGET in budgets and floor.mean > 0:
         shares = ", ".join(
             f"{name} {100 * beyond.point(name, PAPER_BUDGET).mean / floor.mean:.0f} %"
             for name in beyond.learners)
-        readings.append(f"- Share of the noise floor's mean after {PAPER_BUDGET} hits: "
+        readings.append(f"- Share of the noise floor's mean after {PAPER_BUDGET} hits "
+                        f"(the means with their intervals and capped runs are in the table): "
                         f"{shares}.")
     if beyond.skipped:
         readings.append("- Left out: " + "; ".join(f"{name} ({why})" for name, why
