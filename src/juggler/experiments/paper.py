@@ -134,7 +134,9 @@ ERROR_MAP_CELL_M = 0.125
 """Side of the 16 square cells of Figure 5 (m); section 4."""
 
 ERROR_MAP_EDGES_M: tuple[float, ...] = (-0.25, -0.125, 0.0, 0.125, 0.25)
-"""Cell edges of Figure 5 along x and along y (m): 4 cells of 0.125 m; section 4."""
+"""Cell edges of Figure 5 along x and along y (m): 4 cells of 0.125 m; section 4. (The
+figure's caption, "vertical side of outlined box is from -0.4 m to +0.4m", gives the scale
+of the errors it plots in each cell, not the cells' extent.)"""
 
 ERROR_MAP_NOTES: dict[str, str] = {
     "x": "before learning the ball is hit too far to the left (negative error) "
