@@ -54,7 +54,8 @@ def _fail(message: str) -> None:
 
 
 def friendly_errors(fn: Callable) -> Callable:
-    """Turn the project's input errors into one line and exit status 2."""
+    """Turn the project's input errors (bad options, world files, stores, learners) into one
+    line and exit status 2."""
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -484,19 +485,16 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
              resume: bool, max_runs: int | None, as_json: bool) -> None:
     """Practise while juggling: learn after every hit, store every hit, relaunch after a miss."""
     from juggler.experiments.practice import practice as run_practice
-    from juggler.experiments.store import ExperienceStore, StoreError
+    from juggler.experiments.store import ExperienceStore
 
     params = _world(world, settings)
     make = _learner_factory(learner_spec, learner_params)
-    try:
-        ExperienceStore.check_writable(store_path)
-        with progress_bar("practising", hits) as bar:
-            task = bar.add_task("hits learned", total=hits)
-            summary = run_practice(params, make(), hits=hits, seed=seed,
-                                   store_path=store_path, resume=resume, max_runs=max_runs,
-                                   progress=lambda n, total: bar.update(task, completed=n))
-    except StoreError as exc:
-        raise InputError(str(exc)) from None
+    ExperienceStore.check_writable(store_path)
+    with progress_bar("practising", hits) as bar:
+        task = bar.add_task("hits learned", total=hits)
+        summary = run_practice(params, make(), hits=hits, seed=seed,
+                               store_path=store_path, resume=resume, max_runs=max_runs,
+                               progress=lambda n, total: bar.update(task, completed=n))
     if as_json:
         emit_json(summary.to_dict())
         return
@@ -535,16 +533,12 @@ def evaluate(store_path: str, runs: int, max_hits: int, seed: int, jobs: int | N
              scheduler: str | None, as_json: bool) -> None:
     """Fit the session's learner on its stored hits and juggle with learning frozen."""
     from juggler.experiments.practice import evaluate as run_evaluate
-    from juggler.experiments.store import StoreError
 
-    try:
-        with progress_bar("evaluating", runs) as bar:
-            task = bar.add_task("runs", total=runs)
-            summary = run_evaluate(store_path, runs=runs, max_hits=max_hits, seed=seed,
-                                   progress=lambda n: bar.update(task, completed=n),
-                                   executor=_executor(jobs, scheduler))
-    except StoreError as exc:
-        raise InputError(str(exc)) from None
+    with progress_bar("evaluating", runs) as bar:
+        task = bar.add_task("runs", total=runs)
+        summary = run_evaluate(store_path, runs=runs, max_hits=max_hits, seed=seed,
+                               progress=lambda n: bar.update(task, completed=n),
+                               executor=_executor(jobs, scheduler))
     if as_json:
         emit_json(summary)
         return
@@ -899,7 +893,7 @@ def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
     if store_path is None:
         return _world(world, settings), _learner_factory(learner_spec, learner_params)()
     from juggler.experiments.practice import fitted_learner, stored_world
-    from juggler.experiments.store import ExperienceStore, StoreError
+    from juggler.experiments.store import ExperienceStore
 
     ctx = click.get_current_context()
     given = [option for name, option in (("world", "--world"), ("learner_spec", "--learner"),
@@ -907,15 +901,12 @@ def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
              if ctx.get_parameter_source(name) is not click.core.ParameterSource.DEFAULT]
     if given:
         raise InputError(f"--store brings its own world and learner: drop {', '.join(given)}")
-    try:
-        with ExperienceStore.open(store_path) as store:
-            params = stored_world(store)
-            # Before any bar: a learner such as sweetspot takes seconds to fit.
-            console.print(f"{store_path}: fitting its learner on its stored hits",
-                          markup=False, highlight=False, soft_wrap=True)
-            learner, _ = fitted_learner(store)
-    except StoreError as exc:
-        raise InputError(str(exc)) from None
+    with ExperienceStore.open(store_path) as store:
+        params = stored_world(store)
+        # Before any bar: a learner such as sweetspot takes seconds to fit.
+        console.print(f"{store_path}: fitting its learner on its stored hits",
+                      markup=False, highlight=False, soft_wrap=True)
+        learner, _ = fitted_learner(store)
     return apply_settings(params, settings), learner
 
 

@@ -96,24 +96,21 @@ class LoggedProgress(Progress):
 
     def _log(self, task_id: TaskID) -> None:
         with self._log_lock:  # the heartbeat's thread logs too
-            self._log_unlocked(task_id)
-
-    def _log_unlocked(self, task_id: TaskID) -> None:
-        task = next(t for t in self.tasks if t.id == task_id)
-        done = task.total is not None and task.completed >= task.total
-        now = time.monotonic()
-        if done:
-            if task_id in self._completed_logged:
+            task = next(t for t in self.tasks if t.id == task_id)
+            done = task.total is not None and task.completed >= task.total
+            now = time.monotonic()
+            if done:
+                if task_id in self._completed_logged:
+                    return
+                self._completed_logged.add(task_id)
+            elif now - self._logged_at.get(task_id, -float("inf")) < self.log_interval_s:
                 return
-            self._completed_logged.add(task_id)
-        elif now - self._logged_at.get(task_id, -float("inf")) < self.log_interval_s:
-            return
-        self._logged_at[task_id] = now
-        title, unit = ((task.description, "") if self.title is None
-                       else (self.title, task.description))
-        self.console.print(log_line(title, unit, task.completed, task.total,
-                                    task.elapsed or 0.0),
-                           markup=False, highlight=False, soft_wrap=True)
+            self._logged_at[task_id] = now
+            title, unit = ((task.description, "") if self.title is None
+                           else (self.title, task.description))
+            self.console.print(log_line(title, unit, task.completed, task.total,
+                                        task.elapsed or 0.0),
+                               markup=False, highlight=False, soft_wrap=True)
 
 
 def log_line(title: str, unit: str, completed: float, total: float | None,

@@ -45,9 +45,10 @@ import mujoco
 import numpy as np
 
 from juggler.experiments.results import RunResult
-from juggler.experiments.runner import Episode, SeedLike, run_episode
+from juggler.experiments.runner import Episode, run_episode
 from juggler.interface import CameraFrame, EncoderReading, RobotPort, ServoSchedule
 from juggler.learning import Learner
+from juggler.seeding import SeedLike
 from juggler.world.lab import BALL_LOST_HEIGHT_M, Lab
 from juggler.world.params import WorldParams, load_world
 
