@@ -35,3 +35,12 @@ def test_every_module_imports_first() -> None:
     probe = subprocess.run([sys.executable, "-c", PROBE, *names], capture_output=True,
                            text=True, check=True, timeout=300)
     assert probe.stdout.strip() == ""
+
+
+def test_python_dash_m_runs_the_command_line() -> None:
+    """``python -m juggler`` is the ``juggler`` command (for an environment without the
+    script on its PATH), under the same name in its help."""
+    done = subprocess.run([sys.executable, "-m", "juggler", "params", "--help"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("Usage: juggler params")
