@@ -65,7 +65,10 @@ BALL_DRAG_PER_M = (AIR_DENSITY_KGPM3 * BALL_DRAG_COEFFICIENT * np.pi * (0.5 * BA
 about 0.015 1/m, which takes ~1.5 % (15 mm) off a 1 m apex. The paper's models leave drag out;
 the Newton learner's model chain can use it (``juggler.robot.sensitivity``)."""
 RESTITUTION = 0.72
-"""Nominal (estimated) coefficient of restitution of the ball on the paddle."""
+"""Nominal (estimated) coefficient of restitution of the ball on the paddle: the robot's book
+value. The paper says only that the paddle speed "can be computed using an estimated
+coefficient of restitution" and gives none; the worlds' balls are livelier (DESIGN.md: about
+0.75-0.8), which the learners must find."""
 RELEASE_HEIGHT_M = 1.5
 """Height of the ball centre above the paddle when the solenoid releases it (m)."""
 CAMERA_DISTANCE_M = 5.0

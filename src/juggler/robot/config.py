@@ -72,7 +72,8 @@ class RobotConfig:
                 array = finite_vector(f"RobotConfig.{f.name}", value, vectors[f.name])
                 object.__setattr__(self, f.name, tuple(float(v) for v in array))
             elif f.name in ("camera_resolution_px", "min_observations"):
-                minimum = 3 if f.name == "min_observations" else 1  # a parabola needs 3
+                # 3 for the ballistic fit: g is known, so 2 samples fix it and 3 leave a residual.
+                minimum = 3 if f.name == "min_observations" else 1
                 object.__setattr__(self, f.name, int_parameter(f"RobotConfig.{f.name}", value,
                                                                minimum=minimum))
             elif f.name == "restitution_estimate":

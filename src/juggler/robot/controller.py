@@ -160,7 +160,7 @@ class JugglingController:
                                                  * port.control_period_s)))
         self.hits: list[HitLog] = []
         self._flight = Flight()
-        self._due: tuple[BallisticFit, Landing, float] | None = None
+        self._due: tuple[BallisticFit, Landing] | None = None
         self._lost = False
 
     # ------------------------------------------------------------------ the hit cycle
@@ -179,7 +179,8 @@ class JugglingController:
 
     def watch(self) -> HitObservation | None:
         """Let time pass until the next camera frame; return the observation of the coming hit
-        once it is due (its landing is less than the planning lead away), else None.
+        once it is due (its landing is less than the planning lead plus one frame period away: the
+        next frame would come too late), else None.
 
         When it returns an observation, the previous hit's result has just been measured from
         this flight (``previous``) and the robot waits for ``hit(aim)``.
@@ -206,7 +207,7 @@ class JugglingController:
         if landing.time_s - now > self.lead_s + self._frame_ticks * dt:
             return None
         previous = self._measure_previous(fit, landing.position_m)
-        self._due = (fit, landing, now)
+        self._due = (fit, landing)
         return HitObservation(state=self._state(landing), previous=previous)
 
     def observe(self, *, max_frames: int = 1000) -> HitObservation | None:
@@ -234,10 +235,10 @@ class JugglingController:
         if self._due is None:
             raise RuntimeError("no hit is due: call watch() or observe() until it returns an "
                                "observation, then hit(aim)")
-        fit, landing, now = self._due
+        fit, landing = self._due
         self._due = None
         try:
-            plan = self._plan(fit, landing, now, aim)
+            plan = self._plan(fit, landing, aim)
         except ValueError as exc:  # the models have no answer for this ball and aim
             plan = self._unplannable(landing, aim, str(exc))
             self.hits.append(HitLog(plan))
@@ -271,8 +272,7 @@ class JugglingController:
         return measured
 
     # ------------------------------------------------------------------ one hit
-    def _plan(self, fit: BallisticFit, landing: Landing, now_s: float,
-              aim: ArrayLike) -> HitPlan:
+    def _plan(self, fit: BallisticFit, landing: Landing, aim: ArrayLike) -> HitPlan:
         cfg = self.config
         r = cfg.ball_radius_m
         state = self._state(landing)
@@ -299,7 +299,7 @@ class JugglingController:
         plan = HitPlan(hit_index=index, time_s=t_c, state=state, target=self.target.copy(),
                        aim=aim, contact_m=p_c, incoming_mps=v_in,
                        outgoing_mps=out.velocity_mps, joints_rad=q_hit, joint3_rate_radps=qd3)
-        refusal = self._execute(plan, now_s)
+        refusal = self._execute(plan)
         if refusal is not None:
             return dataclasses.replace(plan, executed=False, note=refusal)
         return plan
@@ -337,7 +337,7 @@ class JugglingController:
             return None
         return fit.t_ref_s + (-b - math.sqrt(disc)) / (2.0 * a)
 
-    def _execute(self, plan: HitPlan, now_s: float) -> str | None:
+    def _execute(self, plan: HitPlan) -> str | None:
         """Plan the swing and hand it to the servos. An impossible swing is not run: the
         reason is returned instead (None when the swing was scheduled)."""
         cfg = self.config

@@ -6,7 +6,9 @@ the pitch joint:
 
     tau_ff,i = I_i q''_ref,i  (+ G3 cos q3_ref for joint 3)
 
-Coupling, friction and the true masses are left out on purpose. The position-velocity
+Coupling, friction and the true masses are left out on purpose, and so is the gravity torque
+of the link's centre of mass below the pitch axis (up to ~2 N m ``sin q3`` at the joint's
+limits, against ``G3`` = 24 N m). The position-velocity
 feedback ``kp (q_ref - q) + kv (q'_ref - q')`` runs in the joint servos each tick; the robot
 sends them ``(q_ref, q'_ref, tau_ff)`` (``juggler.interface.ServoSchedule``).
 """

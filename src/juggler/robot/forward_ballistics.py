@@ -154,9 +154,10 @@ class ForwardBallistics:
     gravity_mps2 : float, keyword-only
         Gravitational acceleration assumed by the model (m/s^2, > 0, acting along -z).
     contact_height_m : float, keyword-only
-        Height of the ball centre when it touches the level paddle at rest, i.e. the ball
-        radius above the paddle surface (m). The paper's ``z = 0`` plane is the paddle surface;
-        the ball centre, which vision sees, touches it one radius higher.
+        Height of the ball centre when it touches the paddle in its zero pose (level,
+        q2 = q3 = 0), i.e. the ball radius above the paddle surface (m). The paper's ``z = 0``
+        plane is the paddle surface; the ball centre, which vision sees, touches it one radius
+        higher.
     min_samples : int, keyword-only
         Smallest track the model will fit (>= 2; three or more give a residual).
     """
@@ -203,7 +204,8 @@ class ForwardBallistics:
             x = x0 + vx tau,   y = y0 + vy tau,   z + (g/2) tau^2 = z0 + vz tau.
 
         Because ``sum(tau) = 0`` the normal equations decouple into the closed form
-        ``p0 = mean(y)``, ``v0 = sum(tau y) / sum(tau^2)``, solved for all three axes at once.
+        ``p0 = mean(l)``, ``v0 = sum(tau l) / sum(tau^2)``, with ``l`` each axis's left-hand
+        side above (``x``, ``y`` and ``z + (g/2) tau^2``), solved for all three axes at once.
 
         Parameters
         ----------

@@ -19,18 +19,21 @@ central finite differences, is what a Newton-type task-level learner divides its
 Only the robot's nominal models and its :class:`~juggler.robot.config.RobotConfig` are used,
 never the world. The contact is taken at the flat-plane landing point ``(x, y, r)`` of the
 state (the controller's re-finding of the contact on the posed paddle is left out: it moves
-the contact by millimetres).
+the contact by under a millimetre in x and y, and ~15 mm up, the raised paddle meeting the
+ball ~3 ms early).
 
-The world's ball may be livelier or deader than the robot's estimate ``e`` (lab1989's is
-0.80 against the paper's 0.72): the paddle speed is planned with ``e``, but the ball leaves
-with its own. :func:`identify_restitution` finds, from the robot's own records (aims, states
-and the results its cameras measured), the coefficient ``e_w`` under which this chain predicts
-the measured apex heights; ``predicted_result(..., response_restitution=e_w)`` and
-``model_jacobian(..., response_restitution=e_w)`` then plan with ``e`` and answer with
-``e_w``. Along the normal the ball leaves at ``v_out' = (1 + e_w) s + e_w v_in`` for the
-planned paddle speed ``s = (v_out - e v_in) / (1 + e)``, so ``∂v_out' / ∂v_out =
-(1 + e_w) / (1 + e)`` and the apex gains more: the first hit of lab1989 (0.80 against 0.72)
-overshoots its apex by about 9 % of a step taken with the nominal J.
+The world's ball may be livelier or deader than the robot's estimate ``e`` (lab1989's is 0.80
+against the robot's nominal 0.72, ``geometry.RESTITUTION``; the paper gives no value): the
+paddle speed is planned with ``e``, but the ball leaves with its own.
+:func:`identify_restitution` finds, from the robot's own records (aims, states and the results
+its cameras measured), the coefficient ``e_w`` under which this chain predicts the measured
+apex heights; ``predicted_result(..., response_restitution=e_w)`` and ``model_jacobian(...,
+response_restitution=e_w)`` then plan with ``e`` and answer with ``e_w``. Along the normal
+``n`` the ball leaves at ``v_out' = (1 + e_w) s - e_w v_in`` for the planned paddle speed ``s =
+(v_out + e v_in) / (1 + e)``, the components signed along ``n`` (``v_in < 0``, as
+:mod:`juggler.robot.restitution` writes them), so ``∂v_out' / ∂v_out = (1 + e_w) / (1 + e)``
+and the apex gains more: the first hit of lab1989 (0.80 against 0.72) overshoots its apex by
+about 9 % of a step taken with the nominal J.
 
 The chain takes the arm as infinitely heavy, as the paper's restitution model does. A real
 arm recoils under the ball: along the normal at the contact it has the effective mass
