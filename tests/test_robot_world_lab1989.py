@@ -6,7 +6,8 @@ up for only a few hits, and that the first hit's error with aim = target was abo
 seed, and the magnitudes and hit counts against lab1989's calibration targets: the paper's
 figures (DESIGN.md section 4) within a factor of two for the first-hit error, and a band
 around the paper's run lengths without learning (mean ~2, max 4) wide enough for the
-run-to-run spread of 20 runs.
+run-to-run spread of 20 runs, all judged over seeds 0-4 (the median of the five maxima misses
+its target and is marked so).
 
 Measured (robot's own measurement, NoLearner, aim = target = (0, 0, 1 m); world version 2,
 the adaptive step):
@@ -14,7 +15,7 @@ the adaptive step):
   0.52x, 0.56x the paper's; seed 1: (-0.161, +0.286, +0.118); seed 2: (-0.224, +0.204,
   +0.114); over seeds 0-7 (40 drops) (-0.216, +0.246, +0.119) = 0.83x, 0.53x, 0.57x;
 - 20 runs, max 100 hits: seed 0 hits 0 0 1 1 3 1 1 0 2 4 4 1 1 1 2 1 0 6 0 1 (mean 1.50,
-  max 6: both at the target's bounds, as with the fixed step); seeds 1-4: mean 2.40 / 1.60 /
+  max 6: both at the old one-seed bounds, as with the fixed step); seeds 1-4: mean 2.40 / 1.60 /
   2.35 / 1.10, max 13 / 10 / 12 / 6 (fixed step: 1.80 / 1.30 / 2.60 / 1.10, max 12 / 6 /
   17 / 6; the paper's one sample: mean 2, max 4);
 - where the ball is hit (release moved, 5 drops, seed 0): y error 0.337 from y = -0.08 and
@@ -61,23 +62,39 @@ def test_lab1989_first_hit_error_has_paper_signs(lab: Lab, seed: int) -> None:
     assert mean[0] < -0.05 and mean[1] > 0.05 and mean[2] > 0.05, mean
 
 
+CALIBRATION_SEEDS = range(5)
+"""Calibration targets are judged over seeds 0-4, not on one seed's luck (issue 10 restates
+them so: seed 0 alone sat exactly on the old bounds, mean 1.50 and max 6)."""
+
+
 @pytest.fixture(scope="module")
-def twenty_runs() -> list[int]:
-    # Runs without learning are short (a few hits each): the full 20-run target is cheap.
-    return [r.hits for r in juggle(load_world("lab1989"), NoLearner, runs=20, max_hits=100,
-                                   seed=0)]
+def twenty_runs_per_seed() -> list[list[int]]:
+    # Runs without learning are short (a few hits each): 5 x 20 runs take ~8 CPU-seconds.
+    return [[r.hits for r in juggle(load_world("lab1989"), NoLearner, runs=20, max_hits=100,
+                                    seed=seed)] for seed in CALIBRATION_SEEDS]
 
 
-def test_lab1989_20_runs_mean_hits_like_paper(twenty_runs: list[int]) -> None:
-    """Calibration target: 20 runs (seed 0, no learning) average 1.5-3.5 hits (measured
-    1.50; the paper: 2)."""
-    assert 1.5 <= np.mean(twenty_runs) <= 3.5, twenty_runs
+def test_lab1989_20_runs_mean_hits_like_paper(twenty_runs_per_seed: list[list[int]]) -> None:
+    """Calibration target: 20 runs without learning on each of seeds 0-4 average 1.3-3.5
+    hits, the average of the five means (measured 1.50 / 2.40 / 1.60 / 2.35 / 1.10, average
+    1.79; the paper: 2)."""
+    means = [np.mean(runs) for runs in twenty_runs_per_seed]
+    assert 1.3 <= np.mean(means) <= 3.5, means
 
 
-def test_lab1989_20_runs_max_hits_like_paper(twenty_runs: list[int]) -> None:
-    """Calibration target: no run of the 20 (seed 0) lasts more than 6 hits (measured 6; the
-    paper: 4), and some runs do hit."""
-    assert 2 <= max(twenty_runs) <= 6, twenty_runs
+def test_lab1989_20_runs_some_runs_hit(twenty_runs_per_seed: list[list[int]]) -> None:
+    """On every seed some of the 20 runs hit more than once: the robot juggles a little
+    before it learns (the paper's longest run: 4)."""
+    assert all(max(runs) >= 2 for runs in twenty_runs_per_seed), twenty_runs_per_seed
+
+
+@pytest.mark.xfail(strict=True, reason="a known miss, kept visible (issue 10): the median of "
+                   "the five maxima is 10 (seeds 0-4: 6, 13, 10, 12, 6), target <= 8; the world "
+                   "is not retuned to pass")
+def test_lab1989_20_runs_max_hits_like_paper(twenty_runs_per_seed: list[list[int]]) -> None:
+    """Calibration target: the median over seeds 0-4 of the longest of 20 runs is at most 8
+    hits (the paper: 4). Missed, measured 10: strict, so a change that meets it shows."""
+    assert np.median([max(runs) for runs in twenty_runs_per_seed]) <= 8
 
 
 def _first_hit_error_from(release_xy_m: tuple[float, float], height_m: float = 1.5,
@@ -112,9 +129,9 @@ def test_lab1989_error_depends_on_incoming_speed() -> None:
 
 
 def test_lab1989_first_hit_error_within_factor_two_of_paper(lab: Lab) -> None:
-    """Calibration target: the first-hit error over 5 drops (seed 0) is within a factor of two
-    of the paper's (-0.26, +0.46, +0.21) m in every component (measured (-0.246, +0.241,
-    +0.118): 0.95x, 0.52x, 0.56x)."""
-    mean = _first_hit_errors(lab, 0).mean(axis=0)
+    """Calibration target: the first-hit error, 5 drops on each of seeds 0-4, is within a
+    factor of two of the paper's (-0.26, +0.46, +0.21) m in every component (measured
+    (-0.206, +0.239, +0.118): 0.79x, 0.52x, 0.56x; seed 0 alone 0.95x, 0.52x, 0.56x)."""
+    mean = np.concatenate([_first_hit_errors(lab, seed) for seed in CALIBRATION_SEEDS]).mean(axis=0)
     ratio = mean / PAPER_FIRST_HIT_ERROR_M
     assert np.all(ratio >= 0.5) and np.all(ratio <= 2.0), (mean, ratio)
