@@ -17,6 +17,8 @@ from juggler.learning import (
     coefficient_of_determination,
     state_features,
 )
+from juggler.learning.base import TooFewRecordsError
+from juggler.learning.features import on_face
 
 TARGET = np.array([0.0, 0.0, 1.0])
 
@@ -204,3 +206,34 @@ def test_polynomial_reset_forgets_records_and_surfaces() -> None:
     learner.reset()
     assert learner.records_ == [] and learner.n_samples_ == 0 and not learner.is_fitted
     assert np.isnan(learner.r2_).all()
+
+
+def test_polynomial_face_only_leaves_out_hits_over_the_edge() -> None:
+    """``face_only=True`` learns as if the hits over the paddle's edge were never made: the
+    same surfaces as a fit to the face's records alone; the paper's default keeps them, so a
+    rim hit a metre off moves its surfaces."""
+    rng = np.random.default_rng(4)
+    xy = rng.uniform(-0.19, 0.19, size=(30, 2))  # the whole ball within the 0.23 m half-face
+    face = _records(xy, state_features(xy) @ PAPER_COEFFICIENTS.T)
+    rim = _records(np.array([[0.225, 0.0], [0.0, -0.23]]), np.array([[1.0, -0.8, -0.5]] * 2))
+    assert not any(on_face(r) for r in rim) and all(on_face(r) for r in face)
+    mixed = face[:10] + rim + face[10:]
+    only_face = PolynomialStateLearner().fit(face)
+    filtered = PolynomialStateLearner(face_only=True).fit(mixed)
+    np.testing.assert_array_equal(filtered.coefficients_, only_face.coefficients_)
+    online = PolynomialStateLearner(face_only=True)
+    for record in mixed:
+        online.update(record)
+    assert len(online.records_) == len(face)
+    np.testing.assert_allclose(online.coefficients_, only_face.coefficients_, atol=1e-12)
+    paper = PolynomialStateLearner().fit(mixed)
+    assert np.max(np.abs(paper.coefficients_ - only_face.coefficients_)) > 0.1
+
+
+def test_polynomial_face_only_counts_only_face_records_towards_min_records() -> None:
+    rim = _records(np.array([[0.3, 0.3]] * 6), np.zeros((6, 3)))
+    PolynomialStateLearner().fit(rim)  # the paper's learner takes them
+    with pytest.raises(TooFewRecordsError, match="6 records on the paddle's face"):
+        PolynomialStateLearner(face_only=True).fit(rim)
+    with pytest.raises(ValueError, match="face_only"):
+        PolynomialStateLearner(face_only="yes")

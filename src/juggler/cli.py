@@ -159,7 +159,8 @@ def main() -> None:
 @main.command()
 @world_option
 @set_option
-@click.option("--height", type=click.FloatRange(min=0.1, max=3.0), default=None,
+# --height's range is release.height_m's (tests/test_cli_params_bench.py checks it).
+@click.option("--height", type=click.FloatRange(min=0.2, max=3.0), default=None,
               help="Release height of the ball centre above the paddle (m) [world's: 1.5].")
 @click.option("--drops", type=click.IntRange(min=1), default=200, show_default=True)
 @seed_option
@@ -803,12 +804,34 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
 
 
 @main.command()
-@json_option
-def learners(as_json: bool) -> None:
-    """Every registered learner: its parameters with their defaults, what it does, its source."""
-    from juggler.learning.registry import learner_catalogue
+@click.argument("name", required=False)
+@click.option("--json", "as_json", is_flag=True,
+              help="Print JSON instead of a table: a list of every learner, or NAME's object.")
+@friendly_errors
+def learners(name: str | None, as_json: bool) -> None:
+    """Every registered learner: its parameters with their defaults, what it does, its source.
+    With NAME, that learner's parameters one per line, with their meaning and valid values."""
+    from juggler.learning.registry import LEARNERS, learner_catalogue
 
     catalogue = learner_catalogue()
+    if name is not None:
+        if name not in LEARNERS:
+            raise InputError(f"no registered learner {name!r}; the registered ones: "
+                             f"{', '.join(LEARNERS)}")
+        entry = next(e for e in catalogue if e["name"] == name)
+        if as_json:
+            emit_json(entry)
+            return
+        out = Console(width=120)
+        out.print(f"{name}: {entry['summary']}\nsource: {entry['source']}\nclass: "
+                  f"{entry['class']}")
+        table = Table(title=f"--learner {name} --param KEY=VALUE")
+        for col in ("parameter", "default", "meaning"):
+            table.add_column(col, overflow="fold")
+        for key, default in entry["parameters"].items():
+            table.add_row(key, json.dumps(default), entry["parameter_help"][key] or "-")
+        out.print(table)
+        return
     if as_json:
         emit_json(catalogue)
         return
@@ -818,7 +841,9 @@ def learners(as_json: bool) -> None:
     for entry in catalogue:
         params = ", ".join(f"{k}={json.dumps(v)}" for k, v in entry["parameters"].items())
         table.add_row(entry["name"], params or "-", entry["summary"], entry["source"])
-    Console(width=200).print(table)
+    out = Console(width=200)
+    out.print(table)
+    out.print("Each parameter's meaning and valid values: juggler learners NAME.")
 
 
 @main.command()

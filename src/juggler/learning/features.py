@@ -84,6 +84,15 @@ def training_data(records: Sequence[HitRecord]) -> tuple[np.ndarray, np.ndarray]
             np.array([r.correction_needed for r in records], dtype=float).reshape(-1, 3))
 
 
+def varying(z: np.ndarray) -> list[str]:
+    """The candidates whose column of the scaled state matrix ``z`` ``(n, 6)`` takes more than
+    one value: a variable that never varied says nothing about the correction, yet a ridge's
+    shrinkage can make it look useful to cross-validation (all hits first, or none, in the
+    records of a learner that ``ByHitIndex`` gives only later hits)."""
+    return [name for name, column in zip(CANDIDATES, np.asarray(z).T, strict=True)
+            if np.ptp(column) > 0.0]
+
+
 def forward_selection(cv_error: Callable[[list[str]], float],
                       candidates: Sequence[str] = CANDIDATES) -> tuple[list[str], float]:
     """Greedy forward selection: ``(chosen names, their CV error)``.

@@ -104,7 +104,8 @@ class GaussianProcessLearner(MemoryLearner):
     Parameters
     ----------
     features
-        ``"auto"`` or a list of names from ``features.CANDIDATES``.
+        ``"auto"`` (chosen by cross-validation) or a list of names from
+        ``features.CANDIDATES``: x, y, vx, vy, vz, first.
     min_records
         Records needed before proposing, ``>= 3``.
     uncertain_ratio
@@ -214,7 +215,9 @@ class GaussianProcessLearner(MemoryLearner):
 
     def _tune(self) -> None:
         if self.features == "auto":
-            self.selected_features_, _ = F.forward_selection(lambda n: self._fit(n)[1])
+            z = F.training_data(self.records_)[0]
+            self.selected_features_, _ = F.forward_selection(lambda n: self._fit(n)[1],
+                                                             F.varying(z))
         self.regressors_, self.cv_error_ = self._fit(self.selected_features_)
         _, self.means_, self.scales_ = _normalise(F.training_data(self.records_)[1])
         self.tuned_at_ = self.n_samples_ = len(self.records_)

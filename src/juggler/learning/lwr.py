@@ -42,7 +42,10 @@ linear fit)."""
 SLOPE_RIDGE = 1e-3
 """``ε``: keeps the local slope determined where the neighbours are few or on a line."""
 INTERCEPT_RIDGE = 1e-10
-"""Keeps the local fit solvable far from every hit (it then returns the nearest hits' mean)."""
+"""Keeps the local fit solvable far from every hit. There it returns the nearest hits' mean
+while their kernel weights sum well above this ridge; once they fall to it (some 7 widths
+from the nearest hits, exp(-7²/2) ≈ 2e-11), the intercept shrinks to 0, so ``Δaim = 0``:
+the aim is the target, the unlearned robot's."""
 
 
 def local_linear(z: np.ndarray, v: np.ndarray, queries: np.ndarray, bandwidth: float,
@@ -73,7 +76,8 @@ class LocallyWeightedRegressionLearner(MemoryLearner):
     Parameters
     ----------
     features
-        ``"auto"`` or a list of names from ``features.CANDIDATES``.
+        ``"auto"`` (chosen by cross-validation) or a list of names from
+        ``features.CANDIDATES``: x, y, vx, vy, vz, first.
     min_records
         Records needed before proposing, ``>= 3``.
 
@@ -153,7 +157,8 @@ class LocallyWeightedRegressionLearner(MemoryLearner):
             return float(np.sum(np.min(loo(names), axis=0)))
 
         if self.features == "auto":
-            self.selected_features_, self.cv_error_ = F.forward_selection(cv_error)
+            self.selected_features_, self.cv_error_ = F.forward_selection(cv_error,
+                                                                          F.varying(z))
         else:
             self.cv_error_ = cv_error(self.selected_features_)
         errors = loo(self.selected_features_)

@@ -1,6 +1,7 @@
 """Sensitivity-scaled (Newton) correction: the paper's equation 6 divided by ∂result/∂aim.
 
-Ploeger & Peters (2026) found a fixed-Jacobian Newton update of the task-level command the most
+Ploeger & Peters, "Task-Error Residual Learning for Real-Robot Five-Ball Juggling" (2026,
+arXiv:2606.16978) found a fixed-Jacobian Newton update of the task-level command the most
 reliable learner on a real five-ball juggler. Here, with ``J = ∂result/∂aim`` (m/m) and a
 damping ``α`` in (0, 1], vectors ``(x_m, y_m, apex_z_m)``:
 

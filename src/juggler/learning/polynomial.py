@@ -13,6 +13,11 @@ state), so refitting on all records keeps improving the same surface.
 
 The paper reports the fits' coefficients of determination (it calls them "fitting
 coefficients"): 24 %, 60 % and 76 % for x, y and z.
+
+As the paper's, the fit takes every measured hit, those over the paddle's edge too (their
+results, off the rim, are often a metre off). The learners beyond the paper leave those out
+(:func:`juggler.learning.features.on_face`); ``face_only=True`` does the same here, for a
+comparison that differs in the model alone.
 """
 
 from __future__ import annotations
@@ -24,9 +29,10 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from juggler.learning.base import Learner, TooFewRecordsError
+from juggler.learning.features import on_face
 from juggler.learning.records import HitRecord, HitState
 from juggler.task import COMPONENTS
-from juggler.validation import finite_vector, int_parameter
+from juggler.validation import bool_parameter, finite_vector, int_parameter
 
 TERMS: tuple[str, ...] = ("1", "x", "y", "xy", "x2", "y2")
 """Names of the polynomial's terms, in the order of ``coefficients_``'s columns."""
@@ -100,6 +106,9 @@ class PolynomialStateLearner(Learner):
     ----------
     min_records
         Records needed before fitting, ``>= 6`` (one per coefficient).
+    face_only
+        Learn only from hits predicted to land wholly on the paddle's face, as the learners
+        beyond the paper do (True), or from every hit, as the paper did (False, the default).
 
     Attributes
     ----------
@@ -112,13 +121,15 @@ class PolynomialStateLearner(Learner):
     n_samples_ : int
         Records the current coefficients were fitted to; 0 before fitting.
     records_ : list of HitRecord
-        Every record learned from since the last reset, refitted on each ``update``.
+        Every record learned from since the last reset, refitted on each ``update`` (with
+        ``face_only``, those on the face).
     """
 
     name: ClassVar[str] = "polynomial"
 
-    def __init__(self, *, min_records: int = 6) -> None:
+    def __init__(self, *, min_records: int = 6, face_only: bool = False) -> None:
         self.min_records = int_parameter("min_records", min_records, minimum=len(TERMS))
+        self.face_only = bool_parameter("face_only", face_only)
         self.reset()
 
     def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:
@@ -140,8 +151,12 @@ class PolynomialStateLearner(Learner):
         return self.coefficients_ @ state_features(xy)
 
     def update(self, record: HitRecord) -> Self:
-        """Add ``record``; refit on all records once there are ``min_records``; return self."""
-        self.records_.append(self._check_record(record))
+        """Add ``record`` (with ``face_only``, if it is on the face); refit on all records
+        once there are ``min_records``; return self."""
+        self._check_record(record)
+        if self.face_only and not on_face(record):
+            return self
+        self.records_.append(record)
         self._rows.append(_design_row(record))
         if len(self.records_) >= self.min_records:
             self._fit_records()
@@ -158,12 +173,16 @@ class PolynomialStateLearner(Learner):
         Raises
         ------
         TooFewRecordsError
-            If there are fewer than ``min_records`` records (nothing is forgotten then).
+            If there are fewer than ``min_records`` records (with ``face_only``, on the face;
+            nothing is forgotten then).
         """
         records = [self._check_record(record) for record in records]
+        if self.face_only:
+            records = [record for record in records if on_face(record)]
         if len(records) < self.min_records:
+            on = " on the paddle's face (face_only=True)" if self.face_only else ""
             raise TooFewRecordsError(
-                f"PolynomialStateLearner needs at least {self.min_records} records to fit "
+                f"PolynomialStateLearner needs at least {self.min_records} records{on} to fit "
                 f"{len(TERMS)} coefficients per component (min_records={self.min_records}). "
                 f"Got {len(records)}."
             )

@@ -61,7 +61,8 @@ SOURCES: dict[str, str] = {
     "lookup": "Aboaf, Drucker & Atkeson (1989), section 4 (look-up tables, Figure 5)",
     "polynomial": "Aboaf, Drucker & Atkeson (1989), equation 7 and section 4",
     "by_hit_index": "Aboaf, Drucker & Atkeson (1989), sections 3.2 and 4",
-    "newton": "Ploeger & Peters (2026), fixed-Jacobian Newton updates on a five-ball juggler",
+    "newton": "Ploeger & Peters (2026), Task-Error Residual Learning for Real-Robot Five-Ball "
+              "Juggling, arXiv:2606.16978 (fixed-Jacobian Newton updates)",
     "lwr": "Atkeson, Moore & Schaal (1997), Locally Weighted Learning for Control",
     "rls": "Ljung & Soderstrom (1983); Astrom & Wittenmark, Adaptive Control, ch. 2",
     "gp": "Rasmussen & Williams (2006), Gaussian Processes for Machine Learning, ch. 2, 5",
@@ -212,8 +213,9 @@ def learner_catalogue() -> list[dict[str, Any]]:
     -------
     list of dict
         ``{"name", "class" (module:Class), "parameters" ({name: default}, JSON-plain; None
-        for a parameter without a default), "summary" (the class docstring's first line),
-        "source"}``.
+        for a parameter without a default), "parameter_help" ({name: its meaning, unit and
+        valid values}, from the class docstring's numpydoc ``Parameters`` section),
+        "summary" (the class docstring's first line), "source"}``.
     """
     catalogue = []
     for name, cls in LEARNERS.items():
@@ -223,11 +225,35 @@ def learner_catalogue() -> list[dict[str, Any]]:
             for key, p in signature.parameters.items()
             if key != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)}
         doc = inspect.getdoc(cls) or ""
+        documented = parameter_help(doc)
         catalogue.append({"name": name, "class": f"{cls.__module__}:{cls.__qualname__}",
                           "parameters": parameters,
+                          "parameter_help": {key: documented.get(key, "") for key in parameters},
                           "summary": doc.strip().splitlines()[0] if doc.strip() else "",
                           "source": SOURCES.get(name, "")})
     return catalogue
+
+
+def parameter_help(doc: str) -> dict[str, str]:
+    """``{name: text}`` from a numpydoc docstring's ``Parameters`` section: each entry's name
+    line (``name`` or ``name : type``) and its indented description, joined into one line."""
+    lines = doc.splitlines()
+    try:
+        start = next(i for i in range(len(lines) - 1) if lines[i].strip() == "Parameters"
+                     and set(lines[i + 1].strip()) == {"-"}) + 2
+    except StopIteration:
+        return {}
+    entries: dict[str, list[str]] = {}
+    current: list[str] | None = None
+    for i in range(start, len(lines)):
+        line = lines[i]
+        if i + 1 < len(lines) and line.strip() and set(lines[i + 1].strip()) == {"-"}:
+            break  # the next section's header
+        if line and not line[0].isspace():
+            current = entries.setdefault(line.split(":")[0].strip(), [])
+        elif current is not None and line.strip():
+            current.append(line.strip())
+    return {name: " ".join(text) for name, text in entries.items()}
 
 
 def learner_spec(learner: Any) -> str:

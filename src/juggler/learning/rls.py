@@ -58,7 +58,8 @@ class RecursiveLeastSquaresLearner(Learner):
     ridge
         ``δ > 0``: prior weight, ``P_0 = I / δ`` (in units of one hit at unit features).
     features
-        ``"auto"`` or a list of names from ``features.CANDIDATES``.
+        ``"auto"`` (chosen by cross-validation) or a list of names from
+        ``features.CANDIDATES``: x, y, vx, vy, vz, first.
     select_at
         Records after which ``"auto"`` first chooses the variables (and the CV error is
         reported), then again at every doubling; ``>= 5``.
@@ -174,7 +175,8 @@ class RecursiveLeastSquaresLearner(Learner):
             return weighted_ridge_loo(phi, v, weights, self.ridge)
 
         if self.features == "auto":
-            self.selected_features_, self.cv_error_ = F.forward_selection(cv_error)
+            self.selected_features_, self.cv_error_ = F.forward_selection(cv_error,
+                                                                          F.varying(z))
         else:
             self.cv_error_ = cv_error(self.selected_features_)
         self._restart()

@@ -83,6 +83,15 @@ class ByHitIndex(Learner):
         return self
 
     @property
+    def fit_minimum(self) -> int:
+        """The fewest records ``fit`` can accept: the two learners' own minimums added (each
+        is fitted to its share of the records), the one's when both are the same learner."""
+        first = getattr(self.first, "fit_minimum", 0)
+        if self.first is self.rest:
+            return first
+        return first + getattr(self.rest, "fit_minimum", 0)
+
+    @property
     def is_fitted(self) -> bool:
         """Whether both learners are fitted (so any hit can be proposed for)."""
         return self.first.is_fitted and self.rest.is_fitted

@@ -1,0 +1,205 @@
+"""``protocol.checks``: the paper's observations as seven pass/fail checks, each rule tried on
+both sides of its threshold with made-up learning stages and run-length statistics."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from juggler.experiments.protocol import LearningIteration, LearningStage, checks
+from juggler.experiments.results import RunLengthStats, run_length_stats
+from juggler.task import TARGET
+
+SIGMA = np.array([0.07, 0.07, 0.01])
+
+NAMES = (
+    "first hit converges",
+    "learned first-hit aim opposes the initial error",
+    "first-hit aim does not transfer to the second hit",
+    "ordering of mean hits",
+    "constant at least 2x none",
+    "state-based at least 2x constant",
+    "state-based mean hits",
+)
+
+
+def _stage(*, iterations: int = 3, converged: bool = True,
+           first_error: tuple[float, float, float] = (0.2, -0.3, 0.05),
+           learned_offset: tuple[float, float, float] = (-0.1, 0.15, -0.02)) -> LearningStage:
+    """A stage of ``iterations`` iterations whose first error is ``first_error`` and whose
+    learned aim is ``TARGET + learned_offset``."""
+    aim = tuple(float(v) for v in TARGET)
+    its = [LearningIteration(aim=aim, result=tuple(float(t + e) for t, e in
+                                                   zip(TARGET, first_error, strict=True)),
+                             error=first_error, trials=5)]
+    its += [LearningIteration(aim=aim, result=aim, error=(0.0, 0.0, 0.0), trials=5)
+            for _ in range(iterations - 1)]
+    learned = tuple(float(t + o) for t, o in zip(TARGET, learned_offset, strict=True))
+    return LearningStage(iterations=tuple(its), learned_aim=learned, converged=converged)
+
+
+def _stats(hits: list[int], max_hits: int = 100) -> RunLengthStats:
+    return run_length_stats(hits, max_hits=max_hits, seed=0)
+
+
+GOOD_JUGGLING = {"none": _stats([1, 2, 3]), "constant": _stats([5, 6, 7]),
+                 "state_based": _stats([20, 30, 40])}
+
+
+def _checks(*, first: LearningStage | None = None, second: LearningStage | None = None,
+            juggling: dict[str, RunLengthStats] | None = None,
+            sigma: np.ndarray = SIGMA) -> dict:
+    out = checks(first=first or _stage(),
+                 second=second or _stage(first_error=(0.2, 0.0, 0.0)),
+                 juggling=GOOD_JUGGLING if juggling is None else juggling, sigma=sigma)
+    assert tuple(c.name for c in out) == NAMES
+    return {c.name: c for c in out}
+
+
+def test_a_run_like_the_papers_passes_all_seven_checks() -> None:
+    result = _checks()
+    assert all(c.passed for c in result.values()), [c for c in result.values() if not c.passed]
+
+
+@pytest.mark.parametrize(("iterations", "converged", "passed"), [
+    (1, True, True), (6, True, True), (7, True, False), (8, True, False),
+    (3, False, False), (6, False, False)])
+def test_first_hit_converges_within_six_iterations_and_only_if_converged(
+        iterations: int, converged: bool, passed: bool) -> None:
+    check = _checks(first=_stage(iterations=iterations, converged=converged))[NAMES[0]]
+    assert check.passed is passed
+    assert check.target == "<= 6 iterations"
+    state = "converged" if converged else "not converged"
+    assert check.measured == f"{iterations} iterations ({state})"
+
+
+@pytest.mark.parametrize(("error", "offset", "passed"), [
+    ((0.2, -0.3, 0.05), (-0.1, 0.15, -0.02), True),     # every component opposed
+    ((-0.2, 0.3, -0.05), (0.1, -0.15, 0.02), True),
+    ((0.2, -0.3, 0.05), (0.1, 0.15, -0.02), False),     # x moved with the error
+    ((0.2, -0.3, 0.05), (-0.1, 0.15, 0.02), False),     # z moved with the error
+    ((0.2, -0.3, 0.05), (-0.1, -0.15, -0.02), False),   # y moved with the error
+])
+def test_learned_aim_must_oppose_the_initial_error_in_every_component(
+        error: tuple, offset: tuple, passed: bool) -> None:
+    check = _checks(first=_stage(first_error=error, learned_offset=offset))[NAMES[1]]
+    assert check.passed is passed
+    assert check.measured == (f"error {np.round(error, 3).tolist()}, "
+                              f"aim - target {np.round(offset, 3).tolist()}")
+
+
+@pytest.mark.parametrize(("second_error", "passed"), [
+    ((0.0, 0.0, 0.0), False),
+    ((0.05, -0.05, 0.005), False),    # every component within sigma
+    ((0.07, 0.07, 0.01), False),      # exactly sigma is not more than sigma
+    ((0.0, 0.0, 0.02), True),         # z alone above its sigma
+    ((-0.08, 0.0, 0.0), True),        # |error| counts, not its sign
+    ((0.0, 0.5, 0.0), True),
+])
+def test_first_hit_aim_does_not_transfer_when_the_second_hit_error_exceeds_sigma(
+        second_error: tuple, passed: bool) -> None:
+    check = _checks(second=_stage(first_error=second_error))[NAMES[2]]
+    assert check.passed is passed
+    assert check.measured.endswith(f"vs sigma {np.round(SIGMA, 3).tolist()}")
+
+
+def test_the_non_transfer_rule_uses_the_sigma_it_is_given() -> None:
+    second = _stage(first_error=(0.05, 0.0, 0.0))
+    assert not _checks(second=second, sigma=np.array([0.07, 0.07, 0.01]))[NAMES[2]].passed
+    assert _checks(second=second, sigma=np.array([0.04, 0.07, 0.01]))[NAMES[2]].passed
+
+
+@pytest.mark.parametrize(("none", "constant", "state", "passed"), [
+    ([1, 2, 3], [5, 6, 7], [20, 30, 40], True),
+    ([2, 2], [2, 2], [20, 20], False),       # none == constant
+    ([1, 1], [6, 6], [6, 6], False),         # constant == state-based
+    ([5, 5], [2, 2], [20, 20], False),       # constant below none
+    ([1, 1], [20, 20], [6, 6], False),       # state-based below constant
+])
+def test_ordering_none_below_constant_below_state_based(none, constant, state,
+                                                        passed: bool) -> None:
+    juggling = {"none": _stats(none), "constant": _stats(constant),
+                "state_based": _stats(state)}
+    check = _checks(juggling=juggling)[NAMES[3]]
+    assert check.passed is passed
+    n, c, s = (float(np.mean(v)) for v in (none, constant, state))
+    assert check.measured == f"{n:.2f} < {c:.2f} < {s:.2f}"
+
+
+@pytest.mark.parametrize(("none", "constant", "passed"), [
+    ([2, 2], [4, 4], True),      # exactly 2x
+    ([2, 2], [9, 9], True),
+    ([2, 2], [3, 4], False),     # 1.75x
+    ([0, 0], [1, 1], True),      # no hits without learning: any constant mean is >= 2x
+])
+def test_constant_at_least_twice_none(none, constant, passed: bool) -> None:
+    juggling = {"none": _stats(none), "constant": _stats(constant),
+                "state_based": _stats([50, 50])}
+    check = _checks(juggling=juggling)[NAMES[4]]
+    assert check.passed is passed
+    if np.mean(none) > 0:
+        assert check.measured == f"{np.mean(constant) / np.mean(none):.2f}x"
+
+
+@pytest.mark.parametrize(("constant", "state", "passed"), [
+    ([10, 10], [20, 20], True),   # exactly 2x
+    ([10, 10], [19, 20], False),  # 1.95x
+    ([8, 8], [30, 40], True),
+])
+def test_state_based_at_least_twice_constant(constant, state, passed: bool) -> None:
+    juggling = {"none": _stats([1, 1]), "constant": _stats(constant),
+                "state_based": _stats(state)}
+    check = _checks(juggling=juggling)[NAMES[5]]
+    assert check.passed is passed
+    assert check.measured == f"{np.mean(state) / np.mean(constant):.2f}x"
+
+
+@pytest.mark.parametrize(("state", "passed"), [
+    ([15, 15], True), ([14, 16], True), ([14, 15], False), ([1, 2], False), ([100], True)])
+def test_state_based_mean_of_at_least_15_hits(state, passed: bool) -> None:
+    juggling = {"none": _stats([1, 1]), "constant": _stats([2, 2]),
+                "state_based": _stats(state)}
+    check = _checks(juggling=juggling)[NAMES[6]]
+    assert check.passed is passed
+    assert check.target == ">= 15"
+    assert check.measured.startswith(f"{np.mean(state):.2f}")
+
+
+def test_state_based_measured_text_gives_the_interval_and_the_capped_runs() -> None:
+    stats = RunLengthStats(hits=(10, 30, 30, 30), max_hits=30, mean=25.0, median=30.0, min=10,
+                           max=30, ci95=(15.0, 30.0), capped_runs=3)
+    juggling = {"none": _stats([1, 1]), "constant": _stats([2, 2]), "state_based": stats}
+    check = _checks(juggling=juggling)[NAMES[6]]
+    assert check.passed
+    assert check.measured == ("25.00 (95 % CI 15.00-30.00), 3 of 4 runs capped at 30: "
+                              "a lower bound")
+
+
+def test_state_based_measured_text_without_capped_runs_is_not_a_lower_bound() -> None:
+    stats = run_length_stats([16, 18, 20], max_hits=100, seed=4)
+    juggling = {"none": _stats([1, 1]), "constant": _stats([2, 2]), "state_based": stats}
+    check = _checks(juggling=juggling)[NAMES[6]]
+    low, high = stats.ci95
+    assert check.measured == f"18.00 (95 % CI {low:.2f}-{high:.2f}), 0 of 3 runs capped at 100"
+    assert "lower bound" not in check.measured
+
+
+def test_state_based_single_run_has_no_interval_in_its_text() -> None:
+    stats = _stats([100], max_hits=100)
+    juggling = {"none": _stats([1, 1]), "constant": _stats([2, 2]), "state_based": stats}
+    check = _checks(juggling=juggling)[NAMES[6]]
+    assert check.measured == "100.00, 1 of 1 runs capped at 100: a lower bound"
+
+
+def test_missing_state_based_counts_as_no_hits_and_its_checks_fail() -> None:
+    """Too few practice hits to fit the polynomial: no state-based condition was run."""
+    juggling = {"none": _stats([1, 2, 3]), "constant": _stats([5, 6, 7])}
+    result = _checks(juggling=juggling)
+    for name in (NAMES[3], NAMES[5], NAMES[6]):  # the three that use the state-based mean
+        assert not result[name].passed, name
+    assert result[NAMES[3]].measured == "2.00 < 6.00 < 0.00"
+    assert result[NAMES[5]].measured == "0.00x"
+    assert result[NAMES[6]].measured == "0.00"  # no interval, no capped runs: nothing ran
+    # the checks that do not use juggling are unaffected
+    assert result[NAMES[0]].passed and result[NAMES[1]].passed and result[NAMES[2]].passed
+    assert result[NAMES[4]].passed

@@ -1,0 +1,226 @@
+"""Run-length statistics (``results.run_length_stats``, ``mean_confidence_interval``): the
+interval holds the mean, is reproducible from its seed's own stream, is absent for one run,
+counts capped runs, and falls back from BCa to the percentile bootstrap when BCa fails."""
+
+from __future__ import annotations
+
+import warnings
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+import scipy.stats
+
+from juggler.experiments import results
+from juggler.experiments.results import (
+    BOOTSTRAP_RESAMPLES,
+    BOOTSTRAP_STREAM,
+    RunLengthStats,
+    mean_confidence_interval,
+    run_length_stats,
+)
+
+REAL_BOOTSTRAP = scipy.stats.bootstrap  # before any test replaces it
+
+VARIED = [
+    [0, 1],
+    [1, 3],
+    [0, 0, 0, 1],
+    [1, 1, 1, 1, 5],
+    [1, 2, 4, 2, 1, 3],
+    [3, 8, 23, 5, 9, 4],
+    [7, 21, 70, 15, 12, 30],
+    [2, 2, 2, 2, 2, 2, 3],
+    list(range(40)),
+    [1] * 19 + [100],
+]
+
+
+def _scipy_interval(values, seed: int, method: str) -> tuple[float, float]:
+    """scipy's bootstrap with the generator the docs name: the child ``BOOTSTRAP_STREAM`` of
+    ``SeedSequence(seed)``."""
+    stream = np.random.SeedSequence(seed, spawn_key=(BOOTSTRAP_STREAM,))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        ci = REAL_BOOTSTRAP((np.asarray(values, dtype=float),), np.mean,
+                                   confidence_level=0.95, n_resamples=BOOTSTRAP_RESAMPLES,
+                                   method=method, rng=np.random.default_rng(stream)
+                                   ).confidence_interval
+    return float(ci.low), float(ci.high)
+
+
+@pytest.mark.parametrize("hits", VARIED, ids=[str(v)[:30] for v in VARIED])
+def test_interval_holds_the_mean(hits: list[int]) -> None:
+    stats = run_length_stats(hits, max_hits=1000, seed=3)
+    low, high = stats.ci95
+    assert low <= stats.mean <= high
+    assert stats.min <= low and high <= stats.max  # a bootstrap mean never leaves the data
+    assert low < high  # the data vary, so does the mean of a resample
+
+
+def test_interval_holds_the_mean_on_random_run_lengths() -> None:
+    rng = np.random.default_rng(12)
+    for k in range(15):
+        hits = rng.geometric(p=rng.uniform(0.05, 0.6), size=int(rng.integers(2, 30)))
+        if np.all(hits == hits[0]):
+            continue
+        low, high = mean_confidence_interval(hits, seed=k)
+        assert low <= hits.mean() <= high, (hits, low, high)
+
+
+@pytest.mark.parametrize("hits", [[1, 1, 1, 1, 5], [3, 8, 23, 5, 9, 4]])
+def test_interval_is_the_bca_bootstrap_of_the_documented_stream(hits: list[int]) -> None:
+    """BCa and percentile intervals differ on these skewed samples: the function's is BCa."""
+    assert _scipy_interval(hits, 5, "BCa") != _scipy_interval(hits, 5, "percentile")
+    assert mean_confidence_interval(hits, seed=5) == _scipy_interval(hits, 5, "BCa")
+
+
+def test_interval_is_reproducible_for_a_seed_and_changes_with_another() -> None:
+    hits = [3, 8, 23, 5, 9, 4, 11, 2]
+    first = mean_confidence_interval(hits, seed=7)
+    assert mean_confidence_interval(hits, seed=7) == first
+    assert run_length_stats(hits, max_hits=100, seed=7).ci95 == first
+    assert mean_confidence_interval(hits, seed=8) != first
+
+
+def test_seed_sequence_and_its_int_seed_give_the_same_interval_children_differ() -> None:
+    hits = [3, 8, 23, 5, 9, 4, 11, 2]
+    parent = np.random.SeedSequence(7)
+    assert mean_confidence_interval(hits, seed=parent) == mean_confidence_interval(hits, seed=7)
+    child_0, child_1 = parent.spawn(2)
+    a, b = (mean_confidence_interval(hits, seed=c) for c in (child_0, child_1))
+    assert a != b
+    assert mean_confidence_interval(hits, seed=np.random.SeedSequence(
+        7, spawn_key=(0,))) == a  # a child is named by its seed and spawn key, nothing else
+
+
+def test_a_single_run_has_no_interval_and_its_text_gives_none() -> None:
+    assert mean_confidence_interval([5], seed=0) is None
+    assert mean_confidence_interval([], seed=0) is None
+    stats = run_length_stats([5], max_hits=100, seed=0)
+    assert stats.ci95 is None and stats.runs == 1
+    assert stats.mean == stats.median == 5.0 and stats.min == stats.max == 5
+    assert stats.to_dict()["ci95"] is None
+    text = stats.describe()
+    assert "CI" not in text
+    assert text.startswith("mean 5.00, median 5, min 5, max 5")
+
+
+def test_describe_gives_the_interval_when_there_is_one() -> None:
+    stats = run_length_stats([3, 8, 23, 5], max_hits=100, seed=1)
+    low, high = stats.ci95
+    assert stats.describe().startswith(f"mean 9.75 (95 % CI {low:.2f}-{high:.2f}), median 6.5")
+
+
+def test_no_runs_is_an_error() -> None:
+    with pytest.raises(ValueError, match="at least one run"):
+        run_length_stats([], max_hits=10, seed=0)
+
+
+@pytest.mark.parametrize(("hits", "max_hits", "capped"), [
+    ([1, 2, 3], 10, 0), ([3, 10, 10, 4], 10, 2), ([10, 10], 10, 2),
+    ([12, 9], 10, 1),  # above the cap counts as capped too
+    ([0, 0, 1], 1, 1)])
+def test_capped_runs_counts_runs_at_the_cap(hits: list[int], max_hits: int, capped: int) -> None:
+    stats = run_length_stats(hits, max_hits=max_hits, seed=0)
+    assert stats.capped_runs == capped
+    assert stats.to_dict()["capped_runs"] == capped
+    assert stats.to_dict()["max_hits_per_run"] == max_hits
+    text = stats.describe()
+    if capped:
+        assert (f"{capped} of {len(hits)} runs reached the cap of {max_hits}, so the mean is a "
+                "lower bound") in text
+    else:
+        assert "cap" not in text and "lower bound" not in text
+
+
+@pytest.mark.parametrize(("hits", "median"), [
+    ([5, 1, 3], 3.0), ([1, 2, 3, 10], 2.5), ([7], 7.0), ([4, 4, 1, 100, 2], 4.0),
+    ([1, 1000], 500.5)])
+def test_median_mean_min_max(hits: list[int], median: float) -> None:
+    stats = run_length_stats(hits, max_hits=10_000, seed=0)
+    assert stats.median == median
+    assert stats.mean == pytest.approx(sum(hits) / len(hits))
+    assert (stats.min, stats.max) == (min(hits), max(hits))
+    assert stats.hits == tuple(hits)  # in the runs' order
+    d = stats.to_dict()
+    assert (d["hits"], d["median"], d["min"], d["max"]) == (hits, median, min(hits), max(hits))
+
+
+@pytest.mark.parametrize("value", [0, 4, 100])
+def test_all_equal_runs_give_the_value_as_interval(value: int,
+                                                  monkeypatch: pytest.MonkeyPatch) -> None:
+    """Nothing to resample: the interval is the value itself, without a bootstrap."""
+    fake = _FakeBootstrap(fail=set())
+    monkeypatch.setattr(scipy.stats, "bootstrap", fake)
+    assert mean_confidence_interval([value] * 6, seed=0) == (float(value), float(value))
+    assert run_length_stats([value, value], max_hits=1000, seed=0).ci95 == (value, value)
+    assert fake.methods == []
+
+
+class _FakeBootstrap:
+    """``scipy.stats.bootstrap`` recording the methods asked for; the methods in ``fail``
+    return a NaN interval, the others the real one."""
+
+    def __init__(self, fail: set[str]) -> None:
+        self.fail, self.methods, self.warned = fail, [], []
+
+    def __call__(self, *args, method: str, **kwargs):
+        self.methods.append(method)
+        result = REAL_BOOTSTRAP(*args, method=method, **kwargs)
+        if method in self.fail:
+            self.warned.append(method)
+            warnings.warn("the BCa interval may not be accurate", RuntimeWarning, stacklevel=2)
+            return SimpleNamespace(confidence_interval=SimpleNamespace(low=np.nan, high=np.nan))
+        return result
+
+
+def test_bca_that_works_is_used_alone(monkeypatch: pytest.MonkeyPatch) -> None:
+    fake = _FakeBootstrap(fail=set())
+    monkeypatch.setattr(scipy.stats, "bootstrap", fake)
+    hits = [1, 1, 1, 1, 5]
+    assert mean_confidence_interval(hits, seed=2) == _scipy_interval(hits, 2, "BCa")
+    assert fake.methods == ["BCa"]
+
+
+def test_failed_bca_falls_back_to_the_percentile_interval_of_the_same_stream(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    fake = _FakeBootstrap(fail={"BCa"})
+    monkeypatch.setattr(scipy.stats, "bootstrap", fake)
+    hits = [1, 1, 1, 1, 5]
+    assert mean_confidence_interval(hits, seed=2) == _scipy_interval(hits, 2, "percentile")
+    assert fake.methods == ["BCa", "percentile"]
+
+
+def test_no_interval_when_both_bootstrap_methods_fail(monkeypatch: pytest.MonkeyPatch) -> None:
+    fake = _FakeBootstrap(fail={"BCa", "percentile"})
+    monkeypatch.setattr(scipy.stats, "bootstrap", fake)
+    assert mean_confidence_interval([1, 1, 1, 1, 5], seed=2) is None
+    assert fake.methods == ["BCa", "percentile"]
+    stats = run_length_stats([1, 1, 1, 1, 5], max_hits=10, seed=2)
+    assert stats.ci95 is None and "CI" not in stats.describe()
+
+
+def test_bca_failure_warnings_do_not_escape(monkeypatch: pytest.MonkeyPatch) -> None:
+    """BCa's degenerate-sample warning is the function's business: it falls back."""
+    fake = _FakeBootstrap(fail={"BCa"})
+    monkeypatch.setattr(scipy.stats, "bootstrap", fake)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        low, high = mean_confidence_interval([0, 0, 1], seed=0)
+    assert fake.warned == ["BCa"]  # the fake did warn, inside the function
+    assert low <= 1 / 3 <= high
+
+
+def test_stats_are_frozen() -> None:
+    stats = run_length_stats([1, 2], max_hits=5, seed=0)
+    assert isinstance(stats, RunLengthStats)
+    with pytest.raises(AttributeError):
+        stats.mean = 3.0  # type: ignore[misc]
+
+
+def test_bootstrap_resamples_are_scipys_default() -> None:
+    import inspect
+
+    default = inspect.signature(scipy.stats.bootstrap).parameters["n_resamples"].default
+    assert results.BOOTSTRAP_RESAMPLES == default
