@@ -43,9 +43,20 @@ def test_first_hit_replay_is_the_protocols_stage(noise_limit) -> None:
 
 
 def test_first_hit_noise_limit_measures_pass_counts(noise_limit) -> None:
-    row = noise_limit.measure(1, oracle_trials=10, repeats=2, jobs=1, drops=40)
-    assert row["seed"] == 1 and row["repeats"] == 2
-    assert 0 <= row["at_oracle_passes"] <= 2 and 0 <= row["one_step_passes"] <= 2
+    row = noise_limit.measure(0, oracle_trials=10, repeats=1, jobs=1, drops=40)
+    assert row["seed"] == 0 and row["repeats"] == 1
+    # With one repeat each rms is that one iteration's |mean error|, so each count is
+    # recomputable from its definition: 1 if |error| < sigma on every axis, else 0.
+
+    def passes(rms_m) -> int:
+        assert len(rms_m) == len(row["sigma_m"]) == 3
+        return int(all(e < s for e, s in zip(rms_m, row["sigma_m"], strict=True)))
+
+    assert row["at_oracle_passes"] == passes(row["at_oracle_rms_m"])
+    assert row["one_step_passes"] == passes(row["one_step_rms_m"])
+    # Seed 0 has one of each (the oracle aim's y misses by 1.4 sigma, the step passes), so
+    # the recomputation checks a pass and a failure.
+    assert (row["at_oracle_passes"], row["one_step_passes"]) == (0, 1)
     assert row["newton_iterations"] >= 2  # the unlearned first hit misses by ~0.2 m
     assert all(s > 0 for s in row["sigma_m"])
 

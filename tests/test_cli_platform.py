@@ -5,14 +5,19 @@ from __future__ import annotations
 
 import json
 import re
-import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
+import juggler.experiments.protocol as protocol_module
 from juggler.cli import main
+from juggler.experiments.runner import run_episode
 from juggler.learning import LEARNERS
+from juggler.learning.registry import make_learner
+from juggler.world.lab import Lab
+from juggler.world.params import load_world
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -50,7 +55,7 @@ def test_cli_juggle_param_reaches_the_learner() -> None:
     result = _invoke("juggle", "--learner", "polynomial", "--param", "min_records=9",
                      "--runs", "1", "--max-hits", "2", "--json")
     assert result.exit_code == 0, result.output
-    assert json.loads(result.stdout)["learner_params"] == {"min_records": 9}
+    assert json.loads(result.stdout)["learner_params"] == {"min_records": 9, "face_only": False}
 
 
 def test_cli_juggle_reports_the_cap_and_the_interval() -> None:
@@ -87,20 +92,47 @@ def test_cli_readme_learner_is_short_and_runs_from_the_command_line(tmp_path,
     (tmp_path / "my_learner.py").write_text(code)
     class_name = re.search(r"^class (\w+)", code, re.M).group(1)
     monkeypatch.chdir(tmp_path)
+    args = ("juggle", "--world", "lab1989", "--runs", "3", "--max-hits", "5", "--json")
     for spec in (f"my_learner.py:{class_name}", f"my_learner:{class_name}"):
-        result = _invoke("juggle", "--world", "lab1989", "--learner", spec, "--learn",
-                         "--runs", "3", "--max-hits", "5", "--json")
+        result = _invoke(*args, "--learner", spec, "--learn")
         assert result.exit_code == 0, result.output
         summary = json.loads(result.stdout)
         assert summary["learner"] == spec and len(summary["runs"]) == 3
+    # Its learning changes what the command line's runs measure: the same runs unlearned
+    # (the correction left at 0, i.e. aiming at the target) differ.
+    unlearned = _invoke(*args, "--learner", spec)
+    assert unlearned.exit_code == 0, unlearned.output
+    assert json.loads(unlearned.stdout)["runs"] != summary["runs"]
+    # Its correction moves: after a run it is the rate times the sum of the measured errors.
+    learner = make_learner(f"my_learner.py:{class_name}")
+    assert np.all(learner.delta_ == 0.0)
+    run = run_episode(Lab(load_world("lab1989")), learner, seed=0, max_hits=5,
+                      online_learning=True)
+    measured = [r for r in run.rows if r.executed and r.result is not None]
+    assert measured
+    expected = learner.rate * np.sum([np.subtract(r.result, r.target) for r in measured], axis=0)
+    assert np.all(np.abs(learner.delta_) > 1e-3)
+    np.testing.assert_allclose(learner.delta_, expected, rtol=1e-12, atol=0)
 
 
-def test_cli_reproduce_refuses_an_unwritable_out_before_running(tmp_path) -> None:
+def test_cli_reproduce_refuses_an_unwritable_out_before_running(tmp_path,
+                                                                 monkeypatch) -> None:
     blocker = tmp_path / "a-file"
     blocker.write_text("")
-    started = time.perf_counter()
+    started = []
+
+    class NoProtocol:  # stands in for the protocol: records that it was started
+        def __init__(self, *args, **kwargs) -> None:
+            started.append(kwargs)
+            raise RuntimeError("the protocol was started")
+
+    monkeypatch.setattr(protocol_module, "Protocol", NoProtocol)
     _one_line_error(_invoke("reproduce", "--out", str(blocker / "report")), "cannot write")
-    assert time.perf_counter() - started < 5  # refused before the protocol, not after
+    assert started == []  # refused before the protocol, not after
+    assert blocker.is_file() and not (tmp_path / "report").exists()
+    # The stand-in is where reproduce starts the protocol: a writable --out gets to it.
+    reached = _invoke("reproduce", "--out", str(tmp_path / "writable"))
+    assert len(started) == 1 and isinstance(reached.exception, RuntimeError), reached.output
 
 
 def test_cli_video_with_a_store_refuses_another_world(tmp_path) -> None:

@@ -4,13 +4,18 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
 from juggler.cli import main
 from juggler.experiments.budget import error_budget, imperfections
-from juggler.experiments.parallel import Executor
+from juggler.experiments.parallel import Executor, juggling_run
+from juggler.geometry import BALL_DIAMETER_M, GRAVITY_MPS2, RESTITUTION
+from juggler.learning import NoLearner
+from juggler.task import TARGET
 from juggler.world.params import load_world
 
 
@@ -29,21 +34,50 @@ def test_budget_imperfections_are_the_departures_from_ideal() -> None:
     assert not any(k.startswith("simulation.") for k in lab)
 
 
-def test_budget_a_livelier_ball_alone_explains_the_gap_and_raises_the_apex() -> None:
-    """ideal + a livelier ball (e 0.72 -> 0.85) than the robot's estimate: alone on the
-    (noise-free) twin it is the whole world, so it explains the whole gap; the first hit rises
-    too high (z error > 0.1 m; an analytic check: apex ~ (e_true/e_est)^2 x 1 m - 1 m)."""
+def test_budget_one_failing_imperfection_alone_explains_the_whole_gap() -> None:
+    """ideal + lab1989's joint zero offsets: the only imperfection, so alone on the
+    (noise-free) twin it is the whole world and explains the whole gap, share exactly 1. The
+    offsets make the robot fail (the first hit), while the twin (ideal) juggles to the cap, so
+    the gap is really there."""
+    world = load_world("ideal").with_value("arm.joint_zero_offset_rad",
+                                           load_world("lab1989").arm.joint_zero_offset_rad,
+                                           name="ideal+")
+    budget = error_budget(world, mode="alone", drops=1, runs=2, max_hits=6, seed=0,
+                          executor=Executor(1))
+    [only] = budget.conditions
+    assert only.key == "arm.joint_zero_offset_rad"
+    assert budget.floor.runs.hits == (6, 6)
+    assert max(budget.world_condition.runs.hits) < 6  # the world fails: a real gap
+    assert budget.floor.runs.mean - budget.world_condition.runs.mean > 1.0
+    assert only.runs.hits == budget.world_condition.runs.hits
+    assert only.share_of_gap == 1.0  # (floor - alone) / (floor - world), alone == world
+
+
+def test_budget_a_livelier_ball_raises_the_first_apex_as_the_impact_law_says() -> None:
+    """ideal + a livelier ball (e 0.72 -> 0.85) than the robot's estimate: the first hit rises
+    too high. Analytic check: the paddle's normal speed is planned with e, s = (v_out + e v_in)
+    / (1 + e) (v_in < 0), and the ball leaves at (1 + e_w) s - e_w v_in. The robot copes with
+    it: every run reaches the cap, so there is no gap to share (None)."""
     world = _ideal_with(restitution=0.85)
     budget = error_budget(world, mode="alone", drops=2, runs=2, max_hits=4, seed=0,
                           executor=Executor(1))
     [only] = budget.conditions
     assert only.key == "paddle.restitution"
-    assert only.runs.hits == budget.world_condition.runs.hits
-    if budget.floor.runs.mean != budget.world_condition.runs.mean:
-        assert only.share_of_gap == pytest.approx(1.0)
-    expected_z = (0.85 / 0.72) ** 2 - 1.0
-    assert only.first_hit_error_m[2] == pytest.approx(expected_z, abs=0.15)
-    assert budget.world_condition.first_hit_error_m[2] > 0.1
+    assert budget.world_condition.runs.hits == budget.floor.runs.hits == (4, 4)
+    assert only.share_of_gap is None
+    # The incoming velocity of ideal's (noise-free) first drop, as the robot estimated it.
+    first = juggling_run(world, NoLearner(), np.random.SeedSequence(0), 1).rows[0]
+    v_in = first.state.incoming_velocity_mps[2]
+    e, e_w, r, g = RESTITUTION, 0.85, 0.5 * BALL_DIAMETER_M, GRAVITY_MPS2
+    v_out = math.sqrt(2.0 * g * (TARGET[2] - r))  # centre from the contact, z = r, to the apex
+    s = (v_out + e * v_in) / (1.0 + e)
+    expected_z = ((1.0 + e_w) * s - e_w * v_in) ** 2 / (2.0 * g) + r - TARGET[2]  # 0.354 m
+    # 0.03 m: the law leaves out the arm's recoil under the ball, the contact found on the
+    # raised paddle and MuJoCo's soft contact; together they put ideal's own first hit (e_w =
+    # e, where the law gives exactly the target) 0.026 m high. The cruder (e_w / e)^2 - 1 m
+    # (0.394 m) is outside it.
+    assert only.first_hit_error_m[2] == pytest.approx(expected_z, abs=0.03)
+    assert budget.world_condition.first_hit_error_m == only.first_hit_error_m
 
 
 def test_budget_cli_writes_table_chart_and_json(tmp_path) -> None:

@@ -56,13 +56,17 @@ def test_faults_refused_hits_are_counted_by_cause(ideal_lab: Lab) -> None:
     assert episode.next_hit() is not None
     plan = episode.hit((20.0, 0.0, 1.0))
     assert not plan.executed
+    nan_aims = 0
     while episode.next_hit() is not None:
-        episode.hit((np.nan, 0.0, 1.0))
+        assert not episode.hit((np.nan, 0.0, 1.0)).executed
+        nan_aims += 1
+    assert nan_aims == 1  # the ball falls after the refused first hit: one more comes down
     faults = episode.result().faults
-    assert faults.refused_hits >= 1
+    assert faults.refused_hits == 1 + nan_aims
     causes = dict(faults.refused_causes)
-    assert any(c.startswith("joint 2: position reaches # rad") for c in causes), causes
-    assert sum(causes.values()) == faults.refused_hits
+    [joint] = [c for c in causes if c.startswith("joint 2: position reaches # rad")]
+    [nan] = [c for c in causes if c.startswith("aim must be 3 finite numbers")]
+    assert causes == {joint: 1, nan: nan_aims}, causes
 
 
 def test_faults_add_up_and_go_to_json() -> None:
@@ -84,6 +88,23 @@ def test_soak_cli_counts_and_is_the_same_for_any_jobs() -> None:
     assert summary["faults"]["nan"] == summary["faults"]["instability"] == 0
     lengths = summary["run_lengths"]  # the runs' hits, with their CI and capped count
     assert sum(lengths["hits"]) == summary["hits"] and len(lengths["hits"]) == summary["runs"]
-    assert lengths["ci95"] is not None and lengths["capped_runs"] >= 0
+    assert lengths["ci95"] is not None
+    # No run of lab1989 without learning reaches the 40-hit cap (the longest is 13).
+    assert lengths["max_hits_per_run"] == 40 and max(lengths["hits"]) < 40
+    assert lengths["capped_runs"] == 0
     two = CliRunner().invoke(main, [*args, "--jobs", "2"])
     assert json.loads(two.stdout) == summary
+    assert summary["reached_goal"] and summary["max_runs"] == 400  # 10 runs a hit
+
+
+def test_soak_stops_at_max_runs_where_the_robot_never_hits() -> None:
+    """A camera at 1 Hz never sees a flight well enough to plan a hit: the soak stops after
+    --max-runs runs and says that it did not reach its goal (it used to relaunch forever)."""
+    args = ["soak", "--world", "ideal", "--set", "cameras.frame_rate_hz=1", "--hits", "3",
+            "--max-runs", "4", "--jobs", "1"]
+    summary = json.loads(CliRunner().invoke(main, [*args, "--json"]).stdout)
+    assert summary["hits"] == 0 and summary["runs"] == summary["max_runs"] == 4
+    assert summary["reached_goal"] is False
+    text = CliRunner().invoke(main, args)
+    assert text.exit_code == 0, text.output
+    assert "goal not reached: stopped after 4 runs (--max-runs) with 0 of 3 hits" in text.stdout

@@ -177,7 +177,10 @@ def test_stability_ideal_world_short_run_has_rho_below_one(lab) -> None:
     run = run_episode(lab, learner, seed=3, max_hits=6, online_learning=True)
     records = run.records(from_hit=1)
     assert len(records) >= 4
-    for report in session_stability(records):
+    reports = session_stability(records)
+    assert len(reports) == 3  # one per iterative learner (constant, newton, rls)
+    assert len({r.learner for r in reports}) == 3, [r.learner for r in reports]
+    for report in reports:
         assert report.rho is not None and report.rho < 1.0, report
     report = stability_report(learner, records)
     assert report.converges and report.to_dict()["n_records"] == len(records)

@@ -285,7 +285,7 @@ def _exact_within(plan: HitTrajectory, limits: list[JointLimits]) -> bool:
                for j, lim in enumerate(limits))
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=300, derandomize=True, deadline=None, database=None)
 @given(q_start=st.floats(-0.5, 0.5), q_hit=st.floats(-0.5, 0.5), qd_hit=st.floats(-6.0, 6.0),
        q_end=st.floats(-0.5, 0.5), speedup=st.floats(0.05, 0.5), slowdown=st.floats(0.05, 0.5),
        position=st.floats(0.05, 1.5), speed=st.floats(0.5, 12.0), accel=st.floats(5.0, 800.0))

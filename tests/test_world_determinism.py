@@ -55,7 +55,7 @@ def test_determinism_ideal_every_drop_the_same() -> None:
 def test_determinism_closed_loop_every_builtin_world(world: str) -> None:
     """Juggling (robot, learner and referee in the loop) with the same seed prints the same
     JSON, in this process and in a fresh one, in every built-in world; another seed differs
-    where the world has noise."""
+    where the world has noise, and in ideal (no noise) gives the same numbers."""
     args = ["juggle", "--world", world, "--runs", "2", "--max-hits", "4",
             "--learner", "constant", "--learn", "--json"]
     first = _drop_json(*args, "--seed", "3")
@@ -66,6 +66,10 @@ def test_determinism_closed_loop_every_builtin_world(world: str) -> None:
     other = _drop_json(*args, "--seed", "4")
     if world != "ideal":
         assert other["runs"] != first["runs"]
+    else:  # no random term in ideal: the seed draws nothing, so every number but it is equal
+        assert other["seed"] == 4 and first["seed"] == 3
+        assert {k: v for k, v in other.items() if k != "seed"} == {
+            k: v for k, v in first.items() if k != "seed"}
 
 
 def test_reset_leaves_the_callers_seed_as_it_was() -> None:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import re
 import tomllib
 from importlib import resources
 from pathlib import Path
@@ -255,7 +256,8 @@ def test_params_hash_ignores_name_and_version_and_follows_every_parameter() -> N
     values given as ints or lists) and changes when any one parameter changes."""
     lab = load_world("lab1989")
     digest = lab.parameter_hash()
-    assert len(digest) == 64 and int(digest, 16) >= 0
+    assert re.fullmatch(r"[0-9a-f]{64}", digest), digest  # SHA-256, lowercase hex
+    assert load_world("lab1989").parameter_hash() == digest  # equal params, a fresh load
     assert dataclasses.replace(lab, name="other", version=7).parameter_hash() == digest
     again = apply_overrides(WorldParams(), {s: dataclasses.asdict(getattr(lab, s))
                                             for s in SECTIONS}, "copy")

@@ -767,14 +767,18 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
                    "world.")
 @click.option("--hits", type=click.IntRange(min=1), default=10_000, show_default=True,
               help="Successful hits to juggle, relaunching the ball after each miss.")
+@click.option("--max-runs", "max_runs", type=click.IntRange(min=1), default=None,
+              help="Stop after this many runs even if the hits are not reached "
+                   "[default: 10 x --hits].")
 @seed_option
 @jobs_option
 @scheduler_option
 @json_option
 @friendly_errors
 def soak(world: str, settings: tuple[str, ...], learner_spec: str,
-         learner_params: tuple[str, ...], store_path: str | None, hits: int, seed: int,
-         jobs: int | None, scheduler: str | None, as_json: bool) -> None:
+         learner_params: tuple[str, ...], store_path: str | None, hits: int,
+         max_runs: int | None, seed: int, jobs: int | None, scheduler: str | None,
+         as_json: bool) -> None:
     """Juggle many hits and count what goes wrong: NaN, instability, tunnelling, torque
     saturation, refused hits."""
     from juggler.experiments.soak import soak as run_soak
@@ -782,7 +786,7 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
     with progress_bar("soak", hits) as bar:
         task = bar.add_task("hits", total=hits)
-        result = run_soak(params, learner, hits=hits, seed=seed,
+        result = run_soak(params, learner, hits=hits, seed=seed, max_runs=max_runs,
                           executor=_executor(jobs, scheduler),
                           progress=lambda n: bar.update(task, completed=n))
     if as_json:
@@ -792,6 +796,9 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     out = Console()
     out.print(f"soak: {result.world} v{result.world_version}, {result.hits} hits in "
               f"{result.runs} runs ({result.planned_hits} planned), seed {seed}")
+    if not result.reached_goal:
+        out.print(f"goal not reached: stopped after {result.max_runs} runs (--max-runs) with "
+                  f"{result.hits} of {result.hits_goal} hits")
     lengths = result.run_lengths
     ci = "" if lengths.ci95 is None else f" (95 % CI {lengths.ci95[0]:.2f}-{lengths.ci95[1]:.2f})"
     out.print(f"hits per run: mean {lengths.mean:.2f}{ci}, {lengths.capped_runs} of "

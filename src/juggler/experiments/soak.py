@@ -28,6 +28,9 @@ from juggler.world.params import WorldParams
 
 CLUSTER_BATCH_RUNS = 16
 """Runs sent to a Dask cluster at a time (its workers are not counted here)."""
+RUNS_PER_HIT = 10
+"""Default bound on runs, ``RUNS_PER_HIT * hits`` (as practice's): in a world where the robot
+never hits, a soak would otherwise relaunch the ball forever."""
 
 
 @dataclass(frozen=True)
@@ -40,33 +43,47 @@ class SoakResult:
     hits_goal: int
     hits: int
     runs: int
+    max_runs: int
+    """The bound on runs: the soak ended there, short of its goal, if ``runs == max_runs``
+    and ``hits < hits_goal``."""
     planned_hits: int
     faults: Faults
     run_lengths: RunLengthStats
     """The runs' hits (each capped at ``max_hits_per_run``): mean, 95 % CI, capped runs."""
 
+    @property
+    def reached_goal(self) -> bool:
+        """Whether the soak juggled its ``hits_goal`` (else it stopped at ``max_runs``)."""
+        return self.hits >= self.hits_goal
+
     def to_dict(self) -> dict[str, Any]:
         return {"world": self.world, "world_version": self.world_version,
                 "world_hash": self.world_hash, "learner": self.learner, "seed": self.seed,
                 "hits_goal": self.hits_goal, "hits": self.hits, "runs": self.runs,
+                "max_runs": self.max_runs, "reached_goal": self.reached_goal,
                 "planned_hits": self.planned_hits, "faults": self.faults.to_dict(),
                 "run_lengths": self.run_lengths.to_dict()}
 
 
 def soak(params: WorldParams, learner: Learner, *, hits: int, seed: int = 0,
-         max_hits_per_run: int = 1000, executor: Executor | None = None,
+         max_hits_per_run: int = 1000, max_runs: int | None = None,
+         executor: Executor | None = None,
          progress: Callable[[int], None] | None = None) -> SoakResult:
-    """Juggle ``hits`` successful hits with ``learner`` (frozen), counting every fault."""
+    """Juggle ``hits`` successful hits with ``learner`` (frozen), counting every fault; stop
+    after ``max_runs`` runs (default ``RUNS_PER_HIT * hits``) if the goal is not reached."""
     if hits < 1:
         raise ValueError(f"hits must be >= 1, got {hits}")
+    max_runs = RUNS_PER_HIT * hits if max_runs is None else max_runs
+    if max_runs < 1:
+        raise ValueError(f"max_runs must be >= 1, got {max_runs}")
     executor = executor or Executor()
     batch = CLUSTER_BATCH_RUNS if executor.scheduler is not None else executor.workers
     total, runs, planned, faults = 0, 0, 0, Faults()
     run_hits: list[int] = []
     cap = min(max_hits_per_run, hits)
-    while total < hits:
+    while total < hits and runs < max_runs:
         tasks = [(params, learner, np.random.SeedSequence(seed, spawn_key=(runs + i,)),
-                  cap) for i in range(batch)]
+                  cap) for i in range(min(batch, max_runs - runs))]
         for result in executor.map(juggling_run, tasks):
             if total >= hits:
                 break
@@ -79,6 +96,7 @@ def soak(params: WorldParams, learner: Learner, *, hits: int, seed: int = 0,
                 progress(min(total, hits))
     return SoakResult(world=params.name, world_version=params.version,
                       world_hash=params.parameter_hash(), learner=describe_learner(learner),
-                      seed=seed, hits_goal=hits, hits=total, runs=runs, planned_hits=planned,
+                      seed=seed, hits_goal=hits, hits=total, runs=runs, max_runs=max_runs,
+                      planned_hits=planned,
                       faults=faults,
                       run_lengths=run_length_stats(run_hits, max_hits=cap, seed=seed))
