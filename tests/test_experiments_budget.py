@@ -103,3 +103,22 @@ def test_budget_same_numbers_for_any_jobs() -> None:
     one, two = (error_budget(world, mode="removed", drops=2, runs=2, max_hits=6, seed=1,
                              executor=Executor(jobs)).to_dict() for jobs in (1, 2))
     assert one == two
+
+
+def test_budget_measures_the_ball_s_drag_and_spin_with_the_air_as_one_imperfection() -> None:
+    """The drag and Magnus coefficients act only in air, and the air only through them: alone
+    on the airless twin each would change nothing (as every lab1989 budget said before). One
+    condition carries the four, and it costs: the drag-free models misjudge the slowed ball,
+    and the first hit falls 0.17 m short of the twin's (measured, 2 drops)."""
+    lab = load_world("lab1989")
+    world = load_world("ideal")
+    for key in ("ball.drag_coefficient", "ball.magnus_coefficient", "air.density_kgpm3",
+                "air.viscosity_pas"):
+        world = world.with_value(key, lab.value(key), name="ideal+air")
+    budget = error_budget(world, mode="alone", drops=2, runs=1, max_hits=2, seed=0,
+                          executor=Executor(1))
+    [air] = budget.conditions
+    assert air.key == ("ball.drag_coefficient + ball.magnus_coefficient + air.density_kgpm3 + "
+                       "air.viscosity_pas")
+    drop = budget.floor.first_hit_error_m[2] - air.first_hit_error_m[2]
+    assert drop > 0.05, drop  # 0 when each coefficient was put on the airless twin alone

@@ -74,7 +74,9 @@ def test_params_settings_change_only_their_values_and_rename_the_world() -> None
     assert user.arm.joint_zero_offset_rad == (0.0, -0.02, -0.03)
     assert user.cameras.projection == "orthographic"
     assert user.ball.mass_kg == 0.06
-    assert user.name == "lab1989 (" + ", ".join(settings) + ")"
+    # Named by the settings sorted by key, each in one form (spaces around = dropped).
+    assert user.name == ("lab1989 (arm.joint_zero_offset_rad=[0, -0.02, -0.03], "
+                         "ball.mass_kg=0.06, cameras.projection=orthographic)")
     assert apply_settings(lab, ()) == lab
 
 
@@ -121,7 +123,9 @@ def test_params_world_round_trips_through_a_file(tmp_path: Path, world: str) -> 
     params = load_world(world)
     path = tmp_path / f"{world}.toml"
     path.write_text(_toml(params.to_dict(), base="ideal"))
-    assert load_world(path) == params
+    # Named after the file, whole: a copy of a built-in world is not taken for it.
+    assert load_world(path) == dataclasses.replace(params, name=f"{world}.toml")
+    assert load_world(path).parameter_hash() == params.parameter_hash()
 
 
 def test_params_lab1989_departs_from_ideal() -> None:
@@ -279,3 +283,21 @@ def test_params_hash_is_stable_across_processes() -> None:
     """The hash does not depend on the process (no salted ``hash()``, no dict order): results
     hashed today compare with results hashed later. A new parameter changes it, on purpose."""
     assert WorldParams().parameter_hash() == IDEAL_HASH
+
+
+BUILTIN_VERSIONS_AND_HASHES = {
+    "ideal": (2, IDEAL_HASH),
+    "lab1989": (2, "34b35fe0aa00bbde6da4bedb1355296dd2553be6b2bb4a2efa4763aec0700ebe"),
+    "workshop": (1, "6b2ce312c8cc57240e144cf7a9836b562b64ac076235a4ca7c15e69c82a77f55"),
+}
+"""Each built-in world's version with its parameter hash, pinned: a built-in world is
+calibrated once and kept, and a change of its values must bump its version. Changing a value
+fails this test; the fix is a new version (and a new pair here, with the reason in the world's
+file), never a new hash under the old version. A new parameter (off) changes every hash at
+the same version, as IDEAL_HASH's history says."""
+
+
+@pytest.mark.parametrize("world", sorted(BUILTIN_VERSIONS_AND_HASHES))
+def test_params_builtin_world_values_are_pinned_to_its_version(world: str) -> None:
+    params = load_world(world)
+    assert (params.version, params.parameter_hash()) == BUILTIN_VERSIONS_AND_HASHES[world]

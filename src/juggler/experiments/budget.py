@@ -17,6 +17,10 @@ intervals) and the mean run length without learning (with its 95 % interval and 
 Imperfections are ranked by the share of the gap between the world and its noise floor that
 each explains: ``(floor - alone) / (floor - world)`` or ``(removed - world) / (floor - world)``.
 The shares need not add up to one: imperfections interact.
+
+Some parameters act only together, and are measured as one imperfection: the ball's drag and
+Magnus coefficients act only in air, and the air acts on the ball only through them
+(``COUPLED``). Alone on the twin, which has no air, a drag coefficient would change nothing.
 """
 
 from __future__ import annotations
@@ -45,6 +49,14 @@ FIRST_HIT_STREAM, RUNS_STREAM = 0xF1, 0x4B
 NOT_IMPERFECTIONS = ("simulation",)
 """Sections that are numerics, not the lab: the step sizes change no physics (tested)."""
 
+COUPLED: tuple[tuple[str, ...], ...] = (
+    ("ball.drag_coefficient", "ball.magnus_coefficient", "air.density_kgpm3",
+     "air.viscosity_pas"),
+)
+"""Parameters that act only together, so each group is one imperfection: MuJoCo's fluid
+forces on the ball scale with the air's density and the ball's coefficients (a drag or Magnus
+coefficient in a vacuum, or air on a ball without them, does nothing)."""
+
 
 def imperfections(params: WorldParams) -> tuple[str, ...]:
     """Every ``section.key`` on which ``params`` departs from ``ideal``, random terms and
@@ -59,6 +71,27 @@ def imperfections(params: WorldParams) -> tuple[str, ...]:
             if key not in noise and params.value(key) != ideal.value(key):
                 keys.append(key)
     return tuple(keys)
+
+
+def budget_terms(params: WorldParams) -> tuple[tuple[str, ...], ...]:
+    """The budget's imperfections: each of :func:`imperfections` alone, but the keys of a
+    ``COUPLED`` group together (those of them that depart from ideal, once, where the first
+    of them comes)."""
+    departing = imperfections(params)
+    terms: list[tuple[str, ...]] = []
+    for key in departing:
+        group = next((g for g in COUPLED if key in g), (key,))
+        term = tuple(k for k in group if k in departing)
+        if term not in terms:
+            terms.append(term)
+    return tuple(terms)
+
+
+def _with_values(world: WorldParams, source: WorldParams, keys: tuple[str, ...],
+                 name: str) -> WorldParams:
+    for key in keys:
+        world = world.with_value(key, source.value(key), name=name)
+    return world
 
 
 @dataclass(frozen=True)
@@ -113,13 +146,14 @@ def error_budget(params: WorldParams, *, mode: str = "alone", drops: int = 10, r
     twin = noise_only_twin(params)
     worlds: list[tuple[str, str | None, WorldParams | None, str]] = [
         (params.name, None, params, ""), (twin.name, None, twin, "")]
-    for key in imperfections(params):
+    for keys in budget_terms(params):
+        key = " + ".join(keys)
         try:
             if mode == "alone":
-                world = twin.with_value(key, params.value(key), name=f"twin + {key}")
+                world = _with_values(twin, params, keys, name=f"twin + {key}")
             else:
-                world = params.with_value(key, load_world("ideal").value(key),
-                                          name=f"{params.name} - {key}")
+                world = _with_values(params, load_world("ideal"), keys,
+                                     name=f"{params.name} - {key}")
             worlds.append((world.name, key, world, ""))
         except WorldParameterError as exc:  # a value valid only beside another parameter's
             worlds.append((key, key, None, f"not measurable {mode}: {exc}"))

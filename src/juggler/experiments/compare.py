@@ -18,6 +18,7 @@ from __future__ import annotations
 import copy
 import csv
 import dataclasses
+import hashlib
 import json
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass
@@ -225,8 +226,19 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
     return comparison
 
 
+SLUG_MAX = 60
+"""The longest name part of a store's file name (characters)."""
+
+
 def _slug(text: str) -> str:
-    return "".join(c if c.isalnum() or c in "-_." else "_" for c in text)[-60:]
+    """``text`` as a file-name part: other characters than letters, digits and ``-_.`` become
+    ``_``. A longer text than ``SLUG_MAX`` keeps its start and ends with a hash of the whole,
+    so that two long names (a world with several ``--set``s) never share a store."""
+    slug = "".join(c if c.isalnum() or c in "-_." else "_" for c in text)
+    if len(slug) <= SLUG_MAX:
+        return slug
+    digest = hashlib.sha256(text.encode()).hexdigest()[:12]
+    return f"{slug[:SLUG_MAX - 13]}-{digest}"
 
 
 # ---------------------------------------------------------------------- files

@@ -32,9 +32,11 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import difflib
 import hashlib
 import json
 import math
+import re
 import tomllib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
@@ -492,70 +494,147 @@ def _from_source(source: str) -> Iterator[None]:
         raise WorldFileError(f"{source}: {exc}") from None
 
 
+def _did_you_mean(word: str, choices: Sequence[str]) -> str:
+    """``"; did you mean 'x'?"`` for the choice closest to a misspelled ``word``, or ``""``."""
+    close = difflib.get_close_matches(word, list(choices), n=1)
+    return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _unknown_section(section: str, source: str, *, top_level: bool) -> WorldFileError:
+    """The error of a section (or, in a file, a top-level key) that does not exist."""
+    if top_level:
+        known = ("base", "name", "version", *SECTIONS)
+        return WorldFileError(
+            f"{source}: unknown key {section!r}: expected 'base', 'name', 'version' or "
+            f"a section ({', '.join(SECTIONS)}){_did_you_mean(section, known)}")
+    return WorldFileError(f"{source}: unknown section {section!r}: expected one of "
+                          f"{', '.join(SECTIONS)}{_did_you_mean(section, tuple(SECTIONS))}")
+
+
+def _unknown_key(section: str, key: str, source: str) -> WorldFileError:
+    """The error of a key that section ``section`` does not have: suggests the closest key of
+    the section, or else the section that has exactly this key."""
+    fields = [f.name for f in dataclasses.fields(SECTIONS[section])]
+    hint = _did_you_mean(key, fields)
+    if not hint:
+        elsewhere = [other for other, cls in SECTIONS.items()
+                     if key in {f.name for f in dataclasses.fields(cls)}]
+        if elsewhere:
+            hint = f"; did you mean [{elsewhere[0]}] {key}?"
+    return WorldFileError(f"{source}: [{section}] unknown key {key!r}: expected one of "
+                          f"{', '.join(fields)}{hint}")
+
+
+def _apply(params: WorldParams, data: dict[str, Any], source: str) -> WorldParams:
+    """:func:`apply_overrides` without the ``source`` prefix on the values' own checks."""
+    changes: dict[str, Any] = {}
+    for section, table in data.items():
+        if section in ("base", "name", "version"):
+            continue
+        if section not in SECTIONS:
+            raise _unknown_section(section, source, top_level=True)
+        if not isinstance(table, dict):
+            raise WorldFileError(
+                f"{source}: {section} = {table!r}: expected a [{section}] table")
+        fields = [f.name for f in dataclasses.fields(SECTIONS[section])]
+        for key in table:
+            if key not in fields:
+                raise _unknown_key(section, key, source)
+        changes[section] = dataclasses.replace(getattr(params, section), **table)
+    return dataclasses.replace(params, name=data.get("name", params.name),
+                               version=data.get("version", params.version), **changes)
+
+
 def apply_overrides(params: WorldParams, data: dict[str, Any], source: str) -> WorldParams:
     """Return ``params`` with the sections of a parsed TOML table applied on top.
 
     The table's structure (sections, keys) is checked here; its values by the sections
     themselves as they are rebuilt, their messages prefixed with ``source``.
     """
-    changes: dict[str, Any] = {}
     with _from_source(source):
-        for section, table in data.items():
-            if section in ("base", "name", "version"):
-                continue
-            if section not in SECTIONS:
-                raise WorldFileError(
-                    f"{source}: unknown key {section!r}: expected 'base', 'name', 'version' or "
-                    f"a section ({', '.join(SECTIONS)})")
-            if not isinstance(table, dict):
-                raise WorldFileError(
-                    f"{source}: {section} = {table!r}: expected a [{section}] table")
-            fields = [f.name for f in dataclasses.fields(SECTIONS[section])]
-            for key in table:
-                if key not in fields:
-                    raise WorldFileError(
-                        f"{source}: [{section}] unknown key {key!r}: expected one of "
-                        f"{', '.join(fields)}")
-            changes[section] = dataclasses.replace(getattr(params, section), **table)
-        return dataclasses.replace(params, name=data.get("name", params.name),
-                                   version=data.get("version", params.version), **changes)
+        return _apply(params, data, source)
 
 
 def apply_settings(params: WorldParams, settings: Sequence[str]) -> WorldParams:
-    """Return ``params`` with command-line settings ``SECTION.KEY=VALUE`` applied in order.
+    """Return ``params`` with command-line settings ``SECTION.KEY=VALUE`` applied together.
 
     The value is read as TOML (``0.07``, ``[0, -0.02, -0.03]``, ``"perspective"``); a bare
     word that is not TOML is taken as a string, so ``cameras.projection=orthographic`` works.
-    Each setting is checked like a line of a world file. The world's name gains the settings,
-    so every report and JSON output says which world was really run.
+    Each setting's key and value are checked like a line of a world file; the rules that tie
+    parameters together (``simulation.control_period_s`` a whole multiple of
+    ``simulation.timestep_s``, ...) once all are applied, so their order does not matter.
+    The world's name gains the settings, sorted by key, each as ``section.key=value`` with
+    the spaces around the key and the value removed, so that every report and JSON output
+    says which world was really run, and the same settings always give the same name.
     """
     seen: set[str] = set()
+    given: list[tuple[str, str, str, str]] = []  # (section, key, canonical text, setting)
+    data: dict[str, dict[str, Any]] = {}
     for setting in settings:
         if not setting.isprintable():
             raise WorldFileError(f"--set {setting!r}: expected SECTION.KEY=VALUE on one line")
         source = f"--set {setting}"
         key, equals, text = setting.partition("=")
         section, dot, name = key.strip().partition(".")
+        section, name, text = section.strip(), name.strip(), text.strip()
         if not equals or not dot or not section or not name:
             raise WorldFileError(f"{source}: expected SECTION.KEY=VALUE, e.g. ball.mass_kg=0.07")
         # A key set twice would silently keep the last value: say which one is meant.
-        if key.strip() in seen:
-            raise WorldFileError(f"--set {key.strip()} given twice")
-        seen.add(key.strip())
+        if f"{section}.{name}" in seen:
+            raise WorldFileError(f"--set {section}.{name} given twice")
+        seen.add(f"{section}.{name}")
         if section not in SECTIONS:
-            raise WorldFileError(
-                f"{source}: unknown section {section!r}: expected one of {', '.join(SECTIONS)}")
+            raise _unknown_section(section, source, top_level=False)
+        fields = {f.name: f for f in dataclasses.fields(SECTIONS[section])}
+        if name not in fields:
+            raise _unknown_key(section, name, source)
         try:
-            parsed = tomllib.loads(f"value = {text.strip()}")
+            parsed = tomllib.loads(f"value = {text}")
         except tomllib.TOMLDecodeError:
-            parsed = {"value": text.strip()}
+            parsed = {"value": text}
         if set(parsed) != {"value"}:
             raise WorldFileError(f"{source}: expected a single value after '='")
         value = parsed["value"]
-        params = apply_overrides(params, {section: {name: value}}, source)
-    if settings:
-        params = dataclasses.replace(params, name=f"{params.name} ({', '.join(settings)})")
-    return params
+        with _from_source(source):
+            _checked_value(section, fields[name], value)  # this value on its own
+        data.setdefault(section, {})[name] = value
+        given.append((section, name, f"{section}.{name}={text}", setting))
+    if not settings:
+        return params
+    try:
+        params = _apply(params, data, "--set")
+    except WorldFileError:
+        raise
+    except WorldParameterError as exc:
+        # A rule tying values together: name the settings of the parameters it names (in the
+        # section it reports), else all of them.
+        message = str(exc)
+        reported = re.match(r"\[(\w+)\]", message)
+        blamed = [setting for section, name, _, setting in given
+                  if reported and section == reported.group(1)
+                  and re.search(rf"\b{re.escape(name)}\b", message)]
+        source = " ".join(f"--set {setting}" for setting in (blamed or
+                                                              [g[3] for g in given]))
+        raise WorldFileError(f"{source}: {message}") from None
+    canonical = [text for _, _, text, _ in sorted(given, key=lambda g: (g[0], g[1]))]
+    return dataclasses.replace(params, name=f"{params.name} ({', '.join(canonical)})")
+
+
+def _user_name_problem(name: Any) -> str | None:
+    """Why a user world file may not be called ``name``, or None (a name that is not a string
+    is left to :class:`WorldParams`' own check)."""
+    if not isinstance(name, str):
+        return None
+    if not name.strip():
+        return "expected a non-empty name"
+    if not name.isprintable():
+        return "expected a name of printable characters on one line"
+    claimed = name.strip().casefold()
+    for builtin in BUILTIN_WORLDS:
+        if claimed == builtin or claimed.startswith(f"{builtin} ("):
+            return (f"is the built-in world {builtin!r}'s name: choose another name for your "
+                    "world (or leave name out to use the file's name)")
+    return None
 
 
 def _builtin_text(name: str) -> str:
@@ -604,12 +683,20 @@ def load_world(spec: str | Path) -> WorldParams:
     except (OSError, UnicodeDecodeError) as exc:
         raise WorldFileError(f"{spec_str}: cannot read world file: {exc}") from None
     data = _parse(text, spec_str)
+    if not data:
+        raise WorldFileError(
+            f"{spec_str}: the world file has no settings: expected the world to start from "
+            'and the changes, e.g. base = "lab1989" and [cameras] latency_s = 0.03')
+    if "name" in data and (problem := _user_name_problem(data["name"])):
+        raise WorldFileError(f"{spec_str}: name = {data['name']!r}: {problem}")
     base = data.get("base", "ideal")
     if base not in BUILTIN_WORLDS:
         raise WorldFileError(
             f"{spec_str}: base = {base!r}: expected one of {', '.join(BUILTIN_WORLDS)}")
     params = load_world(base)
-    data.setdefault("name", path.stem)
+    # Named after the file; a file named like a built-in world (a copy of lab1989.toml being
+    # edited) keeps its suffix, so that no output takes it for the built-in world.
+    data.setdefault("name", path.name if path.stem.casefold() in BUILTIN_WORLDS else path.stem)
     data.setdefault("version", 1)  # the file's own revision, not its base's
     return apply_overrides(params, data, spec_str)
 
