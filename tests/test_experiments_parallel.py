@@ -185,3 +185,14 @@ def test_learning_curve_points_and_files(tmp_path) -> None:
         with ExperienceStore.open(store) as opened:
             assert runs == [opened.runs_to_learn(4), len(opened.runs())]
         assert 1 < runs[0] <= runs[1]
+
+
+def test_compare_store_names_of_long_world_names_differ() -> None:
+    """Two worlds whose names differ only before their last 60 characters (several --set)
+    got one store file, so a valid comparison failed; a long name now ends with its hash."""
+    from juggler.experiments.compare import SLUG_MAX, _slug
+
+    tail = " (cameras.latency_s=0.03, paddle.surface_curvature_per_m=[0.0, 0.0])"
+    one, two = _slug("lab1989" + tail), _slug("workshop" + tail)
+    assert one != two and len(one) == len(two) == SLUG_MAX
+    assert _slug("lab1989") == "lab1989" and _slug("a b/c") == "a_b_c"  # short names as before
