@@ -97,23 +97,32 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
     return curves
 
 
+DODGE = 0.08
+"""Each learner's points are moved along the (log) budget axis by this fraction per learner,
+so that the intervals and capped counts of learners at one budget do not cover each other."""
+
+
 def _plot(curves: LearningCurves, path: Path) -> None:
-    fig = new_figure(figsize=(6.0, 3.8))
+    fig = new_figure(figsize=(7.2, 4.0))
     ax = fig.add_subplot()
-    for k, label in enumerate(curves.settings["learners"]):
-        budgets = curves.settings["budgets"]
+    learners = curves.settings["learners"]
+    budgets = curves.settings["budgets"]
+    for k, label in enumerate(learners):
         stats = [curves.points[(label, b)] for b in budgets]
         means = np.array([s.mean for s in stats])
         low = means - np.array([s.ci95[0] if s.ci95 else s.mean for s in stats])
         high = np.array([s.ci95[1] if s.ci95 else s.mean for s in stats]) - means
-        line = ax.errorbar(budgets, means, yerr=[low, high], capsize=3, marker="o",
+        x = np.array(budgets, dtype=float) * (1.0 + DODGE) ** (k - 0.5 * (len(learners) - 1))
+        line = ax.errorbar(x, means, yerr=[low, high], capsize=2, marker="o", markersize=4,
                            label=label)
-        for budget, top, s in zip(budgets, means + high, stats, strict=True):
+        for xk, mean, s in zip(x, means, stats, strict=True):
             if s.capped_runs:  # a capped mean is a lower bound: say how many runs were cut
-                ax.annotate(f"{s.capped_runs}/{s.runs}", (budget, top), fontsize=6,
-                            color=line.lines[0].get_color(), ha="center", va="bottom",
-                            xytext=(0, 2 + 7 * k), textcoords="offset points")
-    ax.margins(y=0.15)  # room above the points for the capped counts
+                ax.annotate(f"{s.capped_runs}/{s.runs}", (xk, mean), fontsize=6,
+                            color=line.lines[0].get_color(), ha="left", va="center",
+                            xytext=(3, 0), textcoords="offset points")
+    ax.set_xscale("log")
+    ax.set_xticks(budgets, [str(b) for b in budgets])
+    ax.minorticks_off()
     ax.set_xlabel("practice hits")
     ax.set_ylabel("mean hits per run (95 % CI)")
     ax.set_title(f"Learning curves, {curves.settings['world']} (k/n: runs capped at "
