@@ -61,6 +61,10 @@ __all__ = ["BALL_LOST_HEIGHT_M", "NEAR_PADDLE_M", "Impact", "Lab", "LabPort", "T
 
 BALL_LOST_HEIGHT_M = -0.6
 """Below this height (paddle coordinates) the ball has fallen past the paddle: it is lost."""
+ENERGY_CEILING_M = 10.0
+"""A ball centre above this height (m) means the physics gained energy: the release is at most
+3 m up, and no swing the robot's joint limits allow sends a ball near 10 m (14 m/s off the
+paddle). A stiff contact spanning too few steps does this without a MuJoCo warning."""
 NEAR_PADDLE_M = 0.3
 """Below this ball-centre height the lab keeps the ball's state every tick (for impacts) and
 shapes the contact under it. It must exceed the ball centre's height at any first touch:
@@ -359,14 +363,18 @@ class Lab:
     def faults(self) -> dict[str, int]:
         """What went wrong in the physics since the reset (ground truth, for evaluation):
         MuJoCo's own warnings (``instability``: bad accelerations, after which MuJoCo resets
-        the state; ``nan``: a position or velocity that is not finite; ``contact_full``: a
-        full contact or constraint buffer) and swing ticks with a motor at its torque limit."""
+        the state, plus 1 if the ball rose above ``ENERGY_CEILING_M``: a contact that gained
+        energy, as one spanning too few physics steps does, which MuJoCo does not warn of;
+        ``nan``: a position or velocity that is not finite; ``contact_full``: a full contact
+        or constraint buffer) and swing ticks with a motor at its torque limit."""
         d = self.physics.data
         w = mujoco.mjtWarning
         count = [int(d.warning[i].number) for i in range(len(d.warning))]
         not_finite = not (np.all(np.isfinite(d.qpos)) and np.all(np.isfinite(d.qvel)))
+        apexes = [i.apex_after_m for i in self.impacts.log.impacts if i.apex_after_m is not None]
+        gained = max([self.impacts.apex_m, *apexes]) > ENERGY_CEILING_M
         return {"nan": count[w.mjWARN_BADQPOS] + count[w.mjWARN_BADQVEL] + int(not_finite),
-                "instability": count[w.mjWARN_BADQACC],
+                "instability": count[w.mjWARN_BADQACC] + int(gained),
                 "contact_full": count[w.mjWARN_CONTACTFULL] + count[w.mjWARN_CNSTRFULL],
                 "torque_saturation_ticks": self.saturated_ticks}
 
