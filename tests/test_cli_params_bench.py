@@ -168,6 +168,9 @@ def test_bench_json_reports_the_documented_figures_consistently(tiny_bench) -> N
                      "physics_only_hits_per_s", "physics_only_ratio", "simulated_s",
                      "practice_hits", "practice_runs")
     assert long_runs["world"] == "ideal" and long_runs["learner"] == "polynomial"
+    ideal = load_world("ideal")  # which world was timed, to its version and values
+    assert (long_runs["world_version"], long_runs["world_hash"]) == (ideal.version,
+                                                                    ideal.parameter_hash())
     assert long_runs["runs"] == 2 and long_runs["max_hits"] == 3
     assert long_runs["practice_hits"] >= 4
     assert long_runs["hits"] == sum(long_runs["hits_per_run"])

@@ -44,7 +44,8 @@ def bench_world(params: WorldParams, *, segments: int = 40) -> dict:
         bare_s += time.perf_counter() - t0
     sim_s = segments * FLIGHT_TICKS * lab.control_period_s
     return {
-        "world": params.name,
+        "world": params.name, "world_version": params.version,
+        "world_hash": params.parameter_hash(),
         "physics_steps": segments * steps,
         "simulated_s": sim_s,
         "frames": frames,
@@ -92,7 +93,8 @@ def bench_closed_loop(params: WorldParams, *, runs: int = 10, max_hits: int = 30
         mujoco.mj_step(m, d, n)
         bare_s += time.perf_counter() - t0
     return {
-        "world": params.name,
+        "world": params.name, "world_version": params.version,
+        "world_hash": params.parameter_hash(),
         "runs": runs,
         "hits": hits,
         "physics_steps": int(sum(steps)),
@@ -160,7 +162,8 @@ def bench_profile(params: WorldParams, *, top: int = 15, runs: int = 2,
     total = sum(row[2] for row in stats.stats.values())  # own times add up to the whole
     rows = sorted(stats.stats.items(), key=lambda item: -item[1][2])[:top]
     return {
-        "world": params.name, "runs": runs, "max_hits": max_hits, "hits": hits,
+        "world": params.name, "world_version": params.version,
+        "world_hash": params.parameter_hash(), "runs": runs, "max_hits": max_hits, "hits": hits,
         "profiled_s": total,
         "top": [{"function": _function_name(key), "calls": int(row[1]), "own_s": row[2],
                  "own_share": row[2] / total if total else 0.0, "cumulative_s": row[3]}
@@ -237,7 +240,8 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
         bare_s += time.process_time() - t0
     total = int(sum(hits))
     return {
-        "world": params.name,
+        "world": params.name, "world_version": params.version,
+        "world_hash": params.parameter_hash(),
         "step_mode": params.simulation.step_mode,
         "learner": "polynomial",
         "practice_hits": practised,
