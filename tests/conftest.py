@@ -2,8 +2,8 @@
 
 MuJoCo picks its OpenGL backend when it is first imported, so ``MUJOCO_GL`` has to be set
 before any test module imports ``mujoco`` (through ``juggler.world``). EGL renders headless;
-the renderer tests skip with a reason when no context can be made. ``setdefault`` keeps a
-backend chosen by the caller.
+the renderer tests skip with a reason when no context can be made (``skip_without_gl``).
+``setdefault`` keeps a backend chosen by the caller.
 """
 
 from __future__ import annotations
@@ -16,6 +16,17 @@ import pytest  # noqa: E402
 
 from juggler.world.lab import Lab  # noqa: E402
 from juggler.world.params import load_world  # noqa: E402
+
+REQUIRE_GL = os.environ.get("JUGGLER_REQUIRE_GL") == "1"
+"""``JUGGLER_REQUIRE_GL=1``: a machine that has OpenGL fails the rendering tests that would
+otherwise skip without it, so that a broken backend cannot pass as a skip."""
+
+
+def skip_without_gl(reason: str) -> None:
+    """Skip a test that needs OpenGL, saying why; fail instead under ``JUGGLER_REQUIRE_GL=1``."""
+    if REQUIRE_GL:
+        pytest.fail(f"JUGGLER_REQUIRE_GL=1 but {reason}")
+    pytest.skip(reason)
 
 
 @pytest.fixture(scope="module")

@@ -16,16 +16,15 @@ import sys
 import warnings
 from pathlib import Path
 
+import gymnasium as gym  # the [test] extra installs it: broken, it fails
 import numpy as np
 import pytest
+from conftest import skip_without_gl
+from gymnasium.utils.env_checker import check_env
 
-gym = pytest.importorskip("gymnasium")
-
-from juggler import task  # noqa: E402
-from juggler.envs import ENV_ID, MAX_EPISODE_STEPS, PaddleAimEnv  # noqa: E402
-from juggler.envs.paddle_aim import BOUNCE_SPREAD_M, ERROR_CAP, HIT_BONUS  # noqa: E402
-
-check_env = pytest.importorskip("gymnasium.utils.env_checker").check_env
+from juggler import task
+from juggler.envs import ENV_ID, MAX_EPISODE_STEPS, PaddleAimEnv
+from juggler.envs.paddle_aim import BOUNCE_SPREAD_M, ERROR_CAP, HIT_BONUS
 
 
 @pytest.fixture(scope="module")
@@ -269,7 +268,8 @@ def test_envs_render_rgb_array() -> None:
                            timeout=120)
     if probe.returncode != 0:
         reason = (probe.stderr.strip().splitlines() or [f"exit {probe.returncode}"])[-1]
-        pytest.skip(f"no OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {reason}")
+        skip_without_gl(f"no OpenGL context (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): "
+                        f"{reason}")
     env = gym.make(ENV_ID, world="ideal", render_mode="rgb_array", width=160, height=120)
     env.reset(seed=0)
     frame = env.render()

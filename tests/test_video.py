@@ -14,6 +14,7 @@ from pathlib import Path
 import imageio.v2 as imageio
 import numpy as np
 import pytest
+from conftest import skip_without_gl
 
 from juggler.experiments import video
 from juggler.experiments.runner import run_episode
@@ -34,7 +35,7 @@ def opengl() -> None:
     try:
         video.check_rendering()
     except video.RenderUnavailable as exc:
-        pytest.skip(str(exc))
+        skip_without_gl(str(exc))
 
 
 def _render(out: Path, **kwargs) -> video.VideoSummary:

@@ -25,6 +25,7 @@ os.environ.setdefault("MUJOCO_GL", "egl")
 import mujoco  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
+from conftest import skip_without_gl
 
 from juggler.interface import CameraFrame  # noqa: E402
 from juggler.world.camera import centroid_px  # noqa: E402
@@ -63,13 +64,13 @@ def opengl() -> None:
                            timeout=120)
     if probe.returncode != 0:
         reason = (probe.stderr.strip().splitlines() or [f"exit status {probe.returncode}"])[-1]
-        pytest.skip(f"no OpenGL context for mujoco.Renderer (MUJOCO_GL={gl!r}): {reason}")
+        skip_without_gl(f"no OpenGL context for mujoco.Renderer (MUJOCO_GL={gl!r}): {reason}")
     model = mujoco.MjModel.from_xml_string(
         '<mujoco><worldbody><geom type="sphere" size="0.1"/></worldbody></mujoco>')
     try:
         mujoco.Renderer(model, 32, 32).close()
     except Exception as exc:  # noqa: BLE001 - any failure means no usable OpenGL here
-        pytest.skip(f"no OpenGL context for mujoco.Renderer (MUJOCO_GL={gl!r}): {exc}")
+        skip_without_gl(f"no OpenGL context for mujoco.Renderer (MUJOCO_GL={gl!r}): {exc}")
 
 
 @pytest.fixture(scope="module", params=["perspective", "orthographic"])
