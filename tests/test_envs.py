@@ -327,6 +327,7 @@ def test_learner_policy_drives_the_env_as_the_runner_does() -> None:
     env.close()
     run = run_episode(Lab(load_world("lab1989")), make_learner("rls"), seed=5, max_hits=30,
                       online_learning=True)
+    # The two agree; 9 pins their number (measured), so that a change in either shows.
     assert run.hits == info["ground_truth"]["successful_hits"] == 9
     np.testing.assert_array_equal(np.array(aims), np.array([row.aim for row in run.rows]))
     assert policy.learned == sum(row.executed and row.result is not None for row in run.rows)

@@ -187,7 +187,7 @@ def test_the_recoil_correction_takes_most_of_a_heavy_balls_bias_out_of_the_peak(
     assert abs(corrected.centre_m_[1] - truth[1]) < 0.004
     assert abs(corrected.centre_m_[0] - truth[0]) < 0.001
     free = SweetSpotLearner(NoLearner(), servo_held=False).fit(records)
-    assert 0.004 < free.centre_m_[1] - truth[1] < 0.007
+    assert 0.004 < free.centre_m_[1] - truth[1] < 0.007  # a pin around the measured 5.4 mm
     assert free.centre_m_[1] > corrected.centre_m_[1]
     assert len(corrected.recoil_m_) == len(corrected.records_)
     assert all(-0.1 < recoil < 0.0 for recoil in corrected.recoil_m_)

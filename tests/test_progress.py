@@ -101,7 +101,9 @@ def test_a_log_hears_from_a_task_that_is_slow_to_count():
     with LoggedProgress(console=console, title="practise + evaluate",
                         log_interval_s=0.05) as bar:
         bar.add_task("sessions", total=4)
-        time.sleep(0.3)
+        deadline = time.monotonic() + 30.0  # a loaded machine may be slow to run the thread
+        while not stream.getvalue() and time.monotonic() < deadline:
+            time.sleep(0.05)
         assert stream.getvalue().startswith("practise + evaluate: 0/4 sessions (0 %)")
     console, stream = _log_console()
     with LoggedProgress(console=console, log_interval_s=60.0) as bar:
