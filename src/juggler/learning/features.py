@@ -35,7 +35,11 @@ CENTRES = np.array([0.0, 0.0, 0.0, 0.0, -4.6, 0.0])
 SCALES = np.array([0.1, 0.1, 0.3, 0.3, 0.4, 1.0])
 FORWARD_TOLERANCE = 0.03
 """Forward selection stops when the best addition lowers the CV error by less than 3 %: a
-smaller gain is within what chance gives an irrelevant variable on ~100 hits."""
+smaller gain is within what chance gives an irrelevant variable on ~100 hits. On fewer it is
+not: on 20 synthetic sets whose needed correction is pure noise, rls (its first choice at 30
+records) chose some variable in 8 and at 120 records in none; lwr at 60 records in 3 of 10.
+An early choice is made again as the records grow (rls at every doubling, lwr and gp at
+every 25 % more, ``memory.RETUNE_GROWTH``)."""
 
 
 FACE_HALF_SIZE_M = 0.5 * geometry.PADDLE_SIZE_M
