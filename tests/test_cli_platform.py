@@ -257,3 +257,23 @@ def test_cli_a_learner_breaking_the_contract_is_one_line(tmp_path, monkeypatch) 
                             "--max-hits", "3", "--jobs", "1"),
                     "learner Short broke the contract: its aim (propose_aim's return) must be "
                     "3 finite numbers")
+
+
+def test_cli_compare_labels_one_learner_twice_with_other_params(tmp_path) -> None:
+    """``--learners polynomial,face=polynomial --param face.face_only=true``: two entries of
+    one learner, told apart by label, each with its own parameters, each practised into its
+    own store; a parameter for no label, or a repeated label, is refused in one line."""
+    args = ["compare", "--learners", "polynomial,face=polynomial", "--worlds", "lab1989",
+            "--seeds", "0", "--practice-hits", "30", "--runs", "2", "--max-hits", "5",
+            "--no-floor", "--jobs", "1", "--out", str(tmp_path / "out"), "--json"]
+    result = _invoke(*args, "--param", "face.face_only=true")
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    params = {entry["label"]: entry["params"] for entry in summary["learners"]}
+    assert params == {"polynomial": {"min_records": 6, "face_only": False},
+                      "face": {"min_records": 6, "face_only": True}}
+    assert [entry["learner"] for entry in summary["results"]] == ["polynomial", "face"]
+    assert len(list((tmp_path / "out" / "stores").glob("*.db"))) == 2
+    _one_line_error(_invoke(*args, "--param", "poly.face_only=true"),
+                    "no learner labelled 'poly' in --learners (labels: polynomial, face)")
+    _one_line_error(_invoke(*args[:2], "face=polynomial,face=rls"), "'face' given twice")

@@ -562,14 +562,42 @@ def evaluate(store_path: str, runs: int, max_hits: int, seed: int, jobs: int | N
                                                  f"{1000 * se:.1f} mm"))
 
 
-def _learner_list(learner_specs: str) -> list[tuple[str, Any]]:
-    """``--learners A,B,...`` -> ``[(label, learner), ...]``, each learner once."""
-    learners: list[tuple[str, Any]] = []
-    for spec in (part.strip() for part in learner_specs.split(",")):
-        if any(label == spec for label, _ in learners):
-            raise InputError(f"--learners: {spec!r} given twice")
-        learners.append((spec, _learner_factory(spec, ())()))
-    return learners
+learners_option = click.option(
+    "--learners", "learner_specs", required=True, metavar="A,B,LABEL=C,...",
+    help="Learners, by name or module:Class / file.py:Class; LABEL=SPEC names one (the same "
+         "learner twice with other --param, e.g. polynomial,face=polynomial).")
+learner_params_option = click.option(
+    "--param", "learner_params", multiple=True, metavar="LABEL.KEY=VALUE",
+    help="A parameter of the learner labelled LABEL (repeatable), e.g. --param "
+         "face.face_only=true; values are read as TOML, bare words as text.")
+
+
+def _learner_list(learner_specs: str,
+                  params: tuple[str, ...] = ()) -> list[tuple[str, Any]]:
+    """``--learners A,B,LABEL=C,...`` and ``--param LABEL.KEY=VALUE`` -> ``[(label,
+    learner), ...]``, each label once; every parameter names a label of the list."""
+    entries: list[tuple[str, str]] = []
+    for part in (part.strip() for part in learner_specs.split(",")):
+        label, equals, spec = part.partition("=")
+        label, spec = (label.strip(), spec.strip()) if equals else (part, part)
+        if not label or not spec:
+            raise InputError(f"--learners: {part!r}: expected a learner or LABEL=LEARNER")
+        if any(label == known for known, _ in entries):
+            raise InputError(f"--learners: {label!r} given twice")
+        entries.append((label, spec))
+    by_label: dict[str, list[str]] = {label: [] for label, _ in entries}
+    for setting in params:
+        key, equals, value = setting.partition("=")
+        label, dot, name = key.strip().rpartition(".")
+        if not equals or not dot or not name:
+            raise InputError(f"--param {setting!r}: expected LABEL.KEY=VALUE, a learner's "
+                             f"label from --learners, e.g. polynomial.min_records=10")
+        if label not in by_label:
+            raise InputError(f"--param {setting!r}: no learner labelled {label!r} in "
+                             f"--learners (labels: {', '.join(by_label)})")
+        by_label[label].append(f"{name}={value}")
+    return [(label, _learner_factory(spec, tuple(by_label[label]))())
+            for label, spec in entries]
 
 
 def _enough_practice(learners: list[tuple[str, Any]], hits: int, option: str) -> None:
@@ -602,8 +630,8 @@ def seed_range(text: str, option: str = "--seeds") -> list[int]:
 
 
 @main.command()
-@click.option("--learners", "learner_specs", required=True, metavar="A,B,...",
-              help="Learners to compare, by name or module:Class / file.py:Class.")
+@learners_option
+@learner_params_option
 @click.option("--worlds", "world_specs", default=DEFAULT_WORLD, show_default=True,
               metavar="W1,W2,...", help="Built-in worlds or TOML world files.")
 @set_option
@@ -629,7 +657,8 @@ def seed_range(text: str, option: str = "--seeds") -> list[int]:
                    "evaluation runs.")
 @json_option
 @friendly_errors
-def compare(learner_specs: str, world_specs: str, settings: tuple[str, ...], seed_text: str,
+def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: str,
+            settings: tuple[str, ...], seed_text: str,
             practice_hits: int, runs: int, max_hits: int, jobs: int | None,
             scheduler: str | None, out_dir: str, with_floor: bool, with_physical: bool,
             as_json: bool) -> None:
@@ -639,7 +668,7 @@ def compare(learner_specs: str, world_specs: str, settings: tuple[str, ...], see
     from juggler.experiments.compare import compare as run_compare
     from juggler.experiments.results import millimetres
 
-    learners = _learner_list(learner_specs)
+    learners = _learner_list(learner_specs, learner_params)
     _enough_practice(learners, practice_hits, f"--practice-hits {practice_hits}")
     worlds = [_world(part.strip(), settings) for part in world_specs.split(",")]
     if len({w.name for w in worlds}) != len(worlds):
@@ -854,8 +883,8 @@ def learners(name: str | None, as_json: bool) -> None:
 
 
 @main.command()
-@click.option("--learners", "learner_specs", required=True, metavar="A,B,...",
-              help="Learners, by name or module:Class / file.py:Class.")
+@learners_option
+@learner_params_option
 @world_option
 @set_option
 @click.option("--seeds", "seed_text", default="0-4", show_default=True, metavar="0-4")
@@ -871,13 +900,14 @@ def learners(name: str | None, as_json: bool) -> None:
               show_default=True, help="Folder for learning_curve.png, curve.json, stores.")
 @json_option
 @friendly_errors
-def curve(learner_specs: str, world: str, settings: tuple[str, ...], seed_text: str,
+def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
+          settings: tuple[str, ...], seed_text: str,
           budget_text: str, runs: int, max_hits: int, jobs: int | None, scheduler: str | None,
           out_dir: str, as_json: bool) -> None:
     """Learning curves: mean hits (95 % CI) against practice hits, one curve per learner."""
     from juggler.experiments.curve import learning_curves
 
-    learners = _learner_list(learner_specs)
+    learners = _learner_list(learner_specs, learner_params)
     try:
         budgets = [int(b) for b in budget_text.split(",")]
     except ValueError:

@@ -28,7 +28,7 @@ from juggler.experiments.compare import (
 from juggler.experiments.parallel import Executor
 from juggler.experiments.plotting import new_figure
 from juggler.experiments.results import RunLengthStats, run_length_stats
-from juggler.learning import Learner, learner_from_description
+from juggler.learning import Learner, describe_learner, learner_from_description
 from juggler.world.params import WorldParams
 
 
@@ -91,6 +91,8 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
     curves = LearningCurves(entries=entries, points=points, settings={
         "world": world.name, "world_version": world.version,
         "world_hash": world.parameter_hash(), "learners": [label for label, _ in learners],
+        "learner_descriptions": [{"label": label, **describe_learner(learner)}
+                                 for label, learner in learners],
         "seeds": list(seeds), "budgets": list(budgets), "runs": runs, "max_hits": max_hits})
     (out / "curve.json").write_text(json.dumps(curves.to_dict(), indent=2) + "\n")
     _plot(curves, out / "learning_curve.png")
