@@ -154,6 +154,9 @@ class OneLineErrors(click.Group):
 @click.version_option(package_name="juggler")
 def main() -> None:
     """Juggler: the 1989 juggling robot of Aboaf, Drucker & Atkeson in MuJoCo."""
+    from juggler.experiments.parallel import one_blas_thread
+
+    one_blas_thread()
 
 
 @main.command()

@@ -91,7 +91,29 @@ class Executor:
         return _joblib_map(min(self.workers, len(tasks)), fn, tasks, progress)
 
 
+_ONE_BLAS_THREAD = False
+
+
+def one_blas_thread() -> None:
+    """Limit this process's BLAS and OpenMP pools to one thread (once; threadpoolctl).
+
+    The learners' least-squares and GP fits are small: the default pool (one thread per core)
+    only fights the other processes for the cores. Measured on this 2-core machine, the
+    polynomial's practice of 1500 hits took 32.6 s of CPU with it and 31.1 s with one thread;
+    over 3000 hits 1.5x, and per hit 2.4x once another job held a core. One thread also makes
+    the floating-point sums independent of the machine's core count. The command line and every worker process call it; the library leaves a user's
+    own process as it is.
+    """
+    global _ONE_BLAS_THREAD
+    if not _ONE_BLAS_THREAD:
+        from threadpoolctl import threadpool_limits
+
+        threadpool_limits(limits=1)
+        _ONE_BLAS_THREAD = True
+
+
 def _indexed(fn: Callable[..., Any], index: int, *args: Any) -> tuple[int, Any]:
+    one_blas_thread()  # in a worker process, before its first task
     return index, fn(*args)
 
 

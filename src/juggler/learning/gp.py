@@ -28,6 +28,12 @@ in closed form for a GP (R&W eq. 5.12: ``v_i - μ_{-i} = [K⁻¹ y]_i / [K⁻¹]
 hyperparameters refitted for each candidate set. ``update`` re-selects and refits them when
 the records have grown by a quarter since the last time, and otherwise recomputes the
 posterior with the kernel kept.
+
+Cost: a GP is cubic in its records, and online learning refits the posterior after every
+hit. Measured (features x, y, one BLAS thread): 12 ms an update at 200 records, 27 ms at 500,
+121 ms at 1000, beside the ~16 ms a hit itself costs; a re-selection with ``"auto"`` costs
+far more. It suits practice of a few hundred hits (the comparisons here use 25-210), not
+online sessions of thousands.
 """
 
 from __future__ import annotations
