@@ -101,8 +101,8 @@ def one_blas_thread() -> None:
     only fights the other processes for the cores. Measured on this 2-core machine, the
     polynomial's practice of 1500 hits took 32.6 s of CPU with it and 31.1 s with one thread;
     over 3000 hits 1.5x, and per hit 2.4x once another job held a core. One thread also makes
-    the floating-point sums independent of the machine's core count. The command line and every worker process call it; the library leaves a user's
-    own process as it is.
+    the floating-point sums independent of the machine's core count. The command line and
+    every worker process call it; the library leaves a user's own process as it is.
     """
     global _ONE_BLAS_THREAD
     if not _ONE_BLAS_THREAD:
