@@ -112,7 +112,7 @@ def test_soak_stops_at_max_runs_where_the_robot_never_hits() -> None:
 
 def test_a_contact_that_gains_energy_counts_as_an_instability() -> None:
     """A stiff contact at a coarse step (1e7 1/s^2 at 2 ms: half a step per contact) throws
-    the ball tens of metres up with no MuJoCo warning; the ball's height above the energy
+    the ball hundreds of metres up with no MuJoCo warning; the ball's height above the energy
     ceiling is counted (it read as a run with no fault)."""
     args = ["juggle", "--world", "ideal", "--runs", "1", "--max-hits", "3", "--jobs", "1",
             "--set", "simulation.control_period_s=0.002", "--set", "simulation.timestep_s=0.002",

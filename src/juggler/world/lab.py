@@ -61,10 +61,13 @@ __all__ = ["BALL_LOST_HEIGHT_M", "NEAR_PADDLE_M", "Impact", "Lab", "LabPort", "T
 
 BALL_LOST_HEIGHT_M = -0.6
 """Below this height (paddle coordinates) the ball has fallen past the paddle: it is lost."""
-ENERGY_CEILING_M = 10.0
-"""A ball centre above this height (m) means the physics gained energy: the release is at most
-3 m up, and no swing the robot's joint limits allow sends a ball near 10 m (14 m/s off the
-paddle). A stiff contact spanning too few steps does this without a MuJoCo warning."""
+ENERGY_CEILING_M = 50.0
+"""A ball centre above this height (m) is taken as physics that gained energy: a stiff contact
+spanning too few steps does that without a MuJoCo warning (an audit's world threw the ball
+546 m up). The robot aims at apexes of about 1 m; one hit of the fastest swing its 8 rad/s
+joints allow, at the highest restitution a world may have (0.95), sends a ball dropped from
+the highest release (3 m) to about 20 m. A heuristic, not a proof: a learner that aimed ever
+higher, hit after hit, could in principle pump a ball past it."""
 NEAR_PADDLE_M = 0.3
 """Below this ball-centre height the lab keeps the ball's state every tick (for impacts) and
 shapes the contact under it. It must exceed the ball centre's height at any first touch:
