@@ -101,3 +101,29 @@ def test_runner_a_learners_malformed_aim_is_a_contract_error_naming_it() -> None
             choose_aim(_AimOf(aim), np.array([0.0, 0.0, 1.0]), state)
     aim, at_target = choose_aim(_AimOf([0.01, 0.0, 1.0]), np.array([0.0, 0.0, 1.0]), state)
     assert aim.tolist() == [0.01, 0.0, 1.0] and not at_target
+
+
+def test_settled_rows_group_the_impacts_as_the_whole_log_does() -> None:
+    """take_settled groups the impacts into contacts as they come (not all of them again for
+    every hit): the rows it hands over, hit by hit, equal those of the whole log grouped at
+    the end (the module's ``contacts``), and the finished run's."""
+    from juggler.experiments.runner import Episode, _hit_result, contacts
+    from juggler.learning import NoLearner
+    from juggler.world.lab import Lab
+    from juggler.world.params import load_world
+
+    lab = Lab(load_world("ideal"))
+    episode = Episode(lab, seed=4, max_hits=12)
+    settled = []
+    while (observation := episode.next_hit()) is not None:
+        episode.hit(NoLearner().propose_aim(episode.target, observation.state))
+        settled += episode.take_settled()
+    settled += episode.take_settled()
+    result = episode.result()
+    assert result.hits == 12 and len(settled) == len(result.rows)
+    assert tuple(settled) == result.rows
+    grouped = contacts(lab.truth.impacts)
+    starts = [contact[0].time_s for contact in grouped]
+    whole = [_hit_result(log, grouped, starts, success=k < result.hits, aimed_at_target=False)
+             for k, log in enumerate(episode.robot.hits)]
+    assert settled == whole

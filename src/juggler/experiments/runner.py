@@ -168,6 +168,11 @@ class Episode:
         self._on_frame = on_frame
         self._measured: list[HitLog] = []
         self._settled = 0  # hits handed over by take_settled()
+        # The impacts grouped into contacts so far, extended as impacts come: regrouping all
+        # of them for every settled hit cost O(impacts) a hit (7 ms at 64,000).
+        self._grouped: list[list[Impact]] = []
+        self._grouped_log: list[Impact] | None = None  # the impact list they come from
+        self._grouped_count = 0  # its impacts grouped so far
         self._aimed_at_target: list[bool] = []
         self._aborted = False  # a hit could not be planned: the run ends at once
         self._stopping = False  # no more swings: let the last hit's ball come down
@@ -284,7 +289,11 @@ class Episode:
     def _rows(self, ks: range, successful_hits: int) -> list[HitResult]:
         """Hits ``ks`` (from 0) beside ground truth; hit k succeeded if it is among the first
         ``successful_hits``. The impacts are grouped into contacts once for all of them."""
-        grouped = contacts(self.lab.truth.impacts)
+        impacts = self.lab.truth.impacts
+        if self._grouped_log is not impacts:  # a new log: group it from its start
+            self._grouped, self._grouped_log, self._grouped_count = [], impacts, 0
+        grouped = _group_into(self._grouped, impacts[self._grouped_count:])
+        self._grouped_count = len(impacts)
         starts = [contact[0].time_s for contact in grouped]
         aimed = self._aimed_at_target
         return [_hit_result(self.robot.hits[k], grouped, starts,
@@ -296,7 +305,12 @@ class Episode:
 def contacts(impacts: list[Impact]) -> list[list[Impact]]:
     """The impacts grouped into contacts: an impact within ``PAIRING_WINDOW_S`` of the start
     of the contact before it belongs to that contact (the world logged it twice)."""
-    grouped: list[list[Impact]] = []
+    return _group_into([], impacts)
+
+
+def _group_into(grouped: list[list[Impact]], impacts: list[Impact]) -> list[list[Impact]]:
+    """Append ``impacts`` (later than those already in ``grouped``) to the contacts
+    ``grouped``, by :func:`contacts`' rule; return ``grouped``."""
     for impact in impacts:
         if grouped and impact.time_s - grouped[-1][0].time_s <= PAIRING_WINDOW_S:
             grouped[-1].append(impact)
