@@ -29,6 +29,23 @@ def skip_without_gl(reason: str) -> None:
     pytest.skip(reason)
 
 
+def assert_one_line_error(result, *fragments: str) -> str:
+    """A command refused its input as the project promises: exit status 2, no traceback,
+    nothing on stdout, one line ``juggler: error: ...`` on stderr naming every fragment;
+    return the line. ``result`` is click's ``CliRunner`` result."""
+    assert result.exit_code == 2, (result.exit_code, result.output, result.exception)
+    assert isinstance(result.exception, SystemExit)  # not an uncaught error
+    assert "Traceback" not in result.output
+    assert result.stdout == ""
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1, lines
+    line = lines[0]
+    assert line.startswith("juggler: error: "), line
+    for fragment in fragments:
+        assert fragment in line, f"{fragment!r} not in {line!r}"
+    return line
+
+
 @pytest.fixture(scope="module")
 def lab(request) -> Lab:
     """A lab of the test module's world, its ``WORLD`` ("ideal" if it names none), built once

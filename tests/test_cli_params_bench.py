@@ -10,6 +10,7 @@ import re
 
 import pytest
 from click.testing import CliRunner, Result
+from conftest import assert_one_line_error
 
 from juggler.cli import main
 from juggler.experiments import bench
@@ -24,19 +25,6 @@ def _ok_json(*args: str):
     result = _invoke(*args, "--json")
     assert result.exit_code == 0, (result.output, result.exception)
     return json.loads(result.stdout)
-
-
-def _one_line_error(result: Result, *fragments: str) -> str:
-    assert result.exit_code == 2, (result.exit_code, result.output, result.exception)
-    assert isinstance(result.exception, SystemExit)  # not an uncaught error
-    assert "Traceback" not in result.output
-    assert result.stdout == ""
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, lines
-    assert lines[0].startswith("juggler: error: "), lines[0]
-    for fragment in fragments:
-        assert fragment in lines[0], f"{fragment!r} not in {lines[0]!r}"
-    return lines[0]
 
 
 # --- juggler params ------------------------------------------------------------------------
@@ -121,12 +109,12 @@ def test_params_table_with_a_world_has_its_column() -> None:
 
 @pytest.mark.parametrize("json_flag", [[], ["--json"]])
 def test_params_unknown_world_is_one_line_exit_2(json_flag: list[str]) -> None:
-    _one_line_error(_invoke("params", "--world", "lab2000", *json_flag),
+    assert_one_line_error(_invoke("params", "--world", "lab2000", *json_flag),
                     "unknown world", "'lab2000'")
 
 
 def test_params_bad_setting_is_one_line_exit_2() -> None:
-    _one_line_error(_invoke("params", "--set", "paddle.restitution=7", "--json"),
+    assert_one_line_error(_invoke("params", "--set", "paddle.restitution=7", "--json"),
                     "paddle.restitution", "restitution")
 
 
@@ -231,7 +219,7 @@ def test_bench_median_keeps_the_repeat_with_the_median_ratio() -> None:
 
 
 def test_bench_unknown_world_is_one_line_exit_2() -> None:
-    _one_line_error(_invoke("bench", "--world", "lab2000", "--json"), "unknown world")
+    assert_one_line_error(_invoke("bench", "--world", "lab2000", "--json"), "unknown world")
 
 
 # --- juggler drop --height -----------------------------------------------------------------
@@ -285,7 +273,7 @@ def test_drop_without_height_uses_the_worlds() -> None:
     ("nan", "nan"),                  # passes click's range (NaN compares false), not the world's
 ])
 def test_impossible_drop_height_is_one_line_exit_2(height: str, fragment: str) -> None:
-    _one_line_error(_invoke("drop", "--world", "ideal", "--drops", "1", "--jobs", "1",
+    assert_one_line_error(_invoke("drop", "--world", "ideal", "--drops", "1", "--jobs", "1",
                             f"--height={height}"), fragment)
 
 

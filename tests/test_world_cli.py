@@ -9,26 +9,13 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner, Result
+from conftest import assert_one_line_error
 
 from juggler.cli import main
 
 
 def _drop(world: str) -> Result:
     return CliRunner().invoke(main, ["drop", "--drops", "1", "--world", world])
-
-
-def _assert_one_line_error(result: Result, *fragments: str) -> str:
-    assert result.exit_code == 2, (result.exit_code, result.output, result.exception)
-    assert isinstance(result.exception, SystemExit)  # not an uncaught error
-    assert "Traceback" not in result.output
-    assert result.stdout == ""
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, lines
-    line = lines[0]
-    assert line.startswith("juggler: error: ")
-    for fragment in fragments:
-        assert fragment in line, f"{fragment!r} not in {line!r}"
-    return line
 
 
 # (name, file text, fragments the message must name besides the file)
@@ -62,22 +49,22 @@ def test_cli_world_file_error_is_one_line_exit_2(tmp_path: Path, case: str, text
                                                  fragments: list[str]) -> None:
     path = tmp_path / f"{case}.toml"
     path.write_text(text)
-    _assert_one_line_error(_drop(str(path)), str(path), *fragments)
+    assert_one_line_error(_drop(str(path)), str(path), *fragments)
 
 
 def test_cli_missing_world_file_is_one_line_exit_2(tmp_path: Path) -> None:
     path = tmp_path / "absent.toml"
-    _assert_one_line_error(_drop(str(path)), str(path), "not found")
+    assert_one_line_error(_drop(str(path)), str(path), "not found")
 
 
 def test_cli_unknown_world_name_is_one_line_exit_2() -> None:
-    _assert_one_line_error(_drop("lab2000"), "unknown world", "'lab2000'", "ideal", "lab1989")
+    assert_one_line_error(_drop("lab2000"), "unknown world", "'lab2000'", "ideal", "lab1989")
 
 
 def test_cli_world_file_not_utf8_is_one_line_exit_2(tmp_path: Path) -> None:
     path = tmp_path / "utf16.toml"
     path.write_bytes("[ball]\nmass_kg = 0.07\n".encode("utf-16"))
-    _assert_one_line_error(_drop(str(path)), str(path))
+    assert_one_line_error(_drop(str(path)), str(path))
 
 
 def test_cli_world_file_error_in_real_process(tmp_path: Path) -> None:
@@ -124,7 +111,7 @@ SETTING_ERRORS = [
                          ids=[c[0].replace("\n", "\\n") for c in SETTING_ERRORS])
 def test_cli_bad_setting_is_one_line_exit_2(setting: str, fragments: list[str]) -> None:
     result = CliRunner().invoke(main, ["drop", "--drops", "1", "--set", setting])
-    _assert_one_line_error(result, *fragments)
+    assert_one_line_error(result, *fragments)
 
 
 def test_cli_setting_changes_the_run_and_names_it() -> None:

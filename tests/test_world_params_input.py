@@ -9,6 +9,7 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner, Result
+from conftest import assert_one_line_error
 
 from juggler.cli import main
 from juggler.world.params import (
@@ -23,20 +24,6 @@ PERIODS = ("simulation.timestep_s=0.002", "simulation.control_period_s=0.002")
 
 def _invoke(*args: str) -> Result:
     return CliRunner().invoke(main, list(args))
-
-
-def _assert_one_line_error(result: Result, *fragments: str) -> str:
-    assert result.exit_code == 2, (result.exit_code, result.output, result.exception)
-    assert isinstance(result.exception, SystemExit)  # not an uncaught error
-    assert "Traceback" not in result.output
-    assert result.stdout == ""
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1, lines
-    line = lines[0]
-    assert line.startswith("juggler: error: ")
-    for fragment in fragments:
-        assert fragment in line, f"{fragment!r} not in {line!r}"
-    return line
 
 
 def _world_file(tmp_path: Path, text: str, stem: str = "mine") -> Path:
@@ -79,7 +66,7 @@ def test_settings_breaking_a_rule_together_name_the_setting_responsible() -> Non
 
 
 def test_cli_settings_breaking_a_rule_is_one_line_exit_2() -> None:
-    _assert_one_line_error(
+    assert_one_line_error(
         _invoke("drop", "--drops", "1", "--set", "paddle.restitution=0.7",
                 "--set", "paddle.restitution_edge_loss=0.3"),
         "--set paddle.restitution=0.7", "--set paddle.restitution_edge_loss=0.3",
@@ -155,7 +142,7 @@ def test_user_file_bad_name_is_refused(tmp_path: Path, case: str, name: str,
     assert message.startswith(f"{path}: ") and "\n" not in message
     for fragment in fragments:
         assert fragment in message, (fragment, message)
-    _assert_one_line_error(_invoke("drop", "--drops", "1", "--world", str(path)),
+    assert_one_line_error(_invoke("drop", "--drops", "1", "--world", str(path)),
                            str(path), *fragments)
     # A name of its own is fine.
     path.write_text('base = "lab1989"\nname = "lab1989-heavy ball"\n[ball]\nmass_kg = 0.05\n')
@@ -181,7 +168,7 @@ def test_empty_world_file_is_refused(tmp_path: Path, text: str) -> None:
     path = _world_file(tmp_path, text)
     with pytest.raises(WorldFileError, match=r"no settings.*base = \"lab1989\""):
         load_world(path)
-    _assert_one_line_error(_invoke("drop", "--drops", "1", "--world", str(path)),
+    assert_one_line_error(_invoke("drop", "--drops", "1", "--world", str(path)),
                            str(path), "no settings", 'base = "lab1989"')
     # base stays optional: a file with only a change starts from ideal.
     world = load_world(_world_file(tmp_path, text + "[ball]\nmass_kg = 0.07\n"))
@@ -210,7 +197,7 @@ def test_world_file_misspelling_gets_a_suggestion(tmp_path: Path, case: str, tex
         load_world(path)
     for fragment in fragments:
         assert fragment in str(info.value), (fragment, str(info.value))
-    _assert_one_line_error(_invoke("drop", "--drops", "1", "--world", str(path)),
+    assert_one_line_error(_invoke("drop", "--drops", "1", "--world", str(path)),
                            str(path), *fragments)
 
 
@@ -231,7 +218,7 @@ def test_setting_misspelling_gets_a_suggestion(case: str, setting: str,
     assert str(info.value).startswith(f"--set {setting}: ")
     for fragment in fragments:
         assert fragment in str(info.value), (fragment, str(info.value))
-    _assert_one_line_error(_invoke("drop", "--drops", "1", "--set", setting),
+    assert_one_line_error(_invoke("drop", "--drops", "1", "--set", setting),
                            f"--set {setting}", *fragments)
     # A key like none of them gets no guess.
     with pytest.raises(WorldFileError) as info:
