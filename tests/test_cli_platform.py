@@ -277,3 +277,78 @@ def test_cli_compare_labels_one_learner_twice_with_other_params(tmp_path) -> Non
     _one_line_error(_invoke(*args, "--param", "poly.face_only=true"),
                     "no learner labelled 'poly' in --learners (labels: polynomial, face)")
     _one_line_error(_invoke(*args[:2], "face=polynomial,face=rls"), "'face' given twice")
+
+
+BUGGY_LEARNER = (
+    "import numpy as np\n"
+    "from juggler.learning import Learner\n"
+    "class Buggy(Learner):\n"
+    "    is_fitted = True\n"
+    "    def propose_aim(self, target, state):\n"
+    "        if state.hit_index > 1:\n"
+    "            raise ZeroDivisionError('the bug in my learner')\n"
+    "        return np.asarray(target, dtype=float)\n"
+    "    def update(self, record): return self\n"
+    "    def reset(self): return self\n")
+
+
+@pytest.mark.parametrize("jobs", ["1", "2"])
+def test_cli_a_user_learners_own_bug_shows_its_frames_not_juggler_s(tmp_path, monkeypatch,
+                                                                     jobs: str) -> None:
+    """A user learner that raises: the error names the learner and the exception, and the
+    traceback shown starts in the user's file (in this process) or at its code sent to a
+    worker (--jobs 2); juggler's frames, the same for every learner, are left out. Exit
+    status 1: the user's code failed, not the input."""
+    (tmp_path / "buggy.py").write_text(BUGGY_LEARNER)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("JUGGLER_TRACEBACK", raising=False)
+    result = _invoke("juggle", "--world", "ideal", "--learner", "buggy.py:Buggy", "--runs", "2",
+                     "--max-hits", "3", "--jobs", jobs)
+    assert result.exit_code == 1, (result.output, result.exception)
+    assert isinstance(result.exception, SystemExit)
+    lines = result.stderr.strip().splitlines()
+    assert lines[0] == ("juggler: error: learner 'buggy.py:Buggy' raised ZeroDivisionError: "
+                        "the bug in my learner"), lines
+    assert "juggler/experiments" not in result.stderr  # none of juggler's frames
+    if jobs == "1":
+        assert "buggy.py\", line 7, in propose_aim" in result.stderr
+        assert "raise ZeroDivisionError('the bug in my learner')" in result.stderr
+    else:  # code sent by value has no file to quote the line from
+        assert "<dynamic-code>\", line 7, in propose_aim" in result.stderr
+
+
+def test_cli_juggler_s_own_errors_keep_their_traceback(tmp_path, monkeypatch) -> None:
+    """With a user learner loaded, an error that passes through none of its frames is not
+    blamed on it; and JUGGLER_TRACEBACK=1 shows a learner's fault with the whole traceback."""
+    from juggler.learning.registry import learner_fault
+
+    (tmp_path / "buggy.py").write_text(BUGGY_LEARNER)
+    monkeypatch.chdir(tmp_path)
+    make_learner("buggy.py:Buggy")
+    try:
+        raise KeyError("juggler's own")
+    except KeyError as exc:
+        assert learner_fault(exc) is None
+    monkeypatch.setenv("JUGGLER_TRACEBACK", "1")
+    result = _invoke("juggle", "--world", "ideal", "--learner", "buggy.py:Buggy", "--runs", "1",
+                     "--max-hits", "3", "--jobs", "1")
+    assert isinstance(result.exception, ZeroDivisionError)
+
+
+def test_cli_a_nested_learner_s_bad_name_names_its_parameter() -> None:
+    _one_line_error(_invoke("juggle", "--learner", "by_hit_index", "--param", "first=bogus"),
+                    "Learner 'by_hit_index', parameter first: Unknown learner 'bogus'")
+
+
+def test_a_learner_without_its_parameters_as_attributes_says_so(tmp_path, monkeypatch) -> None:
+    """get_params reads each constructor parameter back by name (``*args``/``**kwargs``
+    are none); a parameter not kept is named, not an AttributeError from inside."""
+    (tmp_path / "forgetful.py").write_text(
+        BUGGY_LEARNER + "class Plain(Buggy):\n    pass\n"
+        "class Forgetful(Buggy):\n"
+        "    def __init__(self, rate=0.5):\n        self._rate = rate\n")
+    monkeypatch.chdir(tmp_path)
+    assert make_learner("forgetful.py:Plain").get_params() == {}
+    with pytest.raises(TypeError, match="Forgetful keeps no attribute rate for its "
+                                        "constructor parameter"):
+        make_learner("forgetful.py:Forgetful").get_params()

@@ -163,6 +163,35 @@ def test_parallel_dask_cluster_same_numbers(cluster: str) -> None:
     assert _without_elapsed(local.to_dict()) == _without_elapsed(remote.to_dict())
 
 
+def test_parallel_dask_runs_a_users_learner_file(cluster: str, tmp_path, monkeypatch) -> None:
+    """A learner from the user's own file (loaded under a private module name no worker can
+    import) runs on the cluster with the local numbers; one that raises is reported as the
+    learner's fault, with its frame. Dask's serializer sent such a class by reference, and
+    every task failed to unpickle."""
+    (tmp_path / "mine.py").write_text(
+        "import numpy as np\n"
+        "from juggler.learning import Learner\n"
+        "class Mine(Learner):\n"
+        "    is_fitted = True\n"
+        "    def propose_aim(self, target, state):\n"
+        "        if state.hit_index > 4:\n"
+        "            raise RuntimeError('mine fails at hit 5')\n"
+        "        return np.asarray(target, dtype=float) + [0.01, 0.0, 0.0]\n"
+        "    def update(self, record): return self\n"
+        "    def reset(self): return self\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("JUGGLER_TRACEBACK", raising=False)
+    juggle = ["juggle", "--world", "ideal", "--learner", "mine.py:Mine", "--runs", "2",
+              "--max-hits", "2", "--seed", "1", "--json"]
+    assert _json(*juggle, "--scheduler", cluster) == _json(*juggle, "--jobs", "1")
+    juggle[juggle.index("--max-hits") + 1] = "8"
+    result = CliRunner().invoke(main, [*juggle, "--scheduler", cluster])
+    assert result.exit_code == 1, (result.output, result.exception)
+    assert result.stderr.startswith("juggler: error: learner 'mine.py:Mine' raised "
+                                    "RuntimeError: mine fails at hit 5\n"), result.stderr
+    assert '<dynamic-code>", line 7, in propose_aim' in result.stderr
+
+
 def test_learning_curve_points_and_files(tmp_path) -> None:
     """One session per learner and seed, evaluated after each budget; same for any jobs."""
     args = ["curve", "--learners", "constant,rls", "--world", "lab1989", "--seeds", "0",

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import json
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -35,8 +36,6 @@ def _headless_gl() -> None:
     """MuJoCo picks its OpenGL backend when it is first imported, and any command may import
     it (the world does): without a screen, choose EGL before that happens. This only names the
     backend; nothing needs OpenGL unless it renders."""
-    import os
-
     if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
         os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -69,6 +68,16 @@ def friendly_errors(fn: Callable) -> Callable:
         except (WorldParameterError, InputError, ClusterError, ProtocolError,
                 TooFewRecordsError, ContractError, StoreError) as exc:
             _fail(str(exc))
+        except Exception as exc:
+            from juggler.learning.registry import learner_fault
+
+            fault = learner_fault(exc)
+            if fault is None or os.environ.get("JUGGLER_TRACEBACK"):
+                raise  # juggler's own bug, or the whole traceback asked for
+            # The user's learner failed: its frames, not juggler's, are what to debug.
+            click.echo(f"juggler: error: {fault}\n(JUGGLER_TRACEBACK=1 shows the whole "
+                       "traceback.)", err=True)
+            sys.exit(1)
 
     return wrapper
 

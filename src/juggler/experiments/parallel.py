@@ -114,7 +114,20 @@ def one_blas_thread() -> None:
 
 def _indexed(fn: Callable[..., Any], index: int, *args: Any) -> tuple[int, Any]:
     one_blas_thread()  # in a worker process, before its first task
-    return index, fn(*args)
+    try:
+        return index, fn(*args)
+    except Exception as exc:
+        from juggler.learning.registry import note_user_code
+
+        note_user_code(exc)  # so that the command line can say whose bug it is
+        raise
+
+
+def _unpickled_indexed(payload: bytes) -> tuple[int, Any]:
+    """A Dask task sent as one cloudpickle payload: ``(fn, index, *args)``."""
+    import cloudpickle
+
+    return _indexed(*cloudpickle.loads(payload))
 
 
 def _joblib_map(jobs: int, fn, tasks, progress) -> list[Any]:
@@ -143,8 +156,14 @@ def _dask_map(address: str, fn, tasks, progress) -> list[Any]:
         client = Client(address, timeout=10)
     except OSError as exc:
         raise ClusterError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    import cloudpickle
+
     with client:
-        futures = [client.submit(_indexed, fn, i, *task, pure=False)
+        # Pickled here with cloudpickle, by value where the learner is the user's: Dask's own
+        # serializer tries plain pickle first, which sends a user learner's class by
+        # reference to a module (its file, loaded under a private name) no worker can import.
+        futures = [client.submit(_unpickled_indexed, cloudpickle.dumps((fn, i, *task)),
+                                 pure=False)
                    for i, task in enumerate(tasks)]
         results: list[Any] = [None] * len(tasks)
         for done, future in enumerate(as_completed(futures), 1):

@@ -107,7 +107,16 @@ class Learner(ABC):
     def get_params(self) -> dict[str, Any]:
         """Return the constructor parameters by name, with their current values."""
         signature = inspect.signature(type(self).__init__)
-        names = [name for name in signature.parameters if name != "self"]
+        names = [name for name, parameter in signature.parameters.items()
+                 if name != "self" and parameter.kind not in (parameter.VAR_POSITIONAL,
+                                                              parameter.VAR_KEYWORD)]
+        missing = [name for name in names if not hasattr(self, name)]
+        if missing:
+            # The runs record a learner by its parameters: one not kept cannot be recorded.
+            raise TypeError(
+                f"{type(self).__name__} keeps no attribute {', '.join(missing)} for its "
+                "constructor parameter of that name: store each parameter under its own "
+                "name (self.NAME = NAME), or override get_params().")
         return {name: getattr(self, name) for name in names}
 
     def __repr__(self) -> str:

@@ -20,6 +20,7 @@ import importlib.util
 import inspect
 import sys
 import tomllib
+import traceback
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
@@ -79,6 +80,16 @@ class LearnerSpecError(ValueError):
     """A learner name, import path or parameter that cannot be used (one-line message)."""
 
 
+USER_LEARNERS: dict[str, tuple[str, str]] = {}
+"""Every user learner module loaded in this process, by module name: (its source file,
+resolved; the spec it was loaded by). :func:`learner_fault` tells a bug in a user's learner
+from one in juggler by the code its traceback passes through."""
+
+USER_CODE_NOTE = "juggler: raised in the code of user module "
+"""How a worker process marks an exception raised in a user learner's code
+(:func:`note_user_code`), whose frames there have no file name."""
+
+
 def learner_class(spec: str) -> type:
     """The learner class named by ``spec``: a registered name, ``module:Class`` or
     ``file.py:Class``.
@@ -129,6 +140,7 @@ def _import_learner_module(where: str, spec: str):
             raise LearnerSpecError(f"Learner {spec!r}: importing {where} failed: "
                                    f"{type(exc).__name__}: {exc}") from exc
         _pickle_by_value(module)
+        _remember_user_file(module, spec)
         return module
     if str(Path.cwd()) not in sys.path and "" not in sys.path:
         sys.path.insert(0, str(Path.cwd()))  # a module beside the user, as `python -m` would
@@ -139,7 +151,62 @@ def _import_learner_module(where: str, spec: str):
                                f"{type(exc).__name__}: {exc}") from exc
     if module.__name__.partition(".")[0] != "juggler":
         _pickle_by_value(module)
+        _remember_user_file(module, spec)
     return module
+
+
+def _remember_user_file(module, spec: str) -> None:
+    filename = getattr(module, "__file__", None) or ""
+    USER_LEARNERS[module.__name__] = (str(Path(filename).resolve()) if filename else "", spec)
+
+
+def note_user_code(exc: BaseException) -> None:
+    """In a worker process: if ``exc`` passed through a user learner's code, add a note naming
+    its module (the note travels back with the exception; the code's frames do not say).
+
+    cloudpickle sends a user learner's code by value, and its frames are named
+    ``<dynamic-code>`` in the worker; only user learners are sent that way.
+    """
+    tb = exc.__traceback__
+    while tb is not None:
+        if tb.tb_frame.f_code.co_filename == "<dynamic-code>":
+            exc.add_note(USER_CODE_NOTE + str(tb.tb_frame.f_globals.get("__name__")))
+            return
+        tb = tb.tb_next
+
+
+def learner_fault(exc: BaseException) -> str | None:
+    """If ``exc`` was raised in a user learner's own code, a message that says which learner
+    failed and how, with the traceback from its first frame in the user's code (juggler's
+    frames above it are left out: they are the same for every learner); else None.
+
+    From a worker process, the learner is named by :func:`note_user_code`'s note, and the
+    traceback is the worker's: joblib sends it as text in the exception's ``__cause__``, Dask
+    as frames of ``<dynamic-code>``.
+    """
+    notes = [note for note in getattr(exc, "__notes__", ()) if note.startswith(USER_CODE_NOTE)]
+    frames = traceback.extract_tb(exc.__traceback__)
+    if not notes:
+        by_file = {filename: spec for filename, spec in USER_LEARNERS.values() if filename}
+        for index, frame in enumerate(frames):
+            spec = by_file.get(str(Path(frame.filename).resolve()))
+            if spec is not None:
+                where = "".join(traceback.format_list(frames[index:])).rstrip()
+                return (f"learner {spec!r} raised {type(exc).__name__}: {exc}\n"
+                        f"Traceback from the learner (most recent call last):\n{where}")
+        return None
+    module = notes[0][len(USER_CODE_NOTE):]
+    spec = USER_LEARNERS.get(module, ("", module))[1]
+    remote = str(exc.__cause__).strip().strip('"').splitlines() if exc.__cause__ else []
+    first = next((i for i, line in enumerate(remote) if 'File "<dynamic-code>"' in line), None)
+    if first is not None:  # joblib's text
+        where = "\n".join(remote[first:]).rstrip()
+    else:  # Dask's frames
+        first = next((i for i, frame in enumerate(frames)
+                      if frame.filename == "<dynamic-code>"), len(frames))
+        where = "".join(traceback.format_list(frames[first:])).rstrip()
+    return (f"learner {spec!r} raised {type(exc).__name__}: {exc}\n"
+            f"Traceback from the learner, in a worker process:\n{where}")
 
 
 def _pickle_by_value(module) -> None:
@@ -175,13 +242,22 @@ def make_learner(spec: str, **params: Any) -> Learner:
         )
     # A learner's learner parameters (``by_hit_index``'s first, rest) may be given by name.
     hints = inspect.signature(cls.__init__).parameters
-    params = {key: (make_learner(value) if isinstance(value, str)
+    params = {key: (_nested_learner(spec, key, value) if isinstance(value, str)
                     and "Learner" in str(hints[key].annotation) else value)
               for key, value in params.items()}
     try:
         return cls(**params)
     except (TypeError, ValueError) as exc:
         raise LearnerSpecError(f"Learner {spec!r}: {exc}") from exc
+
+
+def _nested_learner(spec: str, key: str, value: str) -> Learner:
+    """The learner named by parameter ``key`` of learner ``spec`` (``--param first=constant``);
+    a bad name is reported as that parameter's."""
+    try:
+        return make_learner(value)
+    except LearnerSpecError as exc:
+        raise LearnerSpecError(f"Learner {spec!r}, parameter {key}: {exc}") from exc
 
 
 def parse_params(items: Iterable[str]) -> dict[str, Any]:
