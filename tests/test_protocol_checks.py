@@ -7,7 +7,11 @@ import numpy as np
 import pytest
 
 from juggler.experiments.protocol import LearningIteration, LearningStage, checks
-from juggler.experiments.results import RunLengthStats, run_length_stats
+from juggler.experiments.results import (
+    RunLengthStats,
+    ratio_confidence_interval,
+    run_length_stats,
+)
 from juggler.task import TARGET
 
 SIGMA = np.array([0.07, 0.07, 0.01])
@@ -122,8 +126,42 @@ def test_ordering_none_below_constant_below_state_based(none, constant, state,
                 "state_based": _stats(state)}
     check = _checks(juggling=juggling)[NAMES[3]]
     assert check.passed is passed
-    n, c, s = (float(np.mean(v)) for v in (none, constant, state))
-    assert check.measured == f"{n:.2f} < {c:.2f} < {s:.2f}"
+    means = [f"{float(np.mean(v)):.2f}" for v in (none, constant, state)]
+    assert check.measured.split(" < ")[0].startswith(means[0])
+    assert [part.split(" ")[0] for part in check.measured.split(" < ")] == means
+
+
+def test_ordering_text_gives_each_mean_its_interval_and_capped_runs() -> None:
+    juggling = {"none": _stats([1, 2, 3]), "constant": _stats([5, 6, 7]),
+                "state_based": _stats([20, 30, 100])}
+    (nl, nh), (cl, ch), (sl, sh) = (juggling[c].ci95 for c in ("none", "constant",
+                                                                "state_based"))
+    assert _checks(juggling=juggling)[NAMES[3]].measured == (
+        f"2.00 ({nl:.2f}-{nh:.2f}) < 6.00 ({cl:.2f}-{ch:.2f}) < "
+        f"50.00 ({sl:.2f}-{sh:.2f}; 1 of 3 capped) (means, 95 % CI)")
+
+
+def test_ratio_text_gives_the_ratio_its_bootstrap_interval() -> None:
+    """The interval is the bootstrap's of mean / mean, the samples resampled apart, from the
+    checks' own stream of the seed: the same seed gives the same text, it contains the point
+    ratio, and a capped numerator makes the ratio a lower bound."""
+    from juggler.experiments.protocol import RATIO_STREAM
+
+    none, constant = [1, 2, 3, 2, 1], [5, 6, 7, 8, 9]
+    juggling = {"none": _stats(none), "constant": _stats(constant),
+                "state_based": _stats([30, 100, 100, 60], max_hits=100)}
+    one = checks(first=_stage(), second=_stage(first_error=(0.2, 0.0, 0.0)),
+                 juggling=juggling, sigma=SIGMA, seed=7)
+    low, high = ratio_confidence_interval(
+        constant, none, seed=np.random.SeedSequence(7, spawn_key=(RATIO_STREAM,)))
+    assert low < 7.0 / 1.8 < high
+    assert one[4].measured == f"{7.0 / 1.8:.2f}x (95 % CI {low:.2f}-{high:.2f})"
+    assert one[5].measured.endswith("; 2 of 4 state-based runs capped: a lower bound")
+    again = checks(first=_stage(), second=_stage(first_error=(0.2, 0.0, 0.0)),
+                   juggling=juggling, sigma=SIGMA, seed=7)
+    assert [c.measured for c in again] == [c.measured for c in one]
+    assert ratio_confidence_interval([1, 2], [0, 0], seed=0) is None  # no denominator
+    assert ratio_confidence_interval([3, 3, 3], [1, 1, 1], seed=0) == (3.0, 3.0)
 
 
 @pytest.mark.parametrize(("none", "constant", "passed"), [
@@ -138,7 +176,7 @@ def test_constant_at_least_twice_none(none, constant, passed: bool) -> None:
     check = _checks(juggling=juggling)[NAMES[4]]
     assert check.passed is passed
     if np.mean(none) > 0:
-        assert check.measured == f"{np.mean(constant) / np.mean(none):.2f}x"
+        assert check.measured.startswith(f"{np.mean(constant) / np.mean(none):.2f}x")
 
 
 @pytest.mark.parametrize(("constant", "state", "passed"), [
@@ -151,7 +189,7 @@ def test_state_based_at_least_twice_constant(constant, state, passed: bool) -> N
                 "state_based": _stats(state)}
     check = _checks(juggling=juggling)[NAMES[5]]
     assert check.passed is passed
-    assert check.measured == f"{np.mean(state) / np.mean(constant):.2f}x"
+    assert check.measured.startswith(f"{np.mean(state) / np.mean(constant):.2f}x")
 
 
 @pytest.mark.parametrize(("state", "passed"), [
@@ -197,7 +235,7 @@ def test_missing_state_based_counts_as_no_hits_and_its_checks_fail() -> None:
     result = _checks(juggling=juggling)
     for name in (NAMES[3], NAMES[5], NAMES[6]):  # the three that use the state-based mean
         assert not result[name].passed, name
-    assert result[NAMES[3]].measured == "2.00 < 6.00 < 0.00"
+    assert result[NAMES[3]].measured.endswith(" < not run (means, 95 % CI)")
     assert result[NAMES[5]].measured == "0.00x"
     assert result[NAMES[6]].measured == "0.00"  # no interval, no capped runs: nothing ran
     # the checks that do not use juggling are unaffected

@@ -37,6 +37,7 @@ from juggler.experiments.results import (
     RunLengthStats,
     RunResult,
     Vec3,
+    ratio_confidence_interval,
     run_length_stats,
 )
 from juggler.learning import (
@@ -69,6 +70,10 @@ VOID_TRIALS_PER_TRIAL = 3
 """A learning iteration gives up after this many void trials (the robot saw no result of the
 hit, or the first hit missed before the second) per trial it needs: a world where most trials
 are void cannot be learned this way, and the protocol says so instead of drawing forever."""
+
+RATIO_STREAM = 0x7A710
+"""The ratio checks' bootstrap draws from the child ``spawn_key=(RATIO_STREAM,)`` of the
+run's seed: apart from the runs' streams and the means' intervals."""
 
 
 class ProtocolError(RuntimeError):
@@ -513,7 +518,8 @@ class Protocol:
             bounce_variability=bounce, first_hit=first, second_hit=second,
             state_model=model, juggling=juggling, error_maps=maps,
             elapsed_s=time.perf_counter() - started,
-            checks=checks(first=first, second=second, juggling=juggling, sigma=self.sigma),
+            checks=checks(first=first, second=second, juggling=juggling, sigma=self.sigma,
+                          seed=self.seed),
             hits=tuple(self._hits), faults=dict(self._faults))
 
     def _keep_hits(self, condition: str, run: int, result: RunResult) -> None:
@@ -585,10 +591,41 @@ def _on_paddle_face(records: list[HitRecord]) -> list[HitRecord]:
 
 
 def checks(*, first: LearningStage, second: LearningStage,
-           juggling: dict[str, RunLengthStats], sigma: np.ndarray) -> tuple[Check, ...]:
+           juggling: dict[str, RunLengthStats], sigma: np.ndarray,
+           seed: int | np.random.SeedSequence = 0) -> tuple[Check, ...]:
     """The paper's observations (DESIGN.md, section 4) restated as checks on this run: the
-    same signs, orderings and rough ratios, not the paper's digits."""
+    same signs, orderings and rough ratios, not the paper's digits.
+
+    A check passes on the point values (means, their ratios); what it reports carries each
+    mean's 95 % interval and capped runs, and each ratio's 95 % bootstrap interval
+    (:func:`ratio_confidence_interval`, drawn from the child RATIO_STREAM of ``seed``), so a
+    pass near its bound can be read as such.
+    """
     out = []
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    ratio_seed = np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, RATIO_STREAM))
+
+    def mean_of(condition: str) -> str:
+        stats = juggling.get(condition)
+        if stats is None:
+            return "not run"
+        ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f}"
+        capped = f"; {stats.capped_runs} of {stats.runs} capped" if stats.capped_runs else ""
+        return f"{stats.mean:.2f}{ci}{capped}{')' if ci else ''}"
+
+    def ratio_of(top: str, bottom: str) -> str:
+        a, b = juggling.get(top), juggling.get(bottom)
+        mean_a = 0.0 if a is None else a.mean
+        text = f"{mean_a / max(b.mean, 1e-9):.2f}x"
+        if a is None:
+            return text
+        interval = ratio_confidence_interval(a.hits, b.hits, seed=ratio_seed)
+        if interval is not None:
+            text += f" (95 % CI {interval[0]:.2f}-{interval[1]:.2f})"
+        if a.capped_runs:
+            text += (f"; {a.capped_runs} of {a.runs} {top.replace('_', '-')} runs capped: "
+                     "a lower bound")
+        return text
 
     def add(name: str, target: str, measured: str, passed: bool) -> None:
         out.append(Check(name=name, target=target, measured=measured, passed=bool(passed)))
@@ -610,10 +647,10 @@ def checks(*, first: LearningStage, second: LearningStage,
     # Not run (too few practice hits to fit): counts as no hits, so the checks fail.
     state = juggling["state_based"].mean if "state_based" in juggling else 0.0
     add("ordering of mean hits", "none < constant < state-based",
-        f"{none:.2f} < {const:.2f} < {state:.2f}", none < const < state)
-    add("constant at least 2x none", ">= 2x", f"{const / max(none, 1e-9):.2f}x",
-        const >= 2 * none)
-    add("state-based at least 2x constant", ">= 2x", f"{state / max(const, 1e-9):.2f}x",
+        " < ".join(mean_of(c) for c in ("none", "constant", "state_based"))
+        + " (means, 95 % CI)", none < const < state)
+    add("constant at least 2x none", ">= 2x", ratio_of("constant", "none"), const >= 2 * none)
+    add("state-based at least 2x constant", ">= 2x", ratio_of("state_based", "constant"),
         state >= 2 * const)
     stats = juggling.get("state_based")
     detail = "" if stats is None else (

@@ -340,6 +340,41 @@ def run_length_stats(hits: Iterable[int], *, max_hits: int,
                           capped_runs=int(np.sum(values >= max_hits)))
 
 
+def ratio_confidence_interval(numerator: Sequence[float], denominator: Sequence[float], *,
+                              seed: int | np.random.SeedSequence,
+                              confidence: float = 0.95) -> tuple[float, float] | None:
+    """Bootstrap confidence interval of ``mean(numerator) / mean(denominator)``, the two
+    samples resampled independently (BCa, else percentile; ``scipy.stats.bootstrap``); its
+    generator is the child ``BOOTSTRAP_STREAM`` of ``seed``, as for the means.
+
+    None for fewer than two values in either sample, or when resamples of the denominator
+    average 0 often enough to leave the interval unbounded.
+    """
+    from scipy.stats import bootstrap
+
+    top, bottom = np.asarray(numerator, dtype=float), np.asarray(denominator, dtype=float)
+    if top.size < 2 or bottom.size < 2 or not np.any(bottom):
+        return None
+
+    def ratio(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.mean(x, axis=axis) / np.mean(y, axis=axis)
+
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    stream = np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, BOOTSTRAP_STREAM))
+    for method in ("BCa", "percentile"):
+        with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
+            warnings.simplefilter("ignore")  # BCa's degenerate-sample warning: we fall back
+            interval = bootstrap((top, bottom), ratio, confidence_level=confidence,
+                                 n_resamples=BOOTSTRAP_RESAMPLES, method=method,
+                                 paired=False, vectorized=True,
+                                 rng=np.random.default_rng(stream)).confidence_interval
+        low, high = float(interval.low), float(interval.high)
+        if np.isfinite(low) and np.isfinite(high):
+            return low, high
+    return None
+
+
 def mean_confidence_interval(values: Sequence[float], *, seed: int | np.random.SeedSequence,
                              confidence: float = 0.95) -> tuple[float, float] | None:
     """Bootstrap (BCa) confidence interval of the mean; None for fewer than two values.
