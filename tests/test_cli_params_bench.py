@@ -147,7 +147,10 @@ def _check_median(d: dict, repeats: int) -> None:
 def test_bench_json_reports_the_documented_figures_consistently(tiny_bench) -> None:
     r = _ok_json("bench", "--world", "ideal", "--repeats", "2")
     assert set(r) == {"hits_per_s", "bare_physics_hits_per_s", "ratio", "closed_loop",
-                      "world", "long_runs"}
+                      "world", "long_runs", "software", "cpus"}
+    import juggler
+    from juggler.experiments.parallel import cpu_count
+    assert r["software"] == juggler.software_versions() and r["cpus"] == cpu_count()
 
     long_runs = r["long_runs"]
     _positive_finite(long_runs, "hits", "hits_per_s", "bare_fixed_step_hits_per_s", "ratio",

@@ -269,6 +269,10 @@ def test_cli_compare_labels_one_learner_twice_with_other_params(tmp_path) -> Non
     result = _invoke(*args, "--param", "face.face_only=true")
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
+    import juggler
+    assert summary["software"] == juggler.software_versions()  # beside the numbers
+    assert json.loads((tmp_path / "out" / "compare.json").read_text())["software"] == (
+        summary["software"])
     params = {entry["label"]: entry["params"] for entry in summary["learners"]}
     assert params == {"polynomial": {"min_records": 6, "face_only": False},
                       "face": {"min_records": 6, "face_only": True}}

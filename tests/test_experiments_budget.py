@@ -88,6 +88,8 @@ def test_budget_cli_writes_table_chart_and_json(tmp_path) -> None:
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
     assert summary["mode"] == "removed"
+    import juggler
+    assert summary["software"] == juggler.software_versions()
     assert summary["world_version"] == load_world("ideal").version
     assert [c["key"] for c in summary["imperfections"]] == ["paddle.restitution"]
     for name in ("budget.json", "budget.md", "budget.png"):

@@ -201,6 +201,8 @@ def test_learning_curve_points_and_files(tmp_path) -> None:
     assert [(c["learner"], c["practice_hits"]) for c in one["curves"]] == [
         ("constant", 4), ("constant", 8), ("rls", 4), ("rls", 8)]
     assert one["curves"] == two["curves"]
+    import juggler
+    assert one["software"] == juggler.software_versions()
     assert [e["practice_hits"] for e in one["results"]] == [4, 8, 4, 8]
     assert (tmp_path / "one" / "learning_curve.png").stat().st_size > 0
     assert len(list((tmp_path / "one" / "stores").glob("*.db"))) == 2

@@ -35,6 +35,13 @@ def test_reproduce_small_budget_writes_every_output(tmp_path: Path) -> None:
     rows = (out / "hits.csv").read_text().splitlines()
     assert rows[0].startswith("condition,run,hit")
     assert len(rows) > 1 + 3
+    # The versions the numbers depend on are recorded beside them, and in the report.
+    import mujoco
+
+    import juggler
+    assert results["software"] == juggler.software_versions()
+    assert results["software"]["mujoco"] == mujoco.__version__
+    assert f"| {mujoco.__version__} |" in (out / "report.md").read_text()
 
 
 def test_reproduce_too_few_practice_hits_skips_the_state_based_condition(

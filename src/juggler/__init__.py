@@ -10,3 +10,17 @@ Layout (the halves of the design, see DESIGN.md):
 """
 
 __version__ = "0.1.0"
+
+
+def software_versions() -> dict[str, str]:
+    """The versions an output's numbers depend on, recorded beside them: juggler; MuJoCo (the
+    physics, to the bit); NumPy and SciPy (the learners' sums, the bootstrap intervals); and
+    Python. Same seed, same numbers holds for the same versions."""
+    import platform
+
+    import mujoco
+    import numpy
+    import scipy
+
+    return {"juggler": __version__, "mujoco": mujoco.__version__, "numpy": numpy.__version__,
+            "scipy": scipy.__version__, "python": platform.python_version()}

@@ -15,6 +15,8 @@ import time
 import mujoco
 import numpy as np
 
+from juggler import software_versions
+from juggler.experiments.parallel import cpu_count
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams
 
@@ -278,7 +280,8 @@ def bench_report(params: WorldParams, *, repeats: int = 3, profile: int | None =
     report = {**{k: loop[k] for k in ("hits_per_s", "bare_physics_hits_per_s", "ratio")},
               "closed_loop": loop,
               "world": bench_median(bench_world, repeats, params=params),
-              "long_runs": bench_median(bench_long_runs, repeats, params=params)}
+              "long_runs": bench_median(bench_long_runs, repeats, params=params),
+              "software": software_versions(), "cpus": cpu_count()}
     if profile is not None:
         report["profile"] = bench_profile(params, top=profile)
     return report

@@ -28,12 +28,13 @@ from __future__ import annotations
 import dataclasses
 import json
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
+from juggler import software_versions
 from juggler.experiments.parallel import Executor, juggling_run
 from juggler.experiments.plotting import new_figure
 from juggler.experiments.results import RunLengthStats, mean_confidence_interval, run_length_stats
@@ -128,10 +129,13 @@ class Budget:
     world_condition: Condition
     floor: Condition
     conditions: tuple[Condition, ...]
+    software: dict[str, str] = field(default_factory=software_versions)
+    """The versions the numbers were made with."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"world": self.world, "world_version": self.world_version,
                 "world_hash": self.world_hash, "mode": self.mode, "seed": self.seed,
+                "software": dict(self.software),
                 "world_condition": self.world_condition.to_dict(),
                 "noise_floor": self.floor.to_dict(),
                 "imperfections": [c.to_dict() for c in self.conditions]}

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from juggler import software_versions
 from juggler.experiments.juggle import juggle
 from juggler.experiments.parallel import Executor
 from juggler.experiments.plotting import new_figure
@@ -221,7 +222,8 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
         "worlds": [{"name": p.name, "version": p.version, "hash": p.parameter_hash()}
                    for p in worlds],
         "seeds": list(seeds), "practice_hits": practice_hits, "runs": runs,
-        "max_hits": max_hits, "noise_floor": floor, "physical_twin": physical_twin})
+        "max_hits": max_hits, "noise_floor": floor, "physical_twin": physical_twin,
+        "software": software_versions()})
     write_files(comparison, out)
     return comparison
 

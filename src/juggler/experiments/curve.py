@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 
+from juggler import software_versions
 from juggler.experiments.compare import (
     CompareEntry,
     _slug,
@@ -93,7 +94,8 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
         "world_hash": world.parameter_hash(), "learners": [label for label, _ in learners],
         "learner_descriptions": [{"label": label, **describe_learner(learner)}
                                  for label, learner in learners],
-        "seeds": list(seeds), "budgets": list(budgets), "runs": runs, "max_hits": max_hits})
+        "seeds": list(seeds), "budgets": list(budgets), "runs": runs, "max_hits": max_hits,
+        "software": software_versions()})
     (out / "curve.json").write_text(json.dumps(curves.to_dict(), indent=2) + "\n")
     _plot(curves, out / "learning_curve.png")
     return curves

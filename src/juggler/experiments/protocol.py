@@ -274,6 +274,8 @@ class ProtocolResults:
     """Per juggling condition, the faults its runs saw."""
     beyond: BeyondPaper | None = None
     """``juggler reproduce --beyond``: this project's learners on the same world and seed."""
+    software: dict[str, str] = field(default_factory=dict)
+    """The versions the numbers were made with (``juggler.software_versions``)."""
     # Every hit, in the order made: ``hits.csv``, not ``results.json``.
     hits: tuple[ProtocolHit, ...] = field(default=(), repr=False)
 
@@ -295,7 +297,8 @@ class ProtocolResults:
         out: dict[str, Any] = {
             "world": self.world, "world_version": self.world_version,
             "world_hash": self.world_hash, "seed": self.seed,
-            "juggler_version": self.juggler_version, "target": list(self.target),
+            "juggler_version": self.juggler_version, "software": dict(self.software),
+            "target": list(self.target),
             "bounce_variability": {"drops": self.bounce_variability.drops,
                                    "landing_std_m": list(self.bounce_variability.landing_std_m),
                                    "apex_std_m": self.bounce_variability.apex_std_m,
@@ -514,7 +517,8 @@ class Protocol:
         return ProtocolResults(
             world=params.name, world_version=params.version,
             world_hash=params.parameter_hash(), seed=self.seed,
-            juggler_version=juggler.__version__, target=TARGET,
+            juggler_version=juggler.__version__, software=juggler.software_versions(),
+            target=TARGET,
             bounce_variability=bounce, first_hit=first, second_hit=second,
             state_model=model, juggling=juggling, error_maps=maps,
             elapsed_s=time.perf_counter() - started,

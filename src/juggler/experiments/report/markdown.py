@@ -62,10 +62,12 @@ def _header_section(results: ProtocolResults) -> str:
         "numbers. Positions in metres, paddle coordinates; the task vector is (x, y, z) = where "
         "the ball lands next on the paddle and how high it rises; error = result − target.",
         "",
-        *table(["world", "version", "parameter hash", "seed", "run time", "juggler version"],
+        *table(["world", "version", "parameter hash", "seed", "run time", "juggler version",
+                "MuJoCo version"],
                [[f"`{results.world}`", str(results.world_version),
                  f"`{results.world_hash[:16]}`", str(results.seed),
-                 duration(results.elapsed_s), results.juggler_version]]),
+                 duration(results.elapsed_s), results.juggler_version,
+                 results.software.get("mujoco", "-")]]),
     ])
 
 
