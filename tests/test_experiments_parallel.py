@@ -192,6 +192,41 @@ def test_parallel_dask_runs_a_users_learner_file(cluster: str, tmp_path, monkeyp
     assert '<dynamic-code>", line 7, in propose_aim' in result.stderr
 
 
+def test_compare_with_a_users_learner_file_on_workers(tmp_path, monkeypatch) -> None:
+    """compare with ``LABEL=file.py:Class`` on two workers gives the numbers of one process,
+    and its stores can be evaluated. A worker gets the class by value, without its file: it
+    recorded the class under its private module name, which nothing could import back, and
+    the sweep failed with a traceback."""
+    (tmp_path / "mine.py").write_text(
+        "import numpy as np\n"
+        "from juggler.learning import Learner\n"
+        "class Mine(Learner):\n"
+        "    is_fitted = True\n"
+        "    def __init__(self, rate=0.3):\n"
+        "        self.rate = rate\n"
+        "        self.reset()\n"
+        "    def reset(self):\n"
+        "        self.delta_ = np.zeros(3); return self\n"
+        "    def update(self, record):\n"
+        "        self.delta_ += self.rate * np.subtract(record.result, record.target)\n"
+        "        return self\n"
+        "    def propose_aim(self, target, state):\n"
+        "        return np.asarray(target, float) - self.delta_\n")
+    monkeypatch.chdir(tmp_path)
+    args = ["compare", "--learners", "mine=mine.py:Mine", "--worlds", "lab1989", "--seeds",
+            "0-1", "--practice-hits", "12", "--runs", "2", "--max-hits", "10", "--no-floor",
+            "--json"]
+    one = _json(*args, "--jobs", "1", "--out", "one")
+    two = _json(*args, "--jobs", "2", "--out", "two")
+    spec = f"{tmp_path / 'mine.py'}:Mine"
+    assert [entry["learner"] for entry in two["learners"]] == [spec]
+    strip = [{k: v for k, v in e.items() if k != "store"} for e in one["results"]]
+    assert strip == [{k: v for k, v in e.items() if k != "store"} for e in two["results"]]
+    evaluated = _json("evaluate", "--store", "two/stores/mine--lab1989--seed1.db", "--runs",
+                      "2", "--max-hits", "5", "--json")
+    assert evaluated["learner"]["learner"] == spec
+
+
 def test_learning_curve_points_and_files(tmp_path) -> None:
     """One session per learner and seed, evaluated after each budget; same for any jobs."""
     args = ["curve", "--learners", "constant,rls", "--world", "lab1989", "--seeds", "0",

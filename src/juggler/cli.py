@@ -62,11 +62,12 @@ def friendly_errors(fn: Callable) -> Callable:
         from juggler.experiments.protocol import ProtocolError
         from juggler.experiments.store import StoreError
         from juggler.learning.base import ContractError, TooFewRecordsError
+        from juggler.learning.registry import LearnerSpecError
 
         try:
             return fn(*args, **kwargs)
         except (WorldParameterError, InputError, ClusterError, ProtocolError,
-                TooFewRecordsError, ContractError, StoreError) as exc:
+                TooFewRecordsError, ContractError, StoreError, LearnerSpecError) as exc:
             _fail(str(exc))
         except Exception as exc:
             from juggler.learning.registry import learner_fault

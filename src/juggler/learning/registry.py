@@ -122,6 +122,10 @@ def learner_class(spec: str) -> type:
     if inspect.isabstract(cls):
         abstract = ", ".join(sorted(cls.__abstractmethods__))
         raise LearnerSpecError(f"Learner {spec!r} leaves abstract: {abstract}.")
+    if where.endswith(".py") and "__juggler_spec__" not in cls.__dict__:
+        # The class's name for the stores, carried by the class itself: a worker process
+        # gets the class by value (cloudpickle), without the file it was loaded from.
+        cls.__juggler_spec__ = f"{module.__file__}:{cls.__qualname__}"
     return cls
 
 
@@ -337,6 +341,8 @@ def learner_spec(learner: Any) -> str:
     cls = type(learner)
     if LEARNERS.get(getattr(cls, "name", None)) is cls:
         return cls.name
+    if "__juggler_spec__" in cls.__dict__:  # loaded from a file (learner_class)
+        return cls.__dict__["__juggler_spec__"]
     module = sys.modules.get(cls.__module__)
     file = getattr(module, "__file__", None)
     if cls.__module__.startswith("_juggler_user_learner_") and file:
