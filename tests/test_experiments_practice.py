@@ -187,6 +187,34 @@ def test_evaluate_fits_the_stored_learner_and_reports_run_lengths(uninterrupted)
     assert "state_variables" not in summary  # the polynomial's variables are the paper's
 
 
+def test_evaluate_set_changes_the_stored_world_for_the_evaluation_only(uninterrupted,
+                                                                        lab1989) -> None:
+    """``evaluate --set``: the practised learner in its world changed after practice. The
+    world's name and hash say so, the runs are those of that world (as juggle gives them with
+    the same learner and seed), and a bad setting is refused in one line."""
+    import copy
+
+    from conftest import assert_one_line_error
+
+    from juggler.experiments.juggle import juggle
+    from juggler.experiments.practice import fitted_learner
+    from juggler.world.params import apply_settings
+
+    path, _ = uninterrupted
+    setting = "cameras.latency_s=0.02"
+    summary = evaluate(path, runs=3, max_hits=10, seed=1, settings=[setting])
+    changed = apply_settings(lab1989, [setting])
+    assert summary["world"] == f"lab1989 ({setting})"
+    assert summary["world_hash"] == changed.parameter_hash() != lab1989.parameter_hash()
+    with ExperienceStore.open(path) as store:
+        learner, _ = fitted_learner(store)
+    runs = juggle(changed, lambda: copy.deepcopy(learner), runs=3, max_hits=10, seed=1)
+    assert [run["hits"] for run in summary["runs"]] == [run.hits for run in runs]
+    assert_one_line_error(CliRunner().invoke(main, ["evaluate", "--store", str(path), "--set",
+                                                    "cameras.bogus=1"]),
+                          "--set cameras.bogus=1", "unknown key 'bogus'")
+
+
 def test_evaluate_reports_the_state_variables_a_regression_learner_chose(lab1989,
                                                                          tmp_path) -> None:
     """lwr with features=auto picks its variables by leave-one-out; evaluate reports them

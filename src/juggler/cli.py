@@ -535,6 +535,7 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
 @main.command()
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), required=True,
               help="Experience store of a practice session.")
+@set_option
 @click.option("--runs", type=click.IntRange(min=1), default=20, show_default=True)
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
               show_default=True, help="End a run after this many successful hits (the cap).")
@@ -543,16 +544,17 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
 @scheduler_option
 @json_option
 @friendly_errors
-def evaluate(store_path: str, runs: int, max_hits: int, seed: int, jobs: int | None,
-             scheduler: str | None, as_json: bool) -> None:
-    """Fit the session's learner on its stored hits and juggle with learning frozen."""
+def evaluate(store_path: str, settings: tuple[str, ...], runs: int, max_hits: int, seed: int,
+             jobs: int | None, scheduler: str | None, as_json: bool) -> None:
+    """Fit the session's learner on its stored hits and juggle with learning frozen, in the
+    session's world (changed for this evaluation by any --set)."""
     from juggler.experiments.practice import evaluate as run_evaluate
 
     with progress_bar("evaluating", runs) as bar:
         task = bar.add_task("runs", total=runs)
         summary = run_evaluate(store_path, runs=runs, max_hits=max_hits, seed=seed,
                                progress=lambda n: bar.update(task, completed=n),
-                               executor=_executor(jobs, scheduler))
+                               executor=_executor(jobs, scheduler), settings=settings)
     if as_json:
         emit_json(summary)
         return

@@ -19,7 +19,7 @@ from __future__ import annotations
 import copy
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -39,7 +39,7 @@ from juggler.learning import (
     learner_from_description,
 )
 from juggler.world.lab import Lab
-from juggler.world.params import WorldParams, apply_overrides
+from juggler.world.params import WorldParams, apply_overrides, apply_settings
 
 IDENTITY_KEYS = ("world", "world_version", "world_hash", "learner", "seed", "juggler_version")
 """What a resumed session must share with the store's: a store from another world, learner,
@@ -251,11 +251,17 @@ def fitted_learner(store: ExperienceStore, hits: int | None = None) -> tuple[Lea
 
 def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
              progress: Callable[[int], None] | None = None,
-             executor: Executor | None = None) -> dict[str, Any]:
+             executor: Executor | None = None,
+             settings: Sequence[str] = ()) -> dict[str, Any]:
     """Fit the session's learner on its stored records and juggle ``runs`` runs with learning
-    frozen; the ``juggle --json`` summary plus the store's identity."""
+    frozen; the ``juggle --json`` summary plus the store's identity.
+
+    ``settings`` (``"SECTION.KEY=VALUE"``, as ``--set``) change the store's world for the
+    evaluation only: how the practised learner fares in a world changed after practice. The
+    summary's world name records them.
+    """
     with ExperienceStore.open(store_path) as store:
-        params = stored_world(store)
+        params = apply_settings(stored_world(store), settings)
         learner, fitted_on = fitted_learner(store)
         session = store.session()
         digest = store.records_sha256()
