@@ -356,3 +356,21 @@ def test_a_learner_without_its_parameters_as_attributes_says_so(tmp_path, monkey
     with pytest.raises(TypeError, match="Forgetful keeps no attribute rate for its "
                                         "constructor parameter"):
         make_learner("forgetful.py:Forgetful").get_params()
+
+
+def test_cli_a_sweeps_learner_short_of_records_says_which_and_what_to_raise(tmp_path) -> None:
+    """The face-only polynomial counts only hits on the paddle's face: 10 practice hits pass
+    the check before the sweep (its fit_minimum is 6) and leave it 5 on seed 1. compare and
+    curve then name the learner, world, seed and budget, and the option to raise (the advice
+    was practice --resume, which does not fit a sweep)."""
+    common = ["--param", "face.face_only=true", "--seeds", "1", "--runs", "1", "--max-hits",
+              "3", "--jobs", "1"]
+    _one_line_error(_invoke("compare", "--learners", "face=polynomial", "--worlds", "lab1989",
+                            "--practice-hits", "10", "--no-floor", *common,
+                            "--out", str(tmp_path / "c")),
+                    "Got 5. (learner 'face' in lab1989, seed 1, after 10 practice hits: give "
+                    "a larger --practice-hits.)")
+    _one_line_error(_invoke("curve", "--learners", "face=polynomial", "--world", "lab1989",
+                            "--budgets", "10", *common, "--out", str(tmp_path / "k")),
+                    "Got 5. (learner 'face' in lab1989, seed 1, after 10 practice hits: give "
+                    "a larger --budgets.)")

@@ -105,11 +105,21 @@ def compare_task(params: WorldParams, learner: Learner, label: str, seed: int,
     with ExperienceStore.open(path) as opened:
         # A store kept from a longer comparison in the same --out holds more: the learner
         # after practice_hits of them is the one asked for (its first hits are the same).
-        learned, fitted_on = fitted_learner(opened, practice_hits)
+        learned, fitted_on = fitted_learner(opened, practice_hits, advice=sweep_advice(
+            label, params, seed, practice_hits, "--practice-hits"))
         practice_runs = practice_runs_to(opened, session, fitted_on)
     return evaluation_entry(params, lambda: learned, label=label, seed=seed, runs=runs,
                             max_hits=max_hits, practice_hits=fitted_on,
                             practice_runs=practice_runs, store=str(path))
+
+
+def sweep_advice(label: str, params: WorldParams, seed: int, hits: int, option: str) -> str:
+    """What to do when a sweep's learner cannot fit what it practised: which learner, world,
+    seed and budget, and the option to raise (a learner's ``fit_minimum`` is checked before
+    the sweep, but some count only some hits: the face-only polynomial, those on the
+    paddle's face)."""
+    return (f"(learner {label!r} in {params.name}, seed {seed}, after {hits} practice hits: "
+            f"give a larger {option}.)")
 
 
 def practice_runs_to(store, session, hits: int) -> int:

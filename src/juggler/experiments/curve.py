@@ -25,11 +25,13 @@ from juggler.experiments.compare import (
     evaluation_entry,
     practice_runs_to,
     resumed_practice,
+    sweep_advice,
 )
 from juggler.experiments.parallel import Executor
 from juggler.experiments.plotting import new_figure
 from juggler.experiments.results import RunLengthStats, run_length_stats
 from juggler.learning import Learner, describe_learner, learner_from_description
+from juggler.learning.base import TooFewRecordsError
 from juggler.world.params import WorldParams
 
 
@@ -50,7 +52,11 @@ def curve_task(params: WorldParams, learner: Learner, label: str, seed: int,
                          for budget in budgets}
     entries = []
     for budget in budgets:
-        fitted = learner_from_description(description).fit(records[:budget])
+        try:
+            fitted = learner_from_description(description).fit(records[:budget])
+        except TooFewRecordsError as exc:
+            raise TooFewRecordsError(f"store {path}: {exc} " + sweep_advice(
+                label, params, seed, budget, "--budgets")) from None
         entries.append((budget, evaluation_entry(
             params, lambda fitted=fitted: fitted, label=label, seed=seed, runs=runs,
             max_hits=max_hits, practice_hits=min(budget, len(records)),

@@ -233,9 +233,14 @@ def stored_world(store: ExperienceStore) -> WorldParams:
     return params
 
 
-def fitted_learner(store: ExperienceStore, hits: int | None = None) -> tuple[Learner, int]:
+def fitted_learner(store: ExperienceStore, hits: int | None = None, *,
+                   advice: str | None = None) -> tuple[Learner, int]:
     """The session's learner, fitted on every record it learned from (with ``hits``, on the
-    first ``hits`` of them: the learner after that much practice); and their number."""
+    first ``hits`` of them: the learner after that much practice); and their number.
+
+    Too few records for its fit (``TooFewRecordsError``) is a one-line ``StoreError`` that
+    ends with ``advice``: by default, how to practise on.
+    """
     records = store.learned_records()
     if hits is not None:
         records = records[:hits]
@@ -243,9 +248,9 @@ def fitted_learner(store: ExperienceStore, hits: int | None = None) -> tuple[Lea
     try:
         learner.fit(records)
     except TooFewRecordsError as exc:
-        raise StoreError(f"store {store.path}: {exc} Practise on with juggler practice "
-                         "--resume (the same --world, --learner and --seed) and a larger "
-                         "--hits.") from None
+        advice = advice or ("Practise on with juggler practice --resume (the same --world, "
+                            "--learner and --seed) and a larger --hits.")
+        raise StoreError(f"store {store.path}: {exc} {advice}") from None
     return learner, len(records)
 
 
