@@ -374,3 +374,18 @@ def test_cli_a_sweeps_learner_short_of_records_says_which_and_what_to_raise(tmp_
                             "--budgets", "10", *common, "--out", str(tmp_path / "k")),
                     "Got 5. (learner 'face' in lab1989, seed 1, after 10 practice hits: give "
                     "a larger --budgets.)")
+
+
+def test_cli_a_learner_left_unfitted_by_its_practice_is_refused(tmp_path) -> None:
+    """gp waits for 10 records before it proposes: after 5 practice hits it would aim at the
+    target on every hit, and its results were no learning's under its name. compare, curve
+    and evaluate now say so in one line."""
+    args = ["--seeds", "0", "--runs", "1", "--max-hits", "3", "--jobs", "1"]
+    message = "learner 'gp' is not fitted on 5 learned hits: it would aim at the target"
+    _one_line_error(_invoke("compare", "--learners", "gp", "--worlds", "lab1989",
+                            "--practice-hits", "5", "--no-floor", *args,
+                            "--out", str(tmp_path / "c")), message)
+    _one_line_error(_invoke("curve", "--learners", "gp", "--world", "lab1989", "--budgets", "5",
+                            *args, "--out", str(tmp_path / "k")), message)
+    [store] = (tmp_path / "c" / "stores").glob("gp--*.db")
+    _one_line_error(_invoke("evaluate", "--store", str(store), "--runs", "1"), message)

@@ -40,6 +40,7 @@ def curve_task(params: WorldParams, learner: Learner, label: str, seed: int,
                store: str) -> list[tuple[int, CompareEntry]]:
     """Practise once up to the largest budget; evaluate after each budget: ``(budget,
     entry)`` pairs (the entry's ``practice_hits`` is less if the session learned less)."""
+    from juggler.experiments.practice import check_fitted
     from juggler.experiments.store import ExperienceStore
 
     path = Path(store)
@@ -57,6 +58,8 @@ def curve_task(params: WorldParams, learner: Learner, label: str, seed: int,
         except TooFewRecordsError as exc:
             raise TooFewRecordsError(f"store {path}: {exc} " + sweep_advice(
                 label, params, seed, budget, "--budgets")) from None
+        check_fitted(fitted, min(budget, len(records)), f"store {path}: ",
+                     sweep_advice(label, params, seed, budget, "--budgets"))
         entries.append((budget, evaluation_entry(
             params, lambda fitted=fitted: fitted, label=label, seed=seed, runs=runs,
             max_hits=max_hits, practice_hits=min(budget, len(records)),
@@ -81,7 +84,8 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
                     out_dir: str | Path, executor: Executor | None = None,
                     progress: Callable[[int], None] | None = None) -> LearningCurves:
     budgets = tuple(sorted(set(budgets)))
-    out = Path(out_dir)
+    # Absolute: a worker process (joblib reuses them) may have another working directory.
+    out = Path(out_dir).resolve()
     (out / "stores").mkdir(parents=True, exist_ok=True)
     tasks = [(world, learner, label, seed, budgets, runs, max_hits,
               str(out / "stores" / f"{_slug(label)}--{_slug(world.name)}--seed{seed}.db"))

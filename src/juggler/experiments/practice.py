@@ -38,6 +38,7 @@ from juggler.learning import (
     describe_learner,
     learner_from_description,
 )
+from juggler.learning.registry import learner_spec
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams, apply_overrides, apply_settings
 
@@ -238,20 +239,32 @@ def fitted_learner(store: ExperienceStore, hits: int | None = None, *,
     """The session's learner, fitted on every record it learned from (with ``hits``, on the
     first ``hits`` of them: the learner after that much practice); and their number.
 
-    Too few records for its fit (``TooFewRecordsError``) is a one-line ``StoreError`` that
-    ends with ``advice``: by default, how to practise on.
+    Too few records for its fit (``TooFewRecordsError``), or a learner still not fitted after
+    them (``is_fitted`` false: gp and lwr wait for ``min_records``, aiming at the target as no
+    learning does), is a one-line ``StoreError`` that ends with ``advice``: by default, how
+    to practise on.
     """
     records = store.learned_records()
     if hits is not None:
         records = records[:hits]
     learner = learner_from_description(store.session()["learner"])
+    advice = advice or ("Practise on with juggler practice --resume (the same --world, "
+                        "--learner and --seed) and a larger --hits.")
     try:
         learner.fit(records)
     except TooFewRecordsError as exc:
-        advice = advice or ("Practise on with juggler practice --resume (the same --world, "
-                            "--learner and --seed) and a larger --hits.")
         raise StoreError(f"store {store.path}: {exc} {advice}") from None
+    check_fitted(learner, len(records), f"store {store.path}: ", advice)
     return learner, len(records)
+
+
+def check_fitted(learner: Learner, records: int, where: str, advice: str) -> None:
+    """Refuse a learner that its ``records`` left unfitted: its runs would be no learning's,
+    under its name."""
+    if not getattr(learner, "is_fitted", True):
+        raise StoreError(f"{where}learner {learner_spec(learner)!r} is not fitted on "
+                         f"{records} learned hits: it would aim at the target on every hit, "
+                         f"as no learning does. {advice}")
 
 
 def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
