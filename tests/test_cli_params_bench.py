@@ -3,6 +3,7 @@ what they print, how their figures relate, and bad input as one line with exit s
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import json
 import math
@@ -248,7 +249,7 @@ def test_without_air_the_bounce_apex_follows_the_restitution() -> None:
     ``e^2 (h - r)`` after it, so ``apex - r = e^2 (h - r)`` at any height."""
     r = load_world("ideal").ball_radius_m
     for height in (0.3, 1.0, 2.5):
-        s = _drop("ideal", str(height), drops=1)
+        s = _drop("ideal", str(height), drops=2)
         e = s["restitution_mean"]
         assert s["apex_mean_m"] - r == pytest.approx(e * e * (height - r), rel=0.01)
 
@@ -265,7 +266,7 @@ def test_with_air_the_bounce_falls_short_of_the_restitution_more_from_higher() -
 
 
 def test_drop_without_height_uses_the_worlds() -> None:
-    s = _ok_json("drop", "--world", "ideal", "--drops", "1", "--jobs", "1")
+    s = _ok_json("drop", "--world", "ideal", "--drops", "2", "--jobs", "1")
     assert s["height_m"] == load_world("ideal").release.height_m
 
 
@@ -276,13 +277,13 @@ def test_drop_without_height_uses_the_worlds() -> None:
     ("nan", "nan"),                  # passes click's range (NaN compares false), not the world's
 ])
 def test_impossible_drop_height_is_one_line_exit_2(height: str, fragment: str) -> None:
-    assert_one_line_error(_invoke("drop", "--world", "ideal", "--drops", "1", "--jobs", "1",
+    assert_one_line_error(_invoke("drop", "--world", "ideal", "--drops", "2", "--jobs", "1",
                             f"--height={height}"), fragment)
 
 
 def test_drop_height_below_the_worlds_minimum_is_one_line_exit_2() -> None:
     """The world takes release heights from 0.2 m: 0.15 is refused, by the option itself."""
-    result = _invoke("drop", "--world", "ideal", "--drops", "1", "--jobs", "1", "--height=0.15")
+    result = _invoke("drop", "--world", "ideal", "--drops", "2", "--jobs", "1", "--height=0.15")
     assert result.exit_code == 2 and "0.15" in result.output and "0.2" in result.output
 
 
@@ -292,3 +293,32 @@ def test_drop_height_option_range_is_the_worlds() -> None:
     option = next(p for p in main.commands["drop"].params if p.name == "height")
     row = next(r for r in describe_parameters() if r["key"] == "release.height_m")
     assert (option.type.min, option.type.max) == (row["low"], row["high"])
+
+
+def test_drop_needs_two_drops_that_come_down_for_a_spread() -> None:
+    """A sample standard deviation of one drop is undefined: --drops takes at least 2, and
+    fewer than 2 drops on the paddle (here none: released over its corner, with a fast
+    jitter) is refused in the table and in --json alike (--json printed nulls, status 0).
+    A release point beside the paddle is refused by the world."""
+    assert_one_line_error(_invoke("drop", "--world", "ideal", "--drops", "1"), "'--drops'")
+    corner = ["drop", "--world", "ideal", "--drops", "4", "--jobs", "1", "--set",
+              "release.position_m=[0.049,0.049]", "--set", "paddle.size_m=0.1", "--set",
+              "release.velocity_std_mps=0.5"]
+    for extra in ([], ["--json"]):
+        result = _invoke(*corner, *extra)
+        assert result.exit_code == 2 and result.stdout == "", result.output
+        assert result.stderr.strip().splitlines()[-1] == (
+            "juggler: error: drop test: 4 of 4 drops bounced off the paddle in ideal "
+            "(paddle.size_m=0.1, release.position_m=[0.049,0.049], "
+            "release.velocity_std_mps=0.5): fewer than 2 came down, no bounce variability to "
+            "report")
+    assert_one_line_error(_invoke("drop", "--set", "release.position_m=[0.2,0.2]", "--set",
+                                  "paddle.size_m=0.1"),
+                          "expected a point over the paddle, |x| and |y| below "
+                          "paddle.size_m / 2 = 0.05 m")
+    from juggler.experiments.drop import drop_test
+
+    one = drop_test(load_world("ideal"), drops=2, seed=0)
+    one = dataclasses.replace(one, apex_m=one.apex_m[:1], landing_m=one.landing_m[:1],
+                              restitution=one.restitution[:1])
+    assert one.summary()["apex_std_m"] is None and one.summary()["landing_std_m"] is None

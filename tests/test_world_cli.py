@@ -15,7 +15,7 @@ from juggler.cli import main
 
 
 def _drop(world: str) -> Result:
-    return CliRunner().invoke(main, ["drop", "--drops", "1", "--world", world])
+    return CliRunner().invoke(main, ["drop", "--drops", "2", "--world", world])
 
 
 # (name, file text, fragments the message must name besides the file)
@@ -71,7 +71,7 @@ def test_cli_world_file_error_in_real_process(tmp_path: Path) -> None:
     """The same through a real ``juggler`` process: stderr has one line, no traceback."""
     path = tmp_path / "range.toml"
     path.write_text('base = "lab1989"\n[cameras]\nlatency_s = 0.5\n')
-    proc = subprocess.run([sys.executable, "-m", "juggler.cli", "drop", "--drops", "1",
+    proc = subprocess.run([sys.executable, "-m", "juggler.cli", "drop", "--drops", "2",
                            "--world", str(path)], capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
@@ -85,7 +85,7 @@ def test_cli_valid_world_file_runs(tmp_path: Path) -> None:
     """A correct file passes the same path (the error tests fail for the right reason)."""
     path = tmp_path / "good.toml"
     path.write_text('base = "ideal"\n[ball]\nmass_kg = 0.02\n')
-    result = CliRunner().invoke(main, ["drop", "--drops", "1", "--world", str(path), "--json"])
+    result = CliRunner().invoke(main, ["drop", "--drops", "2", "--world", str(path), "--json"])
     assert result.exit_code == 0, result.output
     assert '"world": "good"' in result.stdout
 
@@ -110,13 +110,13 @@ SETTING_ERRORS = [
 @pytest.mark.parametrize(("setting", "fragments"), SETTING_ERRORS,
                          ids=[c[0].replace("\n", "\\n") for c in SETTING_ERRORS])
 def test_cli_bad_setting_is_one_line_exit_2(setting: str, fragments: list[str]) -> None:
-    result = CliRunner().invoke(main, ["drop", "--drops", "1", "--set", setting])
+    result = CliRunner().invoke(main, ["drop", "--drops", "2", "--set", setting])
     assert_one_line_error(result, *fragments)
 
 
 def test_cli_setting_changes_the_run_and_names_it() -> None:
     """``--set release.height_m=1.0`` drops from 1.0 m, and the JSON names the change."""
-    result = CliRunner().invoke(main, ["drop", "--drops", "1", "--world", "ideal", "--json",
+    result = CliRunner().invoke(main, ["drop", "--drops", "2", "--world", "ideal", "--json",
                                        "--set", "release.height_m=1.0"])
     assert result.exit_code == 0, result.output
     summary = json.loads(result.stdout)
@@ -128,6 +128,6 @@ def test_cli_world_name_with_quotes_runs(tmp_path: Path) -> None:
     """A world name is free text: quotes and angle brackets do not break the MuJoCo model."""
     path = tmp_path / "named.toml"
     path.write_text('base = "ideal"\nname = "my \\"best\\" <lab>"\n')
-    result = CliRunner().invoke(main, ["drop", "--drops", "1", "--world", str(path), "--json"])
+    result = CliRunner().invoke(main, ["drop", "--drops", "2", "--world", str(path), "--json"])
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["world"] == 'my "best" <lab>'

@@ -215,6 +215,7 @@ def test_params_dependent_limits_are_described() -> None:
         "simulation.control_period_s": "a whole multiple of simulation.timestep_s",
         "paddle.restitution_edge_loss": "at most (paddle.restitution - 0.3) / 2",
         "release.height_m": "more than the ball radius, ball.diameter_m / 2",
+        "release.position_m": "over the paddle: |x| and |y| below paddle.size_m / 2",
         "arm.encoder_counts_per_rev": "0 (exact) or at least 1024",
         "cameras.radial_distortion": "(0, 0) with cameras.renderer = 'mujoco'",
     }

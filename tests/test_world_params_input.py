@@ -67,7 +67,7 @@ def test_settings_breaking_a_rule_together_name_the_setting_responsible() -> Non
 
 def test_cli_settings_breaking_a_rule_is_one_line_exit_2() -> None:
     assert_one_line_error(
-        _invoke("drop", "--drops", "1", "--set", "paddle.restitution=0.7",
+        _invoke("drop", "--drops", "2", "--set", "paddle.restitution=0.7",
                 "--set", "paddle.restitution_edge_loss=0.3"),
         "--set paddle.restitution=0.7", "--set paddle.restitution_edge_loss=0.3",
         "restitution_edge_loss = 0.3", "corners")
@@ -109,7 +109,7 @@ def test_cli_settings_name_is_the_same_in_any_order() -> None:
     names = set()
     for settings in (["cameras.latency_s=0.02", "ball.mass_kg=0.06"],
                      [" ball.mass_kg = 0.06 ", "cameras.latency_s=0.02"]):
-        result = _invoke("drop", "--drops", "1", "--json", "--set", settings[0],
+        result = _invoke("drop", "--drops", "2", "--json", "--set", settings[0],
                          "--set", settings[1])
         assert result.exit_code == 0, (result.output, result.exception)
         names.add(json.loads(result.stdout[result.stdout.index("{"):])["world"])
@@ -142,7 +142,7 @@ def test_user_file_bad_name_is_refused(tmp_path: Path, case: str, name: str,
     assert message.startswith(f"{path}: ") and "\n" not in message
     for fragment in fragments:
         assert fragment in message, (fragment, message)
-    assert_one_line_error(_invoke("drop", "--drops", "1", "--world", str(path)),
+    assert_one_line_error(_invoke("drop", "--drops", "2", "--world", str(path)),
                            str(path), *fragments)
     # A name of its own is fine.
     path.write_text('base = "lab1989"\nname = "lab1989-heavy ball"\n[ball]\nmass_kg = 0.05\n')
@@ -168,7 +168,7 @@ def test_empty_world_file_is_refused(tmp_path: Path, text: str) -> None:
     path = _world_file(tmp_path, text)
     with pytest.raises(WorldFileError, match=r"no settings.*base = \"lab1989\""):
         load_world(path)
-    assert_one_line_error(_invoke("drop", "--drops", "1", "--world", str(path)),
+    assert_one_line_error(_invoke("drop", "--drops", "2", "--world", str(path)),
                            str(path), "no settings", 'base = "lab1989"')
     # base stays optional: a file with only a change starts from ideal.
     world = load_world(_world_file(tmp_path, text + "[ball]\nmass_kg = 0.07\n"))
@@ -197,7 +197,7 @@ def test_world_file_misspelling_gets_a_suggestion(tmp_path: Path, case: str, tex
         load_world(path)
     for fragment in fragments:
         assert fragment in str(info.value), (fragment, str(info.value))
-    assert_one_line_error(_invoke("drop", "--drops", "1", "--world", str(path)),
+    assert_one_line_error(_invoke("drop", "--drops", "2", "--world", str(path)),
                            str(path), *fragments)
 
 
@@ -218,7 +218,7 @@ def test_setting_misspelling_gets_a_suggestion(case: str, setting: str,
     assert str(info.value).startswith(f"--set {setting}: ")
     for fragment in fragments:
         assert fragment in str(info.value), (fragment, str(info.value))
-    assert_one_line_error(_invoke("drop", "--drops", "1", "--set", setting),
+    assert_one_line_error(_invoke("drop", "--drops", "2", "--set", setting),
                            f"--set {setting}", *fragments)
     # A key like none of them gets no guess.
     with pytest.raises(WorldFileError) as info:

@@ -31,6 +31,10 @@ from juggler.world.params import (
 
 console = Console(stderr=True)
 
+MAX_RUNS = 1_000_000
+"""The most runs, drops or seeds one command takes: each has a seed made up front (a few
+hundred bytes), and a typo such as 10**12 should be refused, not fill the memory."""
+
 
 def _headless_gl() -> None:
     """MuJoCo picks its OpenGL backend when it is first imported, and any command may import
@@ -175,7 +179,7 @@ def main() -> None:
 # --height's range is release.height_m's (tests/test_cli_params_bench.py checks it).
 @click.option("--height", type=click.FloatRange(min=0.2, max=3.0), default=None,
               help="Release height of the ball centre above the paddle (m) [world's: 1.5].")
-@click.option("--drops", type=click.IntRange(min=1), default=200, show_default=True)
+@click.option("--drops", type=click.IntRange(min=2, max=MAX_RUNS), default=200, show_default=True)
 @seed_option
 @jobs_option
 @scheduler_option
@@ -193,13 +197,14 @@ def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int
                            progress=lambda n: bar.update(task, completed=n),
                            executor=_executor(jobs, scheduler))
     summary = result.summary()
+    lost = summary["lost_drops"]
+    if drops - lost < 2:  # in either output: a spread needs two drops
+        raise InputError(f"drop test: {lost} of {drops} drops bounced off the paddle in "
+                         f"{summary['world']}: fewer than 2 came down, no bounce variability "
+                         "to report")
     if as_json:
         emit_json(summary)
         return
-    lost = summary["lost_drops"]
-    if lost == drops:
-        raise InputError(f"drop test: all {drops} drops bounced off the paddle in "
-                         f"{summary['world']}: no bounce variability to report")
     table = Table(title=f"Drop test: {summary['world']}, {drops} drops from "
                         f"{summary['height_m']} m, seed {seed}"
                         + (f"; {lost} bounced off the paddle (left out)" if lost else ""))
@@ -251,9 +256,9 @@ def _seed_list(text: str, seed: int) -> list[int]:
 @seed_option
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="juggler-out",
               show_default=True, help="Folder for report.md, figures, results.json, hits.csv.")
-@click.option("--drops", type=click.IntRange(min=2), default=200, show_default=True,
+@click.option("--drops", type=click.IntRange(min=2, max=MAX_RUNS), default=200, show_default=True,
               help="Drops of the bounce-variability test.")
-@click.option("--runs", type=click.IntRange(min=1), default=20, show_default=True,
+@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
               help="Juggling runs per condition.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
               show_default=True, help="End a juggling run after this many hits.")
@@ -271,7 +276,7 @@ def _seed_list(text: str, seed: int) -> list[int]:
                    "rls, gp, sweetspot) beside the polynomial and the noise floor on this "
                    "world and seed, and add the table and the learning curves to the report "
                    "(minutes more).")
-@click.option("--beyond-runs", "beyond_runs", type=click.IntRange(min=1), default=5,
+@click.option("--beyond-runs", "beyond_runs", type=click.IntRange(min=1, max=MAX_RUNS), default=5,
               show_default=True, help="With --beyond: evaluation runs per learner and budget.")
 @click.option("--beyond-max-hits", "beyond_max_hits", type=click.IntRange(min=1), default=500,
               show_default=True, help="With --beyond: the cap of an evaluation run.")
@@ -429,7 +434,7 @@ def _print_juggle_summary(summary: dict[str, Any], title: str) -> None:
 @main.command()
 @world_option
 @set_option
-@click.option("--runs", type=click.IntRange(min=1), default=20, show_default=True,
+@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
               help="Juggling runs.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
               show_default=True, help="End a run after this many successful hits (the cap).")
@@ -490,7 +495,7 @@ def _describe(learner: Any) -> dict[str, Any]:
               help="Experience store (SQLite) that every hit is written to as it happens.")
 @click.option("--resume", is_flag=True,
               help="Continue the interrupted session in --store (same world, learner, seed).")
-@click.option("--max-runs", "max_runs", type=click.IntRange(min=1), default=None,
+@click.option("--max-runs", "max_runs", type=click.IntRange(min=1, max=MAX_RUNS), default=None,
               help="Give up after this many runs [default: 10 x --hits].")
 @json_option
 @friendly_errors
@@ -536,7 +541,7 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), required=True,
               help="Experience store of a practice session.")
 @set_option
-@click.option("--runs", type=click.IntRange(min=1), default=20, show_default=True)
+@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True)
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
               show_default=True, help="End a run after this many successful hits (the cap).")
 @seed_option
@@ -628,17 +633,21 @@ def _enough_practice(learners: list[tuple[str, Any]], hits: int, option: str) ->
 def seed_range(text: str, option: str = "--seeds") -> list[int]:
     """``"0-9"`` -> 0..9, ``"1,3,5"`` -> [1, 3, 5], mixed ``"0-2,7"``; one-line errors that
     name ``option``."""
-    seeds: list[int] = []
+    ranges: list[range] = []
     try:
         for part in text.split(","):
             low, sep, high = part.strip().partition("-")
             first, last = int(low), int(high) if sep else int(low)
             if first < 0 or last < first:
                 raise ValueError
-            seeds.extend(range(first, last + 1))
+            ranges.append(range(first, last + 1))
     except ValueError:
         raise InputError(f"{option} {text!r}: expected seeds >= 0 as 0-9, 1,3,5 or 0-2,7"
                          ) from None
+    count = sum(len(r) for r in ranges)  # before any list is made
+    if count > MAX_RUNS:
+        raise InputError(f"{option} {text!r}: {count} seeds, at most {MAX_RUNS}")
+    seeds = [seed for r in ranges for seed in r]
     if len(set(seeds)) != len(seeds):
         raise InputError(f"{option} {text!r}: each seed once")
     return seeds
@@ -654,7 +663,7 @@ def seed_range(text: str, option: str = "--seeds") -> list[int]:
               help="One practice session and evaluation per seed.")
 @click.option("--practice-hits", "practice_hits", type=click.IntRange(min=1), default=300,
               show_default=True, help="Hits each learner practises on per world and seed.")
-@click.option("--runs", type=click.IntRange(min=1), default=20, show_default=True,
+@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
               help="Evaluation runs per learner, world and seed.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
               show_default=True, help="End an evaluation run after this many hits (the cap).")
@@ -721,7 +730,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
 @main.command()
 @world_option
 @set_option
-@click.option("--runs", type=click.IntRange(min=1), default=30, show_default=True)
+@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=30, show_default=True)
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=2000,
               show_default=True, help="End a run after this many hits (the cap).")
 @click.option("--twin", type=click.Choice(["noise", "physical"]), default="noise",
@@ -764,9 +773,9 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
               show_default=True,
               help="Each imperfection alone on the world's noise-only twin, or removed from "
                    "the world.")
-@click.option("--drops", type=click.IntRange(min=2), default=10, show_default=True,
+@click.option("--drops", type=click.IntRange(min=2, max=MAX_RUNS), default=10, show_default=True,
               help="First hits per condition (aim = target).")
-@click.option("--runs", type=click.IntRange(min=2), default=10, show_default=True,
+@click.option("--runs", type=click.IntRange(min=2, max=MAX_RUNS), default=10, show_default=True,
               help="Runs without learning per condition.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
               show_default=True, help="End a run after this many hits (the cap).")
@@ -811,7 +820,7 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
                    "world.")
 @click.option("--hits", type=click.IntRange(min=1), default=10_000, show_default=True,
               help="Successful hits to juggle, relaunching the ball after each miss.")
-@click.option("--max-runs", "max_runs", type=click.IntRange(min=1), default=None,
+@click.option("--max-runs", "max_runs", type=click.IntRange(min=1, max=MAX_RUNS), default=None,
               help="Stop after this many runs even if the hits are not reached "
                    "[default: 10 x --hits].")
 @seed_option
@@ -905,7 +914,7 @@ def learners(name: str | None, as_json: bool) -> None:
 @click.option("--seeds", "seed_text", default="0-4", show_default=True, metavar="0-4")
 @click.option("--budgets", "budget_text", default="25,50,100,200", show_default=True,
               metavar="N1,N2,...", help="Practice hits after which each learner is evaluated.")
-@click.option("--runs", type=click.IntRange(min=1), default=10, show_default=True,
+@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=10, show_default=True,
               help="Evaluation runs per learner, seed and budget.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=500,
               show_default=True, help="End an evaluation run after this many hits (the cap).")

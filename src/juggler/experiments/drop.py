@@ -44,14 +44,13 @@ class DropResult:
 
     def summary(self) -> dict:
         """The JSON-ready summary printed by ``juggler drop --json`` (statistics over the
-        drops that came down on the paddle; None where there are none)."""
+        drops that came down on the paddle; None where there are none, and the standard
+        deviations None from fewer than two)."""
         n = len(self.apex_m)
 
         def std(values: np.ndarray) -> float | list[float] | None:
-            if n == 0:
+            if n < 2:  # the sample standard deviation of one value is undefined, not 0
                 return None
-            if n == 1:
-                return [0.0] * values.shape[1] if values.ndim == 2 else 0.0
             out = values.std(axis=0, ddof=1)
             return out.tolist() if values.ndim == 2 else float(out)
 

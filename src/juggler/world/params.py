@@ -358,7 +358,8 @@ class ReleaseParams(_Section):
                             limit="more than the ball radius, ball.diameter_m / 2")
     position_m: tuple[float, float] = param(
         (0.0, 0.0), unit="m", low=-0.2, high=0.2, length=2,
-        doc="where the solenoid holds the ball over the paddle: (x, y) in paddle coordinates")
+        doc="where the solenoid holds the ball over the paddle: (x, y) in paddle coordinates",
+        limit="over the paddle: |x| and |y| below paddle.size_m / 2")
     position_std_m: float = param(0.0, unit="m", low=0.0, high=0.1, random=True,
                                   doc="horizontal release jitter of the solenoid (per axis)")
     velocity_std_mps: float = param(0.0, unit="m/s", low=0.0, high=1.0, random=True,
@@ -447,6 +448,12 @@ class WorldParams:
             raise WorldParameterError(
                 f"[release] height_m = {self.release.height_m!r}: expected more than the "
                 f"ball radius {self.ball_radius_m} m")
+        half = 0.5 * self.paddle.size_m
+        if any(abs(v) >= half for v in self.release.position_m):
+            # Beside the paddle the ball falls past it: no drop test, no run can start.
+            raise WorldParameterError(
+                f"[release] position_m = {list(self.release.position_m)!r}: expected a point "
+                f"over the paddle, |x| and |y| below paddle.size_m / 2 = {half:g} m")
 
     @property
     def ball_radius_m(self) -> float:
