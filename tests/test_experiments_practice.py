@@ -271,3 +271,31 @@ def test_store_leaves_a_file_that_is_not_a_store_as_it_was(tmp_path) -> None:
         ExperienceStore.open(foreign)
     with sqlite3.connect(foreign) as db:  # still in its own journal mode, not switched to WAL
         assert db.execute("PRAGMA journal_mode").fetchone()[0] == "delete"
+
+
+@pytest.mark.parametrize(("edit", "fragment"), [
+    ("DELETE FROM session WHERE key = 'learner'", "its session has no learner"),
+    ("DELETE FROM session WHERE key = 'world_params'", "its session has no world_params"),
+    ("UPDATE session SET value = 'not json' WHERE key = 'learner'",
+     "its session entry 'learner' is not JSON"),
+    ("UPDATE session SET value = '{\"learner\": \"nosuch\", \"params\": {}}' "
+     "WHERE key = 'learner'", "its learner cannot be rebuilt: Unknown learner 'nosuch'"),
+])
+def test_a_store_changed_by_hand_is_refused_in_one_line(uninterrupted, tmp_path, edit: str,
+                                                         fragment: str) -> None:
+    """A store whose session lost an entry, holds one that is not JSON, or names a learner
+    that cannot be rebuilt (its file moved) is refused in one line by evaluate; these gave
+    tracebacks (KeyError, JSONDecodeError, LearnerSpecError)."""
+    import shutil
+
+    from conftest import assert_one_line_error
+
+    path, _ = uninterrupted
+    copy = tmp_path / "edited.db"
+    shutil.copy(path, copy)
+    with sqlite3.connect(copy) as db:
+        db.execute(edit)
+    db.close()
+    assert_one_line_error(CliRunner().invoke(main, ["evaluate", "--store", str(copy),
+                                                    "--runs", "1"]),
+                          f"store {copy}: {fragment}")

@@ -38,7 +38,7 @@ from juggler.learning import (
     describe_learner,
     learner_from_description,
 )
-from juggler.learning.registry import learner_spec
+from juggler.learning.registry import LearnerSpecError, learner_spec
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams, apply_overrides, apply_settings
 
@@ -247,7 +247,10 @@ def fitted_learner(store: ExperienceStore, hits: int | None = None, *,
     records = store.learned_records()
     if hits is not None:
         records = records[:hits]
-    learner = learner_from_description(store.session()["learner"])
+    try:
+        learner = learner_from_description(store.session()["learner"])
+    except LearnerSpecError as exc:  # its file moved, or the store was changed by hand
+        raise StoreError(f"store {store.path}: its learner cannot be rebuilt: {exc}") from None
     advice = advice or ("Practise on with juggler practice --resume (the same --world, "
                         "--learner and --seed) and a larger --hits.")
     try:

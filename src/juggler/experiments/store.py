@@ -37,6 +37,9 @@ from juggler.experiments.results import HitResult
 from juggler.learning.records import HitRecord, HitState
 
 SCHEMA_VERSION = 1
+SESSION_KEYS = ("world", "world_version", "world_hash", "world_params", "learner", "seed")
+"""The session entries every store has from its creation on: what rebuilds its world and
+learner."""
 SQLITE_HEADER = b"SQLite format 3\x00"
 """The first 16 bytes of every SQLite database file (sqlite.org/fileformat.html)."""
 
@@ -160,10 +163,21 @@ class ExperienceStore:
         if reason is not None:
             raise StoreError(f"store {path}: not a juggler store ({reason})")
         store = cls(path, cls._connect(path))
+        rows = dict(store._db.execute("SELECT key, value FROM session"))
+        for key, value in rows.items():
+            try:
+                json.loads(value)
+            except (TypeError, json.JSONDecodeError):
+                raise StoreError(f"store {path}: its session entry {key!r} is not JSON "
+                                 "(the file was changed by hand?)") from None
         version = store.session().get("schema_version")
         if version != SCHEMA_VERSION:
             raise StoreError(f"store {path}: schema version {version}, this juggler reads "
                              f"{SCHEMA_VERSION}")
+        missing = [key for key in SESSION_KEYS if key not in rows]
+        if missing:
+            raise StoreError(f"store {path}: its session has no {', '.join(missing)} (the file "
+                             "was changed by hand, or its session never started)")
         return store
 
     @staticmethod
