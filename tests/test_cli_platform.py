@@ -389,3 +389,42 @@ def test_cli_a_learner_left_unfitted_by_its_practice_is_refused(tmp_path) -> Non
                             *args, "--out", str(tmp_path / "k")), message)
     [store] = (tmp_path / "c" / "stores").glob("gp--*.db")
     _one_line_error(_invoke("evaluate", "--store", str(store), "--runs", "1"), message)
+
+
+@pytest.mark.parametrize("command", [
+    ["compare", "--learners", "none"], ["curve", "--learners", "none"], ["reproduce"],
+    ["budget"]])
+def test_cli_an_empty_out_is_refused_not_the_working_folder(command: list[str]) -> None:
+    """``--out ''`` was the working folder: compare started its whole default sweep there."""
+    _one_line_error(_invoke(*command, "--out", ""), "--out '': expected a folder name")
+
+
+def test_cli_options_that_cannot_take_effect_are_refused(tmp_path) -> None:
+    """--beyond-runs without --beyond did nothing; --height beside --set release.height_m
+    was silently the one, and the world's name said the other. --height is now a setting of
+    the world, so its name says the height run. A bad --scheduler is refused before the
+    --out folder is made."""
+    out = tmp_path / "never"
+    _one_line_error(_invoke("reproduce", "--beyond-runs", "3", "--out", str(out)),
+                    "--beyond-runs needs --beyond")
+    _one_line_error(_invoke("reproduce", "--beyond-max-hits", "30", "--out", str(out)),
+                    "--beyond-max-hits needs --beyond")
+    _one_line_error(_invoke("drop", "--height", "1.0", "--set", "release.height_m=2.0"),
+                    "--height and --set release.height_m exclude each other")
+    result = _invoke("drop", "--world", "ideal", "--drops", "2", "--jobs", "1", "--height",
+                     "1.0", "--json")
+    summary = json.loads(result.stdout)
+    assert summary["world"] == "ideal (release.height_m=1.0)" and summary["height_m"] == 1.0
+    assert summary["world_hash"] == load_world("ideal").with_value(
+        "release.height_m", 1.0).parameter_hash()
+    for command in (["reproduce"], ["compare", "--learners", "none"],
+                    ["curve", "--learners", "none"], ["budget"]):
+        _one_line_error(_invoke(*command, "--jobs", "1", "--scheduler", "tcp://a:1", "--out",
+                                str(out)), "exclude each other")
+    assert not out.exists()
+
+
+def test_cli_bare_juggler_prints_its_help_without_an_error() -> None:
+    result = _invoke()
+    assert result.exit_code == 0 and "error" not in result.output
+    assert result.stdout.startswith("Usage: ") and "reproduce" in result.stdout

@@ -113,6 +113,25 @@ def test_compare_refuses_a_folder_holding_another_settings_stores(tmp_path) -> N
     assert "choose another --out" in " ".join(result.output.split())
 
 
+def test_compare_and_curve_refuse_a_foreign_store_before_any_practice(tmp_path) -> None:
+    """The store of another setting is found before the sweep starts: no other session has
+    practised (the rls session ran first, and the refusal came when polynomial's turn came)."""
+    out = tmp_path / "out"
+    common = ["--seeds", "0", "--runs", "1", "--max-hits", "2", "--jobs", "1", "--out",
+              str(out)]
+    assert CliRunner().invoke(main, ["compare", "--learners", "polynomial", "--worlds",
+                                     "lab1989", "--practice-hits", "8", "--no-floor",
+                                     *common]).exit_code == 0
+    for args in (["compare", "--worlds", "lab1989", "--practice-hits", "8", "--no-floor"],
+                 ["curve", "--world", "lab1989", "--budgets", "8"]):
+        result = CliRunner().invoke(main, [*args, "--learners", "rls,polynomial", "--param",
+                                           "polynomial.min_records=7", *common])
+        assert result.exit_code == 2 and "Traceback" not in result.output
+        assert "holds a session with learner" in result.output
+        assert "sessions" not in result.stderr  # no progress: nothing ran
+        assert not list((out / "stores").glob("rls*"))
+
+
 def test_compare_physical_twin_rows_follow_the_noise_floors(tmp_path) -> None:
     """``--physical-twin`` adds each world's physical twin, juggled without learning on the
     same evaluation runs as the learners and the noise floor, as rows of their own."""

@@ -100,6 +100,26 @@ def test_video_rejects_other_suffixes(tmp_path: Path) -> None:
     assert not (tmp_path / "run.avi").exists()
 
 
+@pytest.mark.skipif(not Path("/proc/self").is_dir(), reason="needs Linux's /proc")
+def test_video_refuses_a_file_it_cannot_write_before_the_run(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    """/proc takes no new files (whoever runs the test, root included): refused before the
+    run, without rendering (it rendered the whole run, then failed in the writer)."""
+    rendered = []
+    monkeypatch.setattr(video, "check_rendering", lambda: rendered.append(True))
+    with pytest.raises(ValueError, match=r"cannot write '/proc/juggler-test\.mp4': "):
+        video.render_run(WORLD, NoLearner(), hits=1, seed=0, out="/proc/juggler-test.mp4")
+    assert not rendered
+
+
+def test_video_probe_leaves_no_file_behind(tmp_path: Path) -> None:
+    video._check_writable(tmp_path / "run.mp4")
+    assert not (tmp_path / "run.mp4").exists()
+    (tmp_path / "kept.gif").write_bytes(b"GIF89a")
+    video._check_writable(tmp_path / "kept.gif")
+    assert (tmp_path / "kept.gif").read_bytes() == b"GIF89a"  # an old file is left as it was
+
+
 def test_video_rejects_fps_off_the_camera_rate(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match=r"camera rate 30 Hz .* got 24"):
         video.render_run(WORLD, NoLearner(), hits=1, seed=0, out=tmp_path / "run.mp4", fps=24)
@@ -196,7 +216,7 @@ def test_view_runs_the_episode_in_the_viewer(monkeypatch: pytest.MonkeyPatch,
     import mujoco.viewer
 
     fake = _FakeViewer(close_after)
-    monkeypatch.setattr(video, "_require_display", lambda: None)
+    monkeypatch.setattr(video, "require_display", lambda: None)
     monkeypatch.setattr(mujoco.viewer, "launch_passive", lambda model, data, **kw: fake)
     result = video.view(WORLD, NoLearner(), seed=SEED, hits=HITS, realtime=False, linger=False)
     assert fake.closed

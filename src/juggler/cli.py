@@ -31,6 +31,9 @@ from juggler.world.params import (
 
 console = Console(stderr=True)
 
+NO_ARGS_IS_HELP = getattr(click.exceptions, "NoArgsIsHelpError", ())
+"""click >= 8.2 raises this for a bare ``juggler`` (8.1 prints the help itself)."""
+
 MAX_RUNS = 1_000_000
 """The most runs, drops or seeds one command takes: each has a seed made up front (a few
 hundred bytes), and a typo such as 10**12 should be refused, not fill the memory."""
@@ -155,6 +158,9 @@ class OneLineErrors(click.Group):
         kwargs["standalone_mode"] = False
         try:
             return super().main(*args, **kwargs)
+        except NO_ARGS_IS_HELP as exc:  # bare `juggler`: the help, not an error
+            click.echo(exc.ctx.get_help() if exc.ctx else exc.format_message())
+            sys.exit(0)
         except click.UsageError as exc:
             _fail(exc.format_message())
         except click.Abort:
@@ -190,10 +196,15 @@ def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int
     """Drop the ball onto the still paddle: the paper's bounce variability."""
     from juggler.experiments.drop import drop_test
 
+    if height is not None:
+        if any(s.partition("=")[0].strip() == "release.height_m" for s in settings):
+            raise InputError("--height and --set release.height_m exclude each other")
+        # As a setting, so that the world's name and hash both say which height was run.
+        settings = (*settings, f"release.height_m={height!r}")
     params = _world(world, settings)
     with progress_bar("dropping", drops) as bar:
         task = bar.add_task("drops", total=drops)
-        result = drop_test(params, drops=drops, height_m=height, seed=seed,
+        result = drop_test(params, drops=drops, seed=seed,
                            progress=lambda n: bar.update(task, completed=n),
                            executor=_executor(jobs, scheduler))
     summary = result.summary()
@@ -229,6 +240,8 @@ def _writable_folder(path: str, option: str) -> None:
     ``--out`` fails before the run, not after."""
     from pathlib import Path
 
+    if not path.strip():
+        raise InputError(f"{option} {path!r}: expected a folder name")
     folder = Path(path)
     try:
         folder.mkdir(parents=True, exist_ok=True)
@@ -291,6 +304,12 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
     """Run the paper's whole protocol and write the report (the main job)."""
     import dataclasses
 
+    ctx = click.get_current_context()
+    for name, option in (("beyond_runs", "--beyond-runs"), ("beyond_max_hits",
+                                                             "--beyond-max-hits")):
+        if not beyond and ctx.get_parameter_source(name) is not click.core.ParameterSource.DEFAULT:
+            raise InputError(f"{option} needs --beyond")
+
     from juggler.experiments import paper
     from juggler.experiments.protocol import (
         CONDITIONS,
@@ -302,8 +321,8 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
 
     params = _world(world, settings)
     extra_seeds = _seed_list(other_seeds, seed)
+    executor = _executor(jobs, scheduler)  # every check before the folder is made
     _writable_folder(out_dir, "--out")
-    executor = _executor(jobs, scheduler)
     config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits,
                             first_hit_learner=first_hit_learner)
     started = time.perf_counter()
@@ -698,8 +717,8 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
     if len({w.name for w in worlds}) != len(worlds):
         raise InputError(f"--worlds {world_specs!r}: each world once")
     seeds = seed_range(seed_text)
+    executor = _executor(jobs, scheduler)  # every check before the folder is made
     _writable_folder(out_dir, "--out")
-    executor = _executor(jobs, scheduler)
     total = (len(learners) + with_floor + with_physical) * len(worlds) * len(seeds)
     with progress_bar("practise + evaluate", total) as bar:
         task = bar.add_task("sessions", total=total)
@@ -795,11 +814,12 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
     from juggler.experiments.budget import error_budget, write_files
 
     params = _world(world, settings)
+    executor = _executor(jobs, scheduler)
     _writable_folder(out_dir, "--out")
     with progress_bar("error budget", 1) as bar:
         task = bar.add_task("runs", total=None)
         result = error_budget(params, mode=mode, drops=drops, runs=runs, max_hits=max_hits,
-                              seed=seed, executor=_executor(jobs, scheduler),
+                              seed=seed, executor=executor,
                               progress=lambda n, total: bar.update(task, completed=n,
                                                                    total=total))
     paths = write_files(result, Path(out_dir))
@@ -944,13 +964,13 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
     _enough_practice(learners, min(budgets), f"--budgets {budget_text}")
     params = _world(world, settings)
     seeds = seed_range(seed_text)
+    executor = _executor(jobs, scheduler)
     _writable_folder(out_dir, "--out")
     total = len(learners) * len(seeds)
     with progress_bar("learning curves", total) as bar:
         task = bar.add_task("sessions", total=total)
         curves = learning_curves(learners, params, seeds=seeds, budgets=budgets, runs=runs,
-                                 max_hits=max_hits, out_dir=out_dir,
-                                 executor=_executor(jobs, scheduler),
+                                 max_hits=max_hits, out_dir=out_dir, executor=executor,
                                  progress=lambda n: bar.update(task, completed=n))
     if as_json:
         emit_json(curves.to_dict())
@@ -1055,11 +1075,13 @@ def view(world: str, settings: tuple[str, ...], learner_spec: str,
          learner_params: tuple[str, ...], store_path: str | None, hits: int,
          seed: int) -> None:
     """Watch a run in MuJoCo's interactive viewer (needs a screen)."""
-    params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
-    from juggler.experiments.video import NoDisplayError
+    from juggler.experiments.video import NoDisplayError, require_display
     from juggler.experiments.video import view as open_viewer
 
     try:
+        require_display()  # before a store's learner is fitted, which may take seconds
+        params, learner = _run_learner(world, settings, learner_spec, learner_params,
+                                       store_path)
         open_viewer(params, learner, seed=seed, hits=hits)
     except NoDisplayError as exc:
         raise InputError(str(exc)) from None

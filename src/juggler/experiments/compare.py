@@ -131,6 +131,24 @@ def practice_runs_to(store, session, hits: int) -> int:
     return session.runs
 
 
+def refuse_foreign_stores(planned: Sequence[tuple[WorldParams, Learner, int, Path]]) -> None:
+    """Before a sweep: refuse it if a store it would resume (``(world, learner, seed,
+    path)``) holds another setting's session, so that it fails at once and not when its
+    session's turn comes, after the others have practised."""
+    from juggler.experiments.practice import IDENTITY_KEYS, session_identity
+    from juggler.experiments.store import ExperienceStore, StoreError
+
+    for params, learner, seed, path in planned:
+        if not path.exists():
+            continue
+        try:
+            with ExperienceStore.open(path) as store:
+                store.check_session(session_identity(params, learner, seed), IDENTITY_KEYS)
+        except StoreError as exc:
+            raise StoreError(f"{exc}: its folder holds the stores of another setting; choose "
+                             f"another --out, or delete {path.parent}") from None
+
+
 def resumed_practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
                      store_path: Path):
     """:func:`juggler.experiments.practice.practice` into ``store_path``, resuming the store
@@ -209,6 +227,7 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
     tasks = [(params, learner, label, seed, practice_hits, runs, max_hits,
               str(stores / f"{_slug(label)}--{_slug(params.name)}--seed{seed}.db"))
              for label, learner in learners for params in worlds for seed in seeds]
+    refuse_foreign_stores([(task[0], task[1], task[3], Path(task[7])) for task in tasks])
     twins = [kind for kind, wanted in (("noise", floor), ("physical", physical_twin)) if wanted]
     floor_tasks = [(params, seed, runs, max_hits, kind)
                    for kind in twins for params in worlds for seed in seeds]

@@ -24,6 +24,7 @@ from juggler.experiments.compare import (
     _slug,
     evaluation_entry,
     practice_runs_to,
+    refuse_foreign_stores,
     resumed_practice,
     sweep_advice,
 )
@@ -90,6 +91,7 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
     tasks = [(world, learner, label, seed, budgets, runs, max_hits,
               str(out / "stores" / f"{_slug(label)}--{_slug(world.name)}--seed{seed}.db"))
              for label, learner in learners for seed in seeds]
+    refuse_foreign_stores([(world, task[1], task[3], Path(task[7])) for task in tasks])
     pairs = [pair for group in (executor or Executor()).map(curve_task, tasks, progress)
              for pair in group]
     entries = tuple(entry for _, entry in pairs)

@@ -61,6 +61,7 @@ __all__ = [
     "check_rendering",
     "draw_text",
     "render_run",
+    "require_display",
     "shrink_binary",
     "view",
 ]
@@ -313,6 +314,19 @@ class _Composer:
 
 
 # ---------------------------------------------------------------------- writing
+def _check_writable(out: Path) -> None:
+    """Open the file for appending (nothing written) and close it: a place the writer could
+    not write is refused before the run is rendered, not after."""
+    existed = out.exists()
+    try:
+        with out.open("ab"):
+            pass
+    except OSError as exc:
+        raise ValueError(f"cannot write {str(out)!r}: {exc.strerror or exc}") from None
+    if not existed:
+        out.unlink()
+
+
 def _video_suffix(out: Path) -> str:
     suffix = out.suffix.lower()
     if suffix not in SUFFIXES:
@@ -509,6 +523,7 @@ def render_run(world: str | WorldParams, learner: Learner, *, hits: int, seed: S
         why = (f"{parent!r} is a file, not a folder" if out.parent.exists()
                else f"folder {parent!r} does not exist")
         raise ValueError(f"cannot write {str(out)!r}: {why}")
+    _check_writable(out)
     params = _world_params(world)
     camera_rate_hz = params.cameras.frame_rate_hz
     fps = camera_rate_hz if fps is None else float(fps)
@@ -567,7 +582,7 @@ sys.exit(0 if glfw.init() else 3)
 """
 
 
-def _require_display() -> None:
+def require_display() -> None:
     """Raise :class:`NoDisplayError` unless a window can be opened here.
 
     A display variable can name a screen that is not there; the viewer's thread then ends
@@ -617,7 +632,7 @@ def view(world: str | WorldParams, learner: Learner, *, seed: SeedLike, hits: in
         No screen (no ``DISPLAY`` or ``WAYLAND_DISPLAY`` on Linux, or one GLFW cannot open),
         or the viewer could not open; the one-line message points to ``juggler video``.
     """
-    _require_display()
+    require_display()
     if hits < 1:
         raise ValueError(f"hits must be >= 1, got {hits}")
     import mujoco.viewer
