@@ -102,8 +102,8 @@ def test_a_single_run_has_no_interval_and_its_text_gives_none() -> None:
     assert stats.mean == stats.median == 5.0 and stats.min == stats.max == 5
     assert stats.to_dict()["ci95"] is None
     text = stats.describe()
-    assert "CI" not in text
-    assert text.startswith("mean 5.00, median 5, min 5, max 5")
+    assert "95 % CI" not in text
+    assert text.startswith("mean 5.00 (no CI: one run), median 5, min 5, max 5")
 
 
 def test_describe_gives_the_interval_when_there_is_one() -> None:
@@ -198,7 +198,7 @@ def test_no_interval_when_both_bootstrap_methods_fail(monkeypatch: pytest.Monkey
     assert mean_confidence_interval([1, 1, 1, 1, 5], seed=2) is None
     assert fake.methods == ["BCa", "percentile"]
     stats = run_length_stats([1, 1, 1, 1, 5], max_hits=10, seed=2)
-    assert stats.ci95 is None and "CI" not in stats.describe()
+    assert stats.ci95 is None and "(no CI: the bootstrap failed)" in stats.describe()
 
 
 def test_bca_failure_warnings_do_not_escape(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -224,3 +224,30 @@ def test_bootstrap_resamples_are_scipys_default() -> None:
 
     default = inspect.signature(scipy.stats.bootstrap).parameters["n_resamples"].default
     assert results.BOOTSTRAP_RESAMPLES == default
+
+
+def test_no_mean_is_printed_bare_by_the_commands(tmp_path) -> None:
+    """One run has no interval, and every command says so beside the mean (compare, curve,
+    reproduce, soak and practice printed it bare)."""
+    from click.testing import CliRunner
+
+    from juggler.cli import main
+
+    def out(*args: str) -> str:
+        # Wide, so that a table keeps each cell on one line.
+        result = CliRunner().invoke(main, list(args), env={"COLUMNS": "400"})
+        assert result.exit_code == 0, result.output
+        return " ".join(result.stdout.split())
+
+    one = ["--runs", "1", "--max-hits", "3", "--jobs", "1"]
+    for text in (
+        out("juggle", "--world", "ideal", *one),
+        out("compare", "--learners", "constant", "--worlds", "lab1989", "--seeds", "0",
+            "--practice-hits", "5", "--no-floor", *one, "--out", str(tmp_path / "c")),
+        out("curve", "--learners", "constant", "--world", "lab1989", "--seeds", "0",
+            "--budgets", "5", *one, "--out", str(tmp_path / "k")),
+        out("reproduce", "--world", "ideal", "--drops", "2", *one, "--out",
+            str(tmp_path / "r")),
+        out("soak", "--world", "ideal", "--hits", "3", "--jobs", "1"),
+    ):
+        assert "(no CI: one run)" in text, text

@@ -369,7 +369,7 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
         if stats is None:
             table.add_row(name, "not run", "-", "-", "-", "-", paper_mean)
             continue
-        ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})"
+        ci = _interval(stats.ci95, stats.runs)
         table.add_row(name, f"{stats.mean:.2f}{ci}", f"{stats.median:g}", str(stats.min),
                       str(stats.max), f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}",
                       paper_mean)
@@ -414,10 +414,14 @@ def _learner_factory(spec: str, params: tuple[str, ...]) -> Callable[[], Any]:
     return lambda: make_learner(spec, **kwargs)
 
 
+def _interval(ci: Any, runs: int, *, prefix: str = "", digits: int = 2) -> str:
+    from juggler.experiments.results import interval_text
+
+    return interval_text(ci, runs, prefix=prefix, digits=digits)
+
+
 def _run_length_line(summary: dict[str, Any]) -> str:
-    ci = summary["ci95"]
-    ci_text = (" (no 95 % CI from one run)" if ci is None
-               else f" (95 % CI {ci[0]:.2f}-{ci[1]:.2f})")
+    ci_text = _interval(summary["ci95"], len(summary["runs"]), prefix="95 % CI ")
     capped = summary["capped_runs"]
     cap_text = (f"; {capped} of {len(summary['runs'])} runs reached the cap of "
                 f"{summary['max_hits_per_run']}" + (" (a lower bound)" if capped else ""))
@@ -546,8 +550,7 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
     out.print(f"aimed at the target while the learner could not propose yet: "
               f"{summary.aimed_at_target_hits} hits")
     if summary.mean_hits is not None:
-        ci = summary.ci95
-        ci_text = "" if ci is None else f" (95 % CI {ci[0]:.2f}-{ci[1]:.2f})"
+        ci_text = _interval(summary.ci95, summary.complete_runs, prefix="95 % CI ")
         stopped = summary.runs - summary.complete_runs
         out.print(f"hits per run over the {summary.complete_runs} runs that ended by a miss: "
                   f"mean {summary.mean_hits:.2f}{ci_text}, median {summary.median_hits:g}; "
@@ -736,7 +739,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
                 "unseen: measured - true result", "met the paddle at (mean)"):
         table.add_column(col, overflow="fold")  # a narrow log wraps the CI, never cuts it
     for (learner, world), stats in comparison.pooled.items():
-        ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})"
+        ci = _interval(stats.ci95, stats.runs)
         unseen = comparison.unseen(learner, world)
         bias, mean = unseen.measurement_bias_m, unseen.contact_mean_xy_m
         table.add_row(learner, world, f"{stats.mean:.2f}{ci}", f"{stats.median:g}",
@@ -873,7 +876,7 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
         out.print(f"goal not reached: stopped after {result.max_runs} runs (--max-runs) with "
                   f"{result.hits} of {result.hits_goal} hits")
     lengths = result.run_lengths
-    ci = "" if lengths.ci95 is None else f" (95 % CI {lengths.ci95[0]:.2f}-{lengths.ci95[1]:.2f})"
+    ci = _interval(lengths.ci95, lengths.runs, prefix="95 % CI ")
     out.print(f"hits per run: mean {lengths.mean:.2f}{ci}, {lengths.capped_runs} of "
               f"{lengths.runs} runs capped at {lengths.max_hits}")
     out.print(f"faults: nan {f.nan}, instability {f.instability}, contact buffer full "
@@ -983,7 +986,7 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
         cells = []
         for budget in curves.settings["budgets"]:
             stats = curves.points[(label, budget)]
-            ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.0f}-{stats.ci95[1]:.0f})"
+            ci = _interval(stats.ci95, stats.runs, digits=1)  # the mean's precision
             cells.append(f"{stats.mean:.1f}{ci}, {stats.capped_runs}/{stats.runs} capped")
         table.add_row(label, *cells)
     Console().print(table)

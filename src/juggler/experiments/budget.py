@@ -37,7 +37,12 @@ import numpy as np
 from juggler import software_versions
 from juggler.experiments.parallel import Executor, juggling_run
 from juggler.experiments.plotting import new_figure
-from juggler.experiments.results import RunLengthStats, mean_confidence_interval, run_length_stats
+from juggler.experiments.results import (
+    RunLengthStats,
+    interval_text,
+    mean_confidence_interval,
+    run_length_stats,
+)
 from juggler.learning import NoLearner
 from juggler.world.params import SECTIONS, WorldParameterError, WorldParams, load_world
 from juggler.world.twins import noise_only_twin, random_terms
@@ -222,8 +227,7 @@ def write_files(budget: Budget, out: Path) -> dict[str, Path]:
 def _runs_text(stats: RunLengthStats | None) -> str:
     if stats is None:
         return "-"
-    ci = " (no CI: one run)" if stats.ci95 is None else (
-        f" ({stats.ci95[0]:.1f}-{stats.ci95[1]:.1f})")
+    ci = interval_text(stats.ci95, stats.runs, digits=1)
     return (f"{stats.mean:.1f}{ci}, {stats.capped_runs} of {stats.runs} capped at "
             f"{stats.max_hits}")
 

@@ -35,6 +35,7 @@ from juggler.experiments.practice import practice
 from juggler.experiments.results import (
     RunLengthStats,
     UnseenErrors,
+    interval_text,
     millimetres,
     run_length_stats,
 )
@@ -305,7 +306,7 @@ def markdown_table(comparison: Comparison) -> str:
     for (learner, world), stats in comparison.pooled.items():
         practised = [e.practice_hits for e in comparison.entries
                      if e.learner == learner and e.world == world]
-        ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})"
+        ci = interval_text(stats.ci95, stats.runs)
         lines.append(f"| {learner} | {world} | {stats.mean:.2f}{ci} | {stats.median:g} | "
                      f"{stats.capped_runs} of {stats.runs} at {stats.max_hits} | "
                      f"{sum(practised)} ({len(practised)} sessions) |")

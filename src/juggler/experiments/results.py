@@ -309,11 +309,21 @@ class RunLengthStats:
 
     def describe(self) -> str:
         """One line for people: mean with its interval, median, range and capped runs."""
-        ci = "" if self.ci95 is None else f" (95 % CI {self.ci95[0]:.2f}-{self.ci95[1]:.2f})"
+        ci = interval_text(self.ci95, self.runs, prefix="95 % CI ")
         capped = (f"; {self.capped_runs} of {self.runs} runs reached the cap of "
                   f"{self.max_hits}, so the mean is a lower bound" if self.capped_runs else "")
         return (f"mean {self.mean:.2f}{ci}, median {self.median:g}, min {self.min}, "
                 f"max {self.max}, {self.runs} runs{capped}")
+
+
+def interval_text(ci: Sequence[float] | None, runs: int, *, prefix: str = "",
+                  digits: int = 2) -> str:
+    """A mean's interval for people, `` (95 % CI 1.45-4.30)`` (with ``prefix`` "95 % CI "),
+    or, where there is none, why: `` (no CI: one run)``, or `` (no CI: the bootstrap
+    failed)``; so that no mean over ``runs`` runs is printed bare."""
+    if ci is None:
+        return " (no CI: one run)" if runs == 1 else " (no CI: the bootstrap failed)"
+    return f" ({prefix}{ci[0]:.{digits}f}-{ci[1]:.{digits}f})"
 
 
 def run_length_stats(hits: Iterable[int], *, max_hits: int,

@@ -26,7 +26,7 @@ from juggler.experiments.report.tables import (
     table,
     vec,
 )
-from juggler.experiments.results import RunLengthStats, run_length_stats
+from juggler.experiments.results import RunLengthStats, interval_text, run_length_stats
 from juggler.learning import ErrorMap
 from juggler.task import COMPONENTS
 
@@ -407,8 +407,8 @@ def _beyond_section(results: ProtocolResults, figures: Mapping[str, str]) -> str
 
 def _short_run_lengths(stats: RunLengthStats) -> str:
     """A table cell: ``mean (low-high), k capped``."""
-    ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.0f}-{stats.ci95[1]:.0f})"
-    return f"{stats.mean:.1f}{ci}, {stats.capped_runs} capped"
+    ci = interval_text(stats.ci95, stats.runs, digits=1)  # the mean's precision
+    return f"{stats.mean:.1f}{ci}, {stats.capped_runs} of {stats.runs} capped"
 
 
 def _footer_section() -> str:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 
-from juggler.experiments.results import RunLengthStats
+from juggler.experiments.results import RunLengthStats, interval_text
 
 DASH = "–"
 
@@ -46,7 +46,7 @@ def run_lengths(stats: RunLengthStats) -> str:
     """Hits per run in one cell: the mean with its 95 % confidence interval, the median and
     how many runs reached the cap (their true lengths are longer, so the mean is a lower
     bound), e.g. ``82.90 (95 % CI 78.10-87.40), median 100, 12 of 20 capped at 100``."""
-    ci = "" if stats.ci95 is None else f" (95 % CI {stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})"
+    ci = interval_text(stats.ci95, stats.runs, prefix="95 % CI ")
     return (f"{stats.mean:.2f}{ci}, median {stats.median:g}, "
             f"{stats.capped_runs} of {stats.runs} capped at {stats.max_hits}")
 
