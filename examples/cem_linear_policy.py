@@ -15,12 +15,13 @@ the robot without learning.
     PYTHONPATH=src python examples/cem_linear_policy.py --iterations 8 --population 10 \
         --episodes 3 --seed 0
 
-Measured with those arguments (the defaults) on lab1989: mean hits 1.80 before, 18.60 after
-(10 held-out episodes, cap 25 hits), in about 3-5 minutes on 2 shared cores. Three episodes
+Measured with those arguments (the defaults) on lab1989 (world version 2): mean hits 1.00
+before, 18.90 after, 6 of the 10 held-out episodes reaching the cap of 25 hits (so a lower
+bound), in 54 s on an idle core. Three episodes
 per candidate matter: with two, a first iteration can draw drops that every candidate loses
 at once, and the tied scores pick arbitrary elites.
 
-Needs the ``gym`` extra (``pip install 'juggler[gym]'``).
+Needs the ``gym`` extra (``pip install -e '.[gym]'`` in the checkout).
 """
 
 from __future__ import annotations
@@ -33,6 +34,7 @@ import gymnasium as gym
 import numpy as np
 
 from juggler.envs import ENV_ID
+from juggler.experiments.results import run_length_stats
 
 PADDLE_HALF_SIDE_M = 0.23
 """Scales the contact point to about [-1, 1] on the paddle, so W's entries are in metres."""
@@ -82,9 +84,11 @@ def main() -> None:
     parser.add_argument("--world", default="lab1989", help="world name or file")
     parser.add_argument("--max-hits", type=int, default=25, help="the episode's cap on hits")
     args = parser.parse_args()
-    for name in ("iterations", "population", "episodes", "eval_episodes", "max_hits"):
-        if getattr(args, name) < 1:
-            parser.error(f"--{name.replace('_', '-')} must be >= 1, got {getattr(args, name)}")
+    for name, least in (("iterations", 1), ("population", 1), ("episodes", 1),
+                        ("eval_episodes", 1), ("max_hits", 2)):  # the environment's least
+        if getattr(args, name) < least:
+            parser.error(f"--{name.replace('_', '-')} must be >= {least}, got "
+                         f"{getattr(args, name)}")
 
     started = time.perf_counter()
     # One seed in, independent streams out: sampling, training episodes, held-out episodes.
@@ -99,7 +103,8 @@ def main() -> None:
     print(f"world {args.world}, seed {args.seed}, max {args.max_hits} hits per episode")
     print(f"held-out episodes (reset seeds): {eval_seeds}")
     _, before = evaluate(env, mean, eval_seeds)
-    print(f"before (aim = target): mean hits {np.mean(before):.2f} per episode {before}")
+    print(f"before (aim = target): hits per episode {before}: "
+          f"{run_length_stats(before, max_hits=args.max_hits, seed=args.seed).describe()}")
 
     for iteration in range(1, args.iterations + 1):
         seeds = [int(s) for s in train_rng.integers(2**31, size=args.episodes)]
@@ -113,7 +118,8 @@ def main() -> None:
               f"{elite_hits:.2f}, b = {np.round(mean[6:], 3).tolist()} m")
 
     _, after = evaluate(env, mean, eval_seeds)
-    print(f"after: mean hits {np.mean(after):.2f} per episode {after}")
+    print(f"after: hits per episode {after}: "
+          f"{run_length_stats(after, max_hits=args.max_hits, seed=args.seed).describe()}")
     print(f"policy: W = {np.round(mean[:6].reshape(3, 2), 3).tolist()} m, "
           f"b = {np.round(mean[6:], 3).tolist()} m")
     print(f"{time.perf_counter() - started:.0f} s")

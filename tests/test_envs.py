@@ -277,6 +277,24 @@ def test_envs_render_rgb_array() -> None:
     assert frame.std() > 0  # not a blank image
     env.step(np.zeros(3))
     assert not np.array_equal(env.render(), frame)  # the ball has moved
+    # A rendering environment copies (its renderer, a live context, did not), and the copy
+    # renders the same frame with its own renderer, its episode going on alike.
+    import copy
+    import pickle
+
+    twin = copy.deepcopy(env.unwrapped)
+    assert np.array_equal(twin.render(), env.render())
+    assert twin._renderer is not env.unwrapped._renderer
+    assert np.array_equal(twin.step(np.zeros(3))[0], env.step(np.zeros(3))[0])
+    pickle.loads(pickle.dumps(env.unwrapped)).close()
+    twin.close()
+    # Wider than the model's 640 x 480 buffer: enlarged to fit.
+    wide = gym.make(ENV_ID, world="ideal", render_mode="rgb_array", width=800, height=600)
+    wide.reset(seed=0)
+    assert wide.render().shape == (600, 800, 3)
+    wide.close()
+    with pytest.raises(ValueError, match=r"'width' parameter must be an int in \[1, 4096\]"):
+        gym.make(ENV_ID, world="ideal", width=5000)
     env.close()
     env.close()
     # With a context, Gymnasium's checker also renders every declared mode.
@@ -296,8 +314,13 @@ def test_envs_cem_example_runs_with_a_tiny_budget() -> None:
                           "--world", "ideal", "--seed", "0"],
                          capture_output=True, text=True, env=env, timeout=120)
     assert out.returncode == 0, out.stderr
-    assert "before (aim = target): mean hits 3.00" in out.stdout, out.stdout
-    assert "after: mean hits" in out.stdout, out.stdout
+    assert "before (aim = target): hits per episode [3]: mean 3.00 (no CI: one run)" in (
+        out.stdout), out.stdout
+    assert "1 of 1 runs reached the cap of 3" in out.stdout, out.stdout
+    assert "after: hits per episode" in out.stdout, out.stdout
+    refused = subprocess.run([sys.executable, str(script), "--max-hits", "1"],
+                             capture_output=True, text=True, env=env, timeout=120)
+    assert refused.returncode == 2 and "--max-hits must be >= 2, got 1" in refused.stderr
 
 
 # ---------------------------------------------------------------------- learners as policies

@@ -242,3 +242,27 @@ def test_video_cli_headless_without_mujoco_gl_set(opengl: None, tmp_path: Path) 
                           capture_output=True, text=True, timeout=300, env=env)
     assert proc.returncode == 0, proc.stderr
     assert len(imageio.mimread(out)) > 10
+
+
+def test_video_frame_size_options_are_the_renderers_limit() -> None:
+    """--width/--height stop at MAX_FRAME_PX: 100000 px was refused by OpenGL with a message
+    about a missing context, the variable it named being set already."""
+    from juggler.cli import main
+
+    for name in ("width", "height"):
+        option = next(p for p in main.commands["video"].params if p.name == name)
+        assert (option.type.min, option.type.max) == (16, video.MAX_FRAME_PX)
+    with pytest.raises(ValueError, match=r"width must be a whole number of pixels in \[16, "):
+        video.render_run(WORLD, NoLearner(), hits=1, seed=0, out="run.mp4", width=100000)
+
+
+def test_a_process_forked_after_opengl_refuses_to_render(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A child forked from a process that had made an OpenGL context hangs in MuJoCo's
+    renderer (gymnasium's AsyncVectorEnv forks by default): it is refused instead, saying to
+    spawn the workers. The same process may make as many as it likes."""
+    monkeypatch.setattr(video, "_OPENGL_PID", None)
+    video.claim_opengl()
+    video.claim_opengl()  # the same process
+    monkeypatch.setattr(video.os, "getpid", lambda: video._OPENGL_PID + 1)  # as a fork
+    with pytest.raises(video.RenderUnavailable, match="context='spawn'"):
+        video.claim_opengl()

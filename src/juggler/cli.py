@@ -1035,9 +1035,9 @@ def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
 @click.option("--fps", type=float, default=None,
               help="Frames per second: the camera rate divided by a whole number "
                    "[default: the camera rate].")
-@click.option("--width", type=click.IntRange(min=16), default=480, show_default=True,
+@click.option("--width", type=click.IntRange(min=16, max=4096), default=480, show_default=True,
               help="Width of the scene (px); the camera images are added beside it.")
-@click.option("--height", type=click.IntRange(min=16), default=360, show_default=True,
+@click.option("--height", type=click.IntRange(min=16, max=4096), default=360, show_default=True,
               help="Height of the scene (px).")
 @click.option("--learn", is_flag=True, help="Update the learner after every measured hit.")
 @friendly_errors

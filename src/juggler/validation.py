@@ -12,16 +12,18 @@ from typing import Any
 import numpy as np
 
 
-def int_parameter(name: str, value: Any, *, minimum: int) -> int:
-    """Return ``value`` as an int, or raise if it is not an integer ``>= minimum``.
+def int_parameter(name: str, value: Any, *, minimum: int, maximum: int | None = None) -> int:
+    """Return ``value`` as an int, or raise if it is not an integer ``>= minimum`` (and, with
+    ``maximum``, ``<= maximum``).
 
     Booleans are refused although Python counts them as ints: ``True`` for a trial count is
     almost certainly a slip.
     """
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
-        raise ValueError(
-            f"The {name!r} parameter must be an int >= {minimum}. Got {value!r} instead."
-        )
+    if (isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum
+            or (maximum is not None and value > maximum)):
+        bounds = f">= {minimum}" if maximum is None else f"in [{minimum}, {maximum}]"
+        raise ValueError(f"The {name!r} parameter must be an int {bounds}. Got {value!r} "
+                         "instead.")
     return int(value)
 
 

@@ -33,7 +33,7 @@ ENV_ID = "juggler/PaddleAim-v0"
 MAX_EPISODE_STEPS = 100
 """Hits per episode before the TimeLimit wrapper truncates it: enough for a learned policy to
 show a long run (the paper's learned runs reached tens of hits), short enough to step through
-in about 10 s of wall time."""
+in seconds (100 steps of ideal took 1.0 s of wall time here)."""
 
 if ENV_ID not in gymnasium.registry:  # a re-import (importlib.reload) must not warn
     gymnasium.register(id=ENV_ID, entry_point="juggler.envs.paddle_aim:PaddleAimEnv",

@@ -32,6 +32,7 @@ from numpy.typing import ArrayLike
 from juggler import task
 from juggler.experiments import paper
 from juggler.experiments.runner import Episode
+from juggler.experiments.video import MAX_FRAME_PX
 from juggler.learning.records import HitState
 from juggler.robot.controller import HitLog
 from juggler.validation import finite_vector, int_parameter, positive_float_parameter
@@ -139,7 +140,8 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     **Seeding**: ``reset(seed=s)`` reseeds ``np_random``; each reset draws the world seed of
     its episode from ``np_random``, so the same ``s`` gives the same episode bit for bit and
-    successive resets give different ones. ``options={"world_seed": n}`` replays the runner's
+    successive resets give different ones (in a world with random terms: ``ideal`` has none,
+    so all its episodes are the same). ``options={"world_seed": n}`` replays the runner's
     episode with seed ``n`` instead.
 
     Parameters
@@ -157,7 +159,8 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     target
         The task target ``(x_m, y_m, apex_z_m)``.
     width, height
-        Size of a rendered frame (px), at most the model's offscreen buffer (640 x 480).
+        Size of a rendered frame (px), each at most MAX_FRAME_PX (the offscreen buffer is
+        enlarged to fit).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["rgb_array"], "render_fps": 1}
@@ -186,8 +189,8 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.error_cap = positive_float_parameter("error_cap", error_cap)
         self.error_scale_m = scale
         self.target = task.checked_target(target)
-        self.width = int_parameter("width", width, minimum=1)
-        self.height = int_parameter("height", height, minimum=1)
+        self.width = int_parameter("width", width, minimum=1, maximum=MAX_FRAME_PX)
+        self.height = int_parameter("height", height, minimum=1, maximum=MAX_FRAME_PX)
 
         bound = np.array(AIM_OFFSET_BOUND_M)
         self.action_space = spaces.Box(-bound, bound, dtype=np.float64)
@@ -203,7 +206,9 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.lab = Lab(self.params)
         self.episode: Episode | None = None
         """The runner's episode being stepped. It holds ground truth (its referee, its lab):
-        read it for evaluation only, e.g. ``env.unwrapped.episode.result()`` at the end."""
+        read it for evaluation only, e.g. ``env.unwrapped.episode.result()`` once the
+        episode has terminated or reached ``max_hits`` (a run cut by the TimeLimit wrapper
+        is not over: ``result()`` then raises)."""
         self._state: HitState | None = None  # the due hit's state estimate
         self._error = np.zeros(3)  # the last measured error (m)
         self._successes = 0  # hits the referee has seen come down, so far
@@ -293,8 +298,13 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             # Made on first use: only rendering needs an OpenGL context. Probed first, in a
             # child process, once per environment: without one, MuJoCo's renderer raises a
             # FatalError and a second attempt can abort the interpreter.
-            from juggler.experiments.video import RenderUnavailable, check_rendering
+            from juggler.experiments.video import (
+                RenderUnavailable,
+                check_rendering,
+                claim_opengl,
+            )
 
+            claim_opengl()  # a forked child of a rendering process would hang below
             if self._render_unavailable is None:
                 try:
                     check_rendering()
@@ -304,6 +314,9 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                     self._render_unavailable = False
             if self._render_unavailable:
                 raise RenderUnavailable(str(self._render_unavailable))
+            vis = self.lab.model.vis.global_  # the offscreen buffer, as large as a frame
+            vis.offwidth, vis.offheight = (max(vis.offwidth, self.width),
+                                           max(vis.offheight, self.height))
             self._renderer = mujoco.Renderer(self.lab.model, self.height, self.width)
             self._camera = mujoco.MjvCamera()
             self._camera.lookat[:] = RENDER_CAMERA["lookat"]
@@ -312,6 +325,14 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             self._camera.elevation = RENDER_CAMERA["elevation"]
         self._renderer.update_scene(self.lab.data, camera=self._camera)
         return self._renderer.render()
+
+    def __getstate__(self) -> dict[str, Any]:
+        """For pickle and deepcopy: everything but the renderer, a live OpenGL context that
+        cannot be copied; a copy makes its own on its first ``render()``."""
+        state = self.__dict__.copy()
+        state["_renderer"] = None
+        state["_camera"] = None
+        return state
 
     def close(self) -> None:
         """Release the renderer and the lab's own renderer, if any; safe to call twice."""

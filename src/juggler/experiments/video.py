@@ -66,6 +66,10 @@ __all__ = [
     "view",
 ]
 
+MAX_FRAME_PX = 4096
+"""The widest and tallest frame rendered (px): the offscreen buffer is enlarged to a frame,
+and a far larger one fails in OpenGL with an error that does not say so."""
+
 SUFFIXES = (".mp4", ".gif")
 """Output formats of :func:`render_run`, chosen by the file's suffix."""
 
@@ -164,6 +168,27 @@ def _unavailable(reason: str) -> RenderUnavailable:
     return RenderUnavailable(
         f"cannot render: no OpenGL context (set MUJOCO_GL=egl or osmesa; MUJOCO_GL is {gl}): "
         f"{reason}")
+
+
+_OPENGL_PID: int | None = None
+"""The process that made this module's first OpenGL context (None: none yet)."""
+
+FORKED_OPENGL = (
+    "cannot render: this process was forked from one that had already made an OpenGL "
+    "context, and MuJoCo's renderer hangs in such a child; start the workers with 'spawn' or "
+    "'forkserver' (gymnasium.vector.AsyncVectorEnv(..., context='spawn'))")
+
+
+def claim_opengl() -> None:
+    """Called before each renderer is made: raise :class:`RenderUnavailable` in a process
+    forked (``os.fork``, multiprocessing's default on Linux) from one that had made an OpenGL
+    context, where making another one hangs for ever instead of failing; else note this
+    process as the one that makes them. A process spawned afresh starts with none."""
+    global _OPENGL_PID
+    pid = os.getpid()
+    if _OPENGL_PID is not None and _OPENGL_PID != pid:
+        raise RenderUnavailable(FORKED_OPENGL)
+    _OPENGL_PID = pid
 
 
 def check_rendering() -> None:
@@ -428,6 +453,7 @@ def _make_scene_renderer(lab: Lab, width: int, height: int) -> mujoco.Renderer:
     vis.global_.offheight = max(vis.global_.offheight, height)
     samples = vis.quality.offsamples
     vis.quality.offsamples = 0
+    claim_opengl()
     try:
         return mujoco.Renderer(lab.model, height, width)
     except Exception as exc:  # noqa: BLE001 - any failure here means no usable context
@@ -516,8 +542,9 @@ def render_run(world: str | WorldParams, learner: Learner, *, hits: int, seed: S
     if hits < 1:
         raise ValueError(f"hits must be >= 1, got {hits}")
     for name, value in (("width", width), ("height", height)):
-        if int(value) != value or value < 16:
-            raise ValueError(f"{name} must be a whole number of pixels >= 16, got {value!r}")
+        if int(value) != value or not 16 <= value <= MAX_FRAME_PX:
+            raise ValueError(f"{name} must be a whole number of pixels in [16, "
+                             f"{MAX_FRAME_PX}], got {value!r}")
     if not out.parent.is_dir():
         parent = str(out.parent)
         why = (f"{parent!r} is a file, not a folder" if out.parent.exists()
