@@ -147,11 +147,13 @@ def test_store_refuses_another_world_learner_seed_or_version(uninterrupted, lab1
 
 def test_practice_cli_errors_are_one_line(uninterrupted, tmp_path) -> None:
     path, _ = uninterrupted
+    (tmp_path / "afile").write_text("")
     runner = CliRunner()
     base = ["practice", "--world", "lab1989", "--learner", "polynomial", "--hits", "3"]
     cases = [
         (["--store", str(path)], "already exists: continue its session with --resume"),
         (["--store", str(tmp_path / "no" / "such" / "s.db")], "does not exist"),
+        (["--store", str(tmp_path / "afile" / "s.db")], "afile is a file, not a folder"),
         (["--store", str(path), "--resume", "--seed", "9"], "holds a session with seed 5"),
         (["--store", str(tmp_path / "new.db"), "--param", "bogus=1"], "takes no parameter"),
     ]

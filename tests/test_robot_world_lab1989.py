@@ -4,7 +4,7 @@ The paper (Aboaf, Drucker & Atkeson 1989) reports that before learning the robot
 up for only a few hits, and that the first hit's error with aim = target was about
 (-0.26, +0.46, +0.21) m in (x, y, apex z). These tests check that shape: the signs on every
 seed, and the magnitudes and hit counts against lab1989's calibration targets: the paper's
-figures (DESIGN.md section 4) within a factor of two for the first-hit error, and a band
+figures (docs/DESIGN.md section 4) within a factor of two for the first-hit error, and a band
 around the paper's run lengths without learning (mean ~2, max 4) wide enough for the
 run-to-run spread of 20 runs, all judged over seeds 0-4 (the median of the five maxima misses
 its target and is marked so).

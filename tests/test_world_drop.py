@@ -30,7 +30,7 @@ def test_drop_lab1989_spread_matches_paper() -> None:
 @pytest.mark.slow
 def test_drop_lab1989_spread_matches_paper_200_drops() -> None:
     """lab1989's calibration targets on 200 drops, seed 0: the paper's bounce variability
-    (DESIGN.md section 4: 0.07 m in x and y, 0.01 m in z) within about 15 %: sx, sy in
+    (docs/DESIGN.md section 4: 0.07 m in x and y, 0.01 m in z) within about 15 %: sx, sy in
     0.06-0.08 m, sz in 0.007-0.013 m."""
     s = drop_test(load_world("lab1989"), drops=200, seed=0).summary()
     sx, sy = s["landing_std_m"]

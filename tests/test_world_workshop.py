@@ -31,7 +31,7 @@ NEW_IMPERFECTIONS = {
     "arm.encoder_counts_per_rev", "arm.zero_offset_warmup_rad",
 }
 NOISE_FLOOR_HITS = 310
-"""lab1989's (and so workshop's) noise floor, mean hits (DESIGN.md section 8: 30 runs)."""
+"""lab1989's (and so workshop's) noise floor, mean hits (docs/DESIGN.md section 8: 30 runs)."""
 
 
 def _flat(params) -> dict[str, object]:

@@ -1,6 +1,6 @@
 """juggler: the juggling robot of Aboaf, Drucker & Atkeson (1989) in MuJoCo.
 
-Layout (the halves of the design, see DESIGN.md):
+Layout (the halves of the design, see docs/DESIGN.md):
 
 - ``juggler.world``       the simulated lab: MuJoCo model, cameras, world files, ground truth
 - ``juggler.robot``       the controller: the paper's seven models and the juggling loop

@@ -185,7 +185,8 @@ def main() -> None:
 # --height's range is release.height_m's (tests/test_cli_params_bench.py checks it).
 @click.option("--height", type=click.FloatRange(min=0.2, max=3.0), default=None,
               help="Release height of the ball centre above the paddle (m) [world's: 1.5].")
-@click.option("--drops", type=click.IntRange(min=2, max=MAX_RUNS), default=200, show_default=True)
+@click.option("--drops", type=click.IntRange(min=2, max=MAX_RUNS), default=200, show_default=True,
+              help="Drops onto the still paddle (each its own seed).")
 @seed_option
 @jobs_option
 @scheduler_option
@@ -277,7 +278,8 @@ def _seed_list(text: str, seed: int) -> list[int]:
               show_default=True, help="End a juggling run after this many hits.")
 @click.option("--other-seeds", "other_seeds", default="", metavar="1-4",
               help="Also run the whole protocol with these seeds and tabulate their juggling "
-                   "means and checks beside this run's (about 2 min each, one per worker).")
+                   "means and checks beside this run's (each about as long as the main seed's "
+                   "run, one per worker).")
 @click.option("--first-hit-learner", "first_hit_learner",
               type=click.Choice(["constant", "newton"]), default="constant", show_default=True,
               help="Learner of the first- and second-hit stages: the paper's constant "
@@ -563,7 +565,8 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), required=True,
               help="Experience store of a practice session.")
 @set_option
-@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True)
+@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
+              help="Evaluation runs, learning frozen.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
               show_default=True, help="End a run after this many successful hits (the cap).")
 @seed_option
@@ -752,7 +755,8 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
 @main.command()
 @world_option
 @set_option
-@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=30, show_default=True)
+@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=30, show_default=True,
+              help="Runs of the twin, without learning.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=2000,
               show_default=True, help="End a run after this many hits (the cap).")
 @click.option("--twin", type=click.Choice(["noise", "physical"]), default="noise",
@@ -934,7 +938,8 @@ def learners(name: str | None, as_json: bool) -> None:
 @learner_params_option
 @world_option
 @set_option
-@click.option("--seeds", "seed_text", default="0-4", show_default=True, metavar="0-4")
+@click.option("--seeds", "seed_text", default="0-4", show_default=True, metavar="0-4",
+              help="One practice session per learner and seed.")
 @click.option("--budgets", "budget_text", default="25,50,100,200", show_default=True,
               metavar="N1,N2,...", help="Practice hits after which each learner is evaluated.")
 @click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=10, show_default=True,
@@ -1071,7 +1076,8 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
 @param_option
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
               help="Watch a practice session's fitted learner in its world.")
-@click.option("--hits", type=click.IntRange(min=1), default=100, show_default=True)
+@click.option("--hits", type=click.IntRange(min=1), default=100, show_default=True,
+              help="End the run after this many successful hits.")
 @seed_option
 @friendly_errors
 def view(world: str, settings: tuple[str, ...], learner_spec: str,
@@ -1094,7 +1100,8 @@ def view(world: str, settings: tuple[str, ...], learner_spec: str,
 @click.option("--world", "world", default=None,
               help="Also show this world's values (built-in name or TOML file).")
 @set_option
-@json_option
+@click.option("--json", "as_json", is_flag=True,
+              help="Print a JSON array, one object per parameter, instead of a table.")
 @friendly_errors
 def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
     """List every world parameter: meaning, unit, ideal default, allowed range."""
@@ -1127,7 +1134,8 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
 @main.command()
 @world_option
 @set_option
-@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True)
+@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True,
+              help="Measure each figure this many times and keep the median repeat.")
 @click.option("--profile", type=click.IntRange(min=1), default=None, metavar="N",
               help="Also profile the long runs (cProfile) and list their N costliest "
                    "functions by own time.")

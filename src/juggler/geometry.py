@@ -67,7 +67,7 @@ the Newton learner's model chain can use it (``juggler.robot.sensitivity``)."""
 RESTITUTION = 0.72
 """Nominal (estimated) coefficient of restitution of the ball on the paddle: the robot's book
 value. The paper says only that the paddle speed "can be computed using an estimated
-coefficient of restitution" and gives none; the worlds' balls are livelier (DESIGN.md: about
+coefficient of restitution" and gives none; the worlds' balls are livelier (docs/DESIGN.md: about
 0.75-0.8), which the learners must find."""
 RELEASE_HEIGHT_M = 1.5
 """Height of the ball centre above the paddle when the solenoid releases it (m)."""

@@ -597,7 +597,7 @@ def _on_paddle_face(records: list[HitRecord]) -> list[HitRecord]:
 def checks(*, first: LearningStage, second: LearningStage,
            juggling: dict[str, RunLengthStats], sigma: np.ndarray,
            seed: int | np.random.SeedSequence = 0) -> tuple[Check, ...]:
-    """The paper's observations (DESIGN.md, section 4) restated as checks on this run: the
+    """The paper's observations (docs/DESIGN.md, section 4) restated as checks on this run: the
     same signs, orderings and rough ratios, not the paper's digits.
 
     A check passes on the point values (means, their ratios); what it reports carries each

@@ -123,7 +123,8 @@ class ExperienceStore:
         path = Path(path)
         folder = path.parent if str(path.parent) else Path(".")
         if not folder.is_dir():
-            raise StoreError(f"store {path}: folder {folder} does not exist")
+            why = "is a file, not a folder" if folder.exists() else "does not exist"
+            raise StoreError(f"store {path}: {folder} {why}")
         probe = folder / f".{path.name}.write-test"
         try:
             probe.write_bytes(b"")

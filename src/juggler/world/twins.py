@@ -5,7 +5,7 @@ parameters marked ``random`` in :mod:`juggler.world.params`: per-impact restitut
 noise, release jitter, pixel noise) are what no learner can learn away, since they differ from
 hit to hit. Juggling the **noise-only twin** without learning gives the world's **noise
 floor**: how long a robot whose models were perfect would keep the ball up in that world's
-noise, the reference any learner in the world should approach (DESIGN.md, section 8).
+noise, the reference any learner in the world should approach (docs/DESIGN.md, section 8).
 
 A learner that beats the floor by more than its uncertainty means the twin misses something
 that makes the world easier. On lab1989 it does (``juggler budget --world lab1989 --runs 20
