@@ -43,6 +43,20 @@ def test_a_log_gets_a_line_at_the_first_count_and_at_the_end_and_none_between():
     assert unknown != task
 
 
+def test_work_that_ends_short_of_its_total_logs_its_last_count():
+    """A goal not reached (practice stopped by --max-runs): the log ends with the count
+    reached, not the one logged an interval before; a task never counted stays silent (an
+    error before any work is the only line)."""
+    console, stream = _log_console()
+    with LoggedProgress(console=console, title="practising", log_interval_s=3600.0) as bar:
+        task = bar.add_task("hits", total=50)
+        bar.add_task("never counted", total=3)
+        for n in (1, 2, 4):
+            bar.update(task, completed=n)
+    lines = [line.split(",")[0] for line in stream.getvalue().splitlines()]
+    assert lines == ["practising: 1/50 hits (2 %)", "practising: 4/50 hits (8 %)"]
+
+
 def test_every_update_is_a_line_when_the_interval_has_passed():
     console, stream = _log_console()
     with LoggedProgress(console=console, log_interval_s=0.0) as bar:

@@ -54,6 +54,7 @@ class LoggedProgress(Progress):
         self.title = title
         self.log_interval_s = log_interval_s
         self._logged_at: dict[TaskID, float] = {}
+        self._logged_count: dict[TaskID, float] = {}
         self._completed_logged: set[TaskID] = set()
         self._log_lock = threading.Lock()
         self._quiet = threading.Event()
@@ -71,6 +72,13 @@ class LoggedProgress(Progress):
             self._quiet.set()
             self._heartbeat.join()
             self._heartbeat = None
+        if self.logs:
+            # Work that ended short of its total (a goal not reached, a cap of runs) ends
+            # its log with its last count, not one from up to an interval before.
+            for task in list(self.tasks):
+                if (task.id in self._logged_at and task.id not in self._completed_logged
+                        and self._logged_count.get(task.id) != task.completed):
+                    self._log(task.id, force=True)
         super().stop()
 
     def _beat(self) -> None:
@@ -94,7 +102,7 @@ class LoggedProgress(Progress):
         if self.logs:
             self._log(task_id)
 
-    def _log(self, task_id: TaskID) -> None:
+    def _log(self, task_id: TaskID, *, force: bool = False) -> None:
         with self._log_lock:  # the heartbeat's thread logs too
             task = next(t for t in self.tasks if t.id == task_id)
             done = task.total is not None and task.completed >= task.total
@@ -103,9 +111,11 @@ class LoggedProgress(Progress):
                 if task_id in self._completed_logged:
                     return
                 self._completed_logged.add(task_id)
-            elif now - self._logged_at.get(task_id, -float("inf")) < self.log_interval_s:
+            elif (not force and now - self._logged_at.get(task_id, -float("inf"))
+                  < self.log_interval_s):
                 return
             self._logged_at[task_id] = now
+            self._logged_count[task_id] = task.completed
             title, unit = ((task.description, "") if self.title is None
                            else (self.title, task.description))
             self.console.print(log_line(title, unit, task.completed, task.total,
