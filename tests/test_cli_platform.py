@@ -277,6 +277,8 @@ def test_cli_compare_labels_one_learner_twice_with_other_params(tmp_path) -> Non
     assert params == {"polynomial": {"min_records": 6, "face_only": False},
                       "face": {"min_records": 6, "face_only": True}}
     assert [entry["learner"] for entry in summary["results"]] == ["polynomial", "face"]
+    # The cap by the name every output gives it, beside the entries' older max_hits.
+    assert [(e["max_hits_per_run"], e["max_hits"]) for e in summary["results"]] == [(5, 5)] * 2
     assert len(list((tmp_path / "out" / "stores").glob("*.db"))) == 2
     _one_line_error(_invoke(*args, "--param", "poly.face_only=true"),
                     "no learner labelled 'poly' in --learners (labels: polynomial, face)")
@@ -389,6 +391,13 @@ def test_cli_a_learner_left_unfitted_by_its_practice_is_refused(tmp_path) -> Non
                             *args, "--out", str(tmp_path / "k")), message)
     [store] = (tmp_path / "c" / "stores").glob("gp--*.db")
     _one_line_error(_invoke("evaluate", "--store", str(store), "--runs", "1"), message)
+    # practice itself says so, and its JSON has it.
+    practised = _invoke("practice", "--learner", "gp", "--hits", "5", "--store",
+                        str(tmp_path / "p.db"), "--json")
+    assert json.loads(practised.stdout)["fitted"] is False
+    practised = _invoke("practice", "--learner", "gp", "--hits", "25", "--resume", "--store",
+                        str(tmp_path / "p.db"), "--json")
+    assert json.loads(practised.stdout)["fitted"] is True
 
 
 @pytest.mark.parametrize("command", [

@@ -559,6 +559,10 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
                   f"{stopped} of {summary.runs} runs stopped at the goal, left out")
     out.print(f"store: {summary.store}: {summary.hits_stored} hits, records sha256 "
               f"{summary.records_sha256[:16]}...")
+    if not summary.fitted:
+        out.print(f"the learner is not fitted on {summary.hits_learned} hits (it still aims at "
+                  "the target): evaluate, soak, video and view refuse it until it practises "
+                  "on (--resume with a larger --hits)")
 
 
 @main.command()

@@ -70,6 +70,8 @@ class CompareEntry:
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
+        # The cap under the name every other output gives it (``max_hits`` is kept).
+        out["max_hits_per_run"] = self.max_hits
         out["run_hits"] = list(self.run_hits)
         out["ci95"] = None if self.ci95 is None else list(self.ci95)
         out["unseen"] = self.unseen.to_dict()

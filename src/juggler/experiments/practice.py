@@ -84,6 +84,9 @@ class PracticeSummary:
     faults: Faults = Faults()
     """Faults of the runs this call juggled (a resumed session's earlier runs are not
     juggled again, so not counted again)."""
+    fitted: bool = True
+    """Whether the learner could propose at the end (``is_fitted``): if not (too few hits for
+    its ``min_records``), evaluating the session is refused until it practises on."""
 
     def to_dict(self) -> dict[str, Any]:
         from dataclasses import asdict
@@ -177,7 +180,8 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
             ci95=None if stats is None else stats.ci95,
             reached_goal=learned >= hits, resumed=resume,
             records_sha256=store.records_sha256(),
-            elapsed_s=time.perf_counter() - started, faults=faults)
+            elapsed_s=time.perf_counter() - started, faults=faults,
+            fitted=bool(getattr(learner, "is_fitted", True)))
 
 
 @dataclass(frozen=True)
