@@ -301,3 +301,21 @@ def test_a_store_changed_by_hand_is_refused_in_one_line(uninterrupted, tmp_path,
     assert_one_line_error(CliRunner().invoke(main, ["evaluate", "--store", str(copy),
                                                     "--runs", "1"]),
                           f"store {copy}: {fragment}")
+
+
+def test_resuming_with_a_smaller_goal_says_it_was_passed_and_practises_nothing(
+        uninterrupted, tmp_path) -> None:
+    import shutil
+
+    path, _ = uninterrupted
+    copy = tmp_path / "copy.db"
+    shutil.copy(path, copy)
+    before = _hits(copy)
+    result = CliRunner().invoke(main, ["practice", "--world", "lab1989", "--learner",
+                                       "polynomial", "--seed", str(SEED), "--hits", "10",
+                                       "--resume", "--store", str(copy)],
+                                env={"COLUMNS": "400"})
+    assert result.exit_code == 0, result.output
+    assert (f"learned from {HITS} of 10 hits (passed before this call: the store already "
+            "held more; nothing practised)") in result.stdout
+    assert _hits(copy) == before

@@ -545,6 +545,8 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
     out = Console()
     goal = ("reached" if summary.reached_goal
             else f"NOT reached: stopped after {summary.runs} runs (--max-runs)")
+    if summary.hits_learned > summary.hits_goal:  # a resumed store that had more already
+        goal = "passed before this call: the store already held more; nothing practised"
     out.print(f"practice: {summary.world} v{summary.world_version}, learner "
               f"{learner_spec}, seed {seed}: learned from {summary.hits_learned} of "
               f"{summary.hits_goal} hits ({goal}) in {summary.runs} runs, "
