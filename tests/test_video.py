@@ -260,9 +260,14 @@ def test_a_process_forked_after_opengl_refuses_to_render(monkeypatch: pytest.Mon
     """A child forked from a process that had made an OpenGL context hangs in MuJoCo's
     renderer (gymnasium's AsyncVectorEnv forks by default): it is refused instead, saying to
     spawn the workers. The same process may make as many as it likes."""
-    monkeypatch.setattr(video, "_OPENGL_PID", None)
+    from juggler.world import camera
+
+    monkeypatch.setattr(camera, "_OPENGL_PID", None)
     video.claim_opengl()
     video.claim_opengl()  # the same process
-    monkeypatch.setattr(video.os, "getpid", lambda: video._OPENGL_PID + 1)  # as a fork
+    monkeypatch.setattr(camera.os, "getpid", lambda: camera._OPENGL_PID + 1)  # as a fork
     with pytest.raises(video.RenderUnavailable, match="context='spawn'"):
         video.claim_opengl()
+    # The world's own renderer (cameras.renderer = "mujoco") is guarded alike.
+    with pytest.raises(camera.ForkedOpenGLError, match="context='spawn'"):
+        camera.MujocoFrameRenderer(None, 16, 0)

@@ -49,6 +49,7 @@ from juggler.experiments.runner import Episode, run_episode
 from juggler.interface import CameraFrame, EncoderReading, RobotPort, ServoSchedule
 from juggler.learning import Learner
 from juggler.seeding import SeedLike
+from juggler.world import camera as world_camera
 from juggler.world.lab import BALL_LOST_HEIGHT_M, Lab
 from juggler.world.params import WorldParams, load_world
 
@@ -170,25 +171,13 @@ def _unavailable(reason: str) -> RenderUnavailable:
         f"{reason}")
 
 
-_OPENGL_PID: int | None = None
-"""The process that made this module's first OpenGL context (None: none yet)."""
-
-FORKED_OPENGL = (
-    "cannot render: this process was forked from one that had already made an OpenGL "
-    "context, and MuJoCo's renderer hangs in such a child; start the workers with 'spawn' or "
-    "'forkserver' (gymnasium.vector.AsyncVectorEnv(..., context='spawn'))")
-
-
 def claim_opengl() -> None:
-    """Called before each renderer is made: raise :class:`RenderUnavailable` in a process
-    forked (``os.fork``, multiprocessing's default on Linux) from one that had made an OpenGL
-    context, where making another one hangs for ever instead of failing; else note this
-    process as the one that makes them. A process spawned afresh starts with none."""
-    global _OPENGL_PID
-    pid = os.getpid()
-    if _OPENGL_PID is not None and _OPENGL_PID != pid:
-        raise RenderUnavailable(FORKED_OPENGL)
-    _OPENGL_PID = pid
+    """:func:`juggler.world.camera.claim_opengl`, its refusal as :class:`RenderUnavailable`:
+    in a child forked from a process with an OpenGL context, MuJoCo's renderer would hang."""
+    try:
+        world_camera.claim_opengl()
+    except world_camera.ForkedOpenGLError as exc:
+        raise RenderUnavailable(str(exc)) from None
 
 
 def check_rendering() -> None:

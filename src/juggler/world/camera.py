@@ -29,6 +29,7 @@ inverse by fixed-point iteration x = x_d / (1 + k1 r^2 + k2 r^4), r from the las
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -251,6 +252,32 @@ class TrueCamera:
         return attrs
 
 
+_OPENGL_PID: int | None = None
+"""The process that made juggler's first OpenGL context (None: none yet)."""
+
+FORKED_OPENGL = (
+    "cannot render: this process was forked from one that had already made an OpenGL "
+    "context, and MuJoCo's renderer hangs in such a child; start the workers with 'spawn' or "
+    "'forkserver' (gymnasium.vector.AsyncVectorEnv(..., context='spawn'))")
+
+
+class ForkedOpenGLError(RuntimeError):
+    """A renderer asked for in a child forked from a process with an OpenGL context."""
+
+
+def claim_opengl() -> None:
+    """Called before each of juggler's renderers is made (the world's cameras, the video's
+    scene, the Gymnasium environment's): raise :class:`ForkedOpenGLError` in a process
+    forked (``os.fork``, multiprocessing's default on Linux) from one that had made an OpenGL
+    context, where making another one hangs for ever instead of failing; else note this
+    process as the one that makes them. A process spawned afresh starts with none."""
+    global _OPENGL_PID
+    pid = os.getpid()
+    if _OPENGL_PID is not None and _OPENGL_PID != pid:
+        raise ForkedOpenGLError(FORKED_OPENGL)
+    _OPENGL_PID = pid
+
+
 class MujocoFrameRenderer:
     """Frames from MuJoCo's OpenGL renderer (segmentation), thresholded to the ball's pixels.
 
@@ -262,6 +289,7 @@ class MujocoFrameRenderer:
         import mujoco
 
         self._mujoco = mujoco
+        claim_opengl()
         self.renderer = mujoco.Renderer(model, resolution_px, resolution_px)
         self.renderer.enable_segmentation_rendering()
         self.ball_geom_id = ball_geom_id
