@@ -120,6 +120,12 @@ def test_video_probe_leaves_no_file_behind(tmp_path: Path) -> None:
     assert (tmp_path / "kept.gif").read_bytes() == b"GIF89a"  # an old file is left as it was
 
 
+@pytest.mark.parametrize("fps", [0.0, -5.0, float("inf"), float("nan")])
+def test_video_rejects_an_fps_that_is_not_a_finite_positive_number(fps: float) -> None:
+    with pytest.raises(ValueError, match="fps must be a finite number > 0"):
+        video._frame_stride(30.0, fps)
+
+
 def test_video_rejects_fps_off_the_camera_rate(tmp_path: Path) -> None:
     with pytest.raises(ValueError, match=r"camera rate 30 Hz .* got 24"):
         video.render_run(WORLD, NoLearner(), hits=1, seed=0, out=tmp_path / "run.mp4", fps=24)

@@ -415,7 +415,7 @@ class _GifWriter:
 def _frame_stride(camera_rate_hz: float, fps: float) -> int:
     """Camera frames per video frame, ``k = camera_rate / fps`` (a whole number >= 1)."""
     if not (np.isfinite(fps) and fps > 0.0):
-        raise ValueError(f"fps must be > 0, got {fps!r}")
+        raise ValueError(f"fps must be a finite number > 0, got {fps!r}")
     k = camera_rate_hz / fps
     if round(k) < 1 or abs(k - round(k)) > 1e-6 * k:
         allowed = ", ".join(f"{camera_rate_hz / j:g}" for j in range(1, 7))
