@@ -106,7 +106,8 @@ def emit_json(obj: Any) -> None:
 
 world_option = click.option(
     "--world", "world", default=DEFAULT_WORLD, show_default=True,
-    help="Built-in world (ideal, lab1989, workshop) or a TOML world file.")
+    help="Built-in world (ideal, lab1989, workshop) or a TOML world file (its base = NAME; "
+         "without one it starts from ideal).")
 set_option = click.option(
     "--set", "settings", multiple=True, metavar="SECTION.KEY=VALUE",
     help="Change one world parameter for this run, e.g. --set cameras.latency_s=0.02 "
