@@ -360,8 +360,6 @@ def ratio_confidence_interval(numerator: Sequence[float], denominator: Sequence[
     None for fewer than two values in either sample, or when resamples of the denominator
     average 0 often enough to leave the interval unbounded.
     """
-    from scipy.stats import bootstrap
-
     top, bottom = np.asarray(numerator, dtype=float), np.asarray(denominator, dtype=float)
     if top.size < 2 or bottom.size < 2 or not np.any(bottom):
         return None
@@ -370,19 +368,8 @@ def ratio_confidence_interval(numerator: Sequence[float], denominator: Sequence[
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.mean(x, axis=axis) / np.mean(y, axis=axis)
 
-    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    stream = np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, BOOTSTRAP_STREAM))
-    for method in ("BCa", "percentile"):
-        with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
-            warnings.simplefilter("ignore")  # BCa's degenerate-sample warning: we fall back
-            interval = bootstrap((top, bottom), ratio, confidence_level=confidence,
-                                 n_resamples=BOOTSTRAP_RESAMPLES, method=method,
-                                 paired=False, vectorized=True,
-                                 rng=np.random.default_rng(stream)).confidence_interval
-        low, high = float(interval.low), float(interval.high)
-        if np.isfinite(low) and np.isfinite(high):
-            return low, high
-    return None
+    return _bootstrap_interval((top, bottom), ratio, seed=seed, confidence=confidence,
+                               paired=False, vectorized=True)
 
 
 def mean_confidence_interval(values: Sequence[float], *, seed: int | np.random.SeedSequence,
@@ -393,21 +380,31 @@ def mean_confidence_interval(values: Sequence[float], *, seed: int | np.random.S
     resample); BCa can also fail on tiny samples with ties, then the percentile interval is
     used.
     """
-    from scipy.stats import bootstrap
-
     data = np.asarray(values, dtype=float)
     if data.size < 2:
         return None
     if np.all(data == data[0]):
         return float(data[0]), float(data[0])
+    return _bootstrap_interval((data,), np.mean, seed=seed, confidence=confidence)
+
+
+def _bootstrap_interval(samples: tuple[np.ndarray, ...], statistic: Any, *,
+                        seed: int | np.random.SeedSequence, confidence: float,
+                        **options: Any) -> tuple[float, float] | None:
+    """``scipy.stats.bootstrap``'s interval of ``statistic`` over ``samples``: BCa, else the
+    percentile interval where BCa gives no finite one, else None; drawn from the child
+    ``BOOTSTRAP_STREAM`` of ``seed``. ``options`` go to ``bootstrap`` as they are."""
+    from scipy.stats import bootstrap
+
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     stream = np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, BOOTSTRAP_STREAM))
     for method in ("BCa", "percentile"):
-        with warnings.catch_warnings():
+        with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
             warnings.simplefilter("ignore")  # BCa's degenerate-sample warning: we fall back
-            interval = bootstrap((data,), np.mean, confidence_level=confidence,
+            interval = bootstrap(samples, statistic, confidence_level=confidence,
                                  n_resamples=BOOTSTRAP_RESAMPLES, method=method,
-                                 rng=np.random.default_rng(stream)).confidence_interval
+                                 rng=np.random.default_rng(stream), **options
+                                 ).confidence_interval
         low, high = float(interval.low), float(interval.high)
         if np.isfinite(low) and np.isfinite(high):
             return low, high
