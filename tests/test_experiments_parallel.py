@@ -161,6 +161,24 @@ def test_parallel_errors_are_one_line() -> None:
         Executor(jobs=0)
 
 
+def test_an_unreachable_scheduler_is_refused_before_the_out_folder(tmp_path,
+                                                                  monkeypatch) -> None:
+    """A scheduler that does not answer was found only when the first runs were sent: after
+    compare, curve, reproduce and budget had made their --out folder."""
+    import juggler.experiments.parallel as parallel
+
+    monkeypatch.setattr(parallel, "CONNECT_TIMEOUT_S", 0.5)
+    out = tmp_path / "never"
+    for command in (["compare", "--learners", "none"], ["reproduce"]):
+        result = CliRunner().invoke(main, [*command, "--scheduler", "tcp://127.0.0.1:9",
+                                           "--out", str(out)])
+        assert result.exit_code == 2, (result.output, result.exception)
+        assert result.output.startswith("juggler: error: cannot reach the Dask scheduler at "
+                                        "tcp://127.0.0.1:9: "), result.output
+        assert len(result.output.strip().splitlines()) == 1
+    assert not out.exists()
+
+
 @pytest.fixture(scope="module")
 def cluster():
     import distributed  # the [test] extra installs it: a broken one fails, not skips

@@ -138,12 +138,14 @@ def _executor(jobs: int | None, scheduler: str | None):
         except ImportError:
             raise InputError("--scheduler needs dask.distributed: pip install "
                              "'juggler[dask]'") from None
-        try:  # the address's form only: whether it answers is known when the runs start
+        try:
             get_address_host_port(scheduler)
         except ValueError as exc:
             raise InputError(f"--scheduler {scheduler!r}: not a Dask scheduler address "
                              f"({exc}); expected e.g. tcp://host:8786") from None
-    return Executor(jobs=jobs, scheduler=scheduler)
+    executor = Executor(jobs=jobs, scheduler=scheduler)
+    executor.check_reachable()  # before any output folder is made or any run starts
+    return executor
 
 
 def _world(world: str, settings: tuple[str, ...]) -> WorldParams:

@@ -70,6 +70,12 @@ class Executor:
         if self.scheduler is not None and not self.scheduler.strip():
             raise ValueError("scheduler must be a Dask scheduler address, got ''")
 
+    def check_reachable(self) -> None:
+        """Raise :class:`ClusterError` now if the Dask scheduler does not answer, so that a
+        command can refuse before it makes its output folder or starts its first stage."""
+        if self.scheduler is not None:
+            _dask_client(self.scheduler).close()
+
     @property
     def workers(self) -> int:
         return cpu_count() if self.jobs is None else self.jobs
@@ -146,19 +152,28 @@ def _joblib_map(jobs: int, fn, tasks, progress) -> list[Any]:
     return results
 
 
-def _dask_map(address: str, fn, tasks, progress) -> list[Any]:
+CONNECT_TIMEOUT_S = 10.0
+"""How long to try to reach a Dask scheduler before saying it cannot be reached, s."""
+
+
+def _dask_client(address: str):
+    """A connected ``distributed.Client``, or a one-line :class:`ClusterError`."""
     try:
-        from distributed import Client, as_completed
+        from distributed import Client
     except ImportError:
         raise ClusterError("--scheduler needs dask.distributed: pip install 'juggler[dask]'"
                            ) from None
     try:
-        client = Client(address, timeout=10)
+        return Client(address, timeout=CONNECT_TIMEOUT_S)
     except OSError as exc:
         raise ClusterError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
-    import cloudpickle
 
-    with client:
+
+def _dask_map(address: str, fn, tasks, progress) -> list[Any]:
+    import cloudpickle
+    from distributed import as_completed
+
+    with _dask_client(address) as client:
         # Pickled here with cloudpickle, by value where the learner is the user's: Dask's own
         # serializer tries plain pickle first, which sends a user learner's class by
         # reference to a module (its file, loaded under a private name) no worker can import.
