@@ -302,6 +302,7 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                 RenderUnavailable,
                 check_rendering,
                 claim_opengl,
+                make_scene_renderer,
             )
 
             claim_opengl()  # a forked child of a rendering process would hang below
@@ -314,10 +315,7 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                     self._render_unavailable = False
             if self._render_unavailable:
                 raise RenderUnavailable(str(self._render_unavailable))
-            vis = self.lab.model.vis.global_  # the offscreen buffer, as large as a frame
-            vis.offwidth, vis.offheight = (max(vis.offwidth, self.width),
-                                           max(vis.offheight, self.height))
-            self._renderer = mujoco.Renderer(self.lab.model, self.height, self.width)
+            self._renderer = make_scene_renderer(self.lab, self.width, self.height)
             self._camera = mujoco.MjvCamera()
             self._camera.lookat[:] = RENDER_CAMERA["lookat"]
             self._camera.distance = RENDER_CAMERA["distance"]

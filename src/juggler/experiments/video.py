@@ -429,8 +429,9 @@ def _world_params(world: str | WorldParams) -> WorldParams:
     return world if isinstance(world, WorldParams) else load_world(world)
 
 
-def _make_scene_renderer(lab: Lab, width: int, height: int) -> mujoco.Renderer:
-    """A renderer for the scene at ``width x height`` px, in this lab's own model.
+def make_scene_renderer(lab: Lab, width: int, height: int) -> mujoco.Renderer:
+    """A renderer for the scene at ``width x height`` px, in this lab's own model (the
+    video's and the Gymnasium environment's).
 
     The offscreen buffer is enlarged when the frame needs it, and multisampling is off while
     the context is made (software OpenGL spends most of a frame on it: 20 -> 7 ms at
@@ -551,7 +552,7 @@ def render_run(world: str | WorldParams, learner: Learner, *, hits: int, seed: S
         cleanup.callback(writer.close)
         lab = Lab(params)
         cleanup.callback(lab.close)
-        renderer = _make_scene_renderer(lab, int(width), int(height))
+        renderer = make_scene_renderer(lab, int(width), int(height))
         cleanup.callback(renderer.close)
         camera = (scene_view or SceneView()).camera()
         composer = _Composer(int(width), int(height))
