@@ -319,3 +319,78 @@ def test_resuming_with_a_smaller_goal_says_it_was_passed_and_practises_nothing(
     assert (f"learned from {HITS} of 10 hits (passed before this call: the store already "
             "held more; nothing practised)") in result.stdout
     assert _hits(copy) == before
+
+
+def _interrupted_copy(path: Path, tmp_path: Path, keep_learned: int) -> Path:
+    """A copy of a finished store as a session killed in its last run leaves it: that run's
+    hits after its first ``keep_learned`` learned ones gone, and its end not written."""
+    copy = tmp_path / "interrupted.db"
+    with sqlite3.connect(path) as source, sqlite3.connect(copy) as target:
+        source.backup(target)
+    with sqlite3.connect(copy) as db:
+        last = db.execute("SELECT MAX(run) FROM runs").fetchone()[0]
+        kept = db.execute("SELECT seq FROM hits WHERE run = ? AND learned = 1 ORDER BY seq",
+                          (last,)).fetchall()[keep_learned - 1][0]
+        db.execute("DELETE FROM hits WHERE run = ? AND seq > ?", (last, kept))
+        db.execute("DELETE FROM runs WHERE run = ?", (last,))
+    db.close()
+    return copy
+
+
+def test_a_session_with_a_smaller_goal_is_the_start_of_one_with_a_larger(
+        uninterrupted, lab1989, tmp_path) -> None:
+    """What ``compare --practice-hits`` below a store's and ``curve``'s budgets rely on: the
+    first n records of a session are those of a session with goal n. A practice run's cap
+    used to be the hits still to learn, so a run with refused swings could end by it in the
+    smaller session and go on in the larger."""
+    path, whole = uninterrupted
+    for goal in (7, HITS - 3):
+        small = practice(lab1989, make_learner("polynomial"), hits=goal, seed=SEED,
+                         store_path=tmp_path / f"small{goal}.db")
+        assert small.reached_goal
+        with ExperienceStore.open(path) as large, ExperienceStore.open(small.store) as fresh:
+            assert large.learned_records()[:goal] == fresh.learned_records()
+
+
+def test_more_practice_into_a_finished_store_equals_a_fresh_session(uninterrupted, lab1989,
+                                                                    tmp_path) -> None:
+    """A finished session's last run was stopped by its goal; practising on must juggle that
+    run on, as a session with the larger goal did, not start a new run (the store's numbers
+    then depended on its history: the audit's 30.0 against 22.3 mean hits)."""
+    path, whole = uninterrupted
+    store = tmp_path / "grown.db"
+    practice(lab1989, make_learner("polynomial"), hits=HITS // 2, seed=SEED,
+             store_path=store)
+    grown = practice(lab1989, make_learner("polynomial"), hits=HITS, seed=SEED,
+                     store_path=store, resume=True).to_dict()
+    for key in ("records_sha256", "hits_stored", "runs", "run_hits", "aimed_at_target_hits",
+                "mean_hits", "hits_learned"):
+        assert grown[key] == whole[key], key
+    assert _hits(store) == _hits(path)
+
+
+def test_an_interrupted_store_resumed_with_a_smaller_goal_practises_nothing(
+        tmp_path) -> None:
+    """An interrupted store that holds more than a smaller goal, in its unfinished run:
+    nothing is juggled and nothing rewritten, its goal included. The unfinished run used to
+    be juggled again with the smaller goal's cap, and ended in 'replayed differently from
+    what was stored' (compare and curve added 'its folder holds the stores of another
+    setting')."""
+    ideal = load_world("ideal")  # one run, never a miss: the goal is all in it
+    whole = practice(ideal, make_learner("none"), hits=12, seed=SEED,
+                     store_path=tmp_path / "whole.db")
+    assert whole.runs == 1
+    copy = _interrupted_copy(Path(whole.store), tmp_path, keep_learned=8)
+    with ExperienceStore.open(copy) as store:
+        assert store.runs() == [] and len(store.learned_records()) == 8
+        before = (_hits(copy), store.session())
+    summary = practice(ideal, make_learner("none"), hits=5, seed=SEED, store_path=copy,
+                       resume=True)
+    assert summary.hits_learned == 8 and summary.reached_goal and summary.fitted
+    with ExperienceStore.open(copy) as store:
+        assert (_hits(copy), store.session()) == before
+    # With the larger goal the unfinished run is juggled again from its drop, and the
+    # session ends as the uninterrupted one did.
+    resumed = practice(ideal, make_learner("none"), hits=12, seed=SEED, store_path=copy,
+                       resume=True)
+    assert resumed.records_sha256 == whole.records_sha256

@@ -127,3 +127,15 @@ def test_settled_rows_group_the_impacts_as_the_whole_log_does() -> None:
     whole = [_hit_result(log, grouped, starts, success=k < result.hits, aimed_at_target=False)
              for k, log in enumerate(episode.robot.hits)]
     assert settled == whole
+
+
+def test_runner_a_stalled_run_ends_without_a_cap_that_binds(lab: Lab) -> None:
+    """A run with a cap too large for its time-out to bind (a practice run's) ends, as at
+    the time-out, once no hit has been due for ``stall_timeout_s``: here before the drop's
+    ball comes down, so no hit is ever due."""
+    episode = Episode(lab, seed=0, max_hits=10**9, stall_timeout_s=0.05)
+    assert episode.next_hit() is None and episode.over
+    assert lab.tick * lab.control_period_s < 0.1
+    assert episode.result().hits == 0
+    with pytest.raises(ValueError, match="stall_timeout_s must be > 0"):
+        Episode(lab, seed=0, max_hits=5, stall_timeout_s=0.0)

@@ -30,7 +30,7 @@ import juggler
 from juggler.experiments.juggle import juggle, summarize
 from juggler.experiments.parallel import Executor
 from juggler.experiments.results import Faults, run_length_stats
-from juggler.experiments.runner import Episode, choose_aim
+from juggler.experiments.runner import RUN_TIMEOUT_PER_HIT_S, Episode, choose_aim
 from juggler.experiments.store import ExperienceStore, StoreError, hit_values
 from juggler.learning import (
     Learner,
@@ -48,6 +48,14 @@ seed or juggler version is refused."""
 RUNS_PER_HIT = 10
 """Default bound on runs: ``RUNS_PER_HIT * hits``. A world where the robot never gets a hit
 measured (every swing refused, say) would otherwise practise forever."""
+PRACTICE_RUN_CAP = 10**9
+"""The cap of a practice run: none in effect. A run ends at a miss or once the session's goal
+is learned, never by a cap that depends on the goal, so a session with a smaller goal is
+exactly the start of one with a larger goal (what ``--practice-hits`` below a store's and
+``juggler curve``'s budgets rely on)."""
+PRACTICE_STALL_TIMEOUT_S = 2 * RUN_TIMEOUT_PER_HIT_S
+"""With no cap, a practice run whose ball is neither hit nor lost ends after this long,
+simulated, without a hit due (a hit cycle takes ~0.9 s)."""
 
 
 @dataclass(frozen=True)
@@ -141,17 +149,30 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
         store = ExperienceStore.create(store_path, {**identity,
                                                     "world_params": params.to_dict()})
     with store:
+        held = len(store.learned_records())
+        if resume and held >= hits:
+            # The store holds the goal already (its unfinished run's hits included): a
+            # session with this goal is its start, so there is nothing to practise, and its
+            # own goal stays as it was.
+            for record in store.learned_records():
+                learner.update(record)
+            return _summary(store, identity, params, seed, hits=hits, resume=resume,
+                            learned=held, started=started, faults=Faults(),
+                            fitted=bool(getattr(learner, "is_fitted", True)))
+        finished = store.runs()
+        if finished and held == store.session().get("hits_goal"):
+            # The last run was stopped by the goal it reached; a session with this larger
+            # goal would have gone on swinging in it. Juggle it again from its drop (its
+            # hits up to the old goal come out as stored) rather than start a new run.
+            store.remove_run(finished[-1][0])
+            finished = finished[:-1]
         store.set_session("hits_goal", hits)
         store.set_session("max_runs", max_runs)
-        finished = store.runs()
         # Replay the learner's updates, in the order it made them.
         learned = 0
         for record in store.learned_records(before_run=len(finished)):
             learner.update(record)
             learned += 1
-        run_lengths = [(h, cap) for _, h, cap, _ in finished]
-        aimed_at_target = sum(s.values["aimed_at_target"] for s in store.hits()
-                              if s.run < len(finished))
         lab = Lab(params)
         run = len(finished)
         faults = Faults()
@@ -161,35 +182,42 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
                                     progress=None if progress is None else
                                     (lambda n, base=learned: progress(base + n, hits)))
             learned += outcome.learned
-            aimed_at_target += outcome.aimed_at_target
             faults = faults + outcome.faults
-            run_lengths.append((outcome.hits, outcome.max_hits))
             run += 1
-        # Runs that ended by a miss; the others were stopped by the goal (or their cap).
-        complete = [h for h, cap in run_lengths if h < cap]
-        stats = run_length_stats(complete, max_hits=hits, seed=seed) if complete else None
-        return PracticeSummary(
-            store=str(store.path), world=params.name, world_version=params.version,
-            world_hash=identity["world_hash"], learner=identity["learner"], seed=seed,
-            hits_goal=hits, hits_learned=learned, hits_stored=store.hit_count(),
-            aimed_at_target_hits=aimed_at_target, runs=run,
-            run_hits=tuple(h for h, _ in run_lengths),
-            complete_runs=len(complete),
-            mean_hits=None if stats is None else stats.mean,
-            median_hits=None if stats is None else stats.median,
-            ci95=None if stats is None else stats.ci95,
-            reached_goal=learned >= hits, resumed=resume,
-            records_sha256=store.records_sha256(),
-            elapsed_s=time.perf_counter() - started, faults=faults,
-            fitted=bool(getattr(learner, "is_fitted", True)))
+        return _summary(store, identity, params, seed, hits=hits, resume=resume,
+                        learned=learned, started=started, faults=faults,
+                        fitted=bool(getattr(learner, "is_fitted", True)))
+
+
+def _summary(store: ExperienceStore, identity: dict[str, Any], params: WorldParams,
+             seed: int, *, hits: int, resume: bool, learned: int, started: float,
+             faults: Faults, fitted: bool) -> PracticeSummary:
+    """The session in ``store`` as it now stands, after a call that asked for ``hits``."""
+    finished = store.runs()
+    run_lengths = [(h, cap) for _, h, cap, _ in finished]
+    # Runs that ended by a miss; the others were stopped by the goal (or timed out).
+    complete = [h for h, cap in run_lengths if h < cap]
+    stats = run_length_stats(complete, max_hits=hits, seed=seed) if complete else None
+    aimed_at_target = sum(s.values["aimed_at_target"] for s in store.hits()
+                          if s.run < len(finished))
+    return PracticeSummary(
+        store=str(store.path), world=params.name, world_version=params.version,
+        world_hash=identity["world_hash"], learner=identity["learner"], seed=seed,
+        hits_goal=hits, hits_learned=learned, hits_stored=store.hit_count(),
+        aimed_at_target_hits=aimed_at_target, runs=len(finished),
+        run_hits=tuple(h for h, _ in run_lengths),
+        complete_runs=len(complete),
+        mean_hits=None if stats is None else stats.mean,
+        median_hits=None if stats is None else stats.median,
+        ci95=None if stats is None else stats.ci95,
+        reached_goal=learned >= hits, resumed=resume,
+        records_sha256=store.records_sha256(),
+        elapsed_s=time.perf_counter() - started, faults=faults, fitted=fitted)
 
 
 @dataclass(frozen=True)
 class _RunOutcome:
-    hits: int
-    max_hits: int
     learned: int
-    aimed_at_target: int
     faults: Faults
 
 
@@ -198,9 +226,8 @@ def _practice_run(lab: Lab, learner: Learner, store: ExperienceStore, *, run: in
                   progress: Callable[[int], None] | None) -> _RunOutcome:
     """One run of a session: learn from at most ``budget`` hits, store each settled hit."""
     episode = Episode(lab, seed=np.random.SeedSequence(seed, spawn_key=(run,)),
-                      max_hits=budget)
+                      max_hits=PRACTICE_RUN_CAP, stall_timeout_s=PRACTICE_STALL_TIMEOUT_S)
     learned_hits: set[int] = set()
-    aimed_at_target = 0
     while True:
         seen = episode.next_hit()
         for log in episode.take_measured():
@@ -218,12 +245,10 @@ def _practice_run(lab: Lab, learner: Learner, store: ExperienceStore, *, run: in
             episode.stop()  # the goal is reached: let this ball come down, swing no more
             continue
         aim, fallback = choose_aim(learner, episode.target, seen.state)
-        aimed_at_target += fallback
         episode.hit(aim, aimed_at_target=fallback)
     result = episode.result()
     store.end_run(run, hits=result.hits, max_hits=result.max_hits, learned=len(learned_hits))
-    return _RunOutcome(hits=result.hits, max_hits=result.max_hits, learned=len(learned_hits),
-                       aimed_at_target=aimed_at_target, faults=result.faults)
+    return _RunOutcome(learned=len(learned_hits), faults=result.faults)
 
 
 # ---------------------------------------------------------------------- evaluation

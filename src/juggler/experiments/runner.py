@@ -146,13 +146,20 @@ class Episode:
         The robot's configuration and the task target.
     on_frame
         Called with the episode after every camera frame (the video renders from it).
+    stall_timeout_s
+        If given, the run also ends (as at the time-out) once no hit has been due for this
+        long, s of simulated time: for a cap so large that the run's own time-out,
+        ``RUN_TIMEOUT_PER_HIT_S`` per hit allowed, would never come.
     """
 
     def __init__(self, lab: Lab, *, seed: SeedLike, max_hits: int,
                  config: RobotConfig | None = None, target: ArrayLike = task.TARGET,
-                 on_frame: Callable[[Episode], None] | None = None) -> None:
+                 on_frame: Callable[[Episode], None] | None = None,
+                 stall_timeout_s: float | None = None) -> None:
         if max_hits < 1:
             raise ValueError(f"max_hits must be >= 1, got {max_hits}")
+        if stall_timeout_s is not None and not stall_timeout_s > 0:
+            raise ValueError(f"stall_timeout_s must be > 0, got {stall_timeout_s}")
         self.lab = lab
         self.config = config or RobotConfig()
         self.target = np.asarray(target, dtype=float)
@@ -165,6 +172,11 @@ class Episode:
                                ball_radius_m=lab.params.ball_radius_m)
         self._end_tick = lab.tick + round(RUN_TIMEOUT_PER_HIT_S * (max_hits + 2)
                                           / lab.control_period_s)
+        # With a cap too large for that time-out to bind (a practice run), a ball the robot
+        # neither hits nor loses ends the run this long after the last hit was due.
+        self._stall_ticks = (None if stall_timeout_s is None
+                             else round(stall_timeout_s / lab.control_period_s))
+        self._due_tick = lab.tick  # when the last hit was due (the drop, at first)
         self._on_frame = on_frame
         self._measured: list[HitLog] = []
         self._settled = 0  # hits handed over by take_settled()
@@ -194,6 +206,8 @@ class Episode:
         while lab.tick < self._end_tick:
             if self._aborted:
                 return self._end(measure_last=True)
+            if self._stall_ticks is not None and lab.tick - self._due_tick > self._stall_ticks:
+                return self._end(measure_last=False)  # stalled: as the time-out
             seen = robot.watch()
             if self._on_frame is not None:
                 self._on_frame(self)
@@ -206,6 +220,7 @@ class Episode:
             if len(robot.hits) >= self.max_hits + 1:
                 return self._end(measure_last=True)
             self.observation = seen
+            self._due_tick = lab.tick
             return seen
         return self._end(measure_last=False)  # timed out: the last hit stays unmeasured
 

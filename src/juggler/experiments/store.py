@@ -257,6 +257,14 @@ class ExperienceStore:
             self._db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?)",
                              (run, hits, max_hits, learned))
 
+    def remove_run(self, run: int) -> None:
+        """Remove run ``run`` (its hits and its end), in one transaction, so that it can be
+        juggled again from its drop: the session's last run, stopped by a goal that a resumed
+        session raises."""
+        with self._db:
+            self._db.execute("DELETE FROM hits WHERE run = ?", (run,))
+            self._db.execute("DELETE FROM runs WHERE run = ?", (run,))
+
     def runs(self) -> list[tuple[int, int, int, int]]:
         """Finished runs: ``(run, hits, max_hits, learned)``, in order."""
         return list(self._db.execute("SELECT run, hits, max_hits, learned FROM runs "
