@@ -394,3 +394,46 @@ def test_an_interrupted_store_resumed_with_a_smaller_goal_practises_nothing(
     resumed = practice(ideal, make_learner("none"), hits=12, seed=SEED, store_path=copy,
                        resume=True)
     assert resumed.records_sha256 == whole.records_sha256
+
+
+def test_a_store_is_made_whole_or_not_at_all(lab1989, tmp_path, monkeypatch) -> None:
+    """A session killed while its store was being made left a half-made file under the
+    store's name, which neither a new session ('not a juggler store') nor --resume ('schema
+    version None') could use. It is now made under a hidden name and linked into place."""
+    import juggler.experiments.store as store_module
+
+    def killed(*args):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(store_module.os, "link", killed)
+    path = tmp_path / "s.db"
+    with pytest.raises(KeyboardInterrupt):
+        practice(lab1989, make_learner("none"), hits=1, seed=0, store_path=path)
+    assert list(tmp_path.iterdir()) == []
+    monkeypatch.undo()
+    # A half-made store from before (no session rows) is named for what it is.
+    with sqlite3.connect(path) as db:
+        db.executescript(store_module._SCHEMA)
+    db.close()
+    with pytest.raises(StoreError, match=f"store {path}: it holds no session and no hits "
+                                         r"\(a juggler killed .*\): delete this file"):
+        ExperienceStore.open(path)
+
+
+def test_a_store_has_one_writer_at_a_time(uninterrupted, lab1989, tmp_path) -> None:
+    """Two sessions writing one store (two --resume, or a sweep run again while a killed
+    one's workers still practise) raced: the loser died with sqlite3's IntegrityError."""
+    path, _ = uninterrupted
+    copy = tmp_path / "copy.db"
+    with sqlite3.connect(path) as source, sqlite3.connect(copy) as target:
+        source.backup(target)
+    with ExperienceStore.open(copy).claim():
+        with pytest.raises(StoreError, match=f"store {copy} is being written by another "
+                                             "juggler process"):
+            practice(lab1989, make_learner("polynomial"), hits=HITS + 2, seed=SEED,
+                     store_path=copy, resume=True)
+        with ExperienceStore.open(copy) as reader:  # reading needs no claim
+            assert reader.hit_count() > 0
+    summary = practice(lab1989, make_learner("polynomial"), hits=HITS + 2, seed=SEED,
+                       store_path=copy, resume=True)
+    assert summary.reached_goal  # the claim went with the first writer's close

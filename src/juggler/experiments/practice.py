@@ -143,11 +143,17 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
     identity = session_identity(params, learner, seed)
     if resume:
         store = ExperienceStore.open(store_path)
-        store.check_session(identity, IDENTITY_KEYS)
+        try:
+            store.claim()
+            store.check_session(identity, IDENTITY_KEYS)
+        except StoreError:
+            store.close()
+            raise
         learner = learner_from_description(identity["learner"])
     else:
         store = ExperienceStore.create(store_path, {**identity,
                                                     "world_params": params.to_dict()})
+        store.claim()
     with store:
         held = len(store.learned_records())
         if resume and held >= hits:

@@ -27,11 +27,12 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
+import os
 import sqlite3
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 from juggler.experiments.results import HitResult
 from juggler.learning.records import HitRecord, HitState
@@ -70,6 +71,10 @@ CREATE TABLE IF NOT EXISTS runs (
 
 class StoreError(ValueError):
     """A store that cannot be used as asked (one-line message naming the problem)."""
+
+
+class SessionMismatchError(StoreError):
+    """A store that holds another session (world, learner, seed or juggler version)."""
 
 
 @dataclass(frozen=True)
@@ -114,6 +119,7 @@ class ExperienceStore:
     def __init__(self, path: Path, connection: sqlite3.Connection) -> None:
         self.path = path
         self._db = connection
+        self._claim: BinaryIO | None = None  # the writer's lock (claim)
 
     # ------------------------------------------------------------------ opening
     @staticmethod
@@ -146,13 +152,25 @@ class ExperienceStore:
                                  "choose another file")
             raise StoreError(f"store {path} already exists: continue its session with "
                              "--resume, or choose another file")
-        db = cls._connect(path)
-        with db:
-            db.executescript(_SCHEMA)
-            db.executemany("INSERT INTO session VALUES (?, ?)",
-                           [(k, json.dumps(v)) for k, v in
-                            {"schema_version": SCHEMA_VERSION, **session}.items()])
-        return cls(path, db)
+        # Made whole under a temporary name, then linked into place: a process killed while
+        # making it leaves no half-made store under the name (which neither a new session
+        # nor --resume could use), only a hidden .NAME.new-PID file.
+        temporary = path.with_name(f".{path.name}.new-{os.getpid()}")
+        try:
+            with contextlib.closing(sqlite3.connect(temporary)) as db:
+                with db:
+                    db.executescript(_SCHEMA)
+                    db.executemany("INSERT INTO session VALUES (?, ?)",
+                                   [(k, json.dumps(v)) for k, v in
+                                    {"schema_version": SCHEMA_VERSION, **session}.items()])
+            try:
+                os.link(temporary, path)  # fails if the name was taken meanwhile
+            except FileExistsError:
+                raise StoreError(f"store {path} already exists: continue its session with "
+                                 "--resume, or choose another file") from None
+        finally:
+            temporary.unlink(missing_ok=True)
+        return cls(path, cls._connect(path))
 
     @classmethod
     def open(cls, path: str | Path) -> ExperienceStore:
@@ -172,6 +190,11 @@ class ExperienceStore:
                 raise StoreError(f"store {path}: its session entry {key!r} is not JSON "
                                  "(the file was changed by hand?)") from None
         version = store.session().get("schema_version")
+        if not rows:
+            store.close()
+            raise StoreError(f"store {path}: it holds no session and no hits (a juggler "
+                             "killed while it made the store left it half-made): delete this "
+                             "file")
         if version != SCHEMA_VERSION:
             raise StoreError(f"store {path}: schema version {version}, this juggler reads "
                              f"{SCHEMA_VERSION}")
@@ -205,8 +228,35 @@ class ExperienceStore:
         db.execute("PRAGMA synchronous=FULL")  # a committed hit survives a killed process
         return db
 
+    def claim(self) -> ExperienceStore:
+        """Make this process the store's only writer until :meth:`close`, or refuse in one
+        line: two sessions writing one store (a second ``--resume``, a sweep run again while
+        the workers of a killed one still practise) would race for its next hits.
+
+        An advisory ``flock`` on the file (POSIX; SQLite's own locks are ``fcntl`` locks,
+        which ``flock`` does not touch); the system drops it when the process ends, however
+        it ends. Where ``fcntl`` is missing (Windows) nothing is claimed.
+        """
+        try:
+            import fcntl
+        except ImportError:  # pragma: no cover - not on POSIX
+            return self
+        handle = self.path.open("rb")
+        try:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            raise StoreError(f"store {self.path} is being written by another juggler process "
+                             "(a practice, compare or curve still running, or the workers of "
+                             "one that was killed): wait for it to end, or stop it") from None
+        self._claim = handle
+        return self
+
     def close(self) -> None:
         self._db.close()
+        if self._claim is not None:  # after the connection: closing it drops SQLite's locks
+            self._claim.close()
+            self._claim = None
 
     def __enter__(self) -> ExperienceStore:
         return self
@@ -229,7 +279,7 @@ class ExperienceStore:
         stored = self.session()
         for key in keys:
             if stored.get(key) != expected[key]:
-                raise StoreError(f"store {self.path} holds a session with {key} "
+                raise SessionMismatchError(f"store {self.path} holds a session with {key} "
                                  f"{_short(stored.get(key))}, not {_short(expected[key])}")
 
     # ------------------------------------------------------------------ hits and runs
