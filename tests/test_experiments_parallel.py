@@ -5,6 +5,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
+import sys
 from pathlib import Path
 
 import pytest
@@ -299,3 +300,53 @@ def test_compare_store_names_of_long_world_names_differ() -> None:
     one, two = _slug("lab1989" + tail), _slug("workshop" + tail)
     assert one != two and len(one) == len(two) == SLUG_MAX
     assert _slug("lab1989") == "lab1989" and _slug("a b/c") == "a_b_c"  # short names as before
+
+
+def _children(pid: int) -> set[int]:
+    found = set()
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        found.update(int(c) for c in (task / "children").read_text().split())
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except FileNotFoundError:
+        return False
+    return "\nState:\tZ" not in status  # a zombie has ended
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
+def test_a_sweep_stopped_by_sigterm_stops_its_workers(tmp_path) -> None:
+    """SIGTERM to compare's own process (not its group) ended it at once and left its loky
+    workers practising, orphaned, into the stores a re-run would then race them for."""
+    import signal
+    import subprocess
+    import time
+
+    out = tmp_path / "out"
+    child = subprocess.Popen(
+        [sys.executable, "-m", "juggler.cli", "compare", "--learners", "polynomial",
+         "--seeds", "0-3", "--practice-hits", "400", "--runs", "1", "--max-hits", "5",
+         "--no-floor", "--jobs", "2", "--out", str(out)],
+        stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    workers: set[int] = set()
+    while time.monotonic() < deadline and child.poll() is None:
+        workers = {p for p in _children(child.pid)
+                   if "popen_loky" in open(f"/proc/{p}/cmdline").read()}
+        if len(workers) == 2 and list(out.glob("stores/*.db")):
+            break
+        time.sleep(0.1)
+    assert len(workers) == 2, "the sweep ended before its workers were seen"
+    child.send_signal(signal.SIGTERM)
+    _, stderr = child.communicate(timeout=60)
+    assert child.returncode == 143, stderr
+    assert stderr.strip().splitlines()[-1] == (
+        f"juggler: terminated (SIGTERM): every session's practice so far is in {out}/stores; "
+        "go on with the same command (the same --out)")
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline and any(_alive(p) for p in workers):
+        time.sleep(0.1)
+    assert not any(_alive(p) for p in workers)

@@ -437,3 +437,45 @@ def test_a_store_has_one_writer_at_a_time(uninterrupted, lab1989, tmp_path) -> N
     summary = practice(lab1989, make_learner("polynomial"), hits=HITS + 2, seed=SEED,
                        store_path=copy, resume=True)
     assert summary.reached_goal  # the claim went with the first writer's close
+
+
+def _wait_for_hits(path: Path, child: subprocess.Popen, hits: int) -> None:
+    deadline = time.monotonic() + 120
+    while time.monotonic() < deadline and child.poll() is None:
+        if path.exists():
+            try:
+                with sqlite3.connect(path, timeout=1) as db:
+                    if db.execute("SELECT COUNT(*) FROM hits").fetchone()[0] >= hits:
+                        return
+            except sqlite3.OperationalError:
+                pass
+        time.sleep(0.02)
+    raise AssertionError("the session ended before it could be stopped")
+
+
+def test_practice_stopped_by_sigterm_or_ctrl_c_says_how_to_go_on(uninterrupted,
+                                                                 tmp_path) -> None:
+    """SIGTERM ended a session silently (status 143) and Ctrl-C said only 'aborted'. Both
+    now say where the hits are and how to go on, with the shell's status for the signal;
+    the session then resumes to the uninterrupted records."""
+    _, whole = uninterrupted
+    path = tmp_path / "stopped.db"
+    command = [sys.executable, "-m", "juggler.cli", "practice", "--world", "lab1989",
+               "--learner", "polynomial", "--hits", str(HITS), "--seed", str(SEED),
+               "--store", str(path), "--json"]
+    for signum, what, extra in ((signal.SIGTERM, "terminated (SIGTERM)", []),
+                                (signal.SIGINT, "interrupted", ["--resume"])):
+        child = subprocess.Popen(command + extra, stdout=subprocess.PIPE,
+                                 stderr=subprocess.PIPE, text=True)
+        _wait_for_hits(path, child, 4 if signum == signal.SIGTERM else 8)
+        child.send_signal(signum)
+        stdout, stderr = child.communicate(timeout=60)
+        assert child.returncode == 128 + signum, stderr
+        assert stdout == ""
+        hint = "go on with the same command" + ("" if extra else " and --resume")
+        assert stderr.strip().splitlines()[-1] == (
+            f"juggler: {what}: every settled hit is in the store {path}; {hint}"), stderr
+        assert "Traceback" not in stderr
+    result = CliRunner().invoke(main, command[3:] + ["--resume"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["records_sha256"] == whole["records_sha256"]

@@ -9,6 +9,7 @@ from __future__ import annotations
 import functools
 import json
 import os
+import signal
 import sys
 import time
 from collections.abc import Callable
@@ -153,12 +154,49 @@ def _world(world: str, settings: tuple[str, ...]) -> WorldParams:
     return apply_settings(load_world(world), settings)
 
 
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, raised where the command is, as Ctrl-C is: joblib then stops its workers
+    (killed at once by SIGTERM, the command left them practising, orphaned)."""
+
+
+def _terminate(signum: int, frame: Any) -> None:
+    raise Terminated
+
+
+_interrupt_hint: str | None = None
+"""What the command interrupted now has kept, and how to go on (``on_interrupt``)."""
+
+
+_SWEEP_HINT = ("every session's practice so far is in {out}/stores; go on with the same "
+               "command (the same --out)")
+
+
+def on_interrupt(hint: str) -> None:
+    """Say ``hint`` if the command is interrupted (Ctrl-C, SIGTERM) from now on."""
+    global _interrupt_hint
+    _interrupt_hint = hint
+
+
 class OneLineErrors(click.Group):
     """Click's usage errors (a value out of range, a missing option) in the project's one-line
-    form, ``juggler: error: ...``, exit status 2, instead of usage text."""
+    form, ``juggler: error: ...``, exit status 2, instead of usage text; Ctrl-C and SIGTERM
+    in one line too, saying what was kept and how to go on."""
 
     def main(self, *args: Any, **kwargs: Any) -> Any:
         kwargs["standalone_mode"] = False
+        global _interrupt_hint
+        _interrupt_hint = None
+        try:
+            previous = signal.signal(signal.SIGTERM, _terminate)
+        except ValueError:  # not the main thread: leave SIGTERM as it is
+            previous = None
+        try:
+            return self._main(*args, **kwargs)
+        finally:
+            if previous is not None:
+                signal.signal(signal.SIGTERM, previous)
+
+    def _main(self, *args: Any, **kwargs: Any) -> Any:
         try:
             return super().main(*args, **kwargs)
         except NO_ARGS_IS_HELP as exc:  # bare `juggler`: the help, not an error
@@ -166,9 +204,12 @@ class OneLineErrors(click.Group):
             sys.exit(0)
         except click.UsageError as exc:
             _fail(exc.format_message())
-        except click.Abort:
-            click.echo("juggler: aborted", err=True)
-            sys.exit(1)
+        except click.Abort as exc:  # click's form of KeyboardInterrupt (and of EOF)
+            terminated = isinstance(exc.__context__, Terminated)
+            what = "terminated (SIGTERM)" if terminated else "interrupted"
+            hint = f": {_interrupt_hint}" if _interrupt_hint else ""
+            click.echo(f"juggler: {what}{hint}", err=True)
+            sys.exit(128 + (signal.SIGTERM if terminated else signal.SIGINT))
         except click.exceptions.Exit as exc:
             sys.exit(exc.exit_code)
 
@@ -537,6 +578,8 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
     params = _world(world, settings)
     make = _learner_factory(learner_spec, learner_params)
     ExperienceStore.check_writable(store_path)
+    on_interrupt(f"every settled hit is in the store {store_path}; go on with the same "
+                 "command" + ("" if resume else " and --resume"))
     with progress_bar("practising", hits) as bar:
         task = bar.add_task("hits learned", total=hits)
         summary = run_practice(params, make(), hits=hits, seed=seed,
@@ -734,6 +777,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
     seeds = seed_range(seed_text)
     executor = _executor(jobs, scheduler)  # every check before the folder is made
     _writable_folder(out_dir, "--out")
+    on_interrupt(_SWEEP_HINT.format(out=out_dir))
     total = (len(learners) + with_floor + with_physical) * len(worlds) * len(seeds)
     with progress_bar("practise + evaluate", total) as bar:
         task = bar.add_task("sessions", total=total)
@@ -983,6 +1027,7 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
     seeds = seed_range(seed_text)
     executor = _executor(jobs, scheduler)
     _writable_folder(out_dir, "--out")
+    on_interrupt(_SWEEP_HINT.format(out=out_dir))
     total = len(learners) * len(seeds)
     with progress_bar("learning curves", total) as bar:
         task = bar.add_task("sessions", total=total)
