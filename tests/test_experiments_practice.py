@@ -178,6 +178,7 @@ def test_evaluate_fits_the_stored_learner_and_reports_run_lengths(uninterrupted)
     path, _ = uninterrupted
     summary = evaluate(path, runs=4, max_hits=10, seed=1)
     assert summary["fitted_on_hits"] == HITS and summary["learner"]["learner"] == "polynomial"
+    assert summary["practice_goal"] == HITS
     assert len(summary["runs"]) == 4
     for key in ("mean_hits", "median_hits", "ci95", "capped_runs"):
         assert key in summary
@@ -389,6 +390,13 @@ def test_an_interrupted_store_resumed_with_a_smaller_goal_practises_nothing(
     assert summary.hits_learned == 8 and summary.reached_goal and summary.fitted
     with ExperienceStore.open(copy) as store:
         assert (_hits(copy), store.session()) == before
+    # evaluate says that the session fell short of its goal.
+    result = CliRunner().invoke(main, ["evaluate", "--store", str(copy), "--runs", "1",
+                                       "--max-hits", "3", "--jobs", "1"],
+                                env={"COLUMNS": "400"})
+    assert result.exit_code == 0, result.output
+    assert ("note: the session learned 8 of its 12-hit goal (interrupted?); practise on "
+            "with juggler practice --resume") in result.stdout
     # With the larger goal the unfinished run is juggled again from its drop, and the
     # session ends as the uninterrupted one did.
     resumed = practice(ideal, make_learner("none"), hits=12, seed=SEED, store_path=copy,

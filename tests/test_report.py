@@ -333,3 +333,29 @@ def test_no_error_maps_means_no_figure(tmp_path):
     text = paths["report"].read_text(encoding="utf-8")
     assert "The error maps were not measured in this run." in text
     assert FILES["error_maps"] not in text
+
+
+def test_report_interrupted_while_writing_leaves_the_folder_as_it_was(tmp_path,
+                                                                      monkeypatch):
+    """A reproduce interrupted while it wrote (its last second or two) left a folder that
+    mixed two runs: the new results.json and hits.csv beside the old report.md. The files
+    are now written in a hidden folder and renamed onto their names together."""
+    import juggler.experiments.report.files as files
+
+    results = make_results()
+    first = write_report(results, tmp_path)
+    before = {path.name: path.read_bytes() for path in first.values()}
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(files, "render_markdown", interrupted)  # the last file written
+    with pytest.raises(KeyboardInterrupt):
+        write_report(dataclasses.replace(results, seed=results.seed + 1), tmp_path)
+    assert {p.name for p in tmp_path.iterdir()} == set(before)  # no hidden folder left
+    assert {name: (tmp_path / name).read_bytes() for name in before} == before
+    monkeypatch.undo()
+    again = write_report(dataclasses.replace(results, seed=results.seed + 1), tmp_path)
+    assert {p.name for p in tmp_path.iterdir()} == set(before)
+    assert again["results"] == tmp_path / "results.json"
+    assert json.loads(again["results"].read_text())["seed"] == results.seed + 1

@@ -644,6 +644,11 @@ def evaluate(store_path: str, settings: tuple[str, ...], runs: int, max_hits: in
                                    f"{summary['learner']['learner']} fitted on "
                                    f"{summary['fitted_on_hits']} hits, {runs} runs, "
                                    f"seed {seed}")
+    goal = summary["practice_goal"]
+    if goal is not None and summary["fitted_on_hits"] < goal:
+        Console().print(f"note: the session learned {summary['fitted_on_hits']} of its "
+                        f"{goal}-hit goal (interrupted?); practise on with juggler practice "
+                        "--resume")
     chosen = summary.get("state_variables")
     if chosen is not None:
         error = chosen["cv_error_m2"]

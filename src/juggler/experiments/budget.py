@@ -35,6 +35,7 @@ from typing import Any
 import numpy as np
 
 from juggler import software_versions
+from juggler.experiments.outputs import write_together
 from juggler.experiments.parallel import Executor, juggling_run
 from juggler.experiments.plotting import new_figure
 from juggler.experiments.results import (
@@ -215,8 +216,12 @@ def error_budget(params: WorldParams, *, mode: str = "alone", drops: int = 10, r
 
 # ---------------------------------------------------------------------- files
 def write_files(budget: Budget, out: Path) -> dict[str, Path]:
-    """budget.json, budget.md (the ranked table) and budget.png (the bar chart)."""
-    out.mkdir(parents=True, exist_ok=True)
+    """budget.json, budget.md (the ranked table) and budget.png (the bar chart), replacing
+    an earlier budget's together."""
+    return write_together(out, lambda folder: _write_files(budget, folder))
+
+
+def _write_files(budget: Budget, out: Path) -> dict[str, Path]:
     paths = {"json": out / "budget.json", "table": out / "budget.md", "chart": out / "budget.png"}
     paths["json"].write_text(json.dumps(budget.to_dict(), indent=2) + "\n")
     paths["table"].write_text(markdown_table(budget))

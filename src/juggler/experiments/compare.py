@@ -29,6 +29,7 @@ import numpy as np
 
 from juggler import software_versions
 from juggler.experiments.juggle import juggle
+from juggler.experiments.outputs import write_together
 from juggler.experiments.parallel import Executor
 from juggler.experiments.plotting import new_figure
 from juggler.experiments.practice import practice
@@ -277,7 +278,11 @@ def _slug(text: str) -> str:
 # ---------------------------------------------------------------------- files
 def write_files(comparison: Comparison, out: Path) -> dict[str, Path]:
     """compare.json, compare.csv (one row per learner, world and seed), compare.md (the
-    pooled table) and the two figures."""
+    pooled table) and the two figures, replacing an earlier comparison's together."""
+    return write_together(out, lambda folder: _write_files(comparison, folder))
+
+
+def _write_files(comparison: Comparison, out: Path) -> dict[str, Path]:
     paths = {key: out / name for key, name in FILES.items()}
     paths["json"].write_text(json.dumps(comparison.to_dict(), indent=2) + "\n")
     with paths["csv"].open("w", newline="") as f:

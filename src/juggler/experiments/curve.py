@@ -28,6 +28,7 @@ from juggler.experiments.compare import (
     resumed_practice,
     sweep_advice,
 )
+from juggler.experiments.outputs import write_together
 from juggler.experiments.parallel import Executor
 from juggler.experiments.plotting import new_figure
 from juggler.experiments.results import RunLengthStats, run_length_stats
@@ -108,9 +109,16 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
                                  for label, learner in learners],
         "seeds": list(seeds), "budgets": list(budgets), "runs": runs, "max_hits": max_hits,
         "software": software_versions()})
-    (out / "curve.json").write_text(json.dumps(curves.to_dict(), indent=2) + "\n")
-    _plot(curves, out / "learning_curve.png")
+    write_together(out, lambda folder: _write_files(curves, folder))
     return curves
+
+
+def _write_files(curves: LearningCurves, out: Path) -> dict[str, Path]:
+    """curve.json and learning_curve.png."""
+    paths = {"json": out / "curve.json", "figure": out / "learning_curve.png"}
+    paths["json"].write_text(json.dumps(curves.to_dict(), indent=2) + "\n")
+    _plot(curves, paths["figure"])
+    return paths
 
 
 DODGE = 0.08

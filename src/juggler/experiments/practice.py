@@ -310,7 +310,8 @@ def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
              executor: Executor | None = None,
              settings: Sequence[str] = ()) -> dict[str, Any]:
     """Fit the session's learner on its stored records and juggle ``runs`` runs with learning
-    frozen; the ``juggle --json`` summary plus the store's identity.
+    frozen; the ``juggle --json`` summary plus the store's identity, ``fitted_on_hits`` and
+    the session's ``practice_goal`` (fewer hits than it: the session was interrupted).
 
     ``settings`` (``"SECTION.KEY=VALUE"``, as ``--set``) change the store's world for the
     evaluation only: how the practised learner fares in a world changed after practice. The
@@ -327,7 +328,7 @@ def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
     summary.update(world_version=params.version, world_hash=params.parameter_hash(),
                    store=str(store_path), learner=session["learner"],
                    fitted_on_hits=fitted_on, records_sha256=digest,
-                   max_hits_per_run=max_hits)
+                   max_hits_per_run=max_hits, practice_goal=session.get("hits_goal"))
     chosen = state_variables(getattr(learner, "base", learner))
     if chosen is not None:
         summary["state_variables"] = chosen

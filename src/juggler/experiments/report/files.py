@@ -11,6 +11,7 @@ from pathlib import Path
 from typing import Any
 
 from juggler.experiments import paper
+from juggler.experiments.outputs import write_together
 from juggler.experiments.protocol import ProtocolHit, ProtocolResults
 from juggler.experiments.report.figures import (
     plot_error_maps,
@@ -48,7 +49,12 @@ def write_report(results: ProtocolResults, out_dir: str | Path) -> dict[str, Pat
         drawn only when at least one phase was mapped.
     """
     out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
+    # Replaced together: a run interrupted while it writes leaves the folder as it was.
+    return write_together(out, lambda folder: _write_report(results, folder, out))
+
+
+def _write_report(results: ProtocolResults, out: Path, final: Path) -> dict[str, Path]:
+    """The report's files in ``out``; ``final`` is the folder they will be in."""
     paths = {
         "results": write_results_json(results, out / FILES["results"]),
         "hits": write_hits_csv(results.hits, out / FILES["hits"]),
@@ -70,7 +76,7 @@ def write_report(results: ProtocolResults, out_dir: str | Path) -> dict[str, Pat
         from juggler.experiments.beyond import FOLDER
 
         # Drawn by ``reproduce --beyond`` into the report's sub-folder, beside its curve.json.
-        curve = out / FOLDER / "learning_curve.png"
+        curve = final / FOLDER / "learning_curve.png"
         if curve.exists():
             figures["beyond_learning_curve"] = f"{FOLDER}/{curve.name}"
     report = out / FILES["report"]

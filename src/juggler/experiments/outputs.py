@@ -1,0 +1,37 @@
+"""A command's output files, replaced together or not at all.
+
+A run written into a folder that holds an earlier run's files, and interrupted while it
+wrote them (Ctrl-C in reproduce's last second or two), left a folder that mixed the two
+runs: the new results.json beside the old report.md. :func:`write_together` has the files
+written into a hidden folder inside the output folder first, then renames each onto its
+name (a rename within one file system replaces the old file at once), so an interrupted
+writing leaves the folder as it was.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import tempfile
+from collections.abc import Callable
+from pathlib import Path
+
+
+def write_together(out: str | Path,
+                   write: Callable[[Path], dict[str, Path]]) -> dict[str, Path]:
+    """``write(folder)`` into a fresh hidden folder in ``out``, then every file it wrote
+    moved to the same place under ``out``; ``{name: path}`` as ``write`` returned it, with
+    the paths under ``out``. If ``write`` fails (or is interrupted), ``out`` is unchanged."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=".writing-", dir=out))
+    try:
+        written = write(staging)
+        for path in sorted(staging.rglob("*")):
+            if path.is_file():
+                target = out / path.relative_to(staging)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(path, target)
+        return {name: out / path.relative_to(staging) for name, path in written.items()}
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
