@@ -399,9 +399,13 @@ def test_an_interrupted_store_resumed_with_a_smaller_goal_practises_nothing(
             "with juggler practice --resume") in result.stdout
     # With the larger goal the unfinished run is juggled again from its drop, and the
     # session ends as the uninterrupted one did.
+    counts: list[int] = []
     resumed = practice(ideal, make_learner("none"), hits=12, seed=SEED, store_path=copy,
-                       resume=True)
+                       resume=True, progress=lambda n, total: counts.append(n))
     assert resumed.records_sha256 == whole.records_sha256
+    # Its progress starts at what the store held and never goes back while the run is
+    # juggled again up to there (it showed 1, 2, ... as if the hits were lost).
+    assert counts[0] == 8 and counts == sorted(counts) and counts[-1] == 12
 
 
 def test_a_store_is_made_whole_or_not_at_all(lab1989, tmp_path, monkeypatch) -> None:

@@ -182,11 +182,16 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
         lab = Lab(params)
         run = len(finished)
         faults = Faults()
+        if progress is not None and held:
+            progress(held, hits)  # what the store held; its unfinished run is replayed
         while learned < hits and run < max_runs:
+            # The count never goes back below what the store held while an unfinished run
+            # is juggled again up to where it was.
             outcome = _practice_run(lab, learner, store, run=run, seed=seed,
                                     budget=hits - learned,
                                     progress=None if progress is None else
-                                    (lambda n, base=learned: progress(base + n, hits)))
+                                    (lambda n, base=learned: progress(max(base + n, held),
+                                                                      hits)))
             learned += outcome.learned
             faults = faults + outcome.faults
             run += 1
