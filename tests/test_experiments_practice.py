@@ -491,3 +491,24 @@ def test_practice_stopped_by_sigterm_or_ctrl_c_says_how_to_go_on(uninterrupted,
     result = CliRunner().invoke(main, command[3:] + ["--resume"])
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["records_sha256"] == whole["records_sha256"]
+
+
+def test_a_store_is_made_and_claimed_where_links_and_locks_are_missing(lab1989, tmp_path,
+                                                                      monkeypatch) -> None:
+    """File systems without hard links (FAT, some network shares) or without flock: the
+    store is still made (by a rename) and used (without a claim), not refused."""
+    import fcntl
+
+    import juggler.experiments.store as store_module
+
+    def unsupported(*args):
+        raise OSError(95, "Operation not supported")
+
+    monkeypatch.setattr(store_module.os, "link", unsupported)
+    monkeypatch.setattr(fcntl, "flock", unsupported)
+    path = tmp_path / "s.db"
+    summary = practice(lab1989, make_learner("none"), hits=2, seed=0, store_path=path)
+    assert summary.reached_goal and summary.hits_stored > 0
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
+    with pytest.raises(StoreError, match="already exists"):
+        practice(lab1989, make_learner("none"), hits=2, seed=0, store_path=path)

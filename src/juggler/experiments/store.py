@@ -163,11 +163,16 @@ class ExperienceStore:
                     db.executemany("INSERT INTO session VALUES (?, ?)",
                                    [(k, json.dumps(v)) for k, v in
                                     {"schema_version": SCHEMA_VERSION, **session}.items()])
+            taken = StoreError(f"store {path} already exists: continue its session with "
+                               "--resume, or choose another file")
             try:
                 os.link(temporary, path)  # fails if the name was taken meanwhile
             except FileExistsError:
-                raise StoreError(f"store {path} already exists: continue its session with "
-                                 "--resume, or choose another file") from None
+                raise taken from None
+            except OSError:  # no hard links here (FAT, some network shares): a rename
+                if path.exists():
+                    raise taken from None
+                os.replace(temporary, path)
         finally:
             temporary.unlink(missing_ok=True)
         return cls(path, cls._connect(path))
@@ -249,6 +254,9 @@ class ExperienceStore:
             raise StoreError(f"store {self.path} is being written by another juggler process "
                              "(a practice, compare or curve still running, or the workers of "
                              "one that was killed): wait for it to end, or stop it") from None
+        except OSError:  # a file system without flock (some network shares): no claim
+            handle.close()
+            return self
         self._claim = handle
         return self
 
