@@ -251,3 +251,31 @@ def test_no_mean_is_printed_bare_by_the_commands(tmp_path) -> None:
         out("soak", "--world", "ideal", "--hits", "3", "--jobs", "1"),
     ):
         assert "(no CI: one run)" in text, text
+
+
+def test_session_interval_resamples_whole_sessions() -> None:
+    """Runs of one practice session share its learner: sessions far apart make the interval
+    over sessions wider than the runs' own (which treats every run as independent), and
+    sessions that agree make it no wider than the spread of their means allows."""
+    from juggler.experiments.results import pooled_run_length_stats, session_mean_interval
+
+    apart = [[100 + k for k in range(10)], [300 + k for k in range(10)],
+             [500 + k for k in range(10)], [200 + k for k in range(10)]]
+    stats = pooled_run_length_stats(apart, max_hits=10_000, seed=0)
+    assert stats.sessions == 4 and stats.runs == 40
+    runs_width = stats.ci95[1] - stats.ci95[0]
+    low, high = stats.ci95_sessions
+    assert low <= stats.mean <= high
+    assert high - low > 1.5 * runs_width
+    assert 100 < low and high < 510  # within the sessions' means
+    assert stats.between_sessions_ci95 == stats.ci95_sessions
+    assert stats.to_dict()["ci95_sessions"] == [low, high]
+    assert session_mean_interval(apart, seed=0) == (low, high)  # the seed's own stream
+    # Unequal sizes: the pooled mean weighs each session by its runs.
+    assert session_mean_interval([[1, 1, 1, 1], [5]], seed=0) is not None
+    # One session: no interval over sessions, and the runs' interval is the one to use.
+    one = pooled_run_length_stats(apart[:1], max_hits=10_000, seed=0)
+    assert one.ci95_sessions is None and one.between_sessions_ci95 == one.ci95
+    assert session_mean_interval([[3, 4], [3, 4]], seed=0) == (3.5, 3.5)
+    # Outputs of a single set of runs keep their keys.
+    assert "ci95_sessions" not in run_length_stats([1, 2, 3], max_hits=10, seed=0).to_dict()

@@ -772,7 +772,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
     with 95 % CIs, survival curves."""
     from juggler.experiments.compare import FILES
     from juggler.experiments.compare import compare as run_compare
-    from juggler.experiments.results import millimetres
+    from juggler.experiments.results import millimetres, session_interval_text
 
     learners = _learner_list(learner_specs, learner_params)
     _enough_practice(learners, practice_hits, f"--practice-hits {practice_hits}")
@@ -796,17 +796,22 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
         return
     table = Table(title=f"juggler compare: {len(seeds)} seeds x {runs} runs, practice "
                         f"{practice_hits} hits")
-    for col in ("learner", "world", "mean hits (95 % CI)", "median", "capped",
-                "unseen: measured - true result", "met the paddle at (mean)"):
+    for col in ("learner", "world", "mean hits (95 % CI of runs)", "95 % CI of seeds",
+                "median", "capped", "unseen: measured - true result",
+                "met the paddle at (mean)"):
         table.add_column(col, overflow="fold")  # a narrow log wraps the CI, never cuts it
     for (learner, world), stats in comparison.pooled.items():
         ci = _interval(stats.ci95, stats.runs)
         unseen = comparison.unseen(learner, world)
         bias, mean = unseen.measurement_bias_m, unseen.contact_mean_xy_m
-        table.add_row(learner, world, f"{stats.mean:.2f}{ci}", f"{stats.median:g}",
+        table.add_row(learner, world, f"{stats.mean:.2f}{ci}", session_interval_text(stats),
+                      f"{stats.median:g}",
                       f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}",
                       millimetres(bias), millimetres(mean))
     Console().print(table)
+    Console().print("The runs' interval is for the learners these seeds practised; the "
+                    "seeds' (whole sessions resampled) is for the learner: judge learners "
+                    "by it.")
     Console().print(f"written to {out_dir}: {', '.join(FILES.values())}, stores/")
 
 
@@ -1016,6 +1021,7 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
           out_dir: str, as_json: bool) -> None:
     """Learning curves: mean hits (95 % CI) against practice hits, one curve per learner."""
     from juggler.experiments.curve import learning_curves
+    from juggler.experiments.results import session_interval_text
 
     learners = _learner_list(learner_specs, learner_params)
     try:
@@ -1051,11 +1057,14 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
         for budget in curves.settings["budgets"]:
             stats = curves.points[(label, budget)]
             ci = _interval(stats.ci95, stats.runs, digits=1)  # the mean's precision
-            cells.append(f"{stats.mean:.1f}{ci}, {stats.capped_runs}/{stats.runs} capped")
+            cells.append(f"{stats.mean:.1f}{ci}; seeds "
+                         f"{session_interval_text(stats, digits=1)}; "
+                         f"{stats.capped_runs}/{stats.runs} capped")
         table.add_row(label, *cells)
     Console().print(table)
-    Console().print(f"cells: mean hits (95 % CI) and the runs capped at {max_hits} (a capped "
-                    "mean is a lower bound)")
+    Console().print(f"cells: mean hits (95 % CI of runs); 95 % CI of seeds (whole sessions "
+                    f"resampled: judge learners by it); the runs capped at {max_hits} (a "
+                    "capped mean is a lower bound)")
     Console().print(f"written to {out_dir}: learning_curve.png, curve.json, stores/")
 
 

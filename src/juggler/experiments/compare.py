@@ -38,7 +38,9 @@ from juggler.experiments.results import (
     UnseenErrors,
     interval_text,
     millimetres,
+    pooled_run_length_stats,
     run_length_stats,
+    session_interval_text,
 )
 from juggler.learning import Learner, describe_learner
 from juggler.world.params import WorldParams
@@ -245,9 +247,8 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
     for label in labels:
         for params in worlds:
             mine = [e for e in entries if e.learner == label and e.world == params.name]
-            hits = [h for e in mine for h in e.run_hits]
-            pooled[(label, params.name)] = run_length_stats(hits, max_hits=max_hits,
-                                                            seed=min(seeds))
+            pooled[(label, params.name)] = pooled_run_length_stats(
+                [e.run_hits for e in mine], max_hits=max_hits, seed=min(seeds))
     comparison = Comparison(entries=entries, pooled=pooled, settings={
         "learners": [{"label": label, **describe_learner(learner)}
                      for label, learner in learners],
@@ -306,16 +307,20 @@ def markdown_table(comparison: Comparison) -> str:
     seeds = comparison.settings["seeds"]
     lines = [f"# juggler compare: {len(seeds)} seeds, {comparison.settings['runs']} runs "
              f"each, practice {comparison.settings['practice_hits']} hits", "",
-             "| learner | world | mean hits (95 % CI) | median | capped | practice hits |",
-             "|---|---|--:|--:|--:|--:|"]
+             "| learner | world | mean hits (95 % CI of runs) | 95 % CI of seeds | median "
+             "| capped | practice hits |",
+             "|---|---|--:|--:|--:|--:|--:|"]
     for (learner, world), stats in comparison.pooled.items():
         practised = [e.practice_hits for e in comparison.entries
                      if e.learner == learner and e.world == world]
         ci = interval_text(stats.ci95, stats.runs)
-        lines.append(f"| {learner} | {world} | {stats.mean:.2f}{ci} | {stats.median:g} | "
+        lines.append(f"| {learner} | {world} | {stats.mean:.2f}{ci} | "
+                     f"{session_interval_text(stats)} | {stats.median:g} | "
                      f"{stats.capped_runs} of {stats.runs} at {stats.max_hits} | "
                      f"{sum(practised)} ({len(practised)} sessions) |")
-    lines += ["", "A capped run is a lower bound, and so is a mean with capped runs.", "",
+    lines += ["", "A capped run is a lower bound, and so is a mean with capped runs.",
+              "The runs' interval is for the learners these seeds practised; the seeds' "
+              "(whole sessions resampled) is for the learner: judge learners by it.", "",
               "## What the robot cannot see (ground truth, evaluation only)", "",
               "| learner | world | measured - true result x, y, apex z | where the ball "
               "met the paddle, mean x, y | its rms distance from the centre (mm) |",
@@ -343,8 +348,11 @@ def _plot_means(comparison: Comparison, path: Path) -> None:
         stats = [comparison.pooled[(learner, w)] for w in worlds]
         x = np.arange(len(worlds)) + (i - (len(learners) - 1) / 2) * width
         means = np.array([s.mean for s in stats])
-        low = np.array([s.mean - (s.ci95[0] if s.ci95 else s.mean) for s in stats])
-        high = np.array([(s.ci95[1] if s.ci95 else s.mean) - s.mean for s in stats])
+        cis = [s.between_sessions_ci95 for s in stats]
+        low = np.array([s.mean - (ci[0] if ci else s.mean) for s, ci in zip(stats, cis,
+                                                                            strict=True)])
+        high = np.array([(ci[1] if ci else s.mean) - s.mean for s, ci in zip(stats, cis,
+                                                                             strict=True)])
         ax.bar(x, means, width, yerr=[low, high], capsize=3, label=learner)
         for xi, top, s in zip(x, means + high, stats, strict=True):
             if s.capped_runs:  # a capped mean is a lower bound: say how many runs were cut
@@ -352,7 +360,8 @@ def _plot_means(comparison: Comparison, path: Path) -> None:
                             ha="center", va="bottom", xytext=(0, 2), textcoords="offset points")
     ax.margins(y=0.15)  # room above the bars for the capped counts
     ax.set_xticks(np.arange(len(worlds)), worlds)
-    ax.set_ylabel("mean hits per run (95 % CI)")
+    several = len(comparison.settings["seeds"]) > 1
+    ax.set_ylabel("mean hits per run (95 % CI" + (" of seeds)" if several else ")"))
     ax.legend(fontsize="small", loc="upper left", bbox_to_anchor=(1.01, 1.0))
     fig.savefig(path, dpi=120)
 

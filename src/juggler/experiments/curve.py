@@ -31,7 +31,7 @@ from juggler.experiments.compare import (
 from juggler.experiments.outputs import write_together
 from juggler.experiments.parallel import Executor
 from juggler.experiments.plotting import new_figure
-from juggler.experiments.results import RunLengthStats, run_length_stats
+from juggler.experiments.results import RunLengthStats, pooled_run_length_stats
 from juggler.learning import Learner, describe_learner, learner_from_description
 from juggler.learning.base import TooFewRecordsError
 from juggler.world.params import WorldParams
@@ -99,9 +99,9 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
     points = {}
     for label, _ in learners:
         for budget in budgets:
-            hits = [h for b, e in pairs if e.learner == label and b == budget
-                    for h in e.run_hits]
-            points[(label, budget)] = run_length_stats(hits, max_hits=max_hits, seed=min(seeds))
+            points[(label, budget)] = pooled_run_length_stats(
+                [e.run_hits for b, e in pairs if e.learner == label and b == budget],
+                max_hits=max_hits, seed=min(seeds))
     curves = LearningCurves(entries=entries, points=points, settings={
         "world": world.name, "world_version": world.version,
         "world_hash": world.parameter_hash(), "learners": [label for label, _ in learners],
@@ -134,8 +134,11 @@ def _plot(curves: LearningCurves, path: Path) -> None:
     for k, label in enumerate(learners):
         stats = [curves.points[(label, b)] for b in budgets]
         means = np.array([s.mean for s in stats])
-        low = means - np.array([s.ci95[0] if s.ci95 else s.mean for s in stats])
-        high = np.array([s.ci95[1] if s.ci95 else s.mean for s in stats]) - means
+        cis = [s.between_sessions_ci95 for s in stats]
+        low = means - np.array([ci[0] if ci else s.mean for s, ci in zip(stats, cis,
+                                                                         strict=True)])
+        high = np.array([ci[1] if ci else s.mean for s, ci in zip(stats, cis,
+                                                                  strict=True)]) - means
         x = np.array(budgets, dtype=float) * (1.0 + DODGE) ** (k - 0.5 * (len(learners) - 1))
         line = ax.errorbar(x, means, yerr=[low, high], capsize=2, marker="o", markersize=4,
                            label=label)
@@ -148,7 +151,8 @@ def _plot(curves: LearningCurves, path: Path) -> None:
     ax.set_xticks(budgets, [str(b) for b in budgets])
     ax.minorticks_off()
     ax.set_xlabel("practice hits")
-    ax.set_ylabel("mean hits per run (95 % CI)")
+    several = len(curves.settings["seeds"]) > 1
+    ax.set_ylabel("mean hits per run (95 % CI" + (" of seeds)" if several else ")"))
     ax.set_title(f"Learning curves, {curves.settings['world']} (k/n: runs capped at "
                  f"{curves.settings['max_hits']})", fontsize="medium")
     ax.legend(fontsize="small")

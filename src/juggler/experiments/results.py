@@ -14,6 +14,7 @@ rose). The ground-truth columns are for evaluation only; learners see
 
 from __future__ import annotations
 
+import dataclasses
 import re
 import warnings
 from collections.abc import Iterable, Sequence
@@ -294,6 +295,11 @@ class RunLengthStats:
     max: int
     ci95: tuple[float, float] | None
     capped_runs: int
+    sessions: int | None = None
+    """For runs pooled over practice sessions (``pooled_run_length_stats``): how many."""
+    ci95_sessions: tuple[float, float] | None = None
+    """For runs pooled over sessions: the 95 % interval of the mean with whole sessions
+    resampled (:func:`session_mean_interval`); None for one session."""
 
     @property
     def runs(self) -> int:
@@ -301,11 +307,23 @@ class RunLengthStats:
 
     def to_dict(self) -> dict[str, Any]:
         """``hits``, ``mean``, ``min``, ``max`` (as before), then ``median``, ``ci95``,
-        ``capped_runs`` and the cap ``max_hits_per_run``."""
-        return {"hits": list(self.hits), "mean": self.mean, "min": self.min, "max": self.max,
-                "median": self.median,
-                "ci95": None if self.ci95 is None else list(self.ci95),
-                "capped_runs": self.capped_runs, "max_hits_per_run": self.max_hits}
+        ``capped_runs`` and the cap ``max_hits_per_run``; pooled over sessions, also
+        ``sessions`` and ``ci95_sessions``."""
+        out = {"hits": list(self.hits), "mean": self.mean, "min": self.min, "max": self.max,
+               "median": self.median,
+               "ci95": None if self.ci95 is None else list(self.ci95),
+               "capped_runs": self.capped_runs, "max_hits_per_run": self.max_hits}
+        if self.sessions is not None:
+            out["sessions"] = self.sessions
+            out["ci95_sessions"] = (None if self.ci95_sessions is None
+                                    else list(self.ci95_sessions))
+        return out
+
+    @property
+    def between_sessions_ci95(self) -> tuple[float, float] | None:
+        """The interval to judge a learner by: over sessions where there are several (their
+        runs share a practised learner), else over runs."""
+        return self.ci95_sessions if self.sessions and self.sessions > 1 else self.ci95
 
     def describe(self) -> str:
         """One line for people: mean with its interval, median, range and capped runs."""
@@ -324,6 +342,15 @@ def interval_text(ci: Sequence[float] | None, runs: int, *, prefix: str = "",
     if ci is None:
         return " (no CI: one run)" if runs == 1 else " (no CI: the bootstrap failed)"
     return f" ({prefix}{ci[0]:.{digits}f}-{ci[1]:.{digits}f})"
+
+
+def session_interval_text(stats: RunLengthStats, *, digits: int = 2) -> str:
+    """The interval over seeds (``ci95_sessions``) for people, ``1.45-4.30``, or why there is
+    none: ``no CI: one seed``, ``no CI: the bootstrap failed``."""
+    ci = stats.ci95_sessions
+    if ci is None:
+        return "no CI: one seed" if (stats.sessions or 0) < 2 else "no CI: the bootstrap failed"
+    return f"{ci[0]:.{digits}f}-{ci[1]:.{digits}f}"
 
 
 def run_length_stats(hits: Iterable[int], *, max_hits: int,
@@ -348,6 +375,44 @@ def run_length_stats(hits: Iterable[int], *, max_hits: int,
                           min=int(values.min()), max=int(values.max()),
                           ci95=mean_confidence_interval(values, seed=seed),
                           capped_runs=int(np.sum(values >= max_hits)))
+
+
+def pooled_run_length_stats(sessions: Sequence[Sequence[int]], *, max_hits: int,
+                            seed: int | np.random.SeedSequence) -> RunLengthStats:
+    """:func:`run_length_stats` of every session's runs pooled, with ``sessions`` and
+    ``ci95_sessions`` (:func:`session_mean_interval`) beside the runs' ``ci95``."""
+    stats = run_length_stats([h for runs in sessions for h in runs], max_hits=max_hits,
+                             seed=seed)
+    return dataclasses.replace(stats, sessions=len(sessions),
+                               ci95_sessions=session_mean_interval(sessions, seed=seed))
+
+
+def session_mean_interval(sessions: Sequence[Sequence[float]], *,
+                          seed: int | np.random.SeedSequence,
+                          confidence: float = 0.95) -> tuple[float, float] | None:
+    """Bootstrap interval of the pooled mean run length, resampling whole sessions.
+
+    The runs of one practice session share its practised learner, and learners practised on
+    other seeds differ (rls on lab1989 after 105 practice hits, seeds 0-9, measured: session
+    means from 199 to 716 hits), so the runs are not independent draws of a learner's
+    quality: the runs' ``ci95`` is the interval for *these* practised learners, too narrow
+    for the learner. Resampling sessions (the cluster bootstrap), the statistic is the
+    pooled mean sum(n_s m_s) / sum(n_s) over the drawn sessions' sizes n_s and means m_s.
+    BCa, else percentile (as for the means); None for fewer than two sessions; the common
+    mean if every session's is the same.
+    """
+    means = np.array([np.mean(runs) for runs in sessions], dtype=float)
+    sizes = np.array([len(runs) for runs in sessions], dtype=float)
+    if means.size < 2:
+        return None
+    if np.all(means == means[0]):
+        return float(means[0]), float(means[0])
+
+    def pooled(m: np.ndarray, n: np.ndarray, axis: int = -1) -> np.ndarray:
+        return np.sum(m * n, axis=axis) / np.sum(n, axis=axis)
+
+    return _bootstrap_interval((means, sizes), pooled, seed=seed, confidence=confidence,
+                               paired=True, vectorized=True)
 
 
 def ratio_confidence_interval(numerator: Sequence[float], denominator: Sequence[float], *,
