@@ -253,29 +253,30 @@ def test_no_mean_is_printed_bare_by_the_commands(tmp_path) -> None:
         assert "(no CI: one run)" in text, text
 
 
-def test_session_interval_resamples_whole_sessions() -> None:
+def test_session_interval_takes_the_session_as_the_unit() -> None:
     """Runs of one practice session share its learner: sessions far apart make the interval
-    over sessions wider than the runs' own (which treats every run as independent), and
-    sessions that agree make it no wider than the spread of their means allows."""
+    over sessions wider than the runs' own (which treats every run as independent); it is
+    the t interval of the session means (equal sizes), cut at 0."""
     from juggler.experiments.results import pooled_run_length_stats, session_mean_interval
 
     apart = [[100 + k for k in range(10)], [300 + k for k in range(10)],
              [500 + k for k in range(10)], [200 + k for k in range(10)]]
     stats = pooled_run_length_stats(apart, max_hits=10_000, seed=0)
     assert stats.sessions == 4 and stats.runs == 40
-    runs_width = stats.ci95[1] - stats.ci95[0]
-    low, high = stats.ci95_sessions
-    assert low <= stats.mean <= high
-    assert high - low > 1.5 * runs_width
-    assert 100 < low and high < 510  # within the sessions' means
+    means = np.array([104.5, 304.5, 504.5, 204.5])
+    half = scipy.stats.t.ppf(0.975, 3) * means.std(ddof=1) / 2
+    assert stats.ci95_sessions == pytest.approx((means.mean() - half, means.mean() + half))
+    assert (stats.ci95_sessions[1] - stats.ci95_sessions[0]
+            > 2 * (stats.ci95[1] - stats.ci95[0]))
     assert stats.between_sessions_ci95 == stats.ci95_sessions
-    assert stats.to_dict()["ci95_sessions"] == [low, high]
-    assert session_mean_interval(apart, seed=0) == (low, high)  # the seed's own stream
+    assert stats.to_dict()["ci95_sessions"] == list(stats.ci95_sessions)
     # Unequal sizes: the pooled mean weighs each session by its runs.
-    assert session_mean_interval([[1, 1, 1, 1], [5]], seed=0) is not None
+    low, high = session_mean_interval([[1, 1, 1, 1], [6]])
+    assert low == 0.0 and high > 2.0  # (4 + 6) / 5 = 2, cut at 0 below
     # One session: no interval over sessions, and the runs' interval is the one to use.
     one = pooled_run_length_stats(apart[:1], max_hits=10_000, seed=0)
     assert one.ci95_sessions is None and one.between_sessions_ci95 == one.ci95
-    assert session_mean_interval([[3, 4], [3, 4]], seed=0) == (3.5, 3.5)
+    assert results.session_interval_text(one) == "no CI: one seed"
+    assert session_mean_interval([[3, 4], [3, 4]]) == (3.5, 3.5)
     # Outputs of a single set of runs keep their keys.
     assert "ci95_sessions" not in run_length_stats([1, 2, 3], max_hits=10, seed=0).to_dict()

@@ -810,7 +810,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
                       millimetres(bias), millimetres(mean))
     Console().print(table)
     Console().print("The runs' interval is for the learners these seeds practised; the "
-                    "seeds' (whole sessions resampled) is for the learner: judge learners "
+                    "seeds' (the session as the unit) is for the learner: judge learners "
                     "by it.")
     Console().print(f"written to {out_dir}: {', '.join(FILES.values())}, stores/")
 
@@ -1062,8 +1062,8 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
                          f"{stats.capped_runs}/{stats.runs} capped")
         table.add_row(label, *cells)
     Console().print(table)
-    Console().print(f"cells: mean hits (95 % CI of runs); 95 % CI of seeds (whole sessions "
-                    f"resampled: judge learners by it); the runs capped at {max_hits} (a "
+    Console().print(f"cells: mean hits (95 % CI of runs); 95 % CI of seeds (the session as "
+                    f"the unit: judge learners by it); the runs capped at {max_hits} (a "
                     "capped mean is a lower bound)")
     Console().print(f"written to {out_dir}: learning_curve.png, curve.json, stores/")
 

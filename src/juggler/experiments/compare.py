@@ -320,7 +320,7 @@ def markdown_table(comparison: Comparison) -> str:
                      f"{sum(practised)} ({len(practised)} sessions) |")
     lines += ["", "A capped run is a lower bound, and so is a mean with capped runs.",
               "The runs' interval is for the learners these seeds practised; the seeds' "
-              "(whole sessions resampled) is for the learner: judge learners by it.", "",
+              "(the session as the unit) is for the learner: judge learners by it.", "",
               "## What the robot cannot see (ground truth, evaluation only)", "",
               "| learner | world | measured - true result x, y, apex z | where the ball "
               "met the paddle, mean x, y | its rms distance from the centre (mm) |",

@@ -298,8 +298,8 @@ class RunLengthStats:
     sessions: int | None = None
     """For runs pooled over practice sessions (``pooled_run_length_stats``): how many."""
     ci95_sessions: tuple[float, float] | None = None
-    """For runs pooled over sessions: the 95 % interval of the mean with whole sessions
-    resampled (:func:`session_mean_interval`); None for one session."""
+    """For runs pooled over sessions: the 95 % interval of the mean with the session as the
+    unit (:func:`session_mean_interval`); None for one session."""
 
     @property
     def runs(self) -> int:
@@ -345,11 +345,11 @@ def interval_text(ci: Sequence[float] | None, runs: int, *, prefix: str = "",
 
 
 def session_interval_text(stats: RunLengthStats, *, digits: int = 2) -> str:
-    """The interval over seeds (``ci95_sessions``) for people, ``1.45-4.30``, or why there is
-    none: ``no CI: one seed``, ``no CI: the bootstrap failed``."""
+    """The interval over seeds (``ci95_sessions``) for people, ``1.45-4.30``, or ``no CI: one
+    seed``."""
     ci = stats.ci95_sessions
     if ci is None:
-        return "no CI: one seed" if (stats.sessions or 0) < 2 else "no CI: the bootstrap failed"
+        return "no CI: one seed"
     return f"{ci[0]:.{digits}f}-{ci[1]:.{digits}f}"
 
 
@@ -384,35 +384,38 @@ def pooled_run_length_stats(sessions: Sequence[Sequence[int]], *, max_hits: int,
     stats = run_length_stats([h for runs in sessions for h in runs], max_hits=max_hits,
                              seed=seed)
     return dataclasses.replace(stats, sessions=len(sessions),
-                               ci95_sessions=session_mean_interval(sessions, seed=seed))
+                               ci95_sessions=session_mean_interval(sessions))
 
 
 def session_mean_interval(sessions: Sequence[Sequence[float]], *,
-                          seed: int | np.random.SeedSequence,
                           confidence: float = 0.95) -> tuple[float, float] | None:
-    """Bootstrap interval of the pooled mean run length, resampling whole sessions.
+    """Confidence interval of the pooled mean run length with the session as the unit.
 
     The runs of one practice session share its practised learner, and learners practised on
     other seeds differ (rls on lab1989 after 105 practice hits, seeds 0-9, measured: session
     means from 199 to 716 hits), so the runs are not independent draws of a learner's
-    quality: the runs' ``ci95`` is the interval for *these* practised learners, too narrow
-    for the learner. Resampling sessions (the cluster bootstrap), the statistic is the
-    pooled mean sum(n_s m_s) / sum(n_s) over the drawn sessions' sizes n_s and means m_s.
-    BCa, else percentile (as for the means); None for fewer than two sessions; the common
-    mean if every session's is the same.
+    quality: the runs' ``ci95`` is the interval for *these* practised learners. This one is
+    for the learner. With k sessions of n_s runs and means m_s, the pooled mean
+    m = sum(n_s m_s) / sum(n_s) has the cluster-robust standard error
+
+        se^2 = sum(w_s^2 (m_s - m)^2) / (k (k - 1)),   w_s = n_s / mean(n),
+
+    and the interval is m +- t_{k-1} se (Student's t with k - 1 degrees of freedom: a
+    bootstrap of a handful of session means covers too little), cut at 0, as no run is
+    shorter. None for fewer than two sessions.
     """
+    from scipy.stats import t
+
     means = np.array([np.mean(runs) for runs in sessions], dtype=float)
     sizes = np.array([len(runs) for runs in sessions], dtype=float)
-    if means.size < 2:
+    k = means.size
+    if k < 2:
         return None
-    if np.all(means == means[0]):
-        return float(means[0]), float(means[0])
-
-    def pooled(m: np.ndarray, n: np.ndarray, axis: int = -1) -> np.ndarray:
-        return np.sum(m * n, axis=axis) / np.sum(n, axis=axis)
-
-    return _bootstrap_interval((means, sizes), pooled, seed=seed, confidence=confidence,
-                               paired=True, vectorized=True)
+    pooled = float(np.sum(sizes * means) / np.sum(sizes))
+    weights = sizes / sizes.mean()
+    se = float(np.sqrt(np.sum(weights ** 2 * (means - pooled) ** 2) / (k * (k - 1))))
+    half = float(t.ppf(0.5 + confidence / 2, k - 1)) * se
+    return max(pooled - half, 0.0), pooled + half
 
 
 def ratio_confidence_interval(numerator: Sequence[float], denominator: Sequence[float], *,
