@@ -368,6 +368,17 @@ def test_more_practice_into_a_finished_store_equals_a_fresh_session(uninterrupte
                 "mean_hits", "hits_learned"):
         assert grown[key] == whole[key], key
     assert _hits(store) == _hits(path)
+    # Killed once its goal was reached, before its last run's end was written: practising
+    # on juggles that run on, and no other.
+    killed = tmp_path / "killed_at_the_goal.db"
+    practice(lab1989, make_learner("polynomial"), hits=HITS // 2, seed=SEED,
+             store_path=killed)
+    with sqlite3.connect(killed) as db:
+        db.execute("DELETE FROM runs WHERE run = (SELECT MAX(run) FROM runs)")
+    db.close()
+    grown = practice(lab1989, make_learner("polynomial"), hits=HITS, seed=SEED,
+                     store_path=killed, resume=True).to_dict()
+    assert grown["records_sha256"] == whole["records_sha256"]
 
 
 def test_an_interrupted_store_resumed_with_a_smaller_goal_practises_nothing(
