@@ -169,8 +169,9 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
         if (finished and held == store.session().get("hits_goal")
                 and next(store.hits(run=finished[-1][0] + 1), None) is None):
             # The last run (no later one has hits) was stopped by the goal it reached; a
-            # session with this larger goal would have gone on swinging in it. Juggle it again from its drop (its
-            # hits up to the old goal come out as stored) rather than start a new run.
+            # session with this larger goal would have gone on swinging in it. Juggle it
+            # again from its drop (its hits up to the old goal come out as stored) rather
+            # than start a new run.
             store.remove_run(finished[-1][0])
             finished = finished[:-1]
         store.set_session("hits_goal", hits)
