@@ -368,6 +368,15 @@ def test_more_practice_into_a_finished_store_equals_a_fresh_session(uninterrupte
                 "mean_hits", "hits_learned"):
         assert grown[key] == whole[key], key
     assert _hits(store) == _hits(path)
+    # A larger goal with no runs left (--max-runs) keeps the goal-stopped run as it was.
+    capped = tmp_path / "capped.db"
+    first = practice(lab1989, make_learner("polynomial"), hits=HITS // 2, seed=SEED,
+                     store_path=capped)
+    before = _hits(capped)
+    again = practice(lab1989, make_learner("polynomial"), hits=HITS, seed=SEED,
+                     store_path=capped, resume=True, max_runs=first.runs - 1)
+    assert _hits(capped) == before and again.hits_learned == HITS // 2
+    assert not again.reached_goal
     # Killed once its goal was reached, before its last run's end was written: practising
     # on juggles that run on, and no other.
     killed = tmp_path / "killed_at_the_goal.db"
@@ -434,6 +443,24 @@ def test_a_store_is_made_whole_or_not_at_all(lab1989, tmp_path, monkeypatch) -> 
         practice(lab1989, make_learner("none"), hits=1, seed=0, store_path=path)
     assert list(tmp_path.iterdir()) == []
     monkeypatch.undo()
+    # Killed just after the link, before this process opened it: the store is whole, in WAL
+    # mode already (switching it under its name left a hot journal a read-only look refused).
+    opened = store_module.ExperienceStore._connect
+
+    def killed_on_opening(path):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(store_module.ExperienceStore, "_connect", killed_on_opening)
+    with pytest.raises(KeyboardInterrupt):
+        practice(lab1989, make_learner("none"), hits=1, seed=0, store_path=path)
+    monkeypatch.setattr(store_module.ExperienceStore, "_connect", opened)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.db"]
+    assert path.read_bytes()[18:20] == b"\x02\x02"  # the header's WAL mode (sqlite.org)
+    assert practice(lab1989, make_learner("none"), hits=1, seed=0, store_path=path,
+                    resume=True).reached_goal
+    path.unlink()
+    for sidecar in tmp_path.iterdir():
+        sidecar.unlink()
     # A half-made store from before (no session rows) is named for what it is.
     with sqlite3.connect(path) as db:
         db.executescript(store_module._SCHEMA)
@@ -523,3 +550,33 @@ def test_a_store_is_made_and_claimed_where_links_and_locks_are_missing(lab1989, 
     assert sorted(p.name for p in tmp_path.iterdir() if p.name.startswith(".")) == []
     with pytest.raises(StoreError, match="already exists"):
         practice(lab1989, make_learner("none"), hits=2, seed=0, store_path=path)
+
+
+def test_practice_interrupted_before_its_store_exists_says_so(tmp_path, monkeypatch) -> None:
+    """The hint named a store that was not made yet, and --resume then found no file."""
+    import juggler.experiments.practice as practice_module
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(practice_module, "practice", interrupted)
+    path = tmp_path / "never.db"
+    result = CliRunner().invoke(main, ["practice", "--world", "ideal", "--hits", "3",
+                                       "--store", str(path)])
+    assert result.exit_code == 130
+    assert result.stderr.strip().splitlines()[-1] == (
+        f"juggler: interrupted: no store was made yet ({path}): the same command starts "
+        "afresh")
+
+
+def test_evaluate_says_a_session_stopped_at_its_max_runs(lab1989, tmp_path) -> None:
+    path = tmp_path / "short.db"
+    summary = practice(lab1989, make_learner("constant"), hits=HITS, seed=SEED,
+                       store_path=path, max_runs=3)
+    assert not summary.reached_goal
+    result = CliRunner().invoke(main, ["evaluate", "--store", str(path), "--runs", "1",
+                                       "--max-hits", "3", "--jobs", "1"],
+                                env={"COLUMNS": "400"})
+    assert result.exit_code == 0, result.output
+    assert (f"note: the session learned {summary.hits_learned} of its {HITS}-hit goal (it "
+            "stopped at --max-runs)") in result.stdout

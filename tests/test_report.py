@@ -359,3 +359,16 @@ def test_report_interrupted_while_writing_leaves_the_folder_as_it_was(tmp_path,
     assert {p.name for p in tmp_path.iterdir()} == set(before)
     assert again["results"] == tmp_path / "results.json"
     assert json.loads(again["results"].read_text())["seed"] == results.seed + 1
+
+
+def test_report_removes_the_hidden_folders_of_killed_writers(tmp_path):
+    """A SIGKILL while writing left OUT/.writing-*; no later run removed it."""
+    import os
+
+    dead = tmp_path / ".writing-999999999-abc"  # no such process
+    dead.mkdir()
+    (dead / "results.json").write_text("{")
+    mine = tmp_path / f".writing-{os.getpid()}-xyz"  # a live writer's
+    mine.mkdir()
+    write_report(make_results(), tmp_path)
+    assert not dead.exists() and mine.exists()

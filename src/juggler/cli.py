@@ -163,7 +163,7 @@ def _terminate(signum: int, frame: Any) -> None:
     raise Terminated
 
 
-_interrupt_hint: str | None = None
+_interrupt_hint: str | Callable[[], str] | None = None
 """What the command interrupted now has kept, and how to go on (``on_interrupt``)."""
 
 
@@ -171,8 +171,9 @@ _SWEEP_HINT = ("every session's practice so far is in {out}/stores; go on with t
                "command (the same --out)")
 
 
-def on_interrupt(hint: str) -> None:
-    """Say ``hint`` if the command is interrupted (Ctrl-C, SIGTERM) from now on."""
+def on_interrupt(hint: str | Callable[[], str]) -> None:
+    """Say ``hint`` (or what it returns, asked then) if the command is interrupted (Ctrl-C,
+    SIGTERM) from now on."""
     global _interrupt_hint
     _interrupt_hint = hint
 
@@ -207,7 +208,8 @@ class OneLineErrors(click.Group):
         except click.Abort as exc:  # click's form of KeyboardInterrupt (and of EOF)
             terminated = isinstance(exc.__context__, Terminated)
             what = "terminated (SIGTERM)" if terminated else "interrupted"
-            hint = f": {_interrupt_hint}" if _interrupt_hint else ""
+            said = _interrupt_hint() if callable(_interrupt_hint) else _interrupt_hint
+            hint = f": {said}" if said else ""
             click.echo(f"juggler: {what}{hint}", err=True)
             sys.exit(128 + (signal.SIGTERM if terminated else signal.SIGINT))
         except click.exceptions.Exit as exc:
@@ -578,8 +580,10 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
     params = _world(world, settings)
     make = _learner_factory(learner_spec, learner_params)
     ExperienceStore.check_writable(store_path)
-    on_interrupt(f"every settled hit is in the store {store_path}; go on with the same "
-                 "command" + ("" if resume else " and --resume"))
+    on_interrupt(lambda: (
+        f"every settled hit is in the store {store_path}; go on with the same command"
+        + ("" if resume else " and --resume") if os.path.exists(store_path)
+        else f"no store was made yet ({store_path}): the same command starts afresh"))
     with progress_bar("practising", hits) as bar:
         task = bar.add_task("hits learned", total=hits)
         summary = run_practice(params, make(), hits=hits, seed=seed,
@@ -646,8 +650,10 @@ def evaluate(store_path: str, settings: tuple[str, ...], runs: int, max_hits: in
                                    f"seed {seed}")
     goal = summary["practice_goal"]
     if goal is not None and summary["fitted_on_hits"] < goal:
+        why = ("it stopped at --max-runs" if summary["practice_stopped_at_max_runs"]
+               else "interrupted?")
         Console().print(f"note: the session learned {summary['fitted_on_hits']} of its "
-                        f"{goal}-hit goal (interrupted?); practise on with juggler practice "
+                        f"{goal}-hit goal ({why}); practise on with juggler practice "
                         "--resume")
     chosen = summary.get("state_variables")
     if chosen is not None:

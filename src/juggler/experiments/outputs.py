@@ -24,7 +24,8 @@ def write_together(out: str | Path,
     the paths under ``out``. If ``write`` fails (or is interrupted), ``out`` is unchanged."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    staging = Path(tempfile.mkdtemp(prefix=".writing-", dir=out))
+    _remove_abandoned(out)
+    staging = Path(tempfile.mkdtemp(prefix=f".writing-{os.getpid()}-", dir=out))
     try:
         written = write(staging)
         for path in sorted(staging.rglob("*")):
@@ -35,3 +36,19 @@ def write_together(out: str | Path,
         return {name: out / path.relative_to(staging) for name, path in written.items()}
     finally:
         shutil.rmtree(staging, ignore_errors=True)
+
+
+def _remove_abandoned(out: Path) -> None:
+    """Remove the hidden folders of writers that were killed (SIGKILL cannot be caught, so
+    theirs were left): ``.writing-PID-*`` whose process is gone."""
+    for folder in out.glob(".writing-*-*"):
+        try:
+            pid = int(folder.name.split("-")[1])
+        except ValueError:
+            continue
+        try:
+            os.kill(pid, 0)
+        except ProcessLookupError:
+            shutil.rmtree(folder, ignore_errors=True)
+        except PermissionError:  # another user's live process
+            pass

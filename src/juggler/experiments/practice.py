@@ -167,7 +167,8 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
                             fitted=bool(getattr(learner, "is_fitted", True)))
         finished = store.runs()
         if (finished and held == store.session().get("hits_goal")
-                and next(store.hits(run=finished[-1][0] + 1), None) is None):
+                and next(store.hits(run=finished[-1][0] + 1), None) is None
+                and len(finished) <= max_runs):  # it will be juggled again at once
             # The last run (no later one has hits) was stopped by the goal it reached; a
             # session with this larger goal would have gone on swinging in it. Juggle it
             # again from its drop (its hits up to the old goal come out as stored) rather
@@ -317,8 +318,9 @@ def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
              executor: Executor | None = None,
              settings: Sequence[str] = ()) -> dict[str, Any]:
     """Fit the session's learner on its stored records and juggle ``runs`` runs with learning
-    frozen; the ``juggle --json`` summary plus the store's identity, ``fitted_on_hits`` and
-    the session's ``practice_goal`` (fewer hits than it: the session was interrupted).
+    frozen; the ``juggle --json`` summary plus the store's identity, ``fitted_on_hits``, the
+    session's ``practice_goal`` (fewer hits than it: the session was interrupted, or stopped
+    at its ``--max-runs``: ``practice_stopped_at_max_runs``).
 
     ``settings`` (``"SECTION.KEY=VALUE"``, as ``--set``) change the store's world for the
     evaluation only: how the practised learner fares in a world changed after practice. The
@@ -329,13 +331,16 @@ def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
         learner, fitted_on = fitted_learner(store)
         session = store.session()
         digest = store.records_sha256()
+        max_runs = session.get("max_runs")
+        at_max_runs = max_runs is not None and len(store.runs()) >= max_runs
     results = juggle(params, lambda: copy.deepcopy(learner), runs=runs, max_hits=max_hits,
                      seed=seed, progress=progress, executor=executor)
     summary = summarize(params.name, seed, results)
     summary.update(world_version=params.version, world_hash=params.parameter_hash(),
                    store=str(store_path), learner=session["learner"],
                    fitted_on_hits=fitted_on, records_sha256=digest,
-                   max_hits_per_run=max_hits, practice_goal=session.get("hits_goal"))
+                   max_hits_per_run=max_hits, practice_goal=session.get("hits_goal"),
+                   practice_stopped_at_max_runs=at_max_runs)
     chosen = state_variables(getattr(learner, "base", learner))
     if chosen is not None:
         summary["state_variables"] = chosen

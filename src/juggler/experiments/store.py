@@ -29,6 +29,7 @@ import hashlib
 import json
 import os
 import sqlite3
+import tempfile
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -154,10 +155,15 @@ class ExperienceStore:
                              "--resume, or choose another file")
         # Made whole under a temporary name, then linked into place: a process killed while
         # making it leaves no half-made store under the name (which neither a new session
-        # nor --resume could use), only a hidden .NAME.new-PID file.
-        temporary = path.with_name(f".{path.name}.new-{os.getpid()}")
+        # nor --resume could use), only a hidden .NAME.new-* file. In WAL mode before the
+        # link: switching the linked file would write it under its name, and a kill then left
+        # a hot rollback journal that a read-only look at the file cannot roll back.
+        handle, name = tempfile.mkstemp(prefix=f".{path.name}.new-", dir=path.parent)
+        os.close(handle)  # an empty file: SQLite makes a new database in it
+        temporary = Path(name)
         try:
             with contextlib.closing(sqlite3.connect(temporary)) as db:
+                db.execute("PRAGMA journal_mode=WAL")
                 with db:
                     db.executescript(_SCHEMA)
                     db.executemany("INSERT INTO session VALUES (?, ?)",
@@ -174,7 +180,8 @@ class ExperienceStore:
                     raise taken from None
                 os.replace(temporary, path)
         finally:
-            temporary.unlink(missing_ok=True)
+            for leftover in ("", "-wal", "-shm", "-journal"):
+                Path(f"{temporary}{leftover}").unlink(missing_ok=True)
         return cls(path, cls._connect(path))
 
     @classmethod
