@@ -269,10 +269,12 @@ def test_session_interval_takes_the_session_as_the_unit() -> None:
     assert (stats.ci95_sessions[1] - stats.ci95_sessions[0]
             > 2 * (stats.ci95[1] - stats.ci95[0]))
     assert stats.between_sessions_ci95 == stats.ci95_sessions
+    assert stats.error_bar() == pytest.approx((half, half))
     assert stats.to_dict()["ci95_sessions"] == list(stats.ci95_sessions)
     # Unequal sizes: the pooled mean weighs each session by its runs.
     low, high = session_mean_interval([[1, 1, 1, 1], [6]])
     assert low == 0.0 and high > 2.0  # (4 + 6) / 5 = 2, cut at 0 below
+    assert session_mean_interval([[1, 1, 1, 1], [6]], max_hits=6)[1] == 6.0  # and at the cap
     # One session: no interval over sessions, and the runs' interval is the one to use.
     one = pooled_run_length_stats(apart[:1], max_hits=10_000, seed=0)
     assert one.ci95_sessions is None and one.between_sessions_ci95 == one.ci95

@@ -348,11 +348,7 @@ def _plot_means(comparison: Comparison, path: Path) -> None:
         stats = [comparison.pooled[(learner, w)] for w in worlds]
         x = np.arange(len(worlds)) + (i - (len(learners) - 1) / 2) * width
         means = np.array([s.mean for s in stats])
-        cis = [s.between_sessions_ci95 for s in stats]
-        low = np.array([s.mean - (ci[0] if ci else s.mean) for s, ci in zip(stats, cis,
-                                                                            strict=True)])
-        high = np.array([(ci[1] if ci else s.mean) - s.mean for s, ci in zip(stats, cis,
-                                                                             strict=True)])
+        low, high = np.array([s.error_bar() for s in stats]).T
         ax.bar(x, means, width, yerr=[low, high], capsize=3, label=learner)
         for xi, top, s in zip(x, means + high, stats, strict=True):
             if s.capped_runs:  # a capped mean is a lower bound: say how many runs were cut

@@ -134,11 +134,7 @@ def _plot(curves: LearningCurves, path: Path) -> None:
     for k, label in enumerate(learners):
         stats = [curves.points[(label, b)] for b in budgets]
         means = np.array([s.mean for s in stats])
-        cis = [s.between_sessions_ci95 for s in stats]
-        low = means - np.array([ci[0] if ci else s.mean for s, ci in zip(stats, cis,
-                                                                         strict=True)])
-        high = np.array([ci[1] if ci else s.mean for s, ci in zip(stats, cis,
-                                                                  strict=True)]) - means
+        low, high = np.array([s.error_bar() for s in stats]).T
         x = np.array(budgets, dtype=float) * (1.0 + DODGE) ** (k - 0.5 * (len(learners) - 1))
         line = ax.errorbar(x, means, yerr=[low, high], capsize=2, marker="o", markersize=4,
                            label=label)

@@ -325,6 +325,12 @@ class RunLengthStats:
         runs share a practised learner), else over runs."""
         return self.ci95_sessions if self.sessions and self.sessions > 1 else self.ci95
 
+    def error_bar(self) -> tuple[float, float]:
+        """How far ``between_sessions_ci95`` reaches below and above the mean, for a figure's
+        bars (0, 0 where there is no interval)."""
+        ci = self.between_sessions_ci95
+        return (0.0, 0.0) if ci is None else (self.mean - ci[0], ci[1] - self.mean)
+
     def describe(self) -> str:
         """One line for people: mean with its interval, median, range and capped runs."""
         ci = interval_text(self.ci95, self.runs, prefix="95 % CI ")
@@ -384,10 +390,12 @@ def pooled_run_length_stats(sessions: Sequence[Sequence[int]], *, max_hits: int,
     stats = run_length_stats([h for runs in sessions for h in runs], max_hits=max_hits,
                              seed=seed)
     return dataclasses.replace(stats, sessions=len(sessions),
-                               ci95_sessions=session_mean_interval(sessions))
+                               ci95_sessions=session_mean_interval(sessions,
+                                                                   max_hits=max_hits))
 
 
 def session_mean_interval(sessions: Sequence[Sequence[float]], *,
+                          max_hits: float = np.inf,
                           confidence: float = 0.95) -> tuple[float, float] | None:
     """Confidence interval of the pooled mean run length with the session as the unit.
 
@@ -401,8 +409,8 @@ def session_mean_interval(sessions: Sequence[Sequence[float]], *,
         se^2 = sum(w_s^2 (m_s - m)^2) / (k (k - 1)),   w_s = n_s / mean(n),
 
     and the interval is m +- t_{k-1} se (Student's t with k - 1 degrees of freedom: a
-    bootstrap of a handful of session means covers too little), cut at 0, as no run is
-    shorter. None for fewer than two sessions.
+    bootstrap of a handful of session means covers too little), cut to [0, ``max_hits``]:
+    no run is shorter than 0 or longer than its cap. None for fewer than two sessions.
     """
     from scipy.stats import t
 
@@ -415,7 +423,7 @@ def session_mean_interval(sessions: Sequence[Sequence[float]], *,
     weights = sizes / sizes.mean()
     se = float(np.sqrt(np.sum(weights ** 2 * (means - pooled) ** 2) / (k * (k - 1))))
     half = float(t.ppf(0.5 + confidence / 2, k - 1)) * se
-    return max(pooled - half, 0.0), pooled + half
+    return max(pooled - half, 0.0), min(pooled + half, float(max_hits))
 
 
 def ratio_confidence_interval(numerator: Sequence[float], denominator: Sequence[float], *,
