@@ -142,7 +142,7 @@ def refuse_foreign_stores(planned: Sequence[tuple[WorldParams, Learner, int, Pat
     path)``) holds another setting's session, so that it fails at once and not when its
     session's turn comes, after the others have practised."""
     from juggler.experiments.practice import IDENTITY_KEYS, session_identity
-    from juggler.experiments.store import ExperienceStore, SessionMismatchError, StoreError
+    from juggler.experiments.store import ExperienceStore, SessionMismatchError
 
     for params, learner, seed, path in planned:
         if not path.exists():
@@ -151,8 +151,7 @@ def refuse_foreign_stores(planned: Sequence[tuple[WorldParams, Learner, int, Pat
             with ExperienceStore.open(path) as store:
                 store.check_session(session_identity(params, learner, seed), IDENTITY_KEYS)
         except SessionMismatchError as exc:
-            raise StoreError(f"{exc}: its folder holds the stores of another setting; choose "
-                             f"another --out, or delete {path.parent}") from None
+            raise another_setting(exc, path) from None
 
 
 def resumed_practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
@@ -160,15 +159,22 @@ def resumed_practice(params: WorldParams, learner: Learner, *, hits: int, seed: 
     """:func:`juggler.experiments.practice.practice` into ``store_path``, resuming the store
     if it exists (a comparison run again into the same folder goes on from its stores);
     a store of another setting there is refused in one line that says what to do."""
-    from juggler.experiments.store import SessionMismatchError, StoreError
+    from juggler.experiments.store import SessionMismatchError
 
     resume = store_path.exists()
     try:
         return practice(params, learner, hits=hits, seed=seed, store_path=store_path,
                         resume=resume)
     except SessionMismatchError as exc:  # others (a store in use, say) name their own cure
-        raise StoreError(f"{exc}: its folder holds the stores of another setting; choose "
-                         f"another --out, or delete {store_path.parent}") from None
+        raise another_setting(exc, store_path) from None
+
+
+def another_setting(mismatch: Exception, path: Path) -> Exception:
+    """A sweep's store of another session, in one line that says what to do."""
+    from juggler.experiments.store import StoreError
+
+    return StoreError(f"{mismatch}: its folder holds the stores of another setting; choose "
+                      f"another --out, or delete {path.parent}")
 
 
 FLOOR_LABEL = "noise floor"

@@ -141,26 +141,25 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
         raise ValueError(f"max_runs must be >= 1, got {max_runs}")
     started = time.perf_counter()
     identity = session_identity(params, learner, seed)
-    if resume:
-        store = ExperienceStore.open(store_path)
-        try:
-            store.claim()
-            store.check_session(identity, IDENTITY_KEYS)
-        except StoreError:
-            store.close()
-            raise
-        learner = learner_from_description(identity["learner"])
-    else:
-        store = ExperienceStore.create(store_path, {**identity,
-                                                    "world_params": params.to_dict()})
+    store = (ExperienceStore.open(store_path) if resume else
+             ExperienceStore.create(store_path, {**identity, "world_params": params.to_dict()}))
+    try:
         store.claim()
+        if resume:
+            store.check_session(identity, IDENTITY_KEYS)
+    except StoreError:
+        store.close()
+        raise
+    if resume:
+        learner = learner_from_description(identity["learner"])
     with store:
-        held = len(store.learned_records())
+        stored_records = store.learned_records()
+        held = len(stored_records)
         if resume and held >= hits:
             # The store holds the goal already (its unfinished run's hits included): a
             # session with this goal is its start, so there is nothing to practise, and its
             # own goal stays as it was.
-            for record in store.learned_records():
+            for record in stored_records:
                 learner.update(record)
             return _summary(store, identity, params, seed, hits=hits, resume=resume,
                             learned=held, started=started, faults=Faults(),

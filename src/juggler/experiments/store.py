@@ -147,12 +147,13 @@ class ExperienceStore:
     def create(cls, path: str | Path, session: dict[str, Any]) -> ExperienceStore:
         """A new store holding ``session``; refuses a path that already exists."""
         path = cls.check_writable(path)
+        taken = StoreError(f"store {path} already exists: continue its session with "
+                           "--resume, or choose another file")
         if path.exists():
             if cls._foreign(path) is not None:
                 raise StoreError(f"store {path}: the file exists and is not a juggler store: "
                                  "choose another file")
-            raise StoreError(f"store {path} already exists: continue its session with "
-                             "--resume, or choose another file")
+            raise taken
         # Made whole under a temporary name, then linked into place: a process killed while
         # making it leaves no half-made store under the name (which neither a new session
         # nor --resume could use), only a hidden .NAME.new-* file. In WAL mode before the
@@ -169,8 +170,6 @@ class ExperienceStore:
                     db.executemany("INSERT INTO session VALUES (?, ?)",
                                    [(k, json.dumps(v)) for k, v in
                                     {"schema_version": SCHEMA_VERSION, **session}.items()])
-            taken = StoreError(f"store {path} already exists: continue its session with "
-                               "--resume, or choose another file")
             try:
                 os.link(temporary, path)  # fails if the name was taken meanwhile
             except FileExistsError:
