@@ -8,8 +8,11 @@ imports ``juggler`` first, so a module that fails when it is the first one impor
 from __future__ import annotations
 
 import pkgutil
+import signal
 import subprocess
 import sys
+
+import pytest
 
 import juggler
 
@@ -44,3 +47,52 @@ def test_python_dash_m_runs_the_command_line() -> None:
                           capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.startswith("Usage: juggler params")
+
+
+def test_ctrl_c_while_the_command_line_imports_is_one_line(monkeypatch, capsys) -> None:
+    """A Ctrl-C in the first few tenths of a second, while ``juggler.cli`` was still being
+    imported, printed an import traceback: it now ends in one line, status 130."""
+    import builtins
+
+    from juggler.__main__ import run
+
+    real_import = builtins.__import__
+
+    def interrupted_import(name, *args, **kwargs):
+        if name == "juggler.cli":
+            raise KeyboardInterrupt
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", interrupted_import)
+    with pytest.raises(SystemExit) as exited:
+        run()
+    assert exited.value.code == 130
+    assert capsys.readouterr().err == "juggler: interrupted while starting; nothing was run\n"
+
+
+CLEAN_UP_INTERRUPTED = """
+import atexit, os, signal, sys, time
+from juggler.__main__ import run
+# An exit handler that is interrupted, as joblib's worker shut-down may be by a late Ctrl-C.
+atexit.register(lambda: (os.kill(os.getpid(), signal.SIGINT), time.sleep(5)))
+sys.argv = ["juggler", "params", "--help"]
+run()
+"""
+
+
+def test_ctrl_c_after_the_command_returned_ends_it_without_a_traceback() -> None:
+    """Once the command has returned there is nothing left to keep: a Ctrl-C during the
+    interpreter's clean-up ends the process by the signal (it printed a traceback from an
+    exit handler)."""
+    done = subprocess.run([sys.executable, "-c", CLEAN_UP_INTERRUPTED], capture_output=True,
+                          text=True, timeout=120)
+    assert done.stdout.startswith("Usage: juggler params")
+    assert done.returncode == -signal.SIGINT, done.stderr
+    assert "Traceback" not in done.stderr and "KeyboardInterrupt" not in done.stderr
+
+
+def test_the_juggler_script_is_the_entry_that_guards_ctrl_c() -> None:
+    from importlib.metadata import entry_points
+
+    (script,) = [e for e in entry_points(group="console_scripts") if e.name == "juggler"]
+    assert script.value == "juggler.__main__:run"
