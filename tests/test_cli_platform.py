@@ -437,3 +437,26 @@ def test_cli_bare_juggler_prints_its_help_without_an_error() -> None:
     result = _invoke()
     assert result.exit_code == 0 and "error" not in result.output
     assert result.stdout.startswith("Usage: ") and "reproduce" in result.stdout
+
+
+@pytest.mark.parametrize("args", [
+    ("juggle", "--learner", "gp", "--runs", "1"),
+    ("juggle", "--learner", "sweetspot", "--runs", "1"),
+    ("curve", "--learners", "polynomial,gp", "--world", "ideal", "--seeds", "0",
+     "--budgets", "20", "--runs", "1", "--out", "{tmp}/curve"),
+    ("compare", "--learners", "sweetspot", "--worlds", "ideal", "--seeds", "0",
+     "--practice-hits", "20", "--runs", "1", "--out", "{tmp}/compare"),
+])
+def test_a_learner_whose_extra_is_missing_is_refused_before_any_work(args, tmp_path,
+                                                                      monkeypatch) -> None:
+    """Without scikit-learn, gp (and sweetspot on it) failed at its first fit: in a sweep that
+    was minutes in, in a worker, with a traceback. It is refused when the command starts, in
+    one line naming the extra, and no --out folder is made."""
+    import importlib.util
+
+    real_find_spec = importlib.util.find_spec
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "sklearn" else real_find_spec(name, *a))
+    result = _invoke(*(a.format(tmp=tmp_path) for a in args))
+    _one_line_error(result, "needs scikit-learn: pip install 'juggler[gp]'")
+    assert not any(tmp_path.iterdir())

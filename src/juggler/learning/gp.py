@@ -38,6 +38,7 @@ online sessions of thousands.
 
 from __future__ import annotations
 
+import importlib.util
 import warnings
 from collections.abc import Sequence
 from typing import Any, ClassVar, Self
@@ -50,6 +51,18 @@ from juggler.learning.memory import MemoryLearner
 from juggler.learning.records import HitRecord, HitState
 from juggler.validation import int_parameter, positive_float_parameter
 
+NEEDS_SCIKIT_LEARN = "the gp learner needs scikit-learn: pip install 'juggler[gp]'"
+
+
+def require_scikit_learn() -> None:
+    """Raise ImportError, saying which extra to install, if scikit-learn is missing.
+
+    Called when the learner is built, so that a command refuses it at once: scikit-learn is
+    first imported at the first fit, which in a sweep is minutes later, in a worker.
+    """
+    if importlib.util.find_spec("sklearn") is None:
+        raise ImportError(NEEDS_SCIKIT_LEARN)
+
 
 def _regressor(n_features: int, kernel: Any = None):
     # Imported here: scikit-learn is needed by this learner only (the extra juggler[gp]).
@@ -57,8 +70,7 @@ def _regressor(n_features: int, kernel: Any = None):
         from sklearn.gaussian_process import GaussianProcessRegressor
         from sklearn.gaussian_process.kernels import RBF, ConstantKernel, WhiteKernel
     except ImportError:
-        raise ImportError("the gp learner needs scikit-learn: pip install 'juggler[gp]'"
-                          ) from None
+        raise ImportError(NEEDS_SCIKIT_LEARN) from None
 
     if kernel is not None:
         return GaussianProcessRegressor(kernel=kernel, optimizer=None)
@@ -136,6 +148,7 @@ class GaussianProcessLearner(MemoryLearner):
 
     def __init__(self, *, features: str | Sequence[str] = "auto", min_records: int = 10,
                  uncertain_ratio: float = 0.5) -> None:
+        require_scikit_learn()
         self.features = F.check_features(features, "gp")
         self.min_records = int_parameter("min_records", min_records, minimum=3)
         ratio = positive_float_parameter("uncertain_ratio", uncertain_ratio)

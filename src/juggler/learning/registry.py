@@ -251,7 +251,7 @@ def make_learner(spec: str, **params: Any) -> Learner:
               for key, value in params.items()}
     try:
         return cls(**params)
-    except (TypeError, ValueError) as exc:
+    except (TypeError, ValueError, ImportError) as exc:  # ImportError: an extra is missing
         raise LearnerSpecError(f"Learner {spec!r}: {exc}") from exc
 
 
