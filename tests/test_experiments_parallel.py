@@ -350,3 +350,155 @@ def test_a_sweep_stopped_by_sigterm_stops_its_workers(tmp_path) -> None:
     while time.monotonic() < deadline and any(_alive(p) for p in workers):
         time.sleep(0.1)
     assert not any(_alive(p) for p in workers)
+
+
+def test_runs_in_threads_of_one_process_give_the_numbers_of_one_thread() -> None:
+    """A Dask worker runs its tasks in threads (``dask worker`` starts one per core unless
+    told ``--nthreads 1``). Their runs shared the process's one lab of the world and
+    stepped it at once: a worker with two threads gave other numbers than a local run."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    import numpy as np
+
+    from juggler.experiments.parallel import juggling_run
+    from juggler.learning import make_learner
+
+    params = load_world("lab1989")
+    tasks = [(params, make_learner("none"), seed, 6)
+             for seed in np.random.SeedSequence(3).spawn(4)]
+    alone = [juggling_run(*task) for task in tasks]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        threaded = list(pool.map(lambda task: juggling_run(*task), tasks))
+    assert [r.hits for r in threaded] == [r.hits for r in alone]
+    assert threaded == alone
+
+
+def _serve(reply: bytes | None):
+    """A TCP server on a free port of this machine that answers every connection with
+    ``reply`` (None: says nothing, as an HTTP server does to a Dask handshake); its address."""
+    import socket
+    import threading
+
+    server = socket.create_server(("127.0.0.1", 0))
+
+    def answer(conn) -> None:
+        try:
+            if reply is not None:
+                conn.sendall(reply)
+            conn.recv(1 << 16)
+        except OSError:
+            pass
+
+    def accept() -> None:
+        while True:
+            try:
+                conn, _ = server.accept()
+            except OSError:
+                return
+            threading.Thread(target=answer, args=(conn,), daemon=True).start()
+
+    threading.Thread(target=accept, daemon=True).start()
+    return server, f"tcp://127.0.0.1:{server.getsockname()[1]}"
+
+
+@pytest.mark.parametrize("reply, said", [
+    (b"SSH-2.0-OpenSSH_9.6\r\n" + bytes(range(256)) * 4, "what answers there is not a Dask"),
+    (None, "something answers there but not as a Dask scheduler within 0.5 s"),
+])
+def test_a_scheduler_address_where_something_else_answers_is_refused(reply, said,
+                                                                     monkeypatch) -> None:
+    """Bytes that are not Dask's gave a 72-line traceback ending in a MemoryError of
+    2.8 EiB; a server that says nothing (the dashboard's port, next to the scheduler's) was
+    waited for for ever."""
+    import juggler.experiments.parallel as parallel
+
+    monkeypatch.setattr(parallel, "CONNECT_TIMEOUT_S", 0.5)
+    server, address = _serve(reply)
+    try:
+        result = CliRunner().invoke(main, ["juggle", "--world", "ideal", "--runs", "2",
+                                           "--scheduler", address])
+    finally:
+        server.close()
+    assert result.exit_code == 2, (result.output, result.exception)
+    assert result.output.startswith(f"juggler: error: cannot reach the Dask scheduler at "
+                                    f"{address}: {said}"), result.output
+    assert len(result.output.strip().splitlines()) == 1
+
+
+def test_a_cluster_without_workers_is_given_up_in_one_line(monkeypatch) -> None:
+    """A cluster whose workers are all gone (or stopped at their first task, without
+    juggler) was waited on for ever."""
+    import distributed
+
+    import juggler.experiments.parallel as parallel
+
+    monkeypatch.setattr(parallel, "NO_WORKERS_TIMEOUT_S", 0.5)
+    monkeypatch.setattr(parallel, "WATCH_S", 0.2)
+    with distributed.LocalCluster(n_workers=0, dashboard_address=None) as empty:
+        with pytest.raises(parallel.ClusterError, match="has had no workers for 0.5 s, with "
+                           "2 of 2 tasks to go"):
+            Executor(jobs=None, scheduler=empty.scheduler_address).map(abs, [(1,), (2,)])
+
+
+def test_a_worker_with_other_juggler_code_is_refused(cluster: str, monkeypatch) -> None:
+    """A worker running another juggler (an edited copy, another version) gave its own
+    numbers, recorded under this machine's version, without a word."""
+    import juggler.experiments.parallel as parallel
+
+    payload_code = parallel.code_fingerprint()
+    assert len(payload_code) == 64
+    with pytest.raises(parallel.ClusterError, match="runs other juggler code than this"):
+        parallel._unpickled_indexed(b"", "0" * 64)  # refused before the payload is read
+    monkeypatch.setattr(parallel, "code_fingerprint", lambda: "f" * 64)  # this side only
+    with pytest.raises(parallel.ClusterError, match=r"code [0-9a-f]{12} there, ffffffffffff "
+                                                    r"here\): its numbers would not be"):
+        Executor(jobs=None, scheduler=cluster).map(abs, [(-1,)])
+
+
+def test_a_task_that_kills_its_workers_is_named_in_one_line() -> None:
+    """A task whose workers all died gave a 48-line KilledWorker traceback naming
+    ``_unpickled_indexed-<uuid>``."""
+    import os
+
+    import dask
+    import distributed
+
+    from juggler.experiments.parallel import ClusterError
+
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}), \
+            distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                     dashboard_address=None) as local:
+        with pytest.raises(ClusterError, match=r"task 1 of 1 \(_exit\) killed every Dask "
+                                               r"worker that ran it"):
+            Executor(jobs=None, scheduler=local.scheduler_address).map(os._exit, [(3,)])
+
+
+def test_a_sweep_folder_the_worker_cannot_see_is_said_so(tmp_path) -> None:
+    """On a worker that did not see the client's --out, the error said only that the
+    folder did not exist (it did, on the client)."""
+    from juggler.experiments.compare import resumed_practice
+    from juggler.experiments.store import StoreError
+    from juggler.learning import make_learner
+
+    with pytest.raises(StoreError, match="--out must be on a file system that every worker "
+                                         "sees under the same path"):
+        resumed_practice(load_world("ideal"), make_learner("none"), hits=5, seed=0,
+                         store_path=tmp_path / "elsewhere" / "stores" / "s.db")
+
+
+def test_losing_the_scheduler_mid_run_is_one_line(monkeypatch) -> None:
+    """A scheduler gone mid-sweep gave an 88-line FutureCancelledError traceback."""
+    import threading
+    import time
+
+    import distributed
+
+    import juggler.experiments.parallel as parallel
+
+    monkeypatch.setattr(parallel, "CONNECT_TIMEOUT_S", 2.0)  # also the client's reconnecting
+    local = distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                     dashboard_address=None)
+    threading.Timer(3.0, local.close).start()
+    with pytest.raises(parallel.ClusterError, match=r"lost the Dask scheduler at tcp://\S+ "
+                                                    r"with 1 of 1 tasks to go"):
+        Executor(jobs=None, scheduler=local.scheduler_address).map(time.sleep, [(30,)])

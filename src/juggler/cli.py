@@ -74,7 +74,10 @@ def friendly_errors(fn: Callable) -> Callable:
 
         try:
             return fn(*args, **kwargs)
-        except (WorldParameterError, InputError, ClusterError, ProtocolError,
+        except ClusterError as exc:  # mid-run too: then say what was kept, as Ctrl-C does
+            said = _interrupt_hint_text()
+            _fail(f"{exc}; {said}" if said else str(exc))
+        except (WorldParameterError, InputError, ProtocolError,
                 TooFewRecordsError, ContractError, StoreError, LearnerSpecError) as exc:
             _fail(str(exc))
         except Exception as exc:
@@ -171,6 +174,11 @@ _SWEEP_HINT = ("every session's practice so far is in {out}/stores; go on with t
                "command (the same --out)")
 
 
+def _interrupt_hint_text() -> str | None:
+    """What the command has kept so far, and how to go on (``on_interrupt``), if it said."""
+    return _interrupt_hint() if callable(_interrupt_hint) else _interrupt_hint
+
+
 def on_interrupt(hint: str | Callable[[], str]) -> None:
     """Say ``hint`` (or what it returns, asked then) if the command is interrupted (Ctrl-C,
     SIGTERM) from now on."""
@@ -208,7 +216,7 @@ class OneLineErrors(click.Group):
         except click.Abort as exc:  # click's form of KeyboardInterrupt (and of EOF)
             terminated = isinstance(exc.__context__, Terminated)
             what = "terminated (SIGTERM)" if terminated else "interrupted"
-            said = _interrupt_hint() if callable(_interrupt_hint) else _interrupt_hint
+            said = _interrupt_hint_text()
             hint = f": {said}" if said else ""
             click.echo(f"juggler: {what}{hint}", err=True)
             sys.exit(128 + (signal.SIGTERM if terminated else signal.SIGINT))

@@ -159,8 +159,14 @@ def resumed_practice(params: WorldParams, learner: Learner, *, hits: int, seed: 
     """:func:`juggler.experiments.practice.practice` into ``store_path``, resuming the store
     if it exists (a comparison run again into the same folder goes on from its stores);
     a store of another setting there is refused in one line that says what to do."""
-    from juggler.experiments.store import SessionMismatchError
+    from juggler.experiments.store import SessionMismatchError, StoreError
 
+    if not store_path.parent.is_dir():  # made by the command before it sent the sessions
+        import socket
+
+        raise StoreError(f"{store_path.parent} is not there on {socket.gethostname()}, where "
+                         f"this session runs: with --scheduler, --out must be on a file "
+                         f"system that every worker sees under the same path")
     resume = store_path.exists()
     try:
         return practice(params, learner, hits=hits, seed=seed, store_path=store_path,

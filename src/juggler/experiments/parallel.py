@@ -11,16 +11,22 @@ bit-identical for any ``jobs`` and on a cluster (tested).
 
 Task functions must be module-level functions; their arguments are pickled with cloudpickle
 (loky and Dask both use it), so learner objects, worlds and seeds travel as they are. Each
-worker process builds a world's :class:`~juggler.world.lab.Lab` once and resets it per run
+worker thread builds a world's :class:`~juggler.world.lab.Lab` once and resets it per run
 (:func:`lab_for`); a reset lab runs exactly like a new one.
 """
 
 from __future__ import annotations
 
 import copy
+import functools
+import hashlib
+import logging
 import os
+import threading
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -31,7 +37,10 @@ from juggler.robot.config import RobotConfig
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams
 
-_LABS: dict[WorldParams, Lab] = {}
+_THIS_THREAD = threading.local()
+"""Each thread's labs: a Dask worker runs its tasks in threads (one per core, unless told
+``--nthreads 1``), and two runs stepping one lab at once crashed MuJoCo or changed the
+numbers."""
 
 
 class ClusterError(RuntimeError):
@@ -39,11 +48,14 @@ class ClusterError(RuntimeError):
 
 
 def lab_for(params: WorldParams) -> Lab:
-    """This process's lab of ``params`` (built on first use, then reused: every run resets
+    """This thread's lab of ``params`` (built on first use, then reused: every run resets
     it)."""
-    lab = _LABS.get(params)
+    labs = getattr(_THIS_THREAD, "labs", None)
+    if labs is None:
+        labs = _THIS_THREAD.labs = {}
+    lab = labs.get(params)
     if lab is None:
-        lab = _LABS[params] = Lab(params)
+        lab = labs[params] = Lab(params)
     return lab
 
 
@@ -129,11 +141,37 @@ def _indexed(fn: Callable[..., Any], index: int, *args: Any) -> tuple[int, Any]:
         raise
 
 
-def _unpickled_indexed(payload: bytes) -> tuple[int, Any]:
-    """A Dask task sent as one cloudpickle payload: ``(fn, index, *args)``."""
+def _unpickled_indexed(payload: bytes, code: str) -> tuple[int, Any]:
+    """A Dask task sent as one cloudpickle payload, ``(fn, index, *args)``, run only by a
+    worker whose juggler is the sender's (``code``, :func:`code_fingerprint`)."""
     import cloudpickle
 
+    here = code_fingerprint()
+    if here != code:
+        import socket
+
+        import juggler
+
+        raise ClusterError(
+            f"a Dask worker on {socket.gethostname()} runs other juggler code than this "
+            f"machine (juggler {juggler.__version__}, code {here[:12]} there, {code[:12]} "
+            f"here): its numbers would not be this version's; install this juggler on "
+            f"every worker")
     return _indexed(*cloudpickle.loads(payload))
+
+
+@functools.cache
+def code_fingerprint() -> str:
+    """sha256 of juggler's own files (its modules and built-in worlds, by relative path):
+    what a worker must share with the client for the same numbers. The version number alone
+    would miss an edited copy."""
+    root = Path(__file__).resolve().parents[1]
+    digest = hashlib.sha256()
+    for path in sorted(p for p in root.rglob("*") if p.suffix in (".py", ".toml")
+                       and "__pycache__" not in p.parts):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0")
+        digest.update(path.read_bytes() + b"\0")
+    return digest.hexdigest()
 
 
 def _joblib_map(jobs: int, fn, tasks, progress) -> list[Any]:
@@ -155,6 +193,14 @@ def _joblib_map(jobs: int, fn, tasks, progress) -> list[Any]:
 CONNECT_TIMEOUT_S = 10.0
 """How long to try to reach a Dask scheduler before saying it cannot be reached, s."""
 
+NO_WORKERS_TIMEOUT_S = 60.0
+"""How long a sweep waits on a cluster without a single worker before it gives up, s: a
+worker that cannot import juggler shuts itself down on its first task, and without this
+the client waited for ever."""
+
+WATCH_S = 5.0
+"""How often, s, the client looks at the cluster while it waits for results."""
+
 
 def _dask_client(address: str):
     """A connected ``distributed.Client``, or a one-line :class:`ClusterError`."""
@@ -163,29 +209,107 @@ def _dask_client(address: str):
     except ImportError:
         raise ClusterError("--scheduler needs dask.distributed: pip install 'juggler[dask]'"
                            ) from None
-    try:
-        return Client(address, timeout=CONNECT_TIMEOUT_S)
-    except OSError as exc:
+    import threading
+
+    # Client(timeout=...) bounds the TCP connection, not the handshake that follows: at an
+    # address where something else answers (the dashboard's HTTP port, next to the
+    # scheduler's) it waited for ever, and bytes that are not Dask's raised from deep inside
+    # (a MemoryError of 2.8 EiB). So connect in a thread, and give up after the timeout.
+    made: dict[str, Any] = {}
+
+    def connect() -> None:
+        try:
+            made["client"] = Client(address, timeout=CONNECT_TIMEOUT_S)
+        except BaseException as exc:  # reported below, in the caller's thread
+            made["error"] = exc
+
+    thread = threading.Thread(target=connect, name="juggler-dask-connect", daemon=True)
+    thread.start()
+    thread.join(2.0 * CONNECT_TIMEOUT_S)
+    if "client" in made:
+        return made["client"]
+    exc = made.get("error")
+    if exc is None:
+        raise ClusterError(f"cannot reach the Dask scheduler at {address}: something answers "
+                           f"there but not as a Dask scheduler within {CONNECT_TIMEOUT_S:g} s "
+                           f"(the dashboard's port? the scheduler's is 8786 by default)")
+    if isinstance(exc, OSError):
         raise ClusterError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
+    if isinstance(exc, (ValueError, TypeError)):  # a malformed address
+        raise exc
+    raise ClusterError(f"cannot reach the Dask scheduler at {address}: what answers there is "
+                       f"not a Dask scheduler (its reply raised {type(exc).__name__})") from None
 
 
 def _dask_map(address: str, fn, tasks, progress) -> list[Any]:
+    code = code_fingerprint()
+    # The client logs its own "failed to reconnect" as it gives up on a lost scheduler: the
+    # ClusterError below says so in the command's one line.
+    client_log = logging.getLogger("distributed.client")
+    level = client_log.level
+    client_log.setLevel(logging.CRITICAL)
+    try:
+        return _dask_gather(address, code, fn, tasks, progress)
+    finally:
+        client_log.setLevel(level)
+
+
+def _dask_gather(address: str, code: str, fn, tasks, progress) -> list[Any]:
+    import asyncio
+    import concurrent.futures
+
     import cloudpickle
-    from distributed import as_completed
+    from distributed import wait
+    from distributed.scheduler import KilledWorker
 
     with _dask_client(address) as client:
         # Pickled here with cloudpickle, by value where the learner is the user's: Dask's own
         # serializer tries plain pickle first, which sends a user learner's class by
         # reference to a module (its file, loaded under a private name) no worker can import.
-        futures = [client.submit(_unpickled_indexed, cloudpickle.dumps((fn, i, *task)),
-                                 pure=False)
-                   for i, task in enumerate(tasks)]
+        keys = [f"juggler-{getattr(fn, '__name__', 'task')}-{i + 1}-of-{len(tasks)}"
+                f"-{os.urandom(4).hex()}" for i in range(len(tasks))]
+        futures = [client.submit(_unpickled_indexed, cloudpickle.dumps((fn, i, *task)), code,
+                                 key=key, pure=False)
+                   for (i, task), key in zip(enumerate(tasks), keys, strict=True)]
+        task_of = {future.key: i for i, future in enumerate(futures)}
         results: list[Any] = [None] * len(tasks)
-        for done, future in enumerate(as_completed(futures), 1):
-            index, result = future.result()
-            results[index] = result
-            if progress is not None:
-                progress(done)
+        pending, done_count, no_workers_since = set(futures), 0, None
+        try:
+            while pending:
+                try:
+                    finished, pending = wait(pending, timeout=WATCH_S,
+                                             return_when="FIRST_COMPLETED")
+                except TimeoutError:
+                    finished = set()
+                for future in finished:
+                    index, result = future.result()
+                    results[index] = result
+                    done_count += 1
+                    if progress is not None:
+                        progress(done_count)
+                if finished:
+                    no_workers_since = None
+                    continue
+                if client.nthreads():
+                    no_workers_since = None
+                elif no_workers_since is None:
+                    no_workers_since = time.monotonic()
+                elif time.monotonic() - no_workers_since > NO_WORKERS_TIMEOUT_S:
+                    raise ClusterError(
+                        f"the Dask cluster at {address} has had no workers for "
+                        f"{NO_WORKERS_TIMEOUT_S:g} s, with {len(pending)} of {len(tasks)} "
+                        f"tasks to go: start some (dask worker {address}); a worker that "
+                        f"cannot import juggler stops at its first task, so install juggler "
+                        f"on every worker")
+        except KilledWorker as exc:
+            key = getattr(exc, "task", None)
+            which = (f"task {task_of[key] + 1} of {len(tasks)} ({fn.__name__})"
+                     if key in task_of else "a task")
+            raise ClusterError(f"{which} killed every Dask worker that ran it (out of memory? "
+                               f"the workers' logs say why)") from None
+        except (concurrent.futures.CancelledError, asyncio.CancelledError, OSError) as exc:
+            raise ClusterError(f"lost the Dask scheduler at {address} with {len(pending)} "
+                               f"of {len(tasks)} tasks to go ({type(exc).__name__})") from None
         return results
 
 
