@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import json
+import re
 
 import numpy as np
 import pytest
@@ -219,7 +220,16 @@ def test_report_juggling_table_shows_ci_median_and_capped_runs(written):
             "1 of 6 capped at 70 | 7 | 70 | – | 21 | 7 | 70 |") in jug
     assert "| no learning | 6 | 2.17 (95 % CI " in jug and ", median 2, 0 of 6 capped at 70 " \
         "| 1 | 4 | – | ~2 | – | 4 |" in jug
-    assert "constant correction / no learning: 4.0× (paper 4.0×)" in jug
+    # The ratios as the checks give them: with their interval, and a lower bound where the
+    # numerator has capped runs (the line gave neither).
+    assert re.search(r"constant correction / no learning: 4\.00x \(95 % CI [\d.]+-[\d.]+\) "
+                     r"\(paper 4\.0×\)", jug), jug
+    assert re.search(r"state-based polynomial / no learning: [\d.]+x \(95 % CI [\d.]+-[\d.]+\)"
+                     r"; 1 of 6 state-based runs capped: a lower bound \(paper 10\.5×\)", jug)
+    # The checks' own text, from the same seed: the same interval in both places.
+    from juggler.experiments.protocol import ratio_text
+
+    assert ratio_text(results.juggling, "state_based", "none", seed=results.seed) in jug
 
 
 def test_report_other_seeds_table(written):
@@ -251,7 +261,9 @@ def test_report_state_model_table(written):
     assert "| Δaim_y | paper | 0.092 | 0.188 | -1.020 | -1.812 | 0.037 | 7.517 | 0.60 |" in model
     assert ("| Δaim_x | this run | -0.081 | 0.041 | -0.391 | -0.701 | 1.200 | -0.550 | 0.27 |"
             in model)
-    assert ("Fitted to 52 hits (the paper: 160); 3 hits predicted over the paddle's rim were "
+    assert ("Fitted to 52 hits (the paper: 160): each constant-correction run's hits from its "
+            "second on, its first hit having an aim of its own (section 2); 3 hits predicted "
+            "over the paddle's rim were "
             "left out" in model)
 
 
@@ -271,8 +283,12 @@ def test_report_error_map_summary(written):
     x, count = before.mean[..., 0], before.count
     ok = np.isfinite(x)
     expected = np.average(np.abs(x[ok]), weights=count[ok])
-    spread = x[ok].max() - x[ok].min()
+    # The range over the cells of at least 5 hits: a cell of one hit is as noisy as a bounce.
+    enough = ok & (count >= 5)
+    assert 0 < enough.sum() < ok.sum()  # the fixture has cells of both kinds
+    spread = x[enough].max() - x[enough].min()
     assert f"| x | {expected:.3f} | {spread:.3f} |" in maps
+    assert "over the cells of at least 5 hits" in maps
     assert f"| hits mapped | {int(count.sum())} |" in maps
 
 
@@ -315,7 +331,7 @@ def test_conditions_not_run_and_maps_missing_still_write(tmp_path):
     paths = write_report(results, tmp_path)
     text = paths["report"].read_text(encoding="utf-8")
     assert "| state-based polynomial | not run | – | – | – |" in text
-    assert "state-based polynomial / constant correction: –×" in text
+    assert "state-based polynomial / constant correction: – (paper 2.6×)" in text
     assert "The state-based model was not fitted in this run." in text
     assert "| Δaim_z | paper |" in text and "| Δaim_z | this run |" not in text
     assert "| y | – | – | – | – |" in text

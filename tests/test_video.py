@@ -8,6 +8,7 @@ conftest.py); they skip with the reason when none can be made.
 
 from __future__ import annotations
 
+import re
 import sys
 from pathlib import Path
 
@@ -277,3 +278,48 @@ def test_a_process_forked_after_opengl_refuses_to_render(monkeypatch: pytest.Mon
     # The world's own renderer (cameras.renderer = "mujoco") is guarded alike.
     with pytest.raises(camera.ForkedOpenGLError, match="context='spawn'"):
         camera.MujocoFrameRenderer(None, 16, 0)
+
+
+def test_video_summary_line_says_the_time_is_the_rendering(opengl: None, tmp_path: Path
+                                                            ) -> None:
+    """``(1.5 s)`` after the frame count read like the video's length (2.7 s there)."""
+    from click.testing import CliRunner
+
+    from juggler.cli import main
+
+    out = tmp_path / "run.gif"
+    result = CliRunner().invoke(main, ["video", "--world", "ideal", "--hits", "1", "--width",
+                                       "64", "--height", "48", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    assert re.search(r"run\.gif: \d+ frames, \d+x48 px at 30 fps; \d+ hits \(rendered in "
+                     r"[\d.]+ s\)", " ".join(result.stdout.split())), result.stdout
+
+
+def test_video_out_naming_a_folder_is_refused(tmp_path: Path) -> None:
+    """``--out run.mp4/`` wrote the file run.mp4, the slash dropped without a word."""
+    from click.testing import CliRunner
+
+    from juggler.cli import main
+
+    result = CliRunner().invoke(main, ["video", "--out", f"{tmp_path}/run.mp4/"])
+    assert result.exit_code == 2
+    assert result.output.strip() == (f"juggler: error: --out '{tmp_path}/run.mp4/' names a "
+                                     "folder (it ends in /): expected a video file name "
+                                     "ending in .mp4 or .gif")
+    assert not any(tmp_path.iterdir())
+
+
+def test_an_invalid_mujoco_gl_is_one_line() -> None:
+    """MuJoCo refuses an unknown MUJOCO_GL when it is first imported, deep in any command:
+    that was a 40-line traceback."""
+    import os
+    import subprocess
+
+    env = {**os.environ, "MUJOCO_GL": "bogus"}
+    proc = subprocess.run([sys.executable, "-m", "juggler", "juggle", "--world", "ideal",
+                           "--runs", "1", "--max-hits", "2"],
+                          capture_output=True, text=True, timeout=300, env=env)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.strip() == ("juggler: error: invalid value for environment variable "
+                                   "MUJOCO_GL: bogus (set MUJOCO_GL=egl or osmesa, or unset "
+                                   "it)")

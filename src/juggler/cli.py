@@ -222,6 +222,11 @@ class OneLineErrors(click.Group):
             sys.exit(128 + (signal.SIGTERM if terminated else signal.SIGINT))
         except click.exceptions.Exit as exc:
             sys.exit(exc.exit_code)
+        except RuntimeError as exc:
+            if "environment variable MUJOCO_GL" not in str(exc):
+                raise
+            # MuJoCo checks the variable when it is first imported, inside any command.
+            _fail(f"{exc} (set MUJOCO_GL=egl or osmesa, or unset it)")
 
 
 @click.group(cls=OneLineErrors, context_settings={"help_option_names": ["-h", "--help"]})
@@ -1134,6 +1139,9 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
     """Render a run to MP4 or GIF: the scene, the two cameras' binary images, the hit count."""
     if not out_path.strip():
         raise InputError("--out '': expected a video file name ending in .mp4 or .gif")
+    if out_path.endswith(("/", os.sep)):
+        raise InputError(f"--out {out_path!r} names a folder (it ends in /): expected a video "
+                         "file name ending in .mp4 or .gif")
     _headless_gl()
     params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
     try:
@@ -1148,7 +1156,7 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
         raise InputError(str(exc)) from None
     Console().print(f"{summary.path}: {summary.frames} frames, {summary.width}x"
                     f"{summary.height} px at {summary.fps:g} fps; {summary.hits} hits "
-                    f"({summary.wall_s:.1f} s)")
+                    f"(rendered in {summary.wall_s:.1f} s)")
 
 
 @main.command()

@@ -20,7 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
@@ -594,6 +594,28 @@ def _on_paddle_face(records: list[HitRecord]) -> list[HitRecord]:
             if r.state.on_paddle_face(cfg.paddle_half_size_m, cfg.ball_radius_m)]
 
 
+def ratio_text(juggling: Mapping[str, RunLengthStats], top: str, bottom: str, *,
+               seed: int | np.random.SeedSequence) -> str:
+    """The ratio of condition ``top``'s mean hits per run to ``bottom``'s, with its 95 %
+    bootstrap interval (:func:`ratio_confidence_interval`, drawn from the child RATIO_STREAM
+    of ``seed``: the same interval wherever the ratio is given) and, when ``top`` has capped
+    runs, that it is a lower bound: ``9.85x (95 % CI 6.89-13.64); 11 of 20 ...``."""
+    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    ratio_seed = np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, RATIO_STREAM))
+    a, b = juggling.get(top), juggling.get(bottom)
+    mean_a = 0.0 if a is None else a.mean
+    text = f"{mean_a / max(b.mean, 1e-9):.2f}x"
+    if a is None:
+        return text
+    interval = ratio_confidence_interval(a.hits, b.hits, seed=ratio_seed)
+    if interval is not None:
+        text += f" (95 % CI {interval[0]:.2f}-{interval[1]:.2f})"
+    if a.capped_runs:
+        text += (f"; {a.capped_runs} of {a.runs} {top.replace('_', '-')} runs capped: "
+                 "a lower bound")
+    return text
+
+
 def checks(*, first: LearningStage, second: LearningStage,
            juggling: dict[str, RunLengthStats], sigma: np.ndarray,
            seed: int | np.random.SeedSequence = 0) -> tuple[Check, ...]:
@@ -606,8 +628,6 @@ def checks(*, first: LearningStage, second: LearningStage,
     pass near its bound can be read as such.
     """
     out = []
-    seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    ratio_seed = np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, RATIO_STREAM))
 
     def mean_of(condition: str) -> str:
         stats = juggling.get(condition)
@@ -618,18 +638,7 @@ def checks(*, first: LearningStage, second: LearningStage,
         return f"{stats.mean:.2f}{ci}{capped}{')' if ci else ''}"
 
     def ratio_of(top: str, bottom: str) -> str:
-        a, b = juggling.get(top), juggling.get(bottom)
-        mean_a = 0.0 if a is None else a.mean
-        text = f"{mean_a / max(b.mean, 1e-9):.2f}x"
-        if a is None:
-            return text
-        interval = ratio_confidence_interval(a.hits, b.hits, seed=ratio_seed)
-        if interval is not None:
-            text += f" (95 % CI {interval[0]:.2f}-{interval[1]:.2f})"
-        if a.capped_runs:
-            text += (f"; {a.capped_runs} of {a.runs} {top.replace('_', '-')} runs capped: "
-                     "a lower bound")
-        return text
+        return ratio_text(juggling, top, bottom, seed=seed)
 
     def add(name: str, target: str, measured: str, passed: bool) -> None:
         out.append(Check(name=name, target=target, measured=measured, passed=bool(passed)))

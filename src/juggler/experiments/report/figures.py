@@ -174,9 +174,14 @@ def plot_hits_per_run(juggling: Mapping[str, RunLengthStats], path: str | Path) 
                    if one_end else None)
         ax.scatter([x], [ref.mean], marker="*", s=140, color="black", zorder=4,
                    label=once("paper: mean"))
+    caps = {juggling[c].max_hits for c in order if juggling[c].capped_runs}
+    for cap in sorted(caps):  # a run at the cap would have gone on: a lower bound
+        ax.axhline(cap, color="0.5", ls="--", lw=1,
+                   label=once("the cap (runs there are lower bounds)"))
     ax.set_xticks(range(len(order)))
-    ax.set_xticklabels([f"{paper.CONDITION_LABELS[c]}\n({juggling[c].runs} runs)"
-                        for c in order])
+    ax.set_xticklabels([f"{paper.CONDITION_LABELS[c]}\n({juggling[c].runs} runs"
+                        + (f", {juggling[c].capped_runs} capped" if juggling[c].capped_runs
+                           else "") + ")" for c in order])
     ax.set_xlim(-0.6, len(order) - 0.3)
     ax.set_ylim(bottom=0)
     ax.set_ylabel("consecutive hits per run")

@@ -15,6 +15,7 @@ from juggler.experiments.protocol import (
     ProtocolResults,
     SeedSummary,
     StateModel,
+    ratio_text,
 )
 from juggler.experiments.report.tables import (
     DASH,
@@ -158,7 +159,8 @@ def _second_hit_section(results: ProtocolResults, figures: Mapping[str, str]) ->
         "The ball comes down from the first hit's 1.0 m bounce; same target, learning starts "
         "from the first hit's learned aim. The paper tabulates only the start and final aims "
         f"and the number of iterations; trials per iteration here: {_trials_text(iterations)}"
-        " (the paper: 1 for seven iterations, then 3).",
+        f" (the paper: 1 for seven iterations, then 3, without saying why). "
+        f"{_second_hit_trials_rule(iterations)}",
         "",
         *table(
             ["", "this run", "paper"],
@@ -197,10 +199,12 @@ def _juggling_section(results: ProtocolResults, figures: Mapping[str, str]) -> s
     ratios = []
     for top, bottom in (("constant", "none"), ("state_based", "constant"),
                         ("state_based", "none")):
-        run = ratio(_mean(juggling, top), _mean(juggling, bottom))
         ref = ratio(paper.JUGGLING[top].mean, paper.JUGGLING[bottom].mean)
+        # The checks' own text (interval, and a lower bound where the top has capped runs).
+        run = (ratio_text(juggling, top, bottom, seed=results.seed)
+               if top in juggling and bottom in juggling else DASH)
         ratios.append(f"{paper.CONDITION_LABELS[top]} / {paper.CONDITION_LABELS[bottom]}: "
-                      f"{num(run, 1)}× (paper {num(ref, 1)}×)")
+                      f"{run} (paper {num(ref, 1)}×)")
     lines = [
         "## 4. Juggling: consecutive hits per run (the paper's sections 3 and 4)", "",
         "Hits per run until the ball is hit out of reach, under the three conditions: no "
@@ -270,7 +274,8 @@ def _state_model_section(model: StateModel | None) -> str:
                f"{'was' if n_rim == 1 else 'were'} left out, the flat-paddle models do not "
                "cover them" if n_rim else "")
         lines += [f"Fitted to {model.n_samples} hits (the paper: "
-                  f"{paper.STATE_MODEL_SAMPLES}){rim}.", ""]
+                  f"{paper.STATE_MODEL_SAMPLES}): each constant-correction run's hits from its "
+                  f"second on, its first hit having an aim of its own (section 2){rim}.", ""]
     rows = []
     for c in COMPONENTS:
         if model is not None:
@@ -302,7 +307,8 @@ def _error_maps_section(results: ProtocolResults, figures: Mapping[str, str]) ->
               f"{num(float(np.mean(np.diff(edges))), 3)} m over the paddle (the paper: 16 cells "
               f"of {paper.ERROR_MAP_CELL_M} m), before learning (constant correction) and after "
               "(state-based). Below, the count-weighted mean |cell error| and the range of the "
-              "cell means (max − min).", ""]
+              f"cell means (max − min) over the cells of at least {RANGE_CELL_HITS} hits (the "
+              "mean of one or two hits is as noisy as a bounce).", ""]
     rows = []
     for k, c in enumerate(COMPONENTS):
         cells = [num(v) for phase in (maps.before, maps.after) for v in _map_summary(phase, k)]
@@ -315,7 +321,12 @@ def _error_maps_section(results: ProtocolResults, figures: Mapping[str, str]) ->
                    rows, align="lrrrrl")
     lines += ["", "Compare: before learning the errors should depend on where the ball is hit "
               "(a large range); after learning they should be smaller and more uniform (the "
-              f"paper: {paper.ERROR_MAP_NOTES['after']}). Grey cells in the figure are empty."]
+              f"paper: {paper.ERROR_MAP_NOTES['after']}). Grey cells in the figure are empty. "
+              "The errors are signed, in the paddle coordinates of every table. The "
+              "paper's own text reads its axes two ways: its first hit's error (−x, +y) is "
+              "'forward and to the left', its Figure 5's negative x error 'to the left' and "
+              "its y error 'forward', so compare the patterns over the paddle, not the "
+              "words."]
     lines += _figure_link(figures, "error_maps",
                           "x, y, z error per paddle cell before and after learning")
     return "\n".join(lines)
@@ -434,6 +445,20 @@ def _within(error: Sequence[float], sigma: np.ndarray) -> str:
     return "yes" if not outside else f"no ({', '.join(outside)})"
 
 
+def _second_hit_trials_rule(iterations: Sequence[LearningIteration]) -> str:
+    """How this run chose the second hit's trials per iteration (``ProtocolConfig``): single
+    trials until one meets the criterion or for at most ``second_hit_single_max_iterations``,
+    then ``second_hit_averaged_trials`` averaged."""
+    trials = [it.trials for it in iterations]
+    single = next((k for k, t in enumerate(trials) if t != 1), len(trials))
+    if single == len(trials):
+        return "Here every iteration had a single trial."
+    return (f"Here a single trial each for the first {single}, then {trials[single]} "
+            "averaged: a single trial is as noisy as the bounce itself, so the averaging "
+            "starts once a single trial meets the criterion or after at most "
+            "`ProtocolConfig.second_hit_single_max_iterations` single trials.")
+
+
 def _trials_text(iterations: Sequence[LearningIteration]) -> str:
     """The trials per iteration: one number if they are all the same, else the list."""
     trials = list(dict.fromkeys(str(it.trials) for it in iterations))
@@ -444,14 +469,15 @@ def _yes_no(flag: bool) -> str:
     return "yes" if flag else "no"
 
 
-def _mean(juggling: Mapping[str, RunLengthStats], condition: str) -> float | None:
-    """Mean hits per run of ``condition``, None if it was not run."""
-    return juggling[condition].mean if condition in juggling else None
+RANGE_CELL_HITS = 5
+"""The fewest hits of a cell whose mean counts in the error maps' range: with every cell, the
+range after learning grew (x 0.077 m to 0.133 m on seed 0) only through cells of one hit."""
 
 
 def _map_summary(phase: ErrorMap | None, k: int) -> tuple[float | None, float | None]:
-    """Count-weighted mean |cell mean| and range (max − min) of the cell means of component
-    ``k`` (m); None for a phase not mapped or a component with no finite cell."""
+    """Count-weighted mean |cell mean| (every cell) and range (max − min) of the cell means of
+    the cells of at least RANGE_CELL_HITS hits, of component ``k`` (m); None for a phase not
+    mapped, a component with no finite cell, or (the range) no cell with enough hits."""
     if phase is None:
         return None, None
     grid = phase.mean[..., k]
@@ -459,8 +485,9 @@ def _map_summary(phase: ErrorMap | None, k: int) -> tuple[float | None, float | 
     if not ok.any():
         return None, None
     values = grid[ok]
-    return (float(np.average(np.abs(values), weights=phase.count[ok])),
-            float(values.max() - values.min()))
+    counted = grid[ok & (phase.count >= RANGE_CELL_HITS)]
+    spread = float(counted.max() - counted.min()) if counted.size else None
+    return float(np.average(np.abs(values), weights=phase.count[ok])), spread
 
 
 def _figure_link(figures: Mapping[str, str], name: str, alt: str) -> list[str]:
