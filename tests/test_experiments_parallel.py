@@ -403,7 +403,7 @@ def _serve(reply: bytes | None):
 
 @pytest.mark.parametrize("reply, said", [
     (b"SSH-2.0-OpenSSH_9.6\r\n" + bytes(range(256)) * 4, "what answers there is not a Dask"),
-    (None, "something answers there but not as a Dask scheduler within 0.5 s"),
+    (None, "something answers there but not as a Dask scheduler within 1 s"),
 ])
 def test_a_scheduler_address_where_something_else_answers_is_refused(reply, said,
                                                                      monkeypatch) -> None:
@@ -502,3 +502,10 @@ def test_losing_the_scheduler_mid_run_is_one_line(monkeypatch) -> None:
     with pytest.raises(parallel.ClusterError, match=r"lost the Dask scheduler at tcp://\S+ "
                                                     r"with 1 of 1 tasks to go"):
         Executor(jobs=None, scheduler=local.scheduler_address).map(time.sleep, [(30,)])
+
+
+def test_a_tasks_own_os_error_is_not_taken_for_a_lost_scheduler(cluster: str) -> None:
+    import os
+
+    with pytest.raises(FileNotFoundError):
+        Executor(jobs=None, scheduler=cluster).map(os.stat, [("/no/such/file",)])

@@ -209,8 +209,6 @@ def _dask_client(address: str):
     except ImportError:
         raise ClusterError("--scheduler needs dask.distributed: pip install 'juggler[dask]'"
                            ) from None
-    import threading
-
     # Client(timeout=...) bounds the TCP connection, not the handshake that follows: at an
     # address where something else answers (the dashboard's HTTP port, next to the
     # scheduler's) it waited for ever, and bytes that are not Dask's raised from deep inside
@@ -225,13 +223,14 @@ def _dask_client(address: str):
 
     thread = threading.Thread(target=connect, name="juggler-dask-connect", daemon=True)
     thread.start()
-    thread.join(2.0 * CONNECT_TIMEOUT_S)
+    waited_s = 2.0 * CONNECT_TIMEOUT_S  # the connection's timeout, then as long again
+    thread.join(waited_s)
     if "client" in made:
         return made["client"]
     exc = made.get("error")
     if exc is None:
         raise ClusterError(f"cannot reach the Dask scheduler at {address}: something answers "
-                           f"there but not as a Dask scheduler within {CONNECT_TIMEOUT_S:g} s "
+                           f"there but not as a Dask scheduler within {waited_s:g} s "
                            f"(the dashboard's port? the scheduler's is 8786 by default)")
     if isinstance(exc, OSError):
         raise ClusterError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
@@ -267,49 +266,49 @@ def _dask_gather(address: str, code: str, fn, tasks, progress) -> list[Any]:
         # serializer tries plain pickle first, which sends a user learner's class by
         # reference to a module (its file, loaded under a private name) no worker can import.
         keys = [f"juggler-{getattr(fn, '__name__', 'task')}-{i + 1}-of-{len(tasks)}"
-                f"-{os.urandom(4).hex()}" for i in range(len(tasks))]
+                f"-{os.urandom(4).hex()}" for i in range(len(tasks))]  # named on the dashboard
         futures = [client.submit(_unpickled_indexed, cloudpickle.dumps((fn, i, *task)), code,
                                  key=key, pure=False)
                    for (i, task), key in zip(enumerate(tasks), keys, strict=True)]
-        task_of = {future.key: i for i, future in enumerate(futures)}
         results: list[Any] = [None] * len(tasks)
         pending, done_count, no_workers_since = set(futures), 0, None
-        try:
-            while pending:
+
+        def lost(exc: BaseException) -> ClusterError:
+            return ClusterError(f"lost the Dask scheduler at {address} with {len(pending)} of "
+                                f"{len(tasks)} tasks to go ({type(exc).__name__})")
+
+        while pending:
+            try:
+                finished, pending = wait(pending, timeout=WATCH_S, return_when="FIRST_COMPLETED")
+                workers = bool(finished) or bool(client.nthreads())
+            except TimeoutError:  # nothing finished within WATCH_S
+                finished, workers = set(), bool(client.nthreads())
+            except (OSError, concurrent.futures.CancelledError, asyncio.CancelledError) as exc:
+                raise lost(exc) from None
+            for future in finished:
                 try:
-                    finished, pending = wait(pending, timeout=WATCH_S,
-                                             return_when="FIRST_COMPLETED")
-                except TimeoutError:
-                    finished = set()
-                for future in finished:
-                    index, result = future.result()
-                    results[index] = result
-                    done_count += 1
-                    if progress is not None:
-                        progress(done_count)
-                if finished:
-                    no_workers_since = None
-                    continue
-                if client.nthreads():
-                    no_workers_since = None
-                elif no_workers_since is None:
-                    no_workers_since = time.monotonic()
-                elif time.monotonic() - no_workers_since > NO_WORKERS_TIMEOUT_S:
+                    index, result = future.result()  # a task's own error is raised as it is
+                except KilledWorker:
                     raise ClusterError(
-                        f"the Dask cluster at {address} has had no workers for "
-                        f"{NO_WORKERS_TIMEOUT_S:g} s, with {len(pending)} of {len(tasks)} "
-                        f"tasks to go: start some (dask worker {address}); a worker that "
-                        f"cannot import juggler stops at its first task, so install juggler "
-                        f"on every worker")
-        except KilledWorker as exc:
-            key = getattr(exc, "task", None)
-            which = (f"task {task_of[key] + 1} of {len(tasks)} ({fn.__name__})"
-                     if key in task_of else "a task")
-            raise ClusterError(f"{which} killed every Dask worker that ran it (out of memory? "
-                               f"the workers' logs say why)") from None
-        except (concurrent.futures.CancelledError, asyncio.CancelledError, OSError) as exc:
-            raise ClusterError(f"lost the Dask scheduler at {address} with {len(pending)} "
-                               f"of {len(tasks)} tasks to go ({type(exc).__name__})") from None
+                        f"task {keys.index(future.key) + 1} of {len(tasks)} ({fn.__name__}) "
+                        f"killed every Dask worker that ran it (out of memory? the workers' "
+                        f"logs say why)") from None
+                except (concurrent.futures.CancelledError, asyncio.CancelledError) as exc:
+                    raise lost(exc) from None
+                results[index] = result
+                done_count += 1
+                if progress is not None:
+                    progress(done_count)
+            if workers:
+                no_workers_since = None
+            elif no_workers_since is None:
+                no_workers_since = time.monotonic()
+            elif time.monotonic() - no_workers_since > NO_WORKERS_TIMEOUT_S:
+                raise ClusterError(
+                    f"the Dask cluster at {address} has had no workers for "
+                    f"{NO_WORKERS_TIMEOUT_S:g} s, with {len(pending)} of {len(tasks)} tasks "
+                    f"to go: start some (dask worker {address}); a worker that cannot import "
+                    f"juggler stops at its first task, so install juggler on every worker")
         return results
 
 
