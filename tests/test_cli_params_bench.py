@@ -210,9 +210,11 @@ def test_bench_table_names_the_runs_it_timed(tiny_bench) -> None:
     result = _invoke("bench", "--world", "ideal", "--repeats", "1")
     assert result.exit_code == 0, result.output
     text = " ".join(result.stdout.split())
-    assert "juggler bench (ideal, the median of 1 repeat" in text
+    assert "juggler bench (ideal)" in text  # one repeat: no median ("the median of 1")
     assert re.search(r"closed loop: \d+ hits in 1 run", text)
+    # The long runs' cap and how many reached it (they all do, learning online on ideal).
     assert re.search(r"long runs: \d+ hits in 2 runs", text)
+    assert re.search(r"\(polynomial; \d of 2 at the cap of", text), text
     assert "hits per CPU-second" in text
 
 

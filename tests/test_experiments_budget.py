@@ -124,3 +124,22 @@ def test_budget_measures_the_ball_s_drag_and_spin_with_the_air_as_one_imperfecti
                        "air.viscosity_pas")
     drop = budget.floor.first_hit_error_m[2] - air.first_hit_error_m[2]
     assert drop > 0.05, drop  # 0 when each coefficient was put on the airless twin alone
+
+
+def test_budget_footnote_is_the_mode_s_and_names_the_measured_error() -> None:
+    """--mode removed showed the footnote written for alone, and nothing said what its
+    negative shares mean; the first-hit error was not said to be the robot's measurement."""
+    from juggler.experiments.budget import markdown_table
+
+    world = load_world("ideal").with_value("arm.joint_zero_offset_rad",
+                                           load_world("lab1989").arm.joint_zero_offset_rad,
+                                           name="ideal+")
+    for mode in ("alone", "removed"):
+        text = markdown_table(error_budget(world, mode=mode, drops=1, runs=2, max_hits=3,
+                                           seed=0, executor=Executor(1)))
+        assert "first-hit error x, y, z (m), as the robot measured it" in text
+        assert "an imperfection of the cameras alone changes it" in text
+        assert ("a negative share: without it the runs were shorter" in text) == (
+            mode == "removed")
+        assert ("alone, an imperfection may cost more than the whole world" in text) == (
+            mode == "alone")

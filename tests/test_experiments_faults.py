@@ -120,3 +120,42 @@ def test_a_contact_that_gains_energy_counts_as_an_instability() -> None:
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["faults"]["instability"] == 1
+
+
+def test_soak_refuses_a_learner_that_needs_fitting() -> None:
+    """A soak freezes its learner: polynomial (or rls) without --store never proposed an aim,
+    and the soak was no learning's to the bit, recorded under the learner's name."""
+    result = CliRunner().invoke(main, ["soak", "--learner", "polynomial", "--hits", "3"])
+    assert result.exit_code == 2
+    assert result.output.strip() == (
+        "juggler: error: learner 'polynomial' is not fitted: a soak juggles with learning "
+        "frozen, so it would aim at the target on every hit, as no learning does; soak a "
+        "practice session's learner with --store FILE")
+
+
+def test_soak_max_hits_is_the_cap_of_a_run_and_the_table_names_the_learner() -> None:
+    args = ["soak", "--world", "ideal", "--hits", "12", "--max-hits", "5", "--jobs", "1"]
+    summary = json.loads(CliRunner().invoke(main, [*args, "--json"]).stdout)
+    lengths = summary["run_lengths"]
+    assert lengths["max_hits_per_run"] == 5 and lengths["hits"] == [5, 5, 5]
+    assert summary["hits"] == 15  # the last run counted whole, past --hits
+    text = " ".join(CliRunner().invoke(main, args).stdout.split())
+    assert text.startswith("soak: ideal v2, learner none, 15 hits in 3 runs")
+
+
+def test_floor_table_gives_the_faults_its_json_has() -> None:
+    """floor's table (and juggle's) left out the faults and refused hits its JSON counted."""
+    import io
+
+    from rich.console import Console
+
+    from juggler.cli import _print_unseen_and_faults
+
+    faults = Faults.of(refused=["too late to swing (0.012 s left)"]).to_dict()
+    for counted, said in ((faults, True), (Faults().to_dict(), False)):
+        buffer = io.StringIO()
+        _print_unseen_and_faults(Console(file=buffer, width=200),
+                                 {"unseen": {"measured_hits": 0}, "faults": counted})
+        text = buffer.getvalue()
+        assert ("refused hits 1" in text and "1  too late to swing (# s left)" in text) == said
+        assert (text == "") == (not said)  # a clean run's table stays as it was

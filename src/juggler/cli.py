@@ -492,7 +492,6 @@ def _run_length_line(summary: dict[str, Any]) -> str:
 
 
 def _print_juggle_summary(summary: dict[str, Any], title: str) -> None:
-    from juggler.experiments.results import millimetres
 
     table = Table(title=title)
     table.add_column("run", justify="right")
@@ -507,12 +506,27 @@ def _print_juggle_summary(summary: dict[str, Any], title: str) -> None:
     rms = summary["landing_error_rms_m"]
     out.print(f"{_run_length_line(summary)}; landing error RMS "
               f"{'-' if rms is None else f'{rms:.3f} m'} (robot's own measurement)")
+    _print_unseen_and_faults(out, summary)
+
+
+def _print_unseen_and_faults(out: Console, summary: dict[str, Any]) -> None:
+    """The lines under a juggling summary: what the robot could not see (ground truth), and
+    the faults and refused hits, if there were any (the JSON has them always)."""
+    from juggler.experiments.results import millimetres
+
     unseen = summary["unseen"]
     if unseen["measured_hits"]:
         out.print(f"unseen by the robot (ground truth): measured - true result "
                   f"{millimetres(unseen['measurement_bias_m'])}; the ball met the paddle at "
                   f"{millimetres(unseen['contact_mean_xy_m'])} on average, "
                   f"{1000 * unseen['contact_rms_m']:.0f} mm rms from its centre")
+    f = summary["faults"]
+    if any(value for key, value in f.items() if key != "refused_causes"):
+        out.print(f"faults: nan {f['nan']}, instability {f['instability']}, contact buffer "
+                  f"full {f['contact_full']}, tunnelling {f['tunnelling']}, torque saturation "
+                  f"{f['torque_saturation']} ticks, refused hits {f['refused_hits']}")
+        for cause, n in f["refused_causes"].items():
+            out.print(f"  {n:6d}  {cause}")
 
 
 @main.command()
@@ -872,6 +886,7 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
               f"({summary['twin_base']} + {', '.join(f'{k} = {v:g}' for k, v in terms.items())}"
               f"), no learning, {runs} runs, seed {seed}")
     out.print(_run_length_line(summary))
+    _print_unseen_and_faults(out, summary)
 
 
 @main.command()
@@ -932,6 +947,10 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
 @click.option("--max-runs", "max_runs", type=click.IntRange(min=1, max=MAX_RUNS), default=None,
               help="Stop after this many runs even if the hits are not reached "
                    "[default: 10 x --hits].")
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=1000,
+              show_default=True,
+              help="End a run after this many hits (the cap) and launch the next; the last "
+                   "run is counted whole, so the hits may pass --hits.")
 @seed_option
 @jobs_option
 @scheduler_option
@@ -939,25 +958,31 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
 @friendly_errors
 def soak(world: str, settings: tuple[str, ...], learner_spec: str,
          learner_params: tuple[str, ...], store_path: str | None, hits: int,
-         max_runs: int | None, seed: int, jobs: int | None, scheduler: str | None,
-         as_json: bool) -> None:
+         max_runs: int | None, max_hits: int, seed: int, jobs: int | None,
+         scheduler: str | None, as_json: bool) -> None:
     """Juggle many hits and count what goes wrong: NaN, instability, tunnelling, torque
     saturation, refused hits."""
     from juggler.experiments.soak import soak as run_soak
+    from juggler.learning.registry import learner_spec as spec_of
 
     params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
+    if not getattr(learner, "is_fitted", True):
+        raise InputError(f"learner {spec_of(learner)!r} is not fitted: a soak juggles with "
+                         f"learning frozen, so it would aim at the target on every hit, as no "
+                         f"learning does; soak a practice session's learner with --store FILE")
     with progress_bar("soak", hits) as bar:
         task = bar.add_task("hits", total=hits)
         result = run_soak(params, learner, hits=hits, seed=seed, max_runs=max_runs,
-                          executor=_executor(jobs, scheduler),
+                          max_hits_per_run=max_hits, executor=_executor(jobs, scheduler),
                           progress=lambda n: bar.update(task, completed=n))
     if as_json:
         emit_json(result.to_dict())
         return
     f = result.faults
     out = Console()
-    out.print(f"soak: {result.world} v{result.world_version}, {result.hits} hits in "
-              f"{result.runs} runs ({result.planned_hits} planned), seed {seed}")
+    out.print(f"soak: {result.world} v{result.world_version}, learner "
+              f"{result.learner['learner']}, {result.hits} hits in {result.runs} runs "
+              f"({result.planned_hits} planned), seed {seed}")
     if not result.reached_goal:
         out.print(f"goal not reached: stopped after {result.max_runs} runs (--max-runs) with "
                   f"{result.hits} of {result.hits_goal} hits")
@@ -1246,7 +1271,8 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, profile: int | No
         emit_json(result)
         return
     loop, long_runs, w = result["closed_loop"], result["long_runs"], result["world"]
-    table = Table(title=f"juggler bench ({params.name}, the median of {repeats} repeats)")
+    table = Table(title=f"juggler bench ({params.name}" + (
+        f", the repeat with the median ratio of {repeats})" if repeats > 1 else ")"))
     table.add_column("benchmark")
     table.add_column("juggler (s)", justify="right")
     table.add_column("bare mj_step (s)", justify="right")
@@ -1255,7 +1281,9 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, profile: int | No
                   f"{loop['closed_loop_s']:.3f}", f"{loop['bare_mj_step_s']:.3f}",
                   f"{loop['ratio']:.2f}")
     table.add_row(f"long runs: {long_runs['hits']} hits in {long_runs['runs']} runs "
-                  f"({long_runs['learner']}), CPU", f"{long_runs['closed_loop_cpu_s']:.3f}",
+                  f"({long_runs['learner']}; {long_runs['capped_runs']} of {long_runs['runs']} "
+                  f"at the cap of {long_runs['max_hits']}), CPU",
+                  f"{long_runs['closed_loop_cpu_s']:.3f}",
                   f"{long_runs['bare_fixed_step_cpu_s']:.3f}", f"{long_runs['ratio']:.2f}")
     table.add_row("world: free flight + 2 cameras", f"{w['world_s']:.3f}",
                   f"{w['bare_mj_step_s']:.3f}", f"{w['ratio']:.2f}")

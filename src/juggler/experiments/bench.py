@@ -250,6 +250,7 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
         "practice_runs": practice_runs,
         "runs": runs,
         "max_hits": max_hits,
+        "max_hits_per_run": max_hits,  # the cap, under the name every other output gives it
         "hits": total,
         "hits_per_run": hits,
         "capped_runs": int(capped),
@@ -273,7 +274,7 @@ def bench_report(params: WorldParams, *, repeats: int = 3, profile: int | None =
     """Everything ``juggler bench --json`` reports: the headline figures of the short closed
     loop, and the median-of-``repeats`` short closed loop, free-flight world and long runs
     (each the repeat with the median ratio, with the ratio's range: on a virtual machine one
-    long-run measurement varies by well over 10 %; on this project's 2-core VM 43-56 hits per
+    long-run measurement varies by well over 10 %; on this project's 2-core VM 43-66 hits per
     CPU-second from one run to the next, the machine otherwise idle); with ``profile``, also
     the long runs' ``profile`` costliest functions (:func:`bench_profile`)."""
     loop = bench_median(bench_closed_loop, repeats, params=params)

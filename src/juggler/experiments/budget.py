@@ -245,17 +245,26 @@ def markdown_table(budget: Budget) -> str:
     rows = [budget.world_condition, budget.floor, *budget.conditions]
     lines = [f"# Error budget of {budget.world} (v{budget.world_version}), mode "
              f"{budget.mode}, seed {budget.seed}", "",
-             "| condition | share of the gap | first-hit error x, y, z (m) | hits per run "
-             "(95 % CI) |", "|---|--:|---|---|"]
+             "| condition | share of the gap | first-hit error x, y, z (m), as the robot "
+             "measured it | hits per run (95 % CI) |", "|---|--:|---|---|"]
     for c in rows:
         share = "" if c.share_of_gap is None else f"{100 * c.share_of_gap:.0f} %"
         lines.append(f"| {c.label} | {share} | {_error_text(c.first_hit_error_m)} | "
                      f"{_runs_text(c.runs)}{' ' + c.note if c.note else ''} |")
-    lines += ["", "Share of the gap: of the run length the world loses to its noise floor, "
-              "how much this imperfection explains (interactions make the shares not add up, "
-              "and one can pass 100 %: alone, an imperfection may cost more than the whole "
-              "world, whose other imperfections partly make up for it). Means of runs that "
-              "reached the cap are lower bounds, and so are shares built on them."]
+    if budget.mode == "removed":
+        share = ("Share of the gap: of the run length the world loses to its noise floor, how "
+                 "much removing this imperfection alone gives back (interactions make the "
+                 "shares not add up; a negative share: without it the runs were shorter, for "
+                 "it partly made up for the others).")
+    else:
+        share = ("Share of the gap: of the run length the world loses to its noise floor, how "
+                 "much this imperfection explains (interactions make the shares not add up, "
+                 "and one can pass 100 %: alone, an imperfection may cost more than the whole "
+                 "world, whose other imperfections partly make up for it).")
+    lines += ["", share + " Means of runs that reached the cap are lower bounds, and so are "
+              "shares built on them. The first-hit error is the robot's own measurement, "
+              "result − target from its cameras: an imperfection of the cameras alone changes "
+              "it without changing the hit."]
     return "\n".join(lines) + "\n"
 
 
