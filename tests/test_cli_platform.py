@@ -53,7 +53,7 @@ def test_cli_juggle_runs_every_registered_learner(name: str) -> None:
 
 def test_cli_juggle_param_reaches_the_learner() -> None:
     result = _invoke("juggle", "--learner", "polynomial", "--param", "min_records=9",
-                     "--runs", "1", "--max-hits", "2", "--json")
+                     "--runs", "1", "--max-hits", "2", "--learn", "--json")
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["learner_params"] == {"min_records": 9, "face_only": False}
 
@@ -459,4 +459,16 @@ def test_a_learner_whose_extra_is_missing_is_refused_before_any_work(args, tmp_p
                         lambda name, *a: None if name == "sklearn" else real_find_spec(name, *a))
     result = _invoke(*(a.format(tmp=tmp_path) for a in args))
     _one_line_error(result, "needs scikit-learn: pip install 'juggler[gp]'")
+    assert not any(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("command", [("juggle",), ("video", "--out", "x.gif")])
+def test_a_learner_that_needs_fitting_without_learn_is_refused(command, tmp_path,
+                                                               monkeypatch) -> None:
+    """Without --learn, polynomial (or gp, rls, ...) never fits: the runs were no learning's,
+    recorded under the learner's name."""
+    monkeypatch.chdir(tmp_path)
+    _one_line_error(_invoke(*command, "--learner", "polynomial"),
+                    "learner 'polynomial' is not fitted: without --learn it would aim at the "
+                    "target on every hit, as no learning does; add --learn")
     assert not any(tmp_path.iterdir())

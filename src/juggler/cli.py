@@ -540,8 +540,8 @@ def _print_unseen_and_faults(out: Console, summary: dict[str, Any]) -> None:
 @param_option
 @click.option("--learn", is_flag=True,
               help="Update each run's fresh learner after every measured hit (online); "
-                   "without it the learner is used as built (a learner that needs data aims "
-                   "at the target).")
+                   "without it the learner is used as built (a learner that needs data is "
+                   "refused: it would aim at the target on every hit).")
 @seed_option
 @jobs_option
 @scheduler_option
@@ -556,6 +556,10 @@ def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, lear
 
     params = _world(world, settings)
     make = _learner_factory(learner_spec, learner_params)
+    if not learn:
+        _refuse_unfitted(make(), "without --learn it", "add --learn (each run's learner then "
+                         "learns from its hits), or juggle a practice session's learner with "
+                         "juggler evaluate --store FILE")
     with progress_bar("juggling", runs) as bar:
         task = bar.add_task("runs", total=runs)
         results = run_juggle(params, make, runs=runs, max_hits=max_hits, seed=seed,
@@ -573,6 +577,16 @@ def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, lear
         return
     _print_juggle_summary(summary, f"Juggling: {params.name}, learner {learner_spec}, "
                                    f"{runs} runs, seed {seed}")
+
+
+def _refuse_unfitted(learner: Any, why: str, cure: str) -> None:
+    """Refuse a learner that needs fitting where nothing will fit it: its runs would be no
+    learning's, under its name (``why`` says why it would stay unfitted, ``cure`` what to do)."""
+    from juggler.learning.registry import learner_spec
+
+    if not getattr(learner, "is_fitted", True):
+        raise InputError(f"learner {learner_spec(learner)!r} is not fitted: {why} would aim at "
+                         f"the target on every hit, as no learning does; {cure}")
 
 
 def _describe(learner: Any) -> dict[str, Any]:
@@ -963,13 +977,10 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     """Juggle many hits and count what goes wrong: NaN, instability, tunnelling, torque
     saturation, refused hits."""
     from juggler.experiments.soak import soak as run_soak
-    from juggler.learning.registry import learner_spec as spec_of
 
     params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
-    if not getattr(learner, "is_fitted", True):
-        raise InputError(f"learner {spec_of(learner)!r} is not fitted: a soak juggles with "
-                         f"learning frozen, so it would aim at the target on every hit, as no "
-                         f"learning does; soak a practice session's learner with --store FILE")
+    _refuse_unfitted(learner, "a soak juggles with learning frozen, so it",
+                     "soak a practice session's learner with --store FILE")
     with progress_bar("soak", hits) as bar:
         task = bar.add_task("hits", total=hits)
         result = run_soak(params, learner, hits=hits, seed=seed, max_runs=max_runs,
@@ -1169,6 +1180,9 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
                          "file name ending in .mp4 or .gif")
     _headless_gl()
     params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
+    if not learn:
+        _refuse_unfitted(learner, "without --learn it", "add --learn, or watch a practice "
+                         "session's learner with --store FILE")
     try:
         from juggler.experiments.video import RenderUnavailable, render_run
 
