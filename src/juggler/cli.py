@@ -492,7 +492,6 @@ def _run_length_line(summary: dict[str, Any]) -> str:
 
 
 def _print_juggle_summary(summary: dict[str, Any], title: str) -> None:
-
     table = Table(title=title)
     table.add_column("run", justify="right")
     table.add_column("hits", justify="right")
