@@ -267,6 +267,16 @@ def test_with_air_the_bounce_falls_short_of_the_restitution_more_from_higher() -
     assert shortfall[1] < shortfall[0] < 1.0
 
 
+def test_drop_table_says_the_papers_height_beside_another() -> None:
+    """drop --height 0.5 set the paper's spread of drops from 1.5 m beside its own, unsaid."""
+    for height, header in (("0.5", "paper (from 1.5 m)"), ("1.5", "paper ┃")):
+        result = _invoke("drop", "--world", "ideal", "--height", height, "--drops", "2",
+                         "--jobs", "1")
+        assert result.exit_code == 0, result.output
+        assert header in result.stdout, result.stdout
+        assert ("from 1.5 m)" in result.stdout) == (height != "1.5")
+
+
 def test_drop_without_height_uses_the_worlds() -> None:
     s = _ok_json("drop", "--world", "ideal", "--drops", "2", "--jobs", "1")
     assert s["height_m"] == load_world("ideal").release.height_m

@@ -472,3 +472,11 @@ def test_a_learner_that_needs_fitting_without_learn_is_refused(command, tmp_path
                     "learner 'polynomial' is not fitted: without --learn it would aim at the "
                     "target on every hit, as no learning does; add --learn")
     assert not any(tmp_path.iterdir())
+
+
+def test_cli_learners_text_is_plain_and_says_when_there_are_no_parameters() -> None:
+    """`learners none` printed an empty table; summaries showed the docstrings' ``quotes``."""
+    text = _invoke("learners", "none").stdout
+    assert "parameters: none" in text and "┏" not in text
+    assert "``" not in text and "aim = target" in text
+    assert "``" not in _invoke("learners").stdout

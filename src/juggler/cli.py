@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import json
+import math
 import os
 import signal
 import sys
@@ -279,11 +280,14 @@ def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int
     table = Table(title=f"Drop test: {summary['world']}, {drops} drops from "
                         f"{summary['height_m']} m, seed {seed}"
                         + (f"; {lost} bounced off the paddle (left out)" if lost else ""))
-    table.add_column("quantity")
-    table.add_column("measured", justify="right")
-    table.add_column("paper", justify="right")
     from juggler.experiments import paper
 
+    table.add_column("quantity")
+    table.add_column("measured", justify="right")
+    # The paper's spread is of drops from its own height: beside another height, say so.
+    same_height = math.isclose(summary["height_m"], paper.DROP_HEIGHT_M)
+    table.add_column("paper" if same_height else f"paper (from {paper.DROP_HEIGHT_M:g} m)",
+                     justify="right")
     sx, sy = summary["landing_std_m"]
     paper_x, paper_y, paper_z = (f"{v:g}" for v in paper.BOUNCE_STD_M)
     table.add_row("std of next landing x (m)", f"{sx:.4f}", paper_x)
@@ -576,6 +580,11 @@ def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, lear
         return
     _print_juggle_summary(summary, f"Juggling: {params.name}, learner {learner_spec}, "
                                    f"{runs} runs, seed {seed}")
+
+
+def _plain_text(docstring_text: str) -> str:
+    """A docstring's words for the terminal: its ``literal`` quotes are markup there."""
+    return docstring_text.replace("``", "")
 
 
 def _refuse_unfitted(learner: Any, why: str, cure: str) -> None:
@@ -1027,13 +1036,17 @@ def learners(name: str | None, as_json: bool) -> None:
             emit_json(entry)
             return
         out = Console(width=120)
-        out.print(f"{name}: {entry['summary']}\nsource: {entry['source']}\nclass: "
-                  f"{entry['class']}")
+        out.print(f"{name}: {_plain_text(entry['summary'])}\nsource: {entry['source']}\n"
+                  f"class: {entry['class']}", markup=False, highlight=False)
+        if not entry["parameters"]:
+            out.print("parameters: none")
+            return
         table = Table(title=f"--learner {name} --param KEY=VALUE")
         for col in ("parameter", "default", "meaning"):
             table.add_column(col, overflow="fold")
         for key, default in entry["parameters"].items():
-            table.add_row(key, json.dumps(default), entry["parameter_help"][key] or "-")
+            table.add_row(key, json.dumps(default),
+                          _plain_text(entry["parameter_help"][key]) or "-")
         out.print(table)
         return
     if as_json:
@@ -1044,7 +1057,8 @@ def learners(name: str | None, as_json: bool) -> None:
         table.add_column(col)
     for entry in catalogue:
         params = ", ".join(f"{k}={json.dumps(v)}" for k, v in entry["parameters"].items())
-        table.add_row(entry["name"], params or "-", entry["summary"], entry["source"])
+        table.add_row(entry["name"], params or "-", _plain_text(entry["summary"]),
+                      entry["source"])
     out = Console(width=200)
     out.print(table)
     out.print("Each parameter's meaning and valid values: juggler learners NAME.")
