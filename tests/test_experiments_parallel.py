@@ -425,19 +425,29 @@ def test_a_scheduler_address_where_something_else_answers_is_refused(reply, said
     assert len(result.output.strip().splitlines()) == 1
 
 
-def test_a_cluster_without_workers_is_given_up_in_one_line(monkeypatch) -> None:
-    """A cluster whose workers are all gone (or stopped at their first task, without
-    juggler) was waited on for ever."""
+def test_a_cluster_whose_workers_have_gone_is_given_up_in_one_line(monkeypatch) -> None:
+    """A cluster whose workers had all gone (or had stopped at their first task, without
+    juggler) was waited on for ever. One that has had no worker yet is waited for: its
+    workers may be starting, or queued as batch jobs."""
+    import threading
+    import time
+
     import distributed
 
     import juggler.experiments.parallel as parallel
 
     monkeypatch.setattr(parallel, "NO_WORKERS_TIMEOUT_S", 0.5)
     monkeypatch.setattr(parallel, "WATCH_S", 0.2)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True,
+                                  dashboard_address=None) as local:
+        threading.Timer(2.0, lambda: local.scale(0)).start()
+        with pytest.raises(parallel.ClusterError, match="every worker of the Dask cluster at "
+                           r"\S+ has gone, for 0.5 s now, with 1 of 1 tasks to go"):
+            Executor(jobs=None, scheduler=local.scheduler_address).map(time.sleep, [(60,)])
     with distributed.LocalCluster(n_workers=0, dashboard_address=None) as empty:
-        with pytest.raises(parallel.ClusterError, match="has had no workers for 0.5 s, with "
-                           "2 of 2 tasks to go"):
-            Executor(jobs=None, scheduler=empty.scheduler_address).map(abs, [(1,), (2,)])
+        # No worker yet: still waiting after well over the time-out, then one comes.
+        threading.Timer(1.5, lambda: empty.scale(1)).start()
+        assert Executor(jobs=None, scheduler=empty.scheduler_address).map(abs, [(-2,)]) == [2]
 
 
 def test_a_worker_with_other_juggler_code_is_refused(cluster: str, monkeypatch) -> None:

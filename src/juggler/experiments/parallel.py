@@ -193,10 +193,11 @@ def _joblib_map(jobs: int, fn, tasks, progress) -> list[Any]:
 CONNECT_TIMEOUT_S = 10.0
 """How long to try to reach a Dask scheduler before saying it cannot be reached, s."""
 
-NO_WORKERS_TIMEOUT_S = 60.0
-"""How long a sweep waits on a cluster without a single worker before it gives up, s: a
-worker that cannot import juggler shuts itself down on its first task, and without this
-the client waited for ever."""
+NO_WORKERS_TIMEOUT_S = 300.0
+"""How long, s, a map waits on a cluster whose workers have all gone before it gives up: a
+worker that cannot import juggler shuts itself down at its first task, and the client
+waited for ever. A cluster that has had no worker yet is waited for (its workers may still
+be starting, or queued as batch jobs)."""
 
 WATCH_S = 5.0
 """How often, s, the client looks at the cluster while it waits for results."""
@@ -262,6 +263,9 @@ def _dask_gather(address: str, code: str, fn, tasks, progress) -> list[Any]:
     from distributed.scheduler import KilledWorker
 
     with _dask_client(address) as client:
+        # Workers there now, before any task: a worker that cannot import juggler leaves at
+        # its first one, perhaps before the loop below first looks.
+        had_workers = bool(client.nthreads())
         # Pickled here with cloudpickle, by value where the learner is the user's: Dask's own
         # serializer tries plain pickle first, which sends a user learner's class by
         # reference to a module (its file, loaded under a private name) no worker can import.
@@ -300,15 +304,18 @@ def _dask_gather(address: str, code: str, fn, tasks, progress) -> list[Any]:
                 if progress is not None:
                     progress(done_count)
             if workers:
-                no_workers_since = None
+                no_workers_since, had_workers = None, True
+            elif not had_workers:
+                continue  # not started yet: wait
             elif no_workers_since is None:
                 no_workers_since = time.monotonic()
             elif time.monotonic() - no_workers_since > NO_WORKERS_TIMEOUT_S:
                 raise ClusterError(
-                    f"the Dask cluster at {address} has had no workers for "
-                    f"{NO_WORKERS_TIMEOUT_S:g} s, with {len(pending)} of {len(tasks)} tasks "
-                    f"to go: start some (dask worker {address}); a worker that cannot import "
-                    f"juggler stops at its first task, so install juggler on every worker")
+                    f"every worker of the Dask cluster at {address} has gone, for "
+                    f"{NO_WORKERS_TIMEOUT_S:g} s now, with {len(pending)} of {len(tasks)} "
+                    f"tasks to go: start some (dask worker {address}); a worker that cannot "
+                    f"import juggler stops at its first task, so install juggler on every "
+                    f"worker")
         return results
 
 
