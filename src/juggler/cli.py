@@ -579,7 +579,12 @@ def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, lear
         emit_json(summary)
         return
     _print_juggle_summary(summary, f"Juggling: {params.name}, learner {learner_spec}, "
-                                   f"{runs} runs, seed {seed}")
+                                   f"{_runs(runs)}, seed {seed}")
+
+
+def _runs(n: int) -> str:
+    """``1 run``, ``2 runs``."""
+    return f"{n} run" if n == 1 else f"{n} runs"
 
 
 def _plain_text(docstring_text: str) -> str:
@@ -643,12 +648,12 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
         return
     out = Console()
     goal = ("reached" if summary.reached_goal
-            else f"NOT reached: stopped after {summary.runs} runs (--max-runs)")
+            else f"NOT reached: stopped after {_runs(summary.runs)} (--max-runs)")
     if summary.hits_learned > summary.hits_goal:  # a resumed store that had more already
         goal = "passed before this call: the store already held more; nothing practised"
     out.print(f"practice: {summary.world} v{summary.world_version}, learner "
               f"{learner_spec}, seed {seed}: learned from {summary.hits_learned} of "
-              f"{summary.hits_goal} hits ({goal}) in {summary.runs} runs, "
+              f"{summary.hits_goal} hits ({goal}) in {_runs(summary.runs)}, "
               f"{summary.elapsed_s:.0f} s")
     out.print(f"aimed at the target while the learner could not propose yet: "
               f"{summary.aimed_at_target_hits} hits")
@@ -695,7 +700,7 @@ def evaluate(store_path: str, settings: tuple[str, ...], runs: int, max_hits: in
         return
     _print_juggle_summary(summary, f"Evaluate {store_path}: {summary['world']}, learner "
                                    f"{summary['learner']['learner']} fitted on "
-                                   f"{summary['fitted_on_hits']} hits, {runs} runs, "
+                                   f"{summary['fitted_on_hits']} hits, {_runs(runs)}, "
                                    f"seed {seed}")
     goal = summary["practice_goal"]
     if goal is not None and summary["fitted_on_hits"] < goal:
@@ -906,7 +911,7 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
     out.print(f"{title} of {params.name} (v{params.version}): {summary['world']}'s "
               f"{'noise-only' if twin == 'noise' else twin} twin "
               f"({summary['twin_base']} + {', '.join(f'{k} = {v:g}' for k, v in terms.items())}"
-              f"), no learning, {runs} runs, seed {seed}")
+              f"), no learning, {_runs(runs)}, seed {seed}")
     out.print(_run_length_line(summary))
     _print_unseen_and_faults(out, summary)
 
@@ -1000,10 +1005,10 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     f = result.faults
     out = Console()
     out.print(f"soak: {result.world} v{result.world_version}, learner "
-              f"{result.learner['learner']}, {result.hits} hits in {result.runs} runs "
+              f"{result.learner['learner']}, {result.hits} hits in {_runs(result.runs)} "
               f"({result.planned_hits} planned), seed {seed}")
     if not result.reached_goal:
-        out.print(f"goal not reached: stopped after {result.max_runs} runs (--max-runs) with "
+        out.print(f"goal not reached: stopped after {_runs(result.max_runs)} (--max-runs) with "
                   f"{result.hits} of {result.hits_goal} hits")
     lengths = result.run_lengths
     ci = _interval(lengths.ci95, lengths.runs, prefix="95 % CI ")
