@@ -274,7 +274,7 @@ def bench_report(params: WorldParams, *, repeats: int = 3, profile: int | None =
     """Everything ``juggler bench --json`` reports: the headline figures of the short closed
     loop, and the median-of-``repeats`` short closed loop, free-flight world and long runs
     (each the repeat with the median ratio, with the ratio's range: on a virtual machine one
-    long-run measurement varies by well over 10 %; on this project's 2-core VM 43-66 hits per
+    long-run measurement varies by well over 10 %; on this project's 2-core VM 43-65 hits per
     CPU-second from one run to the next, the machine otherwise idle); with ``profile``, also
     the long runs' ``profile`` costliest functions (:func:`bench_profile`)."""
     loop = bench_median(bench_closed_loop, repeats, params=params)
