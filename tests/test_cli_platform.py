@@ -63,7 +63,8 @@ def test_cli_juggle_reports_the_cap_and_the_interval() -> None:
     result = _invoke("juggle", "--world", "ideal", "--runs", "2", "--max-hits", "3")
     assert result.exit_code == 0, result.output
     text = " ".join(result.output.split())  # rich wraps lines to the terminal's width
-    assert "mean 3.00 (95 % CI 3.00-3.00), median 3" in text
+    # Equal runs have a bootstrap interval of no width: it is not given as one.
+    assert "mean 3.00 (no CI: every run the same length), median 3" in text
     assert "2 of 2 runs reached the cap of 3 (a lower bound)" in text
 
 

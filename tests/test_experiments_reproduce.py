@@ -134,4 +134,6 @@ def test_reproduce_beyond_adds_the_learners_table_and_curves(tmp_path: Path,
     assert (out / "beyond" / "learning_curve.png").is_file()
     assert "Half the practice: rls" in section
     half = next(line for line in section.splitlines() if "Half the practice" in line)
-    assert half.count("95 % CI") == 2 and half.count(" capped at ") == 2, half
+    # Each mean with its interval, or why it has none (this tiny run's are all equal runs).
+    assert half.count("95 % CI") + half.count("(no CI: ") == 2, half
+    assert half.count(" capped at ") == 2, half

@@ -282,3 +282,14 @@ def test_session_interval_takes_the_session_as_the_unit() -> None:
     assert session_mean_interval([[3, 4], [3, 4]]) == (3.5, 3.5)
     # Outputs of a single set of runs keep their keys.
     assert "ci95_sessions" not in run_length_stats([1, 2, 3], max_hits=10, seed=0).to_dict()
+
+
+def test_interval_text_of_equal_runs_is_not_an_interval_of_no_width() -> None:
+    """Every run at the cap gave "95 % CI 50.00-50.00", which reads as certainty."""
+    capped = results.run_length_stats([50, 50, 50, 50], max_hits=50, seed=0)
+    assert capped.ci95 == (50.0, 50.0)  # the JSON keeps the bootstrap's own interval
+    assert results.interval_text(capped.ci95, capped.runs, prefix="95 % CI ") == (
+        " (no CI: every run the same length)")
+    varied = results.run_length_stats([3, 50, 50, 50], max_hits=50, seed=0)
+    assert results.interval_text(varied.ci95, varied.runs).startswith(" (")
+    assert "no CI" not in results.interval_text(varied.ci95, varied.runs)

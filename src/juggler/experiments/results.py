@@ -343,10 +343,14 @@ class RunLengthStats:
 def interval_text(ci: Sequence[float] | None, runs: int, *, prefix: str = "",
                   digits: int = 2) -> str:
     """A mean's interval for people, `` (95 % CI 1.45-4.30)`` (with ``prefix`` "95 % CI "),
-    or, where there is none, why: `` (no CI: one run)``, or `` (no CI: the bootstrap
-    failed)``; so that no mean over ``runs`` runs is printed bare."""
+    or, where there is none, why: `` (no CI: one run)``, `` (no CI: the bootstrap
+    failed)``, or `` (no CI: every run the same length)``: the bootstrap's interval of equal
+    runs (every one at the cap, say) has no width, which would read as certainty. So no mean
+    over ``runs`` runs is printed bare."""
     if ci is None:
         return " (no CI: one run)" if runs == 1 else " (no CI: the bootstrap failed)"
+    if ci[0] == ci[1] and runs > 1:
+        return " (no CI: every run the same length)"
     return f" ({prefix}{ci[0]:.{digits}f}-{ci[1]:.{digits}f})"
 
 
