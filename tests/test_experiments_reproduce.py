@@ -112,7 +112,11 @@ def test_reproduce_beyond_adds_the_learners_table_and_curves(tmp_path: Path,
     monkeypatch.setattr(beyond, "BUDGETS", (6, 12))
     monkeypatch.setattr(beyond, "HALF_BUDGET", 6)
     monkeypatch.setattr(beyond, "PAPER_BUDGET", 12)
-    monkeypatch.setattr(beyond, "NEEDS", {"gp": ("no_such_module_here", "juggler[gp]")})
+    import importlib.util
+
+    real_find_spec = importlib.util.find_spec  # scikit-learn hidden: gp cannot be built
+    monkeypatch.setattr(importlib.util, "find_spec",
+                        lambda name, *a: None if name == "sklearn" else real_find_spec(name, *a))
     out = tmp_path / "out"
     result = CliRunner().invoke(main, ["reproduce", "--seed", "1", "--drops", "10", "--runs",
                                        "2", "--max-hits", "4", "--beyond", "--beyond-runs",

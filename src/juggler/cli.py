@@ -523,13 +523,18 @@ def _print_unseen_and_faults(out: Console, summary: dict[str, Any]) -> None:
                   f"{millimetres(unseen['measurement_bias_m'])}; the ball met the paddle at "
                   f"{millimetres(unseen['contact_mean_xy_m'])} on average, "
                   f"{1000 * unseen['contact_rms_m']:.0f} mm rms from its centre")
-    f = summary["faults"]
-    if any(value for key, value in f.items() if key != "refused_causes"):
-        out.print(f"faults: nan {f['nan']}, instability {f['instability']}, contact buffer "
-                  f"full {f['contact_full']}, tunnelling {f['tunnelling']}, torque saturation "
-                  f"{f['torque_saturation']} ticks, refused hits {f['refused_hits']}")
-        for cause, n in f["refused_causes"].items():
-            out.print(f"  {n:6d}  {cause}")
+    faults = summary["faults"]
+    if any(value for key, value in faults.items() if key != "refused_causes"):
+        _print_faults(out, faults)
+
+
+def _print_faults(out: Console, f: dict[str, Any]) -> None:
+    """A run's (or runs') faults (``Faults.to_dict()``), then the refused hits by cause."""
+    out.print(f"faults: nan {f['nan']}, instability {f['instability']}, contact buffer "
+              f"full {f['contact_full']}, tunnelling {f['tunnelling']}, torque saturation "
+              f"{f['torque_saturation']} ticks, refused hits {f['refused_hits']}")
+    for cause, n in f["refused_causes"].items():
+        out.print(f"  {n:6d}  {cause}")
 
 
 @main.command()
@@ -1014,11 +1019,7 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     ci = _interval(lengths.ci95, lengths.runs, prefix="95 % CI ")
     out.print(f"hits per run: mean {lengths.mean:.2f}{ci}, {lengths.capped_runs} of "
               f"{lengths.runs} runs capped at {lengths.max_hits}")
-    out.print(f"faults: nan {f.nan}, instability {f.instability}, contact buffer full "
-              f"{f.contact_full}, tunnelling {f.tunnelling}, torque saturation "
-              f"{f.torque_saturation} ticks, refused hits {f.refused_hits}")
-    for cause, n in f.refused_causes:
-        out.print(f"  {n:6d}  {cause}")
+    _print_faults(out, f.to_dict())
 
 
 @main.command()

@@ -71,19 +71,23 @@ class BeyondPaper:
                 "skipped": dict(self.skipped)}
 
 
-NEEDS = {"gp": ("sklearn", "juggler[gp]"), "sweetspot": ("sklearn", "juggler[gp]")}
-"""Learners that need an extra: the module they import, and the extra that brings it."""
-
-
 def available_learners() -> tuple[list[str], dict[str, str]]:
-    """:data:`LEARNERS` that can run here, and the others with the reason."""
-    import importlib.util
+    """:data:`LEARNERS` that can run here, and the others with the reason: a learner whose
+    extra is missing refuses to be built, saying which to install (gp without scikit-learn,
+    and sweetspot on it)."""
+    from juggler.learning import LearnerSpecError, make_learner
 
     names, skipped = [], {}
     for name in LEARNERS:
-        module, extra = NEEDS.get(name, (None, None))
-        if module is not None and importlib.util.find_spec(module) is None:
-            skipped[name] = f"needs {module}: pip install '{extra}'"
+        try:
+            make_learner(name)
+        except LearnerSpecError as exc:
+            cause: BaseException | None = exc
+            while cause is not None and not isinstance(cause, ImportError):
+                cause = cause.__cause__
+            if cause is None:
+                raise
+            skipped[name] = str(cause)
             continue
         names.append(name)
     return names, skipped
