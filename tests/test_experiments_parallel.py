@@ -458,10 +458,36 @@ def test_a_worker_with_other_juggler_code_is_refused(cluster: str, monkeypatch) 
     payload_code = parallel.code_fingerprint()
     assert len(payload_code) == 64
     with pytest.raises(parallel.ClusterError, match="runs other juggler code than this"):
-        parallel._unpickled_indexed(b"", "0" * 64)  # refused before the payload is read
+        parallel._unpickled_indexed(b"", "0" * 64, {})  # refused before the payload is read
     monkeypatch.setattr(parallel, "code_fingerprint", lambda: "f" * 64)  # this side only
     with pytest.raises(parallel.ClusterError, match=r"code [0-9a-f]{12} there, ffffffffffff "
                                                     r"here\): its numbers would not be"):
+        Executor(jobs=None, scheduler=cluster).map(abs, [(-1,)])
+
+
+def test_a_worker_with_other_software_or_machine_code_is_refused(cluster: str,
+                                                                 monkeypatch) -> None:
+    """The same juggler beside another MuJoCo, or another OpenBLAS kernel (a worker whose
+    CPU has AVX-512 and whose NumPy was loaded before juggler), computes other numbers:
+    measured, MuJoCo 4.0.1 and 4.1.0 gave reproduce results that differ in 158 of 506
+    fields, and OpenBLAS's kernels fitted different sweet spots (``juggler.numerics``)."""
+    import juggler
+    import juggler.experiments.parallel as parallel
+
+    ours = juggler.software_versions()
+    code = parallel.code_fingerprint()
+    assert parallel._unpickled_indexed(
+        __import__("cloudpickle").dumps((abs, 0, -3)), code, ours) == (0, 3)
+    with pytest.raises(parallel.ClusterError, match=r"mujoco \S+ there, 0.0.1 here\): its "
+                       "numbers would not be this machine's; install the same versions on "
+                       "every worker$"):
+        parallel._unpickled_indexed(b"", code, {**ours, "mujoco": "0.0.1"})
+    # This side only: the worker, another process, reports its own.
+    monkeypatch.setattr(juggler, "software_versions",
+                        lambda: {**ours, "blas_kernel": "openblas SkylakeX"})
+    with pytest.raises(parallel.ClusterError, match=r"blas_kernel openblas \S+ there, openblas "
+                       r"SkylakeX here\).*start the worker with OPENBLAS_CORETYPE='Haswell' "
+                       r"NPY_DISABLE_CPU_FEATURES='X86_V4 AVX512_ICL AVX512_SPR'"):
         Executor(jobs=None, scheduler=cluster).map(abs, [(-1,)])
 
 

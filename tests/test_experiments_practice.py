@@ -515,8 +515,12 @@ def test_practice_stopped_by_sigterm_or_ctrl_c_says_how_to_go_on(uninterrupted,
                "--store", str(path), "--json"]
     for signum, what, extra in ((signal.SIGTERM, "terminated (SIGTERM)", []),
                                 (signal.SIGINT, "interrupted", ["--resume"])):
+        # Ctrl-C's default in the child: a suite started in the background by a shell
+        # (``pytest &``) ignores SIGINT, its children inherit that, and Python then installs
+        # no handler of its own, so the session would run on to its end.
         child = subprocess.Popen(command + extra, stdout=subprocess.PIPE,
-                                 stderr=subprocess.PIPE, text=True)
+                                 stderr=subprocess.PIPE, text=True,
+                                 preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         _wait_for_hits(path, child, 4 if signum == signal.SIGTERM else 8)
         child.send_signal(signum)
         stdout, stderr = child.communicate(timeout=60)

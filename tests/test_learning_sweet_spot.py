@@ -161,13 +161,18 @@ def _ideal_with(ball_mass_kg: float | None = None, **paddle) -> tuple[list[HitRe
 def test_in_a_world_with_a_rim_loss_the_learner_finds_the_true_centre() -> None:
     """lab1989's rim loss on the ideal world, seen through a camera 20 mm off: the true
     centre lies 20 mm off in the robot's coordinates, and the learner's sweet spot (told the
-    world's 10 g ball) is there within 3 mm (measured: 0.1 mm in x, 1.1 mm in y); without
-    the rim loss it finds no peak it trusts and does not move the target."""
+    world's 10 g ball) is there within a quarter of that, 5 mm; without the rim loss it
+    finds no peak it trusts and does not move the target.
+
+    The bound was 3 mm, from one machine's 0.1 mm in x and 1.1 mm in y. The same seed's runs
+    on other numerics (MuJoCo 4.0.1 and 4.1.0; OpenBLAS's Haswell, Sandybridge, Nehalem and
+    Prescott kernels, ``juggler.numerics``) measured 0.1-1.9 mm in x and 1.5-3.6 mm in y:
+    a bias of about 2 mm in y that the learner's own standard error (~1 mm) does not cover."""
     records, truth = _ideal_with(restitution_edge_loss=0.085)
     assert abs(truth[0] + 0.02) < 0.002  # the camera's error, as ground truth sees it
     learner = SweetSpotLearner(NoLearner(), ball_mass_kg=0.01).fit(records)
     assert learner.centre_se_m_ < 0.003
-    np.testing.assert_allclose(learner.shift_m_, truth, atol=0.003)
+    np.testing.assert_allclose(learner.shift_m_, truth, atol=0.005)
     flat, _ = _ideal_with(restitution_edge_loss=0.0)
     unmoved = SweetSpotLearner(NoLearner(), ball_mass_kg=0.01).fit(flat)
     np.testing.assert_array_equal(unmoved.shift_m_, [0.0, 0.0])

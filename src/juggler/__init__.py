@@ -9,13 +9,23 @@ Layout (the halves of the design, see docs/DESIGN.md):
 - ``juggler.cli``         the ``juggler`` command
 """
 
+import sys as _sys
+
+from juggler import numerics as _numerics
+
+# Before anything imports NumPy: its libraries choose their machine code as they load.
+_NUMPY_LOADED_BEFORE = "numpy" in _sys.modules
+_numerics.pin()
+_numerics.warn_if_too_late(_NUMPY_LOADED_BEFORE)
+
 __version__ = "0.1.0"
 
 
 def software_versions() -> dict[str, str]:
     """The versions an output's numbers depend on, recorded beside them: juggler; MuJoCo (the
-    physics, to the bit); NumPy and SciPy (the learners' sums, the bootstrap intervals); and
-    Python. Same seed, same numbers holds for the same versions."""
+    physics, to the bit); NumPy and SciPy (the learners' sums, the bootstrap intervals);
+    Python; and the machine code NumPy's libraries run (``blas_kernel``, ``numpy_simd``:
+    :mod:`juggler.numerics`). Same seed, same numbers holds where all of them agree."""
     import platform
 
     import mujoco
@@ -23,4 +33,5 @@ def software_versions() -> dict[str, str]:
     import scipy
 
     return {"juggler": __version__, "mujoco": mujoco.__version__, "numpy": numpy.__version__,
-            "scipy": scipy.__version__, "python": platform.python_version()}
+            "scipy": scipy.__version__, "python": platform.python_version(),
+            **_numerics.in_use()}

@@ -31,6 +31,7 @@ from typing import Any
 
 import numpy as np
 
+from juggler import numerics
 from juggler.experiments.results import RunResult
 from juggler.learning import Learner
 from juggler.robot.config import RobotConfig
@@ -141,22 +142,36 @@ def _indexed(fn: Callable[..., Any], index: int, *args: Any) -> tuple[int, Any]:
         raise
 
 
-def _unpickled_indexed(payload: bytes, code: str) -> tuple[int, Any]:
+def _unpickled_indexed(payload: bytes, code: str, software: dict[str, str]) -> tuple[int, Any]:
     """A Dask task sent as one cloudpickle payload, ``(fn, index, *args)``, run only by a
-    worker whose juggler is the sender's (``code``, :func:`code_fingerprint`)."""
+    worker whose juggler is the sender's (``code``, :func:`code_fingerprint`) and whose
+    software and machine code are too (``software``, ``juggler.software_versions``)."""
+    import socket
+
     import cloudpickle
+
+    import juggler
 
     here = code_fingerprint()
     if here != code:
-        import socket
-
-        import juggler
-
         raise ClusterError(
             f"a Dask worker on {socket.gethostname()} runs other juggler code than this "
             f"machine (juggler {juggler.__version__}, code {here[:12]} there, {code[:12]} "
             f"here): its numbers would not be this version's; install this juggler on "
             f"every worker")
+    ours = juggler.software_versions()
+    differ = {name: value for name, value in software.items() if ours.get(name) != value}
+    if differ:
+        said = "; ".join(f"{name} {ours.get(name, 'none')} there, {value} here"
+                         for name, value in differ.items())
+        hint = ""
+        if differ.keys() & {"blas_kernel", "numpy_simd"}:  # NumPy loaded before juggler
+            hint = "; start the worker with " + " ".join(
+                f"{name}='{value}'" for name, value in numerics.PINS.items())
+        raise ClusterError(
+            f"a Dask worker on {socket.gethostname()} computes with other software than this "
+            f"machine ({said}): its numbers would not be this machine's; install the same "
+            f"versions on every worker{hint}")
     return _indexed(*cloudpickle.loads(payload))
 
 
@@ -242,19 +257,22 @@ def _dask_client(address: str):
 
 
 def _dask_map(address: str, fn, tasks, progress) -> list[Any]:
-    code = code_fingerprint()
+    import juggler
+
+    code, software = code_fingerprint(), juggler.software_versions()
     # The client logs its own "failed to reconnect" as it gives up on a lost scheduler: the
     # ClusterError below says so in the command's one line.
     client_log = logging.getLogger("distributed.client")
     level = client_log.level
     client_log.setLevel(logging.CRITICAL)
     try:
-        return _dask_gather(address, code, fn, tasks, progress)
+        return _dask_gather(address, code, software, fn, tasks, progress)
     finally:
         client_log.setLevel(level)
 
 
-def _dask_gather(address: str, code: str, fn, tasks, progress) -> list[Any]:
+def _dask_gather(address: str, code: str, software: dict[str, str], fn, tasks,
+                 progress) -> list[Any]:
     import asyncio
     import concurrent.futures
 
@@ -272,6 +290,7 @@ def _dask_gather(address: str, code: str, fn, tasks, progress) -> list[Any]:
         keys = [f"juggler-{getattr(fn, '__name__', 'task')}-{i + 1}-of-{len(tasks)}"
                 f"-{os.urandom(4).hex()}" for i in range(len(tasks))]  # named on the dashboard
         futures = [client.submit(_unpickled_indexed, cloudpickle.dumps((fn, i, *task)), code,
+                                 software,
                                  key=key, pure=False)
                    for (i, task), key in zip(enumerate(tasks), keys, strict=True)]
         results: list[Any] = [None] * len(tasks)

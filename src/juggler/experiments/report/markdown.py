@@ -64,11 +64,12 @@ def _header_section(results: ProtocolResults) -> str:
         "the ball lands next on the paddle and how high it rises; error = result − target.",
         "",
         *table(["world", "version", "parameter hash", "seed", "run time", "juggler version",
-                "MuJoCo version"],
+                "MuJoCo version", "BLAS kernel"],
                [[f"`{results.world}`", str(results.world_version),
                  f"`{results.world_hash[:16]}`", str(results.seed),
                  duration(results.elapsed_s), results.juggler_version,
-                 results.software.get("mujoco", "-")]]),
+                 results.software.get("mujoco", "-"),
+                 results.software.get("blas_kernel", "-")]]),
     ])
 
 
