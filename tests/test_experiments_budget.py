@@ -143,3 +143,19 @@ def test_budget_footnote_is_the_mode_s_and_names_the_measured_error() -> None:
             mode == "removed")
         assert ("alone, an imperfection may cost more than the whole world" in text) == (
             mode == "alone")
+
+
+def test_budget_on_the_terminal_is_a_table_and_says_why_there_are_no_shares(tmp_path) -> None:
+    """The terminal had budget.md's markdown, wrapped mid-cell; and a budget without a gap
+    (every run at a low cap) drew an empty chart and left the share column blank unsaid."""
+    result = CliRunner().invoke(main, [
+        "budget", "--world", "ideal", "--set", "paddle.restitution=0.85", "--drops", "2",
+        "--runs", "2", "--max-hits", "4", "--jobs", "1", "--out", str(tmp_path)])
+    assert result.exit_code == 0, result.output
+    assert "|---|" not in result.stdout and "┃ condition" in result.stdout
+    said = " ".join(result.stdout.split())  # rich wraps the footnote to the terminal
+    assert ("No shares: the world's runs were as long as its noise floor's (4.0 and 4.0 hits "
+            "a run, 2 and 2 of 2 at the cap of 4), so there is no gap to share; a higher "
+            "--max-hits may open one.") in said
+    assert "No shares:" in (tmp_path / "budget.md").read_text()
+    assert said.endswith("budget.json, budget.md, budget.png")

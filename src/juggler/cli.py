@@ -947,7 +947,14 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
     """What limits performance: each imperfection's share of the gap to the noise floor."""
     from pathlib import Path
 
-    from juggler.experiments.budget import error_budget, write_files
+    from juggler.experiments.budget import (
+        TABLE_COLUMNS,
+        error_budget,
+        footnote,
+        table_rows,
+        table_title,
+        write_files,
+    )
 
     params = _world(world, settings)
     executor = _executor(jobs, scheduler)
@@ -962,8 +969,16 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
     if as_json:
         emit_json(result.to_dict())
         return
-    Console(width=160).print(paths["table"].read_text())
-    Console().print(f"written to {out_dir}: budget.md, budget.png, budget.json")
+    table = Table(title=table_title(result))
+    for column in TABLE_COLUMNS:
+        table.add_column(column, justify="right" if column == "share of the gap" else "left",
+                         overflow="fold")  # a world's name with its settings is one long word
+    for row in table_rows(result):
+        table.add_row(*row)
+    out = Console()
+    out.print(table)
+    out.print(footnote(result))
+    out.print(f"written to {out_dir}: {', '.join(p.name for p in paths.values())}")
 
 
 @main.command()

@@ -27,6 +27,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import textwrap
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -241,16 +242,42 @@ def _error_text(error: tuple[float, float, float] | None) -> str:
     return "-" if error is None else "(" + ", ".join(f"{e:+.3f}" for e in error) + ")"
 
 
-def markdown_table(budget: Budget) -> str:
-    rows = [budget.world_condition, budget.floor, *budget.conditions]
-    lines = [f"# Error budget of {budget.world} (v{budget.world_version}), mode "
-             f"{budget.mode}, seed {budget.seed}", "",
-             "| condition | share of the gap | first-hit error x, y, z (m), as the robot "
-             "measured it | hits per run (95 % CI) |", "|---|--:|---|---|"]
-    for c in rows:
+TABLE_COLUMNS = ("condition", "share of the gap",
+                 "first-hit error x, y, z (m), as the robot measured it",
+                 "hits per run (95 % CI)")
+"""The budget table's columns, in budget.md and on the terminal."""
+
+
+def table_title(budget: Budget) -> str:
+    return (f"Error budget of {budget.world} (v{budget.world_version}), mode {budget.mode}, "
+            f"seed {budget.seed}")
+
+
+def table_rows(budget: Budget) -> list[list[str]]:
+    """The world, its noise floor, then the imperfections ranked by their share."""
+    rows = []
+    for c in (budget.world_condition, budget.floor, *budget.conditions):
         share = "" if c.share_of_gap is None else f"{100 * c.share_of_gap:.0f} %"
-        lines.append(f"| {c.label} | {share} | {_error_text(c.first_hit_error_m)} | "
-                     f"{_runs_text(c.runs)}{' ' + c.note if c.note else ''} |")
+        rows.append([c.label, share, _error_text(c.first_hit_error_m),
+                     f"{_runs_text(c.runs)}{' ' + c.note if c.note else ''}"])
+    return rows
+
+
+def no_gap_text(budget: Budget) -> str | None:
+    """Why no imperfection has a share, if none has: the world's runs were as long as its
+    noise floor's (all at a low cap, say), so there is no gap to share."""
+    whole, floor = budget.world_condition, budget.floor
+    if any(c.share_of_gap is not None for c in budget.conditions) or whole.runs is None:
+        return None
+    return (f"No shares: the world's runs were as long as its noise floor's "
+            f"({whole.runs.mean:.1f} and {floor.runs.mean:.1f} hits a run, "
+            f"{whole.runs.capped_runs} and {floor.runs.capped_runs} of {whole.runs.runs} at the "
+            f"cap of {whole.runs.max_hits}), so there is no gap to share; a higher --max-hits "
+            f"may open one.")
+
+
+def footnote(budget: Budget) -> str:
+    """What the share and the first-hit error mean, for this mode."""
     if budget.mode == "removed":
         share = ("Share of the gap: of the run length the world loses to its noise floor, how "
                  "much removing this imperfection alone gives back (interactions make the "
@@ -261,10 +288,18 @@ def markdown_table(budget: Budget) -> str:
                  "much this imperfection explains (interactions make the shares not add up, "
                  "and one can pass 100 %: alone, an imperfection may cost more than the whole "
                  "world, whose other imperfections partly make up for it).")
-    lines += ["", share + " Means of runs that reached the cap are lower bounds, and so are "
-              "shares built on them. The first-hit error is the robot's own measurement, "
-              "result − target from its cameras: an imperfection of the cameras alone changes "
-              "it without changing the hit."]
+    none = no_gap_text(budget)
+    return ((none + " " if none else "") + share + " Means of runs that reached the cap are "
+            "lower bounds, and so are shares built on them. The first-hit error is the robot's "
+            "own measurement, result − target from its cameras: an imperfection of the cameras "
+            "alone changes it without changing the hit.")
+
+
+def markdown_table(budget: Budget) -> str:
+    lines = [f"# {table_title(budget)}", "", "| " + " | ".join(TABLE_COLUMNS) + " |",
+             "|---|--:|---|---|"]
+    lines += ["| " + " | ".join(row) + " |" for row in table_rows(budget)]
+    lines += ["", footnote(budget)]
     return "\n".join(lines) + "\n"
 
 
@@ -277,4 +312,9 @@ def _plot(budget: Budget, path: Path) -> None:
     ax.set_yticks(y, [c.key for c in parts], fontsize="small")
     ax.set_xlabel(f"share of the gap to the noise floor (%), mode {budget.mode}")
     ax.set_title(f"What limits {budget.world}")
+    if not parts:  # an empty frame would look like a chart of nothing
+        ax.text(0.5, 0.5, textwrap.fill(no_gap_text(budget) or "no shares", 60),
+                ha="center", va="center", transform=ax.transAxes, fontsize="small")
+        ax.set_yticks([])
+        ax.set_xticks([])
     fig.savefig(path, dpi=120)
