@@ -76,15 +76,19 @@ def can_pin(flags: frozenset[str] | None = None) -> bool:
     return {"avx2", "fma"} <= (cpu_flags() if flags is None else flags)
 
 
+def pins() -> dict[str, str]:
+    """The part of :data:`PINS` that this NumPy understands (its level names are >= 2.4's)."""
+    return dict(PINS) if _numpy_names_known() else {"OPENBLAS_CORETYPE": OPENBLAS_CORE}
+
+
 def pin() -> None:
-    """Set :data:`PINS` in the environment (where not set already), if this machine runs the
+    """Set :func:`pins` in the environment (where not set already), if this machine runs the
     pinned code and NumPy is not loaded yet. Child processes (joblib's workers, a
-    ``juggler`` started from Python) inherit it."""
+    ``juggler`` started from Python, a Dask worker started by this process) inherit it."""
     if "numpy" in sys.modules or not can_pin():
         return
-    os.environ.setdefault("OPENBLAS_CORETYPE", OPENBLAS_CORE)
-    if _numpy_names_known():
-        os.environ.setdefault("NPY_DISABLE_CPU_FEATURES", NUMPY_DISABLED)
+    for name, value in pins().items():
+        os.environ.setdefault(name, value)
 
 
 def warn_if_too_late(numpy_loaded_before: bool, flags: frozenset[str] | None = None) -> None:
@@ -93,9 +97,10 @@ def warn_if_too_late(numpy_loaded_before: bool, flags: frozenset[str] | None = N
     flags = cpu_flags() if flags is None else flags
     if not numpy_loaded_before or "avx512f" not in flags or not can_pin(flags):
         return
-    if all(os.environ.get(name) for name in PINS):
-        return  # the user pinned them before starting Python
-    settings = " ".join(f"{name}='{value}'" for name, value in PINS.items())
+    wanted = pins()
+    if all(os.environ.get(name) for name in wanted):
+        return  # pinned before this Python started (by the user, or by a parent juggler)
+    settings = " ".join(f"{name}='{value}'" for name, value in wanted.items())
     warnings.warn(
         "NumPy was imported before juggler on a CPU with AVX-512: its OpenBLAS and NumPy "
         "kernels are not juggler's pinned ones, so the numbers may differ from other "

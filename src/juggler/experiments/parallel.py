@@ -167,7 +167,7 @@ def _unpickled_indexed(payload: bytes, code: str, software: dict[str, str]) -> t
         hint = ""
         if differ.keys() & {"blas_kernel", "numpy_simd"}:  # NumPy loaded before juggler
             hint = "; start the worker with " + " ".join(
-                f"{name}='{value}'" for name, value in numerics.PINS.items())
+                f"{name}='{value}'" for name, value in numerics.pins().items())
         raise ClusterError(
             f"a Dask worker on {socket.gethostname()} computes with other software than this "
             f"machine ({said}): its numbers would not be this machine's; install the same "
