@@ -102,6 +102,10 @@ def _with_values(world: WorldParams, source: WorldParams, keys: tuple[str, ...],
     return world
 
 
+GAP_TOLERANCE = 1e-9
+"""Hits per run under which the world and its noise floor count as equally long: no gap."""
+
+
 @dataclass(frozen=True)
 class Condition:
     """One world of the budget and what was measured in it."""
@@ -204,7 +208,7 @@ def error_budget(params: WorldParams, *, mode: str = "alone", drops: int = 10, r
     ranked = []
     for c in parts:
         share = None
-        if c.runs is not None and abs(gap) > 1e-9:
+        if c.runs is not None and abs(gap) > GAP_TOLERANCE:
             share = ((floor.runs.mean - c.runs.mean) if mode == "alone"
                      else (c.runs.mean - whole.runs.mean)) / gap
         ranked.append(dataclasses.replace(c, share_of_gap=share))
@@ -267,7 +271,8 @@ def no_gap_text(budget: Budget) -> str | None:
     """Why no imperfection has a share, if none has: the world's runs were as long as its
     noise floor's (all at a low cap, say), so there is no gap to share."""
     whole, floor = budget.world_condition, budget.floor
-    if any(c.share_of_gap is not None for c in budget.conditions) or whole.runs is None:
+    if (any(c.share_of_gap is not None for c in budget.conditions) or whole.runs is None
+            or floor.runs is None or abs(floor.runs.mean - whole.runs.mean) > GAP_TOLERANCE):
         return None
     return (f"No shares: the world's runs were as long as its noise floor's "
             f"({whole.runs.mean:.1f} and {floor.runs.mean:.1f} hits a run, "
