@@ -584,3 +584,40 @@ def test_evaluate_says_a_session_stopped_at_its_max_runs(lab1989, tmp_path) -> N
     assert result.exit_code == 0, result.output
     assert (f"note: the session learned {summary.hits_learned} of its {HITS}-hit goal (it "
             "stopped at --max-runs)") in result.stdout
+
+
+KILLED_WRITER = """
+import os, sys
+from juggler.experiments.practice import practice
+from juggler.learning import make_learner
+from juggler.world.params import load_world
+import juggler.experiments.store as store
+
+# Killed as a sweep's worker is, the store still open once its hits are in.
+store.ExperienceStore.close = lambda self: os._exit(9)
+practice(load_world("lab1989"), make_learner("none"), hits=3, seed=0, store_path=sys.argv[1])
+"""
+
+
+def test_a_sweep_stopped_folds_its_killed_workers_logs_into_the_stores(tmp_path) -> None:
+    """An interrupted compare or curve left its running sessions' stores with ``-wal`` and
+    ``-shm`` files beside them, holding their last hits: a copy of the stores folder's .db
+    files alone lost them. Now the sweep folds them in as it stops (and a lost cluster too)."""
+    from juggler.experiments.compare import map_into_stores
+
+    path = tmp_path / "s.db"
+    done = subprocess.run([sys.executable, "-c", KILLED_WRITER, str(path)],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 9, done.stderr
+    assert Path(f"{path}-wal").exists()  # the killed writer's log
+
+    class Interrupted:
+        def map(self, fn, tasks, progress):
+            raise KeyboardInterrupt
+
+    task = (None,) * 7 + (str(path),)
+    with pytest.raises(KeyboardInterrupt):
+        map_into_stores(Interrupted(), None, [task], None)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.db"]
+    with sqlite3.connect(f"file:{path}?mode=ro", uri=True) as db:  # the file alone
+        assert db.execute("SELECT COUNT(*) FROM hits").fetchone()[0] >= 3

@@ -137,6 +137,22 @@ def practice_runs_to(store, session, hits: int) -> int:
     return session.runs
 
 
+def map_into_stores(executor: Executor, fn, tasks: Sequence[tuple], progress) -> tuple:
+    """``executor.map(fn, tasks, progress)`` for tasks that each practise into the store named
+    by their eighth item. If the map stops (Ctrl-C, SIGTERM, a cluster lost), the stores are
+    what the sweep keeps: a worker killed with it leaves its store's last hits in a
+    write-ahead log beside the file, which is folded in here (measured: an interrupted
+    two-learner sweep left two stores with ``-wal`` and ``-shm`` files)."""
+    from juggler.experiments.store import fold_in_log
+
+    try:
+        return tuple(executor.map(fn, tasks, progress))
+    except BaseException:
+        for task in tasks:
+            fold_in_log(task[7])
+        raise
+
+
 def refuse_foreign_stores(planned: Sequence[tuple[WorldParams, Learner, int, Path]]) -> None:
     """Before a sweep: refuse it if a store it would resume (``(world, learner, seed,
     path)``) holds another setting's session, so that it fails at once and not when its
@@ -248,7 +264,7 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
     floor_tasks = [(params, seed, runs, max_hits, kind)
                    for kind in twins for params in worlds for seed in seeds]
     executor = executor or Executor()
-    entries = tuple(executor.map(compare_task, tasks, progress))
+    entries = map_into_stores(executor, compare_task, tasks, progress)
     if floor_tasks:
         offset = len(tasks)
         entries += tuple(executor.map(floor_task, floor_tasks,

@@ -23,6 +23,7 @@ from juggler.experiments.compare import (
     CompareEntry,
     _slug,
     evaluation_entry,
+    map_into_stores,
     practice_runs_to,
     refuse_foreign_stores,
     resumed_practice,
@@ -93,7 +94,8 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
               str(out / "stores" / f"{_slug(label)}--{_slug(world.name)}--seed{seed}.db"))
              for label, learner in learners for seed in seeds]
     refuse_foreign_stores([(world, task[1], task[3], Path(task[7])) for task in tasks])
-    pairs = [pair for group in (executor or Executor()).map(curve_task, tasks, progress)
+    pairs = [pair for group in map_into_stores(executor or Executor(), curve_task, tasks,
+                                               progress)
              for pair in group]
     entries = tuple(entry for _, entry in pairs)
     points = {}

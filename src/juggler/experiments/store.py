@@ -380,3 +380,20 @@ class ExperienceStore:
 def _short(value: Any) -> str:
     text = json.dumps(value, sort_keys=True)
     return text if len(text) <= 80 else text[:77] + "..."
+
+
+def fold_in_log(path: str | Path) -> None:
+    """Fold a store's write-ahead log into its file, where a writer killed before it closed
+    the store (a sweep's worker, stopped with the sweep) left ``NAME-wal`` and ``NAME-shm``
+    beside it. Its last hits are in that log: a copy of the file alone would lose them.
+    SQLite folds the log in when its last connection closes; a writer still running (a
+    Dask worker finishing its session) keeps it open, and then nothing changes. Best effort:
+    the log is folded in anyway by the next run that opens the store."""
+    path = Path(path)
+    if not Path(f"{path}-wal").exists():
+        return
+    try:
+        with contextlib.closing(sqlite3.connect(path)) as db:
+            db.execute("SELECT count(*) FROM sqlite_master").fetchone()
+    except sqlite3.Error:
+        pass
