@@ -612,6 +612,8 @@ def test_a_sweep_stopped_folds_its_killed_workers_logs_into_the_stores(tmp_path)
     assert Path(f"{path}-wal").exists()  # the killed writer's log
 
     class Interrupted:
+        scheduler = None  # local workers (a cluster's may still be writing: left as it is)
+
         def map(self, fn, tasks, progress):
             raise KeyboardInterrupt
 

@@ -142,14 +142,17 @@ def map_into_stores(executor: Executor, fn, tasks: Sequence[tuple], progress) ->
     by their eighth item. If the map stops (Ctrl-C, SIGTERM, a cluster lost), the stores are
     what the sweep keeps: a worker killed with it leaves its store's last hits in a
     write-ahead log beside the file, which is folded in here (measured: an interrupted
-    two-learner sweep left two stores with ``-wal`` and ``-shm`` files)."""
+    two-learner sweep left two stores with ``-wal`` and ``-shm`` files). Only for workers on
+    this machine: SQLite's locks do not reach across hosts, and a Dask worker elsewhere may
+    still be writing its store (the next run that opens a store folds its log in anyway)."""
     from juggler.experiments.store import fold_in_log
 
     try:
         return tuple(executor.map(fn, tasks, progress))
     except BaseException:
-        for task in tasks:
-            fold_in_log(task[7])
+        if executor.scheduler is None:
+            for task in tasks:
+                fold_in_log(task[7])
         raise
 
 

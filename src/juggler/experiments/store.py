@@ -386,8 +386,9 @@ def fold_in_log(path: str | Path) -> None:
     """Fold a store's write-ahead log into its file, where a writer killed before it closed
     the store (a sweep's worker, stopped with the sweep) left ``NAME-wal`` and ``NAME-shm``
     beside it. Its last hits are in that log: a copy of the file alone would lose them.
-    SQLite folds the log in when its last connection closes; a writer still running (a
-    Dask worker finishing its session) keeps it open, and then nothing changes. Best effort:
+    SQLite folds the log in when its last connection closes; a writer still running on this
+    machine keeps it open, and then nothing changes (not for a writer on another host, which
+    SQLite's locks do not see: call this only where the writers were local). Best effort:
     the log is folded in anyway by the next run that opens the store."""
     path = Path(path)
     if not Path(f"{path}-wal").exists():
