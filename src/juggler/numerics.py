@@ -16,7 +16,7 @@ was (-18.2, +3.8) mm with the Haswell kernel, (-20.1, +2.1) with Sandybridge's, 
 with Nehalem's and (-20.8, +1.7) with Prescott's, from the same code, seed and versions.
 
 So :func:`pin`, run when juggler is first imported and before it imports NumPy, fixes both
-at the level every x86-64 CPU with AVX2 and FMA has (Intel since 2013, AMD since 2017):
+at the level every x86-64 CPU with AVX2 and FMA has (Intel Haswell, AMD Zen and later):
 OpenBLAS's ``Haswell`` kernel and NumPy's loops up to ``X86_V3``. A CPU with AVX-512 then
 computes as one without. A variable the user has set is kept, and :func:`in_use` records
 what is in force beside every output's numbers (``juggler.software_versions``).
