@@ -1,4 +1,4 @@
-"""The machine code juggler's floating-point numbers come from, the same on every x86-64-v3 CPU.
+"""The machine code juggler's floating-point numbers come from, pinned to what x86-64-v3 runs.
 
 Same seed, same numbers needs more than the same versions. Two of the libraries choose
 their machine code at run time from the CPU, and each choice rounds differently:
@@ -15,11 +15,12 @@ of ``tests/test_learning_sweet_spot.py``): the learner's fitted centre on the id
 was (-18.2, +3.8) mm with the Haswell kernel, (-20.1, +2.1) with Sandybridge's, (-18.2, +1.8)
 with Nehalem's and (-20.8, +1.7) with Prescott's, from the same code, seed and versions.
 
-So :func:`pin`, run when juggler is first imported and before it imports NumPy, fixes both
-at the level every x86-64 CPU with AVX2 and FMA has (Intel Haswell, AMD Zen and later):
-OpenBLAS's ``Haswell`` kernel and NumPy's loops up to ``X86_V3``. A CPU with AVX-512 then
-computes as one without. A variable the user has set is kept, and :func:`in_use` records
-what is in force beside every output's numbers (``juggler.software_versions``).
+So :func:`pin`, run when juggler is first imported and before it imports NumPy, fixes both at
+the level every x86-64 CPU with AVX2 and FMA has (Intel Haswell, AMD Zen and later):
+OpenBLAS's ``Haswell`` kernel and NumPy's loops up to ``X86_V3``. A CPU with AVX-512 then runs
+the code one without it runs (so designed; no AVX-512 machine has checked it yet). A variable
+the user has set is kept, and :func:`in_use` records what is in force beside every output's
+numbers (``juggler.software_versions``).
 
 Where it cannot pin: a CPU without AVX2 and FMA (left to the libraries; its numbers may
 differ), another architecture (ARM: left as it is), another operating system than Linux (the
