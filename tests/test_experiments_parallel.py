@@ -482,6 +482,12 @@ def test_a_worker_with_other_software_or_machine_code_is_refused(cluster: str,
                        "numbers would not be this machine's; install the same versions on "
                        "every worker$"):
         parallel._unpickled_indexed(b"", code, {**ours, "mujoco": "0.0.1"})
+    major, minor = ours["python"].split(".")[:2]
+    patched = {**ours, "python": f"{major}.{minor}.999"}  # computes alike: accepted
+    assert parallel._unpickled_indexed(
+        __import__("cloudpickle").dumps((abs, 1, -4)), code, patched) == (1, 4)
+    with pytest.raises(parallel.ClusterError, match=r"python \S+ there, 2.7.18 here"):
+        parallel._unpickled_indexed(b"", code, {**ours, "python": "2.7.18"})
     # This side only: the worker, another process, reports its own.
     monkeypatch.setattr(juggler, "software_versions",
                         lambda: {**ours, "blas_kernel": "openblas SkylakeX"})

@@ -160,7 +160,8 @@ def _unpickled_indexed(payload: bytes, code: str, software: dict[str, str]) -> t
             f"here): its numbers would not be this version's; install this juggler on "
             f"every worker")
     ours = juggler.software_versions()
-    differ = {name: value for name, value in software.items() if ours.get(name) != value}
+    differ = {name: value for name, value in software.items()
+              if _comparable(name, ours.get(name)) != _comparable(name, value)}
     if differ:
         said = "; ".join(f"{name} {ours.get(name, 'none')} there, {value} here"
                          for name, value in differ.items())
@@ -173,6 +174,14 @@ def _unpickled_indexed(payload: bytes, code: str, software: dict[str, str]) -> t
             f"machine ({said}): its numbers would not be this machine's; install the same "
             f"versions on every worker{hint}")
     return _indexed(*cloudpickle.loads(payload))
+
+
+def _comparable(name: str, version: str | None) -> str | None:
+    """What of a ``software_versions`` entry the numbers depend on: all of it, but Python's
+    patch release (3.11.7 and 3.11.9 compute alike; cloudpickle needs the same 3.11)."""
+    if name == "python" and version is not None:
+        return ".".join(version.split(".")[:2])
+    return version
 
 
 @functools.cache
