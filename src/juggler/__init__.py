@@ -9,14 +9,10 @@ Layout (the halves of the design, see docs/DESIGN.md):
 - ``juggler.cli``         the ``juggler`` command
 """
 
-import sys as _sys
-
 from juggler import numerics as _numerics
 
 # Before anything imports NumPy: its libraries choose their machine code as they load.
-_NUMPY_LOADED_BEFORE = "numpy" in _sys.modules
 _numerics.pin()
-_numerics.warn_if_too_late(_NUMPY_LOADED_BEFORE)
 
 __version__ = "0.1.0"
 

@@ -32,6 +32,7 @@ cluster's check compares :func:`in_use` with the client's (``juggler.experiments
 
 from __future__ import annotations
 
+import functools
 import os
 import platform
 import sys
@@ -46,6 +47,7 @@ PINS = {"OPENBLAS_CORETYPE": OPENBLAS_CORE, "NPY_DISABLE_CPU_FEATURES": NUMPY_DI
 """The environment :func:`pin` sets: the libraries read it once, as they load."""
 
 
+@functools.cache
 def cpu_flags() -> frozenset[str]:
     """The CPU's feature flags as Linux lists them (``/proc/cpuinfo``); empty elsewhere."""
     try:
@@ -84,12 +86,14 @@ def pins() -> dict[str, str]:
 
 def pin() -> None:
     """Set :func:`pins` in the environment (where not set already), if this machine runs the
-    pinned code and NumPy is not loaded yet. Child processes (joblib's workers, a
-    ``juggler`` started from Python, a Dask worker started by this process) inherit it."""
-    if "numpy" in sys.modules or not can_pin():
-        return
-    for name, value in pins().items():
-        os.environ.setdefault(name, value)
+    pinned code and NumPy is not loaded yet (else :func:`warn_if_too_late`). Child processes
+    (joblib's workers, a ``juggler`` started from Python, a Dask worker started by this
+    process) inherit it."""
+    if "numpy" in sys.modules:
+        warn_if_too_late(True)
+    elif can_pin():
+        for name, value in pins().items():
+            os.environ.setdefault(name, value)
 
 
 def warn_if_too_late(numpy_loaded_before: bool, flags: frozenset[str] | None = None) -> None:
@@ -106,13 +110,15 @@ def warn_if_too_late(numpy_loaded_before: bool, flags: frozenset[str] | None = N
         "NumPy was imported before juggler on a CPU with AVX-512: its OpenBLAS and NumPy "
         "kernels are not juggler's pinned ones, so the numbers may differ from other "
         "machines' (juggler.software_versions() records which); import juggler first, or "
-        f"start Python with {settings}", RuntimeWarning, stacklevel=3)
+        f"start Python with {settings}", RuntimeWarning, stacklevel=4)
 
 
+@functools.cache
 def in_use() -> dict[str, str]:
     """The code in force: ``blas_kernel``, each BLAS library's kernel (threadpoolctl; SciPy's
     is loaded first, so that the answer does not depend on what ran before), and
-    ``numpy_simd``, NumPy's dispatch levels in use (``baseline`` for none)."""
+    ``numpy_simd``, NumPy's dispatch levels in use (``baseline`` for none). Fixed once the
+    libraries have loaded, so asked once (a Dask worker asks at every task)."""
     import numpy
     import scipy.linalg  # noqa: F401  (loads SciPy's own OpenBLAS)
     from threadpoolctl import threadpool_info
