@@ -26,11 +26,13 @@ def _invoke(*args: str):
     return CliRunner().invoke(main, list(args))
 
 
-def _one_line_error(result, message: str) -> None:
+def _one_line_error(result, message: str) -> str:
+    """Assert one error line naming ``message``; return it."""
     assert result.exit_code == 2, result.output
     lines = result.output.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("juggler: error: "), result.output
     assert message in lines[0], lines[0]
+    return lines[0]
 
 
 def test_cli_learner_help_lists_the_registry() -> None:
@@ -186,6 +188,17 @@ def test_cli_bad_values_are_refused_in_one_line_before_any_work(tmp_path) -> Non
     (tmp_path / "w.toml").mkdir()
     _one_line_error(_invoke("drop", "--world", str(tmp_path / "w.toml")), "is a folder")
     _one_line_error(_invoke("video", "--out", ""), "--out '': expected a video file name")
+    _one_line_error(_invoke("compare", "--learners", "none", "--seeds", "0-2,9-7"),
+                    "--seeds '0-2,9-7': the range 9-7 runs backwards; expected low-high, "
+                    "e.g. 7-9")
+    _one_line_error(_invoke("drop", "--height", "nan"), "--height nan: expected a finite")
+    _one_line_error(_invoke("juggle", "--scheduler", "tcp://127.0.0.1:99999"),
+                    "not a Dask scheduler address (port 99999 is not in 1-65535)")
+    for name in ("a", "b"):
+        (tmp_path / f"{name}.toml").write_text('name = "w"\nbase = "lab1989"\n')
+    _one_line_error(_invoke("compare", "--learners", "none", "--worlds",
+                            f"{tmp_path / 'a.toml'},{tmp_path / 'b.toml'}"),
+                    "each world once (named 'w' more than once")
     assert not out.exists()
 
 
@@ -284,6 +297,30 @@ def test_cli_compare_labels_one_learner_twice_with_other_params(tmp_path) -> Non
     _one_line_error(_invoke(*args, "--param", "poly.face_only=true"),
                     "no learner labelled 'poly' in --learners (labels: polynomial, face)")
     _one_line_error(_invoke(*args[:2], "face=polynomial,face=rls"), "'face' given twice")
+
+
+def test_cli_a_world_file_may_begin_with_a_byte_order_mark(tmp_path) -> None:
+    """Some editors write one; TOML's parser took it for a statement."""
+    world = tmp_path / "bom.toml"
+    world.write_bytes("\ufeffbase = 'lab1989'\n[cameras]\nlatency_s = 0.03\n".encode())
+    result = _invoke("params", "--world", str(world), "--json")
+    assert result.exit_code == 0, result.output
+    row = next(r for r in json.loads(result.stdout) if r["key"] == "cameras.latency_s")
+    assert row["bom"] == 0.03  # the world, named after its file
+
+
+@pytest.mark.parametrize("command", [
+    ["compare", "--practice-hits", "8", "--no-floor"], ["curve", "--budgets", "8"]])
+def test_cli_sweep_refuses_labels_that_would_share_a_store(command, tmp_path) -> None:
+    """x/y and x_y make one store file name: the second session met the first's store and
+    was refused as another setting's, blaming the (new) --out folder, after the first had
+    practised."""
+    out = tmp_path / "out"
+    result = _invoke(*command, "--learners", "x/y=polynomial,x_y=constant", "--seeds", "0",
+                     "--runs", "1", "--max-hits", "2", "--jobs", "1", "--out", str(out))
+    _one_line_error(result, "--learners: the learner labels 'x/y' and 'x_y' would share one "
+                    "store file (x_y--...db): rename one")
+    assert not list(tmp_path.rglob("*.db"))
 
 
 BUGGY_LEARNER = (
@@ -474,6 +511,49 @@ def test_a_learner_that_needs_fitting_without_learn_is_refused(command, tmp_path
                     "target on every hit, as no learning does; add --learn")
     assert not any(tmp_path.iterdir())
 
+
+@pytest.mark.parametrize(("learner", "start"), [
+    (["constant"], True), (["newton"], True), (["rls"], False), (["by_hit_index"], False),
+])
+def test_a_learner_that_learned_nothing_without_learn_is_refused(learner, start) -> None:
+    """constant, newton and rls can always propose (is_fitted), but fresh and frozen their
+    correction is zero: the runs were no learning's under their name, and were accepted."""
+    result = _invoke("juggle", "--runs", "1", "--max-hits", "2", "--jobs", "1",
+                     "--learner", *learner)
+    line = _one_line_error(result, f"learner '{learner[0]}' has learned nothing and starts "
+                           "from no correction: without --learn it would aim at the target")
+    assert ("--param initial_correction=" in line) == start
+
+
+@pytest.mark.parametrize("learner", [
+    ["none"], ["constant", "--param", "initial_correction=[0.01,0.0,0.0]"],
+    ["newton", "--param", "initial_correction=[0.0,0.01,0.0]"],
+])
+def test_a_learner_with_something_to_aim_by_runs_frozen(learner) -> None:
+    """No learning by name, and a correction given as a starting point, are run frozen."""
+    result = _invoke("juggle", "--runs", "1", "--max-hits", "1", "--jobs", "1", "--json",
+                     "--learner", *learner)
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["learner"] == learner[0]
+
+
+def test_aims_at_target_follows_what_was_learned() -> None:
+    """The learners' own answer: zero correction until a record teaches them, and a learner
+    without the (optional) attribute answers by is_fitted."""
+    from juggler.learning.base import aims_at_target
+    from juggler.learning.constant import ConstantCorrectionLearner
+    from juggler.learning.polynomial import PolynomialStateLearner
+    from juggler.learning.rls import RecursiveLeastSquaresLearner
+
+    assert aims_at_target(ConstantCorrectionLearner())
+    assert not aims_at_target(ConstantCorrectionLearner(initial_correction=[0.0, 0.0, 0.01]))
+    assert aims_at_target(PolynomialStateLearner())
+    assert aims_at_target(RecursiveLeastSquaresLearner())
+
+    class Bare:  # a duck-typed user learner: the contract's required parts only
+        is_fitted = True
+
+    assert not aims_at_target(Bare())
 
 def test_cli_learners_text_is_plain_and_says_when_there_are_no_parameters() -> None:
     """`learners none` printed an empty table; summaries showed the docstrings' ``quotes``."""

@@ -116,7 +116,7 @@ world_option = click.option(
 set_option = click.option(
     "--set", "settings", multiple=True, metavar="SECTION.KEY=VALUE",
     help="Change one world parameter for this run, e.g. --set cameras.latency_s=0.02 "
-         "(repeatable; `juggler params` lists the keys).")
+         "(repeatable; juggler params lists the keys).")
 seed_option = click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
                            help="Seed of every random draw of the run.")
 json_option = click.option("--json", "as_json", is_flag=True,
@@ -144,7 +144,9 @@ def _executor(jobs: int | None, scheduler: str | None):
             raise InputError("--scheduler needs dask.distributed: pip install "
                              "'juggler[dask]'") from None
         try:
-            get_address_host_port(scheduler)
+            _, port = get_address_host_port(scheduler)
+            if not 0 < int(port) < 65536:
+                raise ValueError(f"port {port} is not in 1-65535")
         except ValueError as exc:
             raise InputError(f"--scheduler {scheduler!r}: not a Dask scheduler address "
                              f"({exc}); expected e.g. tcp://host:8786") from None
@@ -239,12 +241,13 @@ def main() -> None:
     one_blas_thread()
 
 
-@main.command()
+@main.command(short_help="Drop test: the bounce's spread, from ground truth.")
 @world_option
 @set_option
 # --height's range is release.height_m's (tests/test_cli_params_bench.py checks it).
 @click.option("--height", type=click.FloatRange(min=0.2, max=3.0), default=None,
-              help="Release height of the ball centre above the paddle (m) [world's: 1.5].")
+              help="Release height of the ball centre above the paddle (m) [default: the "
+                   "world's release.height_m].")
 @click.option("--drops", type=click.IntRange(min=2, max=MAX_RUNS), default=200, show_default=True,
               help="Drops onto the still paddle (each its own seed).")
 @seed_option
@@ -258,6 +261,8 @@ def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int
     from juggler.experiments.drop import drop_test
 
     if height is not None:
+        if not math.isfinite(height):
+            raise InputError(f"--height {height!r}: expected a finite number of metres")
         if any(s.partition("=")[0].strip() == "release.height_m" for s in settings):
             raise InputError("--height and --set release.height_m exclude each other")
         # As a setting, so that the world's name and hash both say which height was run.
@@ -327,7 +332,7 @@ def _seed_list(text: str, seed: int) -> list[int]:
     return seeds
 
 
-@main.command()
+@main.command(short_help="The paper's whole protocol: report, figures, JSON.")
 @world_option
 @set_option
 @seed_option
@@ -537,7 +542,7 @@ def _print_faults(out: Console, f: dict[str, Any]) -> None:
         out.print(f"  {n:6d}  {cause}")
 
 
-@main.command()
+@main.command(short_help='Juggling runs with any learner: hits, 95 % CI.')
 @world_option
 @set_option
 @click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
@@ -589,7 +594,9 @@ def juggle(world: str, settings: tuple[str, ...], runs: int, max_hits: int, lear
 
 def _runs(n: int) -> str:
     """``1 run``, ``2 runs``."""
-    return f"{n} run" if n == 1 else f"{n} runs"
+    from juggler.experiments.results import counted
+
+    return counted(n, "run")
 
 
 def _plain_text(docstring_text: str) -> str:
@@ -598,13 +605,25 @@ def _plain_text(docstring_text: str) -> str:
 
 
 def _refuse_unfitted(learner: Any, why: str, cure: str) -> None:
-    """Refuse a learner that needs fitting where nothing will fit it: its runs would be no
-    learning's, under its name (``why`` says why it would stay unfitted, ``cure`` what to do)."""
+    """Refuse a learner that would aim at the target on every hit where nothing will teach
+    it (``Learner.aims_at_target``: not fitted, or nothing learned and no starting
+    correction): its runs would be no learning's, under its name (``why`` says why it would
+    stay so, ``cure`` what to do). ``none`` is no learning by name, and is run."""
+    from juggler.learning import NoLearner
+    from juggler.learning.base import aims_at_target
     from juggler.learning.registry import learner_spec
 
+    if isinstance(learner, NoLearner) or not aims_at_target(learner):
+        return
+    spec = learner_spec(learner)
     if not getattr(learner, "is_fitted", True):
-        raise InputError(f"learner {learner_spec(learner)!r} is not fitted: {why} would aim at "
-                         f"the target on every hit, as no learning does; {cure}")
+        raise InputError(f"learner {spec!r} is not fitted: {why} would aim at the target on "
+                         f"every hit, as no learning does; {cure}")
+    start = (", or give it a starting correction with --param initial_correction=[dx,dy,dz]"
+             if hasattr(learner, "initial_correction") else "")
+    raise InputError(f"learner {spec!r} has learned nothing and starts from no correction: "
+                     f"{why} would aim at the target on every hit, as no learning does; "
+                     f"{cure}{start}")
 
 
 def _describe(learner: Any) -> dict[str, Any]:
@@ -613,7 +632,7 @@ def _describe(learner: Any) -> dict[str, Any]:
     return describe_learner(learner)
 
 
-@main.command()
+@main.command(short_help='Practise while juggling; store every hit.')
 @world_option
 @set_option
 @learner_option
@@ -676,7 +695,7 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
                   "on (--resume with a larger --hits)")
 
 
-@main.command()
+@main.command(short_help="Fit a stored session's learner; juggle with it.")
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), required=True,
               help="Experience store of a practice session.")
 @set_option
@@ -785,12 +804,16 @@ def seed_range(text: str, option: str = "--seeds") -> list[int]:
         for part in text.split(","):
             low, sep, high = part.strip().partition("-")
             first, last = int(low), int(high) if sep else int(low)
-            if first < 0 or last < first:
+            if first < 0:
                 raise ValueError
             ranges.append(range(first, last + 1))
     except ValueError:
         raise InputError(f"{option} {text!r}: expected seeds >= 0 as 0-9, 1,3,5 or 0-2,7"
                          ) from None
+    for r in ranges:
+        if not r:  # high below low
+            raise InputError(f"{option} {text!r}: the range {r.start}-{r.stop - 1} runs "
+                             f"backwards; expected low-high, e.g. {r.stop - 1}-{r.start}")
     count = sum(len(r) for r in ranges)  # before any list is made
     if count > MAX_RUNS:
         raise InputError(f"{option} {text!r}: {count} seeds, at most {MAX_RUNS}")
@@ -800,7 +823,7 @@ def seed_range(text: str, option: str = "--seeds") -> list[int]:
     return seeds
 
 
-@main.command()
+@main.command(short_help='Learners x worlds x seeds: practise, evaluate.')
 @learners_option
 @learner_params_option
 @click.option("--worlds", "world_specs", default=DEFAULT_WORLD, show_default=True,
@@ -837,13 +860,17 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
     with 95 % CIs, survival curves."""
     from juggler.experiments.compare import FILES
     from juggler.experiments.compare import compare as run_compare
-    from juggler.experiments.results import millimetres, session_interval_text
+    from juggler.experiments.results import counted, millimetres, session_interval_text
 
     learners = _learner_list(learner_specs, learner_params)
     _enough_practice(learners, practice_hits, f"--practice-hits {practice_hits}")
     worlds = [_world(part.strip(), settings) for part in world_specs.split(",")]
-    if len({w.name for w in worlds}) != len(worlds):
-        raise InputError(f"--worlds {world_specs!r}: each world once")
+    names = [w.name for w in worlds]
+    if len(set(names)) != len(names):
+        twice = sorted({n for n in names if names.count(n) > 1})
+        raise InputError(f"--worlds {world_specs!r}: each world once (named "
+                         f"{', '.join(map(repr, twice))} more than once; a world file's "
+                         f"name = ... names its world)")
     seeds = seed_range(seed_text)
     executor = _executor(jobs, scheduler)  # every check before the folder is made
     _writable_folder(out_dir, "--out")
@@ -859,7 +886,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
     if as_json:
         emit_json(comparison.to_dict())
         return
-    table = Table(title=f"juggler compare: {len(seeds)} seeds x {runs} runs, practice "
+    table = Table(title=f"juggler compare: {counted(len(seeds), 'seed')} x {_runs(runs)}, practice "
                         f"{practice_hits} hits")
     for col in ("learner", "world", "mean hits (95 % CI of runs)", "95 % CI of seeds",
                 "median", "capped", "unseen: measured - true result",
@@ -880,7 +907,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
     Console().print(f"written to {out_dir}: {', '.join(FILES.values())}, stores/")
 
 
-@main.command()
+@main.command(short_help="A world's noise floor (its noise-only twin).")
 @world_option
 @set_option
 @click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=30, show_default=True,
@@ -921,7 +948,7 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
     _print_unseen_and_faults(out, summary)
 
 
-@main.command()
+@main.command(short_help="What limits performance: each imperfection's share.")
 @world_option
 @set_option
 @click.option("--mode", type=click.Choice(["alone", "removed"]), default="alone",
@@ -929,7 +956,8 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
               help="Each imperfection alone on the world's noise-only twin, or removed from "
                    "the world.")
 @click.option("--drops", type=click.IntRange(min=2, max=MAX_RUNS), default=10, show_default=True,
-              help="First hits per condition (aim = target).")
+              help="Drops per condition, each hit once with the aim at the target: the "
+                   "condition's first-hit error.")
 @click.option("--runs", type=click.IntRange(min=2, max=MAX_RUNS), default=10, show_default=True,
               help="Runs without learning per condition.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
@@ -981,7 +1009,7 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
     out.print(f"written to {out_dir}: {', '.join(p.name for p in paths.values())}")
 
 
-@main.command()
+@main.command(short_help='Juggle many hits and count the faults.')
 @world_option
 @set_option
 @learner_option
@@ -1037,7 +1065,7 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     _print_faults(out, f.to_dict())
 
 
-@main.command()
+@main.command(short_help='Every registered learner: parameters, source.')
 @click.argument("name", required=False)
 @click.option("--json", "as_json", is_flag=True,
               help="Print JSON instead of a table: a list of every learner, or NAME's object.")
@@ -1085,7 +1113,7 @@ def learners(name: str | None, as_json: bool) -> None:
     out.print("Each parameter's meaning and valid values: juggler learners NAME.")
 
 
-@main.command()
+@main.command(short_help='Learning curves: mean hits against practice hits.')
 @learners_option
 @learner_params_option
 @world_option
@@ -1110,7 +1138,7 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
           out_dir: str, as_json: bool) -> None:
     """Learning curves: mean hits (95 % CI) against practice hits, one curve per learner."""
     from juggler.experiments.curve import learning_curves
-    from juggler.experiments.results import session_interval_text
+    from juggler.experiments.results import counted, session_interval_text
 
     learners = _learner_list(learner_specs, learner_params)
     try:
@@ -1137,7 +1165,8 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
     if as_json:
         emit_json(curves.to_dict())
         return
-    table = Table(title=f"Learning curves: {params.name}, {len(seeds)} seeds x {runs} runs")
+    table = Table(title=f"Learning curves: {params.name}, {counted(len(seeds), 'seed')} x "
+                        f"{_runs(runs)}")
     table.add_column("learner")
     for budget in curves.settings["budgets"]:
         table.add_column(f"{budget} hits", justify="right")
@@ -1181,13 +1210,13 @@ def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
     return apply_settings(params, settings), learner
 
 
-@main.command()
+@main.command(short_help='Render a run to MP4 or GIF.')
 @world_option
 @set_option
 @learner_option
 @param_option
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
-              help="Watch a practice session's learner, fitted on its stored hits, in its "
+              help="Render a practice session's learner, fitted on its stored hits, in its "
                    "world.")
 @click.option("--hits", type=click.IntRange(min=1), default=10, show_default=True,
               help="End the run after this many successful hits.")
@@ -1218,6 +1247,7 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
         _refuse_unfitted(learner, "without --learn it", "add --learn, or watch a practice "
                          "session's learner with --store FILE")
     try:
+        from juggler.experiments.results import counted
         from juggler.experiments.video import RenderUnavailable, render_run
 
         with progress_bar("rendering", hits) as bar:
@@ -1228,11 +1258,11 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
     except (RenderUnavailable, ValueError, RuntimeError) as exc:
         raise InputError(str(exc)) from None
     Console().print(f"{summary.path}: {summary.frames} frames, {summary.width}x"
-                    f"{summary.height} px at {summary.fps:g} fps; {summary.hits} hits "
+                    f"{summary.height} px at {summary.fps:g} fps; {counted(summary.hits, 'hit')} "
                     f"(rendered in {summary.wall_s:.1f} s)")
 
 
-@main.command()
+@main.command(short_help="Watch a run in MuJoCo's viewer (needs a screen).")
 @world_option
 @set_option
 @learner_option
@@ -1259,10 +1289,12 @@ def view(world: str, settings: tuple[str, ...], learner_spec: str,
         raise InputError(str(exc)) from None
 
 
-@main.command()
+@main.command(short_help='Every world parameter: meaning, unit, range.')
 @click.option("--world", "world", default=None,
               help="Also show this world's values (built-in name or TOML file).")
-@set_option
+@click.option("--set", "settings", multiple=True, metavar="SECTION.KEY=VALUE",
+              help="Show the values with this parameter changed, e.g. --set "
+                   f"cameras.latency_s=0.02 (repeatable; without --world, {DEFAULT_WORLD}'s).")
 @click.option("--json", "as_json", is_flag=True,
               help="Print a JSON array, one object per parameter, instead of a table.")
 @friendly_errors
@@ -1294,7 +1326,7 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
     Console(width=200).print(table)
 
 
-@main.command()
+@main.command(short_help='Speed against bare mujoco.mj_step, same model.')
 @world_option
 @set_option
 @click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True,

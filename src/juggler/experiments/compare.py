@@ -36,6 +36,7 @@ from juggler.experiments.practice import practice
 from juggler.experiments.results import (
     RunLengthStats,
     UnseenErrors,
+    counted,
     interval_text,
     millimetres,
     pooled_run_length_stats,
@@ -173,6 +174,21 @@ def refuse_foreign_stores(planned: Sequence[tuple[WorldParams, Learner, int, Pat
             raise another_setting(exc, path) from None
 
 
+def refuse_shared_stores(labels: Sequence[str], world_names: Sequence[str]) -> None:
+    """Before a sweep: refuse two learner labels, or two worlds, whose names make the same
+    store file name (:func:`_slug`: ``x/y`` and ``x_y``), so that they would share a store."""
+    from juggler.experiments.store import StoreError
+
+    for kind, option, names in (("learner labels", "--learners", labels),
+                                ("worlds", "--worlds", world_names)):
+        seen: dict[str, str] = {}
+        for name in names:
+            first = seen.setdefault(_slug(name), name)
+            if first != name:
+                raise StoreError(f"{option}: the {kind} {first!r} and {name!r} would share "
+                                 f"one store file ({_slug(name)}--...db): rename one")
+
+
 def resumed_practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
                      store_path: Path):
     """:func:`juggler.experiments.practice.practice` into ``store_path``, resuming the store
@@ -256,6 +272,7 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
     its physical twin, on the same evaluation runs; write the table, figures, JSON and CSV to
     ``out_dir``."""
     # Absolute: a worker process (joblib reuses them) may have another working directory.
+    refuse_shared_stores([label for label, _ in learners], [p.name for p in worlds])
     out = Path(out_dir).resolve()
     stores = out / "stores"
     stores.mkdir(parents=True, exist_ok=True)
@@ -336,8 +353,9 @@ def _write_files(comparison: Comparison, out: Path) -> dict[str, Path]:
 def markdown_table(comparison: Comparison) -> str:
     """Per learner and world, the runs of all seeds pooled."""
     seeds = comparison.settings["seeds"]
-    lines = [f"# juggler compare: {len(seeds)} seeds, {comparison.settings['runs']} runs "
-             f"each, practice {comparison.settings['practice_hits']} hits", "",
+    lines = [f"# juggler compare: {counted(len(seeds), 'seed')}, "
+             f"{counted(comparison.settings['runs'], 'run')} each, practice "
+             f"{comparison.settings['practice_hits']} hits", "",
              "| learner | world | mean hits (95 % CI of runs) | 95 % CI of seeds | median "
              "| capped | practice hits |",
              "|---|---|--:|--:|--:|--:|--:|"]
@@ -348,7 +366,7 @@ def markdown_table(comparison: Comparison) -> str:
         lines.append(f"| {learner} | {world} | {stats.mean:.2f}{ci} | "
                      f"{session_interval_text(stats)} | {stats.median:g} | "
                      f"{stats.capped_runs} of {stats.runs} at {stats.max_hits} | "
-                     f"{sum(practised)} ({len(practised)} sessions) |")
+                     f"{sum(practised)} ({counted(len(practised), 'session')}) |")
     lines += ["", "A capped run is a lower bound, and so is a mean with capped runs.",
               "The runs' interval is for the learners these seeds practised; the seeds' "
               "(the session as the unit) is for the learner: judge learners by it.", "",

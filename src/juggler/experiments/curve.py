@@ -26,6 +26,7 @@ from juggler.experiments.compare import (
     map_into_stores,
     practice_runs_to,
     refuse_foreign_stores,
+    refuse_shared_stores,
     resumed_practice,
     sweep_advice,
 )
@@ -88,6 +89,7 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
                     progress: Callable[[int], None] | None = None) -> LearningCurves:
     budgets = tuple(sorted(set(budgets)))
     # Absolute: a worker process (joblib reuses them) may have another working directory.
+    refuse_shared_stores([label for label, _ in learners], [world.name])
     out = Path(out_dir).resolve()
     (out / "stores").mkdir(parents=True, exist_ok=True)
     tasks = [(world, learner, label, seed, budgets, runs, max_hits,

@@ -192,6 +192,11 @@ class UnseenErrors:
                 "contact_rms_m": self.contact_rms_m}
 
 
+def counted(n: int, noun: str) -> str:
+    """``1 run``, ``2 runs``: a count and its noun, plural but for one (nouns taking an s)."""
+    return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
 def millimetres(vector: Sequence[float] | None) -> str:
     """``(+1.2, -3.4) mm`` for a vector in metres; ``-`` for None."""
     return "-" if vector is None else "(" + ", ".join(f"{1000 * v:+.1f}" for v in vector) + ") mm"

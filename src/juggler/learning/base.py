@@ -91,6 +91,15 @@ class Learner(ABC):
         """Whether ``propose_aim`` can be called for every state."""
 
     @property
+    def aims_at_target(self) -> bool:
+        """Whether every aim it would propose now is the target itself, Δaim = 0 in every
+        state: a learner not fitted yet, or one that has learned nothing and starts from no
+        correction. Frozen, it juggles as no learning does, so the command line refuses it
+        under its own name (an optional part of the contract: without it, ``not
+        is_fitted``)."""
+        return not self.is_fitted
+
+    @property
     def fit_minimum(self) -> int:
         """The fewest records ``fit`` accepts (0: any number); with fewer it raises
         :class:`TooFewRecordsError`. Most learners accept any, aiming at the target (or a
@@ -149,3 +158,10 @@ class Learner(ABC):
         return NotFittedError(
             f"{type(self).__name__} is not fitted yet: call fit(records) with {needed} first."
         )
+
+
+def aims_at_target(learner: Any) -> bool:
+    """:attr:`Learner.aims_at_target` of any learner; for one without it (the attribute is
+    optional), whether it is not fitted."""
+    aims = getattr(learner, "aims_at_target", None)
+    return not getattr(learner, "is_fitted", True) if aims is None else bool(aims)

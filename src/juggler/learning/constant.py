@@ -130,3 +130,8 @@ class ConstantCorrectionLearner(Learner):
     def is_fitted(self) -> bool:
         """Always ``True``: with no data the aim uses ``Δaim_0`` (eq. 5)."""
         return True
+
+    @property
+    def aims_at_target(self) -> bool:
+        """Whether ``Δaim`` is zero: no ``Δaim_0`` and nothing learned yet."""
+        return not np.any(self.correction_)

@@ -239,6 +239,11 @@ class NewtonCorrectionLearner(Learner):
         return True
 
     @property
+    def aims_at_target(self) -> bool:
+        """Whether every group's ``Δaim`` is zero: no ``Δaim_0`` and nothing learned yet."""
+        return not any(np.any(c) for c in self.corrections_)
+
+    @property
     def correction_(self) -> np.ndarray:
         """Δaim of the first group (m), shape (3,): the first hit's, or every hit's."""
         return self.corrections_[0]

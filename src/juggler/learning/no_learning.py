@@ -40,3 +40,8 @@ class NoLearner(Learner):
     def is_fitted(self) -> bool:
         """Always ``True``: the target needs no data."""
         return True
+
+    @property
+    def aims_at_target(self) -> bool:
+        """Always ``True``: that is what it does."""
+        return True

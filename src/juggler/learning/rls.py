@@ -139,6 +139,11 @@ class RecursiveLeastSquaresLearner(Learner):
         """Always ``True``: with no data ``Δaim = 0`` (aim = target)."""
         return True
 
+    @property
+    def aims_at_target(self) -> bool:
+        """Whether ``Θ = 0``, so ``Δaim = 0`` in every state: nothing learned yet."""
+        return not np.any(self.coefficients_)
+
     # ------------------------------------------------------------------ internals
     def _phi(self, states: Sequence[HitState]) -> np.ndarray:
         z = F.state_matrix(states)[:, F.columns(self.selected_features_)]

@@ -16,7 +16,7 @@ from typing import ClassVar, Self
 import numpy as np
 from numpy.typing import ArrayLike
 
-from juggler.learning.base import Learner
+from juggler.learning.base import Learner, aims_at_target
 from juggler.learning.no_learning import NoLearner
 from juggler.learning.records import HitRecord, HitState
 
@@ -95,3 +95,8 @@ class ByHitIndex(Learner):
     def is_fitted(self) -> bool:
         """Whether both learners are fitted (so any hit can be proposed for)."""
         return self.first.is_fitted and self.rest.is_fitted
+
+    @property
+    def aims_at_target(self) -> bool:
+        """Whether both learners aim at the target in every state."""
+        return aims_at_target(self.first) and aims_at_target(self.rest)

@@ -75,7 +75,7 @@ from numpy.typing import ArrayLike
 
 from juggler import geometry
 from juggler.learning import features as F
-from juggler.learning.base import Learner
+from juggler.learning.base import Learner, aims_at_target
 from juggler.learning.records import HitRecord, HitState
 
 # The module, not its function: juggler.robot.sensitivity imports juggler.learning.records, so
@@ -288,6 +288,11 @@ class SweetSpotLearner(Learner):
     def is_fitted(self) -> bool:
         """Whether the base learner can propose (the shift itself needs no data)."""
         return self.base.is_fitted
+
+    @property
+    def aims_at_target(self) -> bool:
+        """Whether the base aims at the target and no landing shift is fitted yet."""
+        return aims_at_target(self.base) and not np.any(self.shift_m_)
 
     def _refit(self) -> None:
         if len(self.records_) < self.min_records:

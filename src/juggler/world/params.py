@@ -686,7 +686,8 @@ def load_world(spec: str | Path) -> WorldParams:
     if not path.is_file():
         raise WorldFileError(f"{spec_str}: world file not found")
     try:
-        text = path.read_bytes().decode("utf-8")
+        # utf-8-sig: a byte-order mark, which some editors write first, is not TOML.
+        text = path.read_bytes().decode("utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
         raise WorldFileError(f"{spec_str}: cannot read world file: {exc}") from None
     data = _parse(text, spec_str)
