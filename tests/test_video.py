@@ -291,7 +291,7 @@ def test_video_summary_line_says_the_time_is_the_rendering(opengl: None, tmp_pat
     result = CliRunner().invoke(main, ["video", "--world", "ideal", "--hits", "1", "--width",
                                        "64", "--height", "48", "--out", str(out)])
     assert result.exit_code == 0, result.output
-    assert re.search(r"run\.gif: \d+ frames, \d+x48 px at 30 fps; \d+ hits \(rendered in "
+    assert re.search(r"run\.gif: \d+ frames, \d+x48 px at 30 fps; 1 hit \(rendered in "
                      r"[\d.]+ s\)", " ".join(result.stdout.split())), result.stdout
 
 
