@@ -35,6 +35,15 @@ def _one_line_error(result, message: str) -> str:
     return lines[0]
 
 
+def test_cli_help_lists_every_command_with_a_whole_line() -> None:
+    """`juggler --help` cut 14 of its 15 command lines with "...": their short helps now fit
+    click's 80 columns."""
+    text = _invoke("--help").output
+    commands = text.split("Commands:", 1)[1].strip().splitlines()
+    assert sorted(line.split()[0] for line in commands) == sorted(main.commands)
+    assert not any(line.rstrip().endswith("...") for line in commands), commands
+
+
 def test_cli_learner_help_lists_the_registry() -> None:
     text = " ".join(_invoke("juggle", "--help").output.split())
     for name in LEARNERS:

@@ -542,7 +542,7 @@ def _print_faults(out: Console, f: dict[str, Any]) -> None:
         out.print(f"  {n:6d}  {cause}")
 
 
-@main.command(short_help='Juggling runs with any learner: hits, 95 % CI.')
+@main.command(short_help="Juggling runs with any learner: hits, 95 % CI.")
 @world_option
 @set_option
 @click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
@@ -632,7 +632,7 @@ def _describe(learner: Any) -> dict[str, Any]:
     return describe_learner(learner)
 
 
-@main.command(short_help='Practise while juggling; store every hit.')
+@main.command(short_help="Practise while juggling; store every hit.")
 @world_option
 @set_option
 @learner_option
@@ -823,7 +823,7 @@ def seed_range(text: str, option: str = "--seeds") -> list[int]:
     return seeds
 
 
-@main.command(short_help='Learners x worlds x seeds: practise, evaluate.')
+@main.command(short_help="Learners x worlds x seeds: practise, evaluate.")
 @learners_option
 @learner_params_option
 @click.option("--worlds", "world_specs", default=DEFAULT_WORLD, show_default=True,
@@ -1009,7 +1009,7 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
     out.print(f"written to {out_dir}: {', '.join(p.name for p in paths.values())}")
 
 
-@main.command(short_help='Juggle many hits and count the faults.')
+@main.command(short_help="Juggle many hits and count the faults.")
 @world_option
 @set_option
 @learner_option
@@ -1065,7 +1065,7 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     _print_faults(out, f.to_dict())
 
 
-@main.command(short_help='Every registered learner: parameters, source.')
+@main.command(short_help="Every registered learner: parameters, source.")
 @click.argument("name", required=False)
 @click.option("--json", "as_json", is_flag=True,
               help="Print JSON instead of a table: a list of every learner, or NAME's object.")
@@ -1113,7 +1113,7 @@ def learners(name: str | None, as_json: bool) -> None:
     out.print("Each parameter's meaning and valid values: juggler learners NAME.")
 
 
-@main.command(short_help='Learning curves: mean hits against practice hits.')
+@main.command(short_help="Learning curves: mean hits against practice hits.")
 @learners_option
 @learner_params_option
 @world_option
@@ -1210,7 +1210,7 @@ def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
     return apply_settings(params, settings), learner
 
 
-@main.command(short_help='Render a run to MP4 or GIF.')
+@main.command(short_help="Render a run to MP4 or GIF.")
 @world_option
 @set_option
 @learner_option
@@ -1289,7 +1289,7 @@ def view(world: str, settings: tuple[str, ...], learner_spec: str,
         raise InputError(str(exc)) from None
 
 
-@main.command(short_help='Every world parameter: meaning, unit, range.')
+@main.command(short_help="Every world parameter: meaning, unit, range.")
 @click.option("--world", "world", default=None,
               help="Also show this world's values (built-in name or TOML file).")
 @click.option("--set", "settings", multiple=True, metavar="SECTION.KEY=VALUE",
@@ -1326,7 +1326,7 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
     Console(width=200).print(table)
 
 
-@main.command(short_help='Speed against bare mujoco.mj_step, same model.')
+@main.command(short_help="Speed against bare mujoco.mj_step, same model.")
 @world_option
 @set_option
 @click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True,
