@@ -48,6 +48,9 @@ def test_cli_learners_name_shows_one_learner_with_its_parameters() -> None:
     one = runner.invoke(main, ["learners", "rls", "--json"])
     entry = json.loads(one.stdout)
     assert entry["name"] == "rls" and entry["parameters"]["forgetting"] == 0.98
+    # The docstrings' ``literal`` markup is left out of the JSON too, as from the table.
+    every = runner.invoke(main, ["learners", "--json"]).stdout
+    assert "``" not in every and "``" not in one.stdout
     bad = runner.invoke(main, ["learners", "rsl"])
     assert bad.exit_code == 2
     assert bad.output.strip().startswith("juggler: error: no registered learner 'rsl'")

@@ -1075,7 +1075,11 @@ def learners(name: str | None, as_json: bool) -> None:
     With NAME, that learner's parameters one per line, with their meaning and valid values."""
     from juggler.learning.registry import LEARNERS, learner_catalogue
 
-    catalogue = learner_catalogue()
+    # The docstrings' ``literal`` quotes are markup, in the JSON as on the terminal.
+    catalogue = [{**entry, "summary": _plain_text(entry["summary"]),
+                  "parameter_help": {k: _plain_text(v)
+                                     for k, v in entry["parameter_help"].items()}}
+                 for entry in learner_catalogue()]
     if name is not None:
         if name not in LEARNERS:
             raise InputError(f"no registered learner {name!r}; the registered ones: "
@@ -1085,7 +1089,7 @@ def learners(name: str | None, as_json: bool) -> None:
             emit_json(entry)
             return
         out = Console(width=120)
-        out.print(f"{name}: {_plain_text(entry['summary'])}\nsource: {entry['source']}\n"
+        out.print(f"{name}: {entry['summary']}\nsource: {entry['source']}\n"
                   f"class: {entry['class']}", markup=False, highlight=False)
         if not entry["parameters"]:
             out.print("parameters: none")
@@ -1094,8 +1098,7 @@ def learners(name: str | None, as_json: bool) -> None:
         for col in ("parameter", "default", "meaning"):
             table.add_column(col, overflow="fold")
         for key, default in entry["parameters"].items():
-            table.add_row(key, json.dumps(default),
-                          _plain_text(entry["parameter_help"][key]) or "-")
+            table.add_row(key, json.dumps(default), entry["parameter_help"][key] or "-")
         out.print(table)
         return
     if as_json:
@@ -1106,8 +1109,7 @@ def learners(name: str | None, as_json: bool) -> None:
         table.add_column(col)
     for entry in catalogue:
         params = ", ".join(f"{k}={json.dumps(v)}" for k, v in entry["parameters"].items())
-        table.add_row(entry["name"], params or "-", _plain_text(entry["summary"]),
-                      entry["source"])
+        table.add_row(entry["name"], params or "-", entry["summary"], entry["source"])
     out = Console(width=200)
     out.print(table)
     out.print("Each parameter's meaning and valid values: juggler learners NAME.")
