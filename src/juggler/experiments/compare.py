@@ -271,8 +271,8 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
     every seed, and (``floor``) juggle each world's noise-only twin, and (``physical_twin``)
     its physical twin, on the same evaluation runs; write the table, figures, JSON and CSV to
     ``out_dir``."""
-    # Absolute: a worker process (joblib reuses them) may have another working directory.
     refuse_shared_stores([label for label, _ in learners], [p.name for p in worlds])
+    # Absolute: a worker process (joblib reuses them) may have another working directory.
     out = Path(out_dir).resolve()
     stores = out / "stores"
     stores.mkdir(parents=True, exist_ok=True)

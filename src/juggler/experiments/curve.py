@@ -88,8 +88,8 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
                     out_dir: str | Path, executor: Executor | None = None,
                     progress: Callable[[int], None] | None = None) -> LearningCurves:
     budgets = tuple(sorted(set(budgets)))
-    # Absolute: a worker process (joblib reuses them) may have another working directory.
     refuse_shared_stores([label for label, _ in learners], [world.name])
+    # Absolute: a worker process (joblib reuses them) may have another working directory.
     out = Path(out_dir).resolve()
     (out / "stores").mkdir(parents=True, exist_ok=True)
     tasks = [(world, learner, label, seed, budgets, runs, max_hits,
