@@ -277,7 +277,7 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
     stores = out / "stores"
     stores.mkdir(parents=True, exist_ok=True)
     tasks = [(params, learner, label, seed, practice_hits, runs, max_hits,
-              str(stores / f"{_slug(label)}--{_slug(params.name)}--seed{seed}.db"))
+              str(store_file(stores, label, params.name, seed)))
              for label, learner in learners for params in worlds for seed in seeds]
     refuse_foreign_stores([(task[0], task[1], task[3], Path(task[7])) for task in tasks])
     twins = [kind for kind, wanted in (("noise", floor), ("physical", physical_twin)) if wanted]
@@ -311,6 +311,12 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
 
 SLUG_MAX = 60
 """The longest name part of a store's file name (characters)."""
+
+
+def store_file(folder: Path, label: str, world: str, seed: int) -> Path:
+    """The store of one sweep session: ``LABEL--WORLD--seedS.db`` in ``folder``, each name
+    as a file-name part (:func:`_slug`)."""
+    return folder / f"{_slug(label)}--{_slug(world)}--seed{seed}.db"
 
 
 def _slug(text: str) -> str:

@@ -21,13 +21,13 @@ import numpy as np
 from juggler import software_versions
 from juggler.experiments.compare import (
     CompareEntry,
-    _slug,
     evaluation_entry,
     map_into_stores,
     practice_runs_to,
     refuse_foreign_stores,
     refuse_shared_stores,
     resumed_practice,
+    store_file,
     sweep_advice,
 )
 from juggler.experiments.outputs import write_together
@@ -93,7 +93,7 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
     out = Path(out_dir).resolve()
     (out / "stores").mkdir(parents=True, exist_ok=True)
     tasks = [(world, learner, label, seed, budgets, runs, max_hits,
-              str(out / "stores" / f"{_slug(label)}--{_slug(world.name)}--seed{seed}.db"))
+              str(store_file(out / "stores", label, world.name, seed)))
              for label, learner in learners for seed in seeds]
     refuse_foreign_stores([(world, task[1], task[3], Path(task[7])) for task in tasks])
     pairs = [pair for group in map_into_stores(executor or Executor(), curve_task, tasks,
