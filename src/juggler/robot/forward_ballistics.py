@@ -13,6 +13,7 @@ All quantities are in paddle coordinates (see :mod:`juggler.geometry`): metres, 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -68,6 +69,11 @@ class BallisticFit:
         numpy.ndarray
             Shape (3,) for a scalar time, (N, 3) for N times (m).
         """
+        if isinstance(t_s, float):  # the 30 Hz loop's case, without numpy's broadcasting
+            tau = t_s - self.t_ref_s
+            p = self.position_m + self.velocity_mps * tau
+            p[2] -= 0.5 * self.gravity_mps2 * tau * tau
+            return p
         tau = np.asarray(t_s, dtype=float) - self.t_ref_s
         p = self.position_m + self.velocity_mps * tau[..., None]
         p[..., 2] -= 0.5 * self.gravity_mps2 * tau * tau
@@ -86,6 +92,10 @@ class BallisticFit:
         numpy.ndarray
             Shape (3,) for a scalar time, (N, 3) for N times (m/s).
         """
+        if isinstance(t_s, float):  # the 30 Hz loop's case, without numpy's broadcasting
+            v = self.velocity_mps.copy()
+            v[2] -= self.gravity_mps2 * (t_s - self.t_ref_s)
+            return v
         tau = np.asarray(t_s, dtype=float) - self.t_ref_s
         v = np.broadcast_to(self.velocity_mps, (*tau.shape, 3)).copy()
         v[..., 2] -= self.gravity_mps2 * tau
@@ -124,7 +134,8 @@ class BallisticFit:
         discriminant = vz * vz + 2.0 * g * (float(self.position_m[2]) - height_m)
         if discriminant < 0.0:
             return None
-        return self.t_ref_s + (vz + np.sqrt(discriminant)) / g
+        # math.sqrt: a float, and correctly rounded as numpy's is.
+        return self.t_ref_s + (vz + math.sqrt(discriminant)) / g
 
 
 @dataclass(frozen=True, eq=False, slots=True)

@@ -28,10 +28,12 @@ def centroid_px(image: np.ndarray) -> np.ndarray | None:
     alike over rows). The sums are of whole numbers, exact, so this equals the mean of the
     bright pixels' indices to the last bit.
 
-    Only the band of rows from the first bright pixel to the last is counted (found with a
+    Only the band of rows from the first bright pixel to the last is looked at (found with a
     byte search, a few microseconds): a frame's ball covers a few hundred of its 65,536
     pixels, and counting per row and column over the whole image cost ~60 us a frame, the
-    largest item of the robot's per-frame work. Rows i0 + k add i0 N to the row sum.
+    largest item of the robot's per-frame work. Within the band, the bright pixels' flat
+    indices k give columns k mod width and rows i0 + k div width, and with S = sum k and
+    C = sum (k mod width), the row sum is (S - C) / width: whole numbers throughout.
     """
     raw = np.ascontiguousarray(image, dtype=bool).tobytes()
     first = raw.find(1)
@@ -39,13 +41,14 @@ def centroid_px(image: np.ndarray) -> np.ndarray | None:
         return None
     width = image.shape[1]
     top = first // width
-    band = np.frombuffer(raw, dtype=np.uint8, count=(raw.rfind(1) // width + 1 - top) * width,
-                         offset=top * width).reshape(-1, width)
-    per_row = band.sum(axis=1, dtype=np.int64)
-    total = int(per_row.sum())
-    per_col = band.sum(axis=0, dtype=np.int64)
-    u = int(per_col @ np.arange(width)) / total + 0.5
-    v = (int(per_row @ np.arange(per_row.size)) + top * total) / total + 0.5
+    band = np.frombuffer(raw, dtype=bool, count=(raw.rfind(1) // width + 1 - top) * width,
+                         offset=top * width)
+    (index,) = band.nonzero()  # on booleans: several times faster than on bytes
+    total = index.size
+    column_sum = int((index % width).sum())
+    row_sum = (int(index.sum()) - column_sum) // width
+    u = column_sum / total + 0.5
+    v = (row_sum + top * total) / total + 0.5
     return np.array([u, v])
 
 
@@ -63,13 +66,22 @@ class Vision:
                 offsets.append(axes[:, k] @ centre)
         self._pinv = np.linalg.pinv(np.array(rows))
         self._offsets = np.array(offsets)
+        self._offset_pairs = [(float(offsets[i]), float(offsets[i + 1]))
+                              for i in range(0, len(offsets), 2)]
+        self._image_centre = tuple(self.image_centre_px.tolist())
         self._waiting: dict[float, dict[str, np.ndarray | None]] = {}
 
     def locate(self, centroids: dict[str, np.ndarray]) -> np.ndarray:
         """Ball position (3,) from the two cameras' centroids (u, v) in pixels."""
-        b = np.concatenate([(centroids[name] - self.image_centre_px) * self.metres_per_px
-                            for name in geometry.CAMERAS]) + self._offsets
-        return self._pinv @ b
+        # The right-hand side in floats, elementwise as numpy would compute it (it runs for
+        # every frame pair); the solve stays numpy's.
+        s, (u0, v0) = self.metres_per_px, self._image_centre
+        b = []
+        for name, (offset_u, offset_v) in zip(geometry.CAMERAS, self._offset_pairs,
+                                              strict=True):
+            u, v = np.asarray(centroids[name], dtype=float).tolist()
+            b += [(u - u0) * s + offset_u, (v - v0) * s + offset_v]
+        return self._pinv @ np.array(b)
 
     def add_frame(self, frame: CameraFrame) -> tuple[float, np.ndarray] | None:
         """Take one frame; when both cameras' frames of an instant are in, return

@@ -107,6 +107,7 @@ class TrueCamera:
         self.perspective = params.projection == "perspective"
         half = 0.5 * params.resolution_px
         self.principal_point_px = np.array([half, half])
+        self._half_px = half
         if self.perspective:
             self.focal_px = half * params.distance_m / (0.5 * params.field_of_view_m)
         else:
@@ -146,13 +147,14 @@ class TrueCamera:
         n = self.resolution_px
         image = np.zeros((n, n), dtype=bool)
         centre_c = self.to_camera(ball_centre_m)
-        cx, cy, cz = float(centre_c[0]), float(centre_c[1]), float(centre_c[2])
+        cx, cy, cz = centre_c.tolist()
         if self.perspective and cz <= self.ball_radius_m:
             return image
         # The projection of :meth:`project`, on the camera coordinates already at hand (the
         # same floating-point operations, so the same image to the bit); a frame is rendered
-        # 60 times a simulated second, and numpy calls on 3-vectors cost a microsecond each.
-        u0, v0 = self.principal_point_px
+        # 60 times a simulated second, and numpy calls on 3-vectors cost a microsecond each
+        # (and numpy scalars ten times a float's arithmetic).
+        u0 = v0 = self._half_px
         if self.perspective:
             f = self.focal_px
             centre_u, centre_v = u0 + f * cx / cz, v0 + f * cy / cz
@@ -179,16 +181,16 @@ class TrueCamera:
         i1 = min(math.ceil(centre_v + margin), n)
         if j0 >= j1 or i0 >= i1:
             return image
-        rays = self._pixel_rays()
+        rays = self._rays or self._pixel_rays()
         if self.perspective:
             # Ray through a pixel centre: (a, b, 1), a = u/f, b = v/f; the ball centre C is at
             # distance sqrt(|C|^2 - (C.r)^2) from it, with C.r = (Cx a + Cy b + Cz)/|(a, b, 1)|.
-            a, b, length = (_box(ray, i0, i1, j0, j1) for ray in rays)
+            a, b, length = [_box(ray, i0, i1, j0, j1) for ray in rays]
             along = (cx * a + cy * b + cz) / length
             off_axis = np.sqrt(np.maximum(centre_c @ centre_c - along * along, 0.0))
             signed_px = (off_axis - self.ball_radius_m) * f / along
         else:
-            us, vs = (_box(ray, i0, i1, j0, j1) for ray in rays)
+            us, vs = [_box(ray, i0, i1, j0, j1) for ray in rays]
             off_axis = np.hypot(us - cx, vs - cy)
             signed_px = (off_axis - self.ball_radius_m) / s
         if rng is None or self.params.pixel_noise_std == 0.0:

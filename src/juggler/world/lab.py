@@ -268,9 +268,10 @@ class Lab:
         shaped = surface.shaped
         apex = impacts.apex_m
         in_contact = impacts.in_contact
+        height = qpos.item  # the ball's height as a Python float: cheaper to compare
         tick = self.tick
         end = tick + n_ticks
-        z = qpos[z_index]
+        z = height(z_index)
         while tick < end:
             k = tick - start
             swinging = 0 <= k < n_rows
@@ -305,10 +306,11 @@ class Lab:
             if swinging and (abs(force(j1)) >= s1 or abs(force(j2)) >= s2
                              or abs(force(j3)) >= s3):
                 saturated += 1  # a motor at its torque limit: the swing is not the plan
-            z = qpos[z_index]
+            z = height(z_index)
             if z > apex:
                 apex = z
-            if (d.ncon > 0) != in_contact:
+            # A flight step detects no contacts (ncon is 0), and is never taken in contact.
+            if not flight and (d.ncon > 0) != in_contact:
                 impacts.apex_m = apex
                 if in_contact:
                     impacts.left(tick)

@@ -53,7 +53,7 @@ class PaddleSurface:
 
     # Set by reset() -> draw() -> apply_at(): this impact's draws and the next touch's contact.
     _drawn_restitution: float
-    _drawn_tilt: np.ndarray
+    _drawn_tilt: list[float]
     restitution: float
     tilt_rad: tuple[float, float]
 
@@ -68,12 +68,23 @@ class PaddleSurface:
         # compiler marked it as sharing a frame with the body and would skip geom_quat.
         m.geom_sameframe[geom] = 0
         self._paddle_geom_pos = m.geom_pos[geom].copy()
-        # Buffers MuJoCo's quaternion functions write into (copied into the model each time).
-        self._quat, self._out, self._rotation = np.empty(4), np.empty(4), np.empty(9)
+        # Buffers MuJoCo's quaternion functions write into, and views of the model's rows
+        # that apply_at() sets (it runs on every tick the ball is near the paddle, and each
+        # attribute access of MjModel makes a new numpy view).
+        self._quat, self._rotation = np.empty(4), np.empty(9)
+        self._normal = self._rotation.reshape(3, 3)[:, 2]  # a strided view, as it was made
+        self._rotvec, self._axis = np.zeros(3), np.empty(3)
+        self._surface, self._shifted = np.empty(3), np.empty(3)
+        self._geom_quat = m.geom_quat[geom]
+        self._geom_pos = m.geom_pos[geom]
+        self._solref = m.pair_solref[physics.ball_paddle_pair]
         self._curvature = np.asarray(params.surface_curvature_per_m, dtype=float)
+        self._curvature_xy = tuple(self._curvature.tolist())
         self._half_m = 0.5 * params.size_m
         # Bumps as columns: centres x, y, amplitudes, widths (None: a paddle without any).
         self._bumps = np.array(params.bumps, dtype=float).T if params.bumps else None
+        self._bump_inv_w2 = None if self._bumps is None else 1.0 / (self._bumps[3]
+                                                                    * self._bumps[3])
         self._speed_slope = params.restitution_speed_slope_s_per_m
         self.shaped = bool(np.any(self._curvature != 0.0) or params.restitution_edge_loss > 0.0
                            or self._bumps is not None or self._speed_slope > 0.0)
@@ -95,7 +106,7 @@ class PaddleSurface:
         self._drawn_restitution = float(np.clip(self._rng.normal(p.restitution,
                                                                  p.restitution_std),
                                                 *RESTITUTION_RANGE))
-        self._drawn_tilt = self._rng.normal(0.0, p.surface_tilt_std_rad, 2)
+        self._drawn_tilt = self._rng.normal(0.0, p.surface_tilt_std_rad, 2).tolist()
         self.apply_at(0.0, 0.0)
 
     def shape_under_ball(self) -> None:
@@ -110,8 +121,8 @@ class PaddleSurface:
         speed = None
         if self._speed_slope > 0.0:
             position, velocity = physics.ball_state()
-            normal = physics.paddle_pose()[1][:, 2]
-            speed = abs(float(normal @ (velocity - physics.paddle_point_velocity(position))))
+            speed = abs(float(physics.paddle_normal()
+                              @ (velocity - physics.paddle_point_velocity(position))))
         self.apply_at(min(max(float(local[0]), -half), half),
                       min(max(float(local[1]), -half), half), normal_speed_mps=speed)
 
@@ -124,9 +135,9 @@ class PaddleSurface:
         (0, 0, 0) on a paddle without bumps."""
         if self._bumps is None:
             return 0.0, 0.0, 0.0
-        cx, cy, a, w = self._bumps
+        cx, cy, a, _ = self._bumps
         dx, dy = x_m - cx, y_m - cy
-        inv_w2 = 1.0 / (w * w)
+        inv_w2 = self._bump_inv_w2
         ag = a * np.exp(-0.5 * (dx * dx + dy * dy) * inv_w2)
         return (float(ag.sum()), float(-(ag * dx * inv_w2).sum()),
                 float(-(ag * dy * inv_w2).sum()))
@@ -140,11 +151,11 @@ class PaddleSurface:
         tilted from the paddle's by the random tilt plus the surface's slope (module
         docstring), and the plane passes through the surface point (x, y, h(x, y)).
         """
+        # Python floats and preallocated arrays where the old code made numpy scalars and
+        # new arrays: the same operations in the same order (the dot products still numpy's,
+        # on arrays of the same layout), so the same numbers to the bit.
         p = self.params
-        physics = self._physics
-        m = physics.model
-        geom = physics.paddle_geom
-        cx, cy = self._curvature
+        cx, cy = self._curvature_xy
         half = self._half_m
         e = self._drawn_restitution
         if normal_speed_mps is not None:
@@ -153,30 +164,35 @@ class PaddleSurface:
                         RESTITUTION_RANGE[0]), RESTITUTION_RANGE[1])
         e = max(e - p.restitution_edge_loss * (x_m * x_m + y_m * y_m)
                 / (half * half), MIN_CONTACT_RESTITUTION)
-        m.pair_solref[physics.ball_paddle_pair, 1] = -restitution_damping(
-            e, p.contact_stiffness)
+        self._solref[1] = -restitution_damping(e, p.contact_stiffness)
+        tilt_x, tilt_y = self._drawn_tilt
         if self._bumps is None:
             bump_height = 0.0
-            rotvec = np.array([self._drawn_tilt[0] + math.atan(cy * y_m),
-                               self._drawn_tilt[1] - math.atan(cx * x_m), 0.0])
+            rotvec_x = tilt_x + math.atan(cy * y_m)
+            rotvec_y = tilt_y - math.atan(cx * x_m)
         else:
             bump_height, slope_x, slope_y = self.bump_height_and_slope(x_m, y_m)
-            rotvec = np.array([self._drawn_tilt[0] + math.atan(cy * y_m + slope_y),
-                               self._drawn_tilt[1] - math.atan(cx * x_m + slope_x), 0.0])
-        # |rotvec| as np.linalg.norm computes it (sqrt of the dot product), minus its wrapper:
-        # this runs on every tick the ball is near the paddle.
+            rotvec_x = tilt_x + math.atan(cy * y_m + slope_y)
+            rotvec_y = tilt_y - math.atan(cx * x_m + slope_x)
+        rotvec = self._rotvec  # its z stays 0
+        rotvec[0], rotvec[1] = rotvec_x, rotvec_y
+        # |rotvec| as np.linalg.norm computes it (sqrt of the dot product), minus its wrapper.
         angle = math.sqrt(rotvec.dot(rotvec))
-        quat, out, rotation = self._quat, self._out, self._rotation
-        mujoco.mju_axisAngle2Quat(quat, rotvec / max(angle, TINY_ANGLE_RAD), angle)
-        mujoco.mju_mulQuat(out, quat, self._paddle_quat)
-        m.geom_quat[geom] = out
+        quat, rotation, out = self._quat, self._rotation, self._geom_quat
+        np.divide(rotvec, max(angle, TINY_ANGLE_RAD), out=self._axis)
+        mujoco.mju_axisAngle2Quat(quat, self._axis, angle)
+        mujoco.mju_mulQuat(out, quat, self._paddle_quat)  # into the model's geom_quat
         if self.shaped:
             # Move the box along its normal so that its top face is the tangent plane.
             mujoco.mju_quat2Mat(rotation, out)
-            normal = rotation.reshape(3, 3)[:, 2]
-            surface = np.array([x_m, y_m,
-                                0.5 * (cx * x_m * x_m + cy * y_m * y_m) + bump_height])
-            shift = float(normal @ (surface - self._paddle_geom_pos)) - 0.5 * p.thickness_m
-            m.geom_pos[geom] = self._paddle_geom_pos + shift * normal
+            normal = self._normal
+            surface = self._surface
+            pos = self._paddle_geom_pos
+            surface[0] = x_m - pos[0]
+            surface[1] = y_m - pos[1]
+            surface[2] = (0.5 * (cx * x_m * x_m + cy * y_m * y_m) + bump_height) - pos[2]
+            shift = float(normal @ surface) - 0.5 * p.thickness_m
+            np.multiply(normal, shift, out=self._shifted)
+            np.add(pos, self._shifted, out=self._geom_pos)
         self.restitution = e
-        self.tilt_rad = (float(rotvec[0]), float(rotvec[1]))
+        self.tilt_rad = (rotvec_x, rotvec_y)

@@ -61,6 +61,20 @@ class Physics:
         self.paddle_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "paddle")
         self.paddle_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "paddle")
         self.ball_paddle_pair = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_PAIR, "ball_paddle")
+        # Views into MuJoCo's arrays, made once: the queries below run on every tick the ball
+        # is near the paddle, and each attribute access of MjData makes a new numpy view.
+        # The arrays are never reallocated (a reset rewrites them in place), and a view has
+        # the layout of the expression it stands for, so the same numbers come out to the bit.
+        d = self.data
+        self._ball_pos = d.qpos[self.ball_qpos:self.ball_qpos + 3]
+        self._ball_vel = d.qvel[self.ball_dof:self.ball_dof + 3]
+        self._paddle_xpos = d.xpos[self.paddle_body]
+        self._paddle_xmat = d.xmat[self.paddle_body].reshape(3, 3)
+        self._paddle_xmat_t = self._paddle_xmat.T
+        self._paddle_normal = self._paddle_xmat[:, 2]
+        self._twist = np.empty(6)
+        self._geom_xpos = d.geom_xpos[self.paddle_geom]
+        self._geom_normal = d.geom_xmat[self.paddle_geom, 2::3]
         sim = params.simulation
         self.fine_timestep_s = sim.timestep_s
         self.flight_timestep_s = sim.control_period_s
@@ -96,8 +110,7 @@ class Physics:
     # ------------------------------------------------------------------ ball
     def ball_state(self) -> tuple[np.ndarray, np.ndarray]:
         """Ball-centre position (3,) in m and linear velocity (3,) in m/s, both copies."""
-        b, v = self.ball_qpos, self.ball_dof
-        return self.data.qpos[b:b + 3].copy(), self.data.qvel[v:v + 3].copy()
+        return self._ball_pos.copy(), self._ball_vel.copy()
 
     def ball_position_m(self) -> np.ndarray:
         return self.ball_state()[0]
@@ -114,8 +127,7 @@ class Physics:
         """Ball centre in the paddle body's frame (3,), m: p_local = R^T (p - o), with o the
         top-surface centre and R the paddle's rotation. z is the height above the surface
         plane (of a flat paddle)."""
-        d, body, b = self.data, self.paddle_body, self.ball_qpos
-        return d.xmat[body].reshape(3, 3).T @ (d.qpos[b:b + 3] - d.xpos[body])
+        return self._paddle_xmat_t @ (self._ball_pos - self._paddle_xpos)
 
     @contextlib.contextmanager
     def ball_placed_at(self, position_m: np.ndarray) -> Iterator[None]:
@@ -142,18 +154,27 @@ class Physics:
 
     def paddle_pose(self) -> tuple[np.ndarray, np.ndarray]:
         """Position of the paddle's top-surface centre (3,), m, and its rotation (3, 3)."""
-        d, body = self.data, self.paddle_body
-        return d.xpos[body].copy(), d.xmat[body].reshape(3, 3).copy()
+        return self._paddle_xpos.copy(), self._paddle_xmat.copy()
 
     def paddle_point_velocity(self, point_m: np.ndarray) -> np.ndarray:
         """Velocity (3,), m/s, of the paddle's material point at ``point_m``:
         v = v_o + w x (p - o), with o the paddle body's origin, v_o its velocity and w the
         paddle's angular velocity."""
-        d = self.data
-        twist = np.empty(6)  # (angular, linear), in the world frame (flag 0)
-        mujoco.mj_objectVelocity(self.model, d, mujoco.mjtObj.mjOBJ_XBODY, self.paddle_body,
-                                 twist, 0)
-        return twist[3:] + np.cross(twist[:3], point_m - d.xpos[self.paddle_body])
+        twist = self._twist  # (angular, linear), in the world frame (flag 0)
+        mujoco.mj_objectVelocity(self.model, self.data, mujoco.mjtObj.mjOBJ_XBODY,
+                                 self.paddle_body, twist, 0)
+        w0, w1, w2, v0, v1, v2 = twist.tolist()
+        o0, o1, o2 = self._paddle_xpos.tolist()
+        r0, r1, r2 = point_m[0] - o0, point_m[1] - o1, point_m[2] - o2
+        # w x r written out: np.cross computes each component the same way (two products,
+        # then their difference), at ten times the cost of these scalars.
+        return np.array([v0 + (w1 * r2 - w2 * r1), v1 + (w2 * r0 - w0 * r2),
+                         v2 + (w0 * r1 - w1 * r0)])
+
+    def paddle_normal(self) -> np.ndarray:
+        """The paddle's surface normal (3,), its z axis in the world frame: a live view of
+        MuJoCo's rotation (the next step changes it), not a copy."""
+        return self._paddle_normal
 
     # ------------------------------------------------------------------ contact
     def ball_gap_m(self) -> float:
@@ -165,9 +186,8 @@ class Physics:
         with c the paddle box's centre, t its thickness and r the ball's radius. The box lies
         wholly below that plane, so a ball with gap > 0 cannot touch it.
         """
-        d, geom, b = self.data, self.paddle_geom, self.ball_qpos
-        normal = d.geom_xmat[geom, 2::3]  # third column of the row-major rotation
-        return (float(normal @ (d.qpos[b:b + 3] - d.geom_xpos[geom]))
+        # The normal is the third column of the row-major rotation (a strided view).
+        return (float(self._geom_normal @ (self._ball_pos - self._geom_xpos))
                 - 0.5 * self.paddle_thickness_m - self.ball_radius_m)
 
     def ball_touches_paddle(self) -> bool:
