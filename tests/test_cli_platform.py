@@ -570,3 +570,18 @@ def test_cli_learners_text_is_plain_and_says_when_there_are_no_parameters() -> N
     assert "parameters: none" in text and "┏" not in text
     assert "``" not in text and "aim = target" in text
     assert "``" not in _invoke("learners").stdout
+
+
+def test_cli_learners_name_writes_values_as_param_reads_them() -> None:
+    """The table showed JSON's null beside meanings in Python's None and True; --param reads
+    TOML, which has true but no null (an unset parameter is left out)."""
+    text = _invoke("learners", "newton").stdout
+    table, _, note = text.rpartition("unset: leave the parameter out")
+    assert note, text
+    assert "null" not in table and "None" not in table and "True" not in table
+    assert "unset means zero" in table and "(true)" in table
+    listing = _invoke("learners").stdout
+    assert "initial_correction=unset" in listing and "null" not in listing
+    # Machine output keeps JSON's null.
+    assert json.loads(_invoke("learners", "newton", "--json").stdout)[
+        "parameters"]["initial_correction"] is None

@@ -456,6 +456,21 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
               f"report: {paths['report']} ({took})")
 
 
+def _as_typed(value: Any) -> str:
+    """A learner parameter's value as ``--param`` reads it (TOML): true, 0.5, [0, 0, 0],
+    "auto"; ``unset`` for None, which TOML cannot write (the parameter is left out)."""
+    return "unset" if value is None else json.dumps(value)
+
+
+def _in_command_line_words(text: str) -> str:
+    """A parameter's docstring meaning in the command line's words: Python's True, False and
+    None as ``--param`` writes them (true, false, and unset: left out)."""
+    import re
+
+    words = {"True": "true", "False": "false", "None": "unset"}
+    return re.sub(r"\b(True|False|None)\b", lambda m: words[m.group(1)], text)
+
+
 def _learner_help() -> str:
     from juggler.learning import LEARNERS
 
@@ -1098,8 +1113,11 @@ def learners(name: str | None, as_json: bool) -> None:
         for col in ("parameter", "default", "meaning"):
             table.add_column(col, overflow="fold")
         for key, default in entry["parameters"].items():
-            table.add_row(key, json.dumps(default), entry["parameter_help"][key] or "-")
+            table.add_row(key, _as_typed(default),
+                          _in_command_line_words(entry["parameter_help"][key] or "-"))
         out.print(table)
+        if any(v is None for v in entry["parameters"].values()):
+            out.print("unset: leave the parameter out (None from Python).")
         return
     if as_json:
         emit_json(catalogue)
@@ -1108,7 +1126,7 @@ def learners(name: str | None, as_json: bool) -> None:
     for col in ("name", "parameters", "what it does", "source"):
         table.add_column(col)
     for entry in catalogue:
-        params = ", ".join(f"{k}={json.dumps(v)}" for k, v in entry["parameters"].items())
+        params = ", ".join(f"{k}={_as_typed(v)}" for k, v in entry["parameters"].items())
         table.add_row(entry["name"], params or "-", entry["summary"], entry["source"])
     out = Console(width=200)
     out.print(table)
