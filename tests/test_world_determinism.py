@@ -94,3 +94,38 @@ def test_reset_leaves_the_callers_seed_as_it_was() -> None:
     fresh.reset(np.random.SeedSequence(5).spawn(1)[0])
     fresh.run_ticks(40)
     np.testing.assert_array_equal(fresh.physics.data.qpos, states[0][0])
+
+
+@pytest.mark.parametrize("how", ["deepcopy", "pickle"])
+def test_a_copied_lab_juggles_on_its_own_data(how: str) -> None:
+    """The lab's hot paths read MuJoCo through views made once; a copy (a Gymnasium
+    environment's deepcopy, a pickle to a worker) must bind its own, not keep arrays that
+    stopped following its data. Both labs, from the same state, tick on to the same numbers,
+    and each one's queries answer for its own ball."""
+    import copy
+    import pickle
+
+    import numpy as np
+
+    from juggler.world.lab import Lab
+    from juggler.world.params import load_world
+
+    lab = Lab(load_world("workshop"))  # shaped: bumps and a speed-dependent restitution
+    lab.reset(5)
+    lab.run_ticks(500, cameras=False)  # the ball falls towards the still paddle
+    twin = copy.deepcopy(lab) if how == "deepcopy" else pickle.loads(pickle.dumps(lab))
+    for each in (lab, twin):
+        each.run_ticks(400, cameras=False)  # through the bounce
+    assert lab.impacts.log.impacts and len(twin.impacts.log.impacts) == len(
+        lab.impacts.log.impacts)
+    for a, b in ((lab.physics, twin.physics),):
+        assert np.array_equal(a.ball_state()[0], b.ball_state()[0])
+        assert a.ball_gap_m() == b.ball_gap_m()
+        assert np.array_equal(b.ball_state()[0], b.data.qpos[b.ball_qpos:b.ball_qpos + 3])
+    assert np.array_equal(twin.model.geom_quat, lab.model.geom_quat)
+    twin.run_ticks(50, cameras=False)  # the twin moves on alone: only its answers change
+    assert not np.array_equal(twin.physics.ball_state()[0], lab.physics.ball_state()[0])
+    b = twin.physics
+    assert np.array_equal(b.ball_state()[0], b.data.qpos[b.ball_qpos:b.ball_qpos + 3])
+    assert np.array_equal(twin.physics.paddle_pose()[0],
+                          twin.data.xpos[twin.physics.paddle_body])

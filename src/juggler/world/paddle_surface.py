@@ -68,16 +68,7 @@ class PaddleSurface:
         # compiler marked it as sharing a frame with the body and would skip geom_quat.
         m.geom_sameframe[geom] = 0
         self._paddle_geom_pos = m.geom_pos[geom].copy()
-        # Buffers MuJoCo's quaternion functions write into, and views of the model's rows
-        # that apply_at() sets (it runs on every tick the ball is near the paddle, and each
-        # attribute access of MjModel makes a new numpy view).
-        self._quat, self._rotation = np.empty(4), np.empty(9)
-        self._normal = self._rotation.reshape(3, 3)[:, 2]  # a strided view, as it was made
-        self._rotvec, self._axis = np.zeros(3), np.empty(3)
-        self._surface, self._shifted = np.empty(3), np.empty(3)
-        self._geom_quat = m.geom_quat[geom]
-        self._geom_pos = m.geom_pos[geom]
-        self._solref = m.pair_solref[physics.ball_paddle_pair]
+        self._bind_views()
         self._curvature = np.asarray(params.surface_curvature_per_m, dtype=float)
         self._curvature_xy = tuple(self._curvature.tolist())
         self._half_m = 0.5 * params.size_m
@@ -91,6 +82,30 @@ class PaddleSurface:
         """Whether the contact depends on where (or how fast) the ball touches: a warp, bumps,
         a dead rim or a speed-dependent restitution."""
         self.reset(seed)
+
+    _VIEWS = ("_rotation", "_normal", "_geom_quat", "_geom_pos", "_solref")
+
+    def _bind_views(self) -> None:
+        """Buffers MuJoCo's quaternion functions write into, and views of the model's rows
+        that :meth:`apply_at` sets: it runs on every tick the ball is near the paddle, and
+        each attribute access of MjModel makes a new numpy view."""
+        m, geom = self._physics.model, self._physics.paddle_geom
+        self._quat, self._rotation = np.empty(4), np.empty(9)
+        self._normal = self._rotation.reshape(3, 3)[:, 2]  # a strided view, as it was made
+        self._rotvec, self._axis = np.zeros(3), np.empty(3)
+        self._surface, self._shifted = np.empty(3), np.empty(3)
+        self._geom_quat = m.geom_quat[geom]
+        self._geom_pos = m.geom_pos[geom]
+        self._solref = m.pair_solref[self._physics.ball_paddle_pair]
+
+    def __getstate__(self) -> dict:
+        """A copy or pickle leaves the views out and binds them to its own model again (a
+        copied view would be an array of its own, not the new model's)."""
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
 
     def reset(self, seed: np.random.SeedSequence | int) -> None:
         """Start a run: a new generator for the impacts' draws, and the first impact's draw."""

@@ -61,20 +61,7 @@ class Physics:
         self.paddle_geom = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_GEOM, "paddle")
         self.paddle_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, "paddle")
         self.ball_paddle_pair = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_PAIR, "ball_paddle")
-        # Views into MuJoCo's arrays, made once: the queries below run on every tick the ball
-        # is near the paddle, and each attribute access of MjData makes a new numpy view.
-        # The arrays are never reallocated (a reset rewrites them in place), and a view has
-        # the layout of the expression it stands for, so the same numbers come out to the bit.
-        d = self.data
-        self._ball_pos = d.qpos[self.ball_qpos:self.ball_qpos + 3]
-        self._ball_vel = d.qvel[self.ball_dof:self.ball_dof + 3]
-        self._paddle_xpos = d.xpos[self.paddle_body]
-        self._paddle_xmat = d.xmat[self.paddle_body].reshape(3, 3)
-        self._paddle_xmat_t = self._paddle_xmat.T
-        self._paddle_normal = self._paddle_xmat[:, 2]
-        self._twist = np.empty(6)
-        self._geom_xpos = d.geom_xpos[self.paddle_geom]
-        self._geom_normal = d.geom_xmat[self.paddle_geom, 2::3]
+        self._bind_views()
         sim = params.simulation
         self.fine_timestep_s = sim.timestep_s
         self.flight_timestep_s = sim.control_period_s
@@ -86,6 +73,34 @@ class Physics:
         than it can close in one step (``juggler.world.lab.FINE_GAP_M``), so it would find
         no contact, and MuJoCo's collision pass is ~6 % of a step (4 of them per RK4 step).
         With no contact either way, the step's numbers are the same to the bit."""
+
+    _VIEWS = ("_ball_pos", "_ball_vel", "_paddle_xpos", "_paddle_xmat", "_paddle_xmat_t",
+              "_paddle_normal", "_geom_xpos", "_geom_normal")
+
+    def _bind_views(self) -> None:
+        """Views into MuJoCo's arrays, made once: the queries below run on every tick the ball
+        is near the paddle, and each attribute access of MjData makes a new numpy view. The
+        arrays are never reallocated (a reset rewrites them in place), and a view has the
+        layout of the expression it stands for, so the same numbers come out to the bit."""
+        d = self.data
+        self._ball_pos = d.qpos[self.ball_qpos:self.ball_qpos + 3]
+        self._ball_vel = d.qvel[self.ball_dof:self.ball_dof + 3]
+        self._paddle_xpos = d.xpos[self.paddle_body]
+        self._paddle_xmat = d.xmat[self.paddle_body].reshape(3, 3)
+        self._paddle_xmat_t = self._paddle_xmat.T
+        self._paddle_normal = self._paddle_xmat[:, 2]
+        self._geom_xpos = d.geom_xpos[self.paddle_geom]
+        self._geom_normal = d.geom_xmat[self.paddle_geom, 2::3]
+        self._twist = np.empty(6)
+
+    def __getstate__(self) -> dict:
+        """A copy or pickle leaves the views out (copied, they would be arrays of their own,
+        not the new data's) and binds them to its own data again (:meth:`__setstate__`)."""
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
 
     # ------------------------------------------------------------------ the step
     def use_fine_step(self) -> None:
