@@ -122,6 +122,9 @@ class Lab:
         # close to it is a saturated motor.
         self._saturation_nm = (np.asarray(params.arm.torque_limit_nm, dtype=float)
                                * (1.0 - SATURATION_TOLERANCE))
+        self._saturation_by_dof = tuple(zip(self.physics.arm_dof.tolist(),
+                                            self._saturation_nm.tolist(), strict=True))
+        """(joint's dof, its saturation torque) for the hot loop's check, as floats."""
         self.surface = PaddleSurface(self.physics, params.paddle)
         self.impacts = ImpactRecorder(self.physics, self.control_period_s)
         self.sensors = CameraRig(self.cameras, params.cameras, self.physics,
@@ -258,8 +261,7 @@ class Lab:
         ctrl, qpos, qvel = d.ctrl, d.qpos, d.qvel
         # Joint forces by index, scalars: a numpy expression here would allocate every tick.
         force = d.qfrc_actuator.item  # a Python float by index: no numpy scalar made
-        (j1, s1), (j2, s2), (j3, s3) = zip(physics.arm_dof.tolist(),
-                                           self._saturation_nm.tolist(), strict=True)
+        (j1, s1), (j2, s2), (j3, s3) = self._saturation_by_dof
         saturated = 0
         z_index = physics.ball_qpos + 2
         vz_index = physics.ball_dof + 2
@@ -342,7 +344,8 @@ class Lab:
             if tick >= capture:
                 sensors.expose(tick)
                 capture = sensors.next_capture_tick
-        physics.use_fine_step()
+        if flight:  # a fine last tick left the options fine already
+            physics.use_fine_step()
         self._flight_tick = flight
         self.fine_ticks += fine_ticks
         self.saturated_ticks += saturated
