@@ -65,7 +65,6 @@ class Vision:
                 rows.append(axes[:, k])
                 offsets.append(axes[:, k] @ centre)
         self._pinv = np.linalg.pinv(np.array(rows))
-        self._offsets = np.array(offsets)
         self._offset_pairs = [(float(offsets[i]), float(offsets[i + 1]))
                               for i in range(0, len(offsets), 2)]
         self._image_centre = tuple(self.image_centre_px.tolist())

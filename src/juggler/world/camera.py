@@ -181,7 +181,7 @@ class TrueCamera:
         i1 = min(math.ceil(centre_v + margin), n)
         if j0 >= j1 or i0 >= i1:
             return image
-        rays = self._rays or self._pixel_rays()
+        rays = self._pixel_rays()
         if self.perspective:
             # Ray through a pixel centre: (a, b, 1), a = u/f, b = v/f; the ball centre C is at
             # distance sqrt(|C|^2 - (C.r)^2) from it, with C.r = (Cx a + Cy b + Cz)/|(a, b, 1)|.

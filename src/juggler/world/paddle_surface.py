@@ -30,7 +30,7 @@ import numpy as np
 
 from juggler.world.model import restitution_damping
 from juggler.world.params import RESTITUTION_RANGE, PaddleParams
-from juggler.world.physics import Physics
+from juggler.world.physics import BoundViews, Physics
 
 MIN_CONTACT_RESTITUTION = 0.05
 """Floor of the restitution at a point of the paddle. The damping needs ln e finite, and the
@@ -42,7 +42,7 @@ TINY_ANGLE_RAD = 1e-300
 rotation is arbitrary, and dividing by this keeps it finite (the rotation is still zero)."""
 
 
-class PaddleSurface:
+class PaddleSurface(BoundViews):
     """The ball-paddle contact of one lab: draws each impact's restitution and tilt, and poses
     the contact geom and its damping for where the ball will touch.
 
@@ -83,7 +83,8 @@ class PaddleSurface:
         a dead rim or a speed-dependent restitution."""
         self.reset(seed)
 
-    _VIEWS = ("_rotation", "_normal", "_geom_quat", "_geom_pos", "_solref")
+    _VIEWS = ("_quat", "_rotation", "_normal", "_rotvec", "_axis", "_surface", "_shifted",
+              "_geom_quat", "_geom_pos", "_solref")
 
     def _bind_views(self) -> None:
         """Buffers MuJoCo's quaternion functions write into, and views of the model's rows
@@ -97,15 +98,6 @@ class PaddleSurface:
         self._geom_quat = m.geom_quat[geom]
         self._geom_pos = m.geom_pos[geom]
         self._solref = m.pair_solref[self._physics.ball_paddle_pair]
-
-    def __getstate__(self) -> dict:
-        """A copy or pickle leaves the views out and binds them to its own model again (a
-        copied view would be an array of its own, not the new model's)."""
-        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._bind_views()
 
     def reset(self, seed: np.random.SeedSequence | int) -> None:
         """Start a run: a new generator for the impacts' draws, and the first impact's draw."""

@@ -34,7 +34,26 @@ FLIGHT_INTEGRATORS = {
 """``simulation.flight_integrator`` names to MuJoCo's integrators."""
 
 
-class Physics:
+class BoundViews:
+    """For objects that keep numpy views of MuJoCo's arrays (and scratch buffers beside them),
+    made by ``_bind_views`` and named in ``_VIEWS``: a copy or pickle leaves them out and
+    binds its own again. Copied, a view would become an array of its own that no longer
+    follows the new model or data."""
+
+    _VIEWS: tuple[str, ...] = ()
+
+    def _bind_views(self) -> None:
+        raise NotImplementedError
+
+    def __getstate__(self) -> dict:
+        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
+
+    def __setstate__(self, state: dict) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
+
+
+class Physics(BoundViews):
     """The MuJoCo model (``model``) and state (``data``) of one lab, with named queries.
 
     Parameters
@@ -75,7 +94,7 @@ class Physics:
         With no contact either way, the step's numbers are the same to the bit."""
 
     _VIEWS = ("_ball_pos", "_ball_vel", "_paddle_xpos", "_paddle_xmat", "_paddle_xmat_t",
-              "_paddle_normal", "_geom_xpos", "_geom_normal")
+              "_paddle_normal", "_geom_xpos", "_geom_normal", "_twist")
 
     def _bind_views(self) -> None:
         """Views into MuJoCo's arrays, made once: the queries below run on every tick the ball
@@ -92,15 +111,6 @@ class Physics:
         self._geom_xpos = d.geom_xpos[self.paddle_geom]
         self._geom_normal = d.geom_xmat[self.paddle_geom, 2::3]
         self._twist = np.empty(6)
-
-    def __getstate__(self) -> dict:
-        """A copy or pickle leaves the views out (copied, they would be arrays of their own,
-        not the new data's) and binds them to its own data again (:meth:`__setstate__`)."""
-        return {k: v for k, v in self.__dict__.items() if k not in self._VIEWS}
-
-    def __setstate__(self, state: dict) -> None:
-        self.__dict__.update(state)
-        self._bind_views()
 
     # ------------------------------------------------------------------ the step
     def use_fine_step(self) -> None:
