@@ -8,6 +8,7 @@ the renderer tests skip with a reason when no context can be made (``skip_withou
 
 from __future__ import annotations
 
+import functools
 import os
 
 os.environ.setdefault("MUJOCO_GL", "egl")
@@ -61,3 +62,20 @@ def ideal_lab() -> Lab:
 @pytest.fixture(scope="module")
 def lab1989_lab() -> Lab:
     return Lab(load_world("lab1989"))
+
+
+SHORT_STAGES = {"first_hit_max_iterations": 2, "second_hit_single_max_iterations": 2,
+                "second_hit_max_iterations": 4}
+"""Learning stages given up after 2 (first hit) and 4 (second hit) iterations, where the
+protocol's caps are 8 and 20: for tests of what the protocol runs and writes, not of what it
+learns. lab1989's seed 1 takes 16 second-hit iterations, 9 s of a short protocol's 14."""
+
+
+@pytest.fixture
+def short_learning_stages(monkeypatch) -> None:
+    """``juggler reproduce`` (and any ``ProtocolConfig`` built while the test runs) with
+    :data:`SHORT_STAGES`: the stages still run, learn and are reported, in fewer iterations."""
+    from juggler.experiments import protocol
+
+    monkeypatch.setattr(protocol, "ProtocolConfig",
+                        functools.partial(protocol.ProtocolConfig, **SHORT_STAGES))

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import dataclasses
+import functools
 import json
 import re
 import sys
@@ -10,14 +10,22 @@ from pathlib import Path
 
 import pytest
 from click.testing import CliRunner
+from conftest import SHORT_STAGES
 
 from juggler.cli import main
 from juggler.experiments.parallel import Executor
-from juggler.experiments.protocol import Protocol, ProtocolConfig
+from juggler.experiments.protocol import Protocol, ProtocolConfig, ProtocolResults
 from juggler.world.params import load_world
 
 README = Path(__file__).resolve().parents[1] / "README.md"
-TINY = ProtocolConfig(drops=12, juggling_runs=3, max_hits=6)
+TINY = ProtocolConfig(drops=12, juggling_runs=3, max_hits=6, **SHORT_STAGES)
+
+
+@functools.cache
+def _serial_protocol() -> ProtocolResults:
+    """The small protocol on lab1989, seed 1, in this process: what every executor must give
+    (the same object for each test that compares with it)."""
+    return Protocol(load_world("lab1989"), seed=1, config=TINY, executor=Executor(1)).run()
 
 
 def _json(*args: str) -> dict:
@@ -42,9 +50,8 @@ def test_parallel_juggle_and_drop_same_numbers_for_any_jobs() -> None:
 def test_parallel_protocol_same_results_for_any_jobs() -> None:
     """The paper's protocol (small): its trials and juggling runs on 2 workers give the
     results, every hit included, of one process."""
-    world = load_world("lab1989")
-    serial = Protocol(world, seed=1, config=TINY, executor=Executor(1)).run()
-    parallel = Protocol(world, seed=1, config=TINY, executor=Executor(2)).run()
+    serial = _serial_protocol()
+    parallel = Protocol(load_world("lab1989"), seed=1, config=TINY, executor=Executor(2)).run()
     assert _without_elapsed(serial.to_dict()) == _without_elapsed(parallel.to_dict())
     assert serial.hits == parallel.hits
 
@@ -194,10 +201,9 @@ def test_parallel_dask_cluster_same_numbers(cluster: str) -> None:
     juggle = ["juggle", "--world", "lab1989", "--runs", "4", "--max-hits", "6", "--seed", "3",
               "--json"]
     assert _json(*juggle, "--scheduler", cluster) == _json(*juggle, "--jobs", "1")
-    world = dataclasses.replace(load_world("lab1989"))
-    local = Protocol(world, seed=2, config=TINY, executor=Executor(1)).run()
-    remote = Protocol(world, seed=2, config=TINY, executor=Executor(jobs=None,
-                                                                   scheduler=cluster)).run()
+    remote = Protocol(load_world("lab1989"), seed=1, config=TINY,
+                      executor=Executor(jobs=None, scheduler=cluster)).run()
+    local = _serial_protocol()
     assert _without_elapsed(local.to_dict()) == _without_elapsed(remote.to_dict())
 
 

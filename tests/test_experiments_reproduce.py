@@ -11,7 +11,8 @@ from click.testing import CliRunner
 from juggler.cli import main
 
 
-def test_reproduce_small_budget_writes_every_output(tmp_path: Path) -> None:
+def test_reproduce_small_budget_writes_every_output(tmp_path: Path,
+                                                    short_learning_stages) -> None:
     out = tmp_path / "out"
     result = CliRunner().invoke(main, ["reproduce", "--world", "lab1989", "--seed", "1",
                                        "--drops", "10", "--runs", "3", "--max-hits", "8",
@@ -45,7 +46,7 @@ def test_reproduce_small_budget_writes_every_output(tmp_path: Path) -> None:
 
 
 def test_reproduce_too_few_practice_hits_skips_the_state_based_condition(
-        tmp_path: Path) -> None:
+        tmp_path: Path, short_learning_stages) -> None:
     """Two runs of at most 4 hits give fewer constant-correction hits than the polynomial's
     6 coefficients: the state-based condition is reported as not run, nothing crashes."""
     out = tmp_path / "out"
@@ -69,7 +70,7 @@ def test_reproduce_rejects_impossible_options() -> None:
     assert "unknown world" in result.output
 
 
-def test_reproduce_other_seeds_tabulated(tmp_path: Path) -> None:
+def test_reproduce_other_seeds_tabulated(tmp_path: Path, short_learning_stages) -> None:
     """--other-seeds runs the protocol again per seed; the report tabulates each seed's means
     and checks beside this run's."""
     out = tmp_path / "out"
@@ -101,8 +102,8 @@ def test_reproduce_rejects_bad_other_seeds() -> None:
         assert "Traceback" not in result.output
 
 
-def test_reproduce_beyond_adds_the_learners_table_and_curves(tmp_path: Path,
-                                                             monkeypatch) -> None:
+def test_reproduce_beyond_adds_the_learners_table_and_curves(tmp_path: Path, monkeypatch,
+                                                             short_learning_stages) -> None:
     """--beyond practises each learner once, evaluates it after each budget beside the noise
     floor on the same runs, and the report and results.json carry the table and the curve.
     Budgets shrunk to 6 and 12 hits (the real ones are 25-210) to keep the test short."""

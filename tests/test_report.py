@@ -6,6 +6,7 @@ import csv
 import dataclasses
 import json
 import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -120,6 +121,21 @@ def written(tmp_path_factory):
     return results, paths, (out / "report.md").read_text(encoding="utf-8")
 
 
+@pytest.fixture
+def figures_stubbed(monkeypatch) -> None:
+    """Every figure of the report written as the PNG signature alone, for tests of its text,
+    JSON and files: matplotlib takes most of a report's ~10 s. The figures themselves are
+    drawn by ``written`` (and ``test_conditions_not_run_and_maps_missing_still_write``)."""
+    import juggler.experiments.report.files as files
+
+    def signature_only(_what, path, **_options) -> Path:
+        Path(path).write_bytes(PNG_SIGNATURE)
+        return Path(path)
+
+    for name in ("plot_learning_errors", "plot_hits_per_run", "plot_error_maps"):
+        monkeypatch.setattr(files, name, signature_only)
+
+
 def _section(text: str, start: str, end: str | None = None) -> str:
     i = text.index(start)
     j = text.index(end, i) if end else len(text)
@@ -191,7 +207,7 @@ def test_report_second_hit_table(written):
     assert "| converged (every error component < 1σ) | no | yes |" in second
 
 
-def test_report_errors_are_against_the_runs_own_target(tmp_path):
+def test_report_errors_are_against_the_runs_own_target(tmp_path, figures_stubbed):
     """A run with a target other than the paper's: the report states that target, and every
     error shown is result − that target (the old report measured against the paper's)."""
     target = (0.1, -0.1, 0.9)
@@ -267,7 +283,7 @@ def test_report_state_model_table(written):
             "left out" in model)
 
 
-def test_report_one_rim_hit_in_the_singular(tmp_path):
+def test_report_one_rim_hit_in_the_singular(tmp_path, figures_stubbed):
     results = make_results()
     one = dataclasses.replace(results, state_model=dataclasses.replace(
         results.state_model, rim_hits_excluded=1))
@@ -298,7 +314,7 @@ def test_results_json_is_to_dict(written):
         json.dumps(results.to_dict()))
 
 
-def test_results_json_writes_nan_as_null(tmp_path):
+def test_results_json_writes_nan_as_null(tmp_path, figures_stubbed):
     results = make_results()
     bounce = dataclasses.replace(results.bounce_variability, apex_std_m=float("nan"))
     paths = write_report(dataclasses.replace(results, bounce_variability=bounce), tmp_path)
@@ -351,8 +367,8 @@ def test_no_error_maps_means_no_figure(tmp_path):
     assert FILES["error_maps"] not in text
 
 
-def test_report_interrupted_while_writing_leaves_the_folder_as_it_was(tmp_path,
-                                                                      monkeypatch):
+def test_report_interrupted_while_writing_leaves_the_folder_as_it_was(tmp_path, monkeypatch,
+                                                                      figures_stubbed):
     """A reproduce interrupted while it wrote (its last second or two) left a folder that
     mixed two runs: the new results.json and hits.csv beside the old report.md. The files
     are now written in a hidden folder and renamed onto their names together."""
@@ -365,19 +381,20 @@ def test_report_interrupted_while_writing_leaves_the_folder_as_it_was(tmp_path,
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
+    render_markdown = files.render_markdown
     monkeypatch.setattr(files, "render_markdown", interrupted)  # the last file written
     with pytest.raises(KeyboardInterrupt):
         write_report(dataclasses.replace(results, seed=results.seed + 1), tmp_path)
     assert {p.name for p in tmp_path.iterdir()} == set(before)  # no hidden folder left
     assert {name: (tmp_path / name).read_bytes() for name in before} == before
-    monkeypatch.undo()
+    monkeypatch.setattr(files, "render_markdown", render_markdown)
     again = write_report(dataclasses.replace(results, seed=results.seed + 1), tmp_path)
     assert {p.name for p in tmp_path.iterdir()} == set(before)
     assert again["results"] == tmp_path / "results.json"
     assert json.loads(again["results"].read_text())["seed"] == results.seed + 1
 
 
-def test_report_removes_the_hidden_folders_of_killed_writers(tmp_path):
+def test_report_removes_the_hidden_folders_of_killed_writers(tmp_path, figures_stubbed):
     """A SIGKILL while writing left OUT/.writing-*; no later run removed it."""
     import os
 

@@ -226,7 +226,7 @@ def test_bootstrap_resamples_are_scipys_default() -> None:
     assert results.BOOTSTRAP_RESAMPLES == default
 
 
-def test_no_mean_is_printed_bare_by_the_commands(tmp_path) -> None:
+def test_no_mean_is_printed_bare_by_the_commands(tmp_path, short_learning_stages) -> None:
     """One run has no interval, and every command says so beside the mean (compare, curve,
     reproduce, soak and practice printed it bare)."""
     from click.testing import CliRunner

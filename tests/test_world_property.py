@@ -86,8 +86,8 @@ def test_property_juggle_finishes_or_refuses(world: list[str]) -> None:
 
 @_settings(4)
 @given(world=world_settings())
-def test_property_short_reproduce_finishes_or_refuses(world: list[str], tmp_path_factory
-                                                      ) -> None:
+def test_property_short_reproduce_finishes_or_refuses(world: list[str], tmp_path_factory,
+                                                      short_learning_stages) -> None:
     out = tmp_path_factory.mktemp("reproduce")
     _finishes_or_refuses(["reproduce", "--drops", "4", "--runs", "1", "--max-hits", "2",
                           "--jobs", "1", "--json", "--out", str(out), *world])
