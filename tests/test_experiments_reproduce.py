@@ -7,6 +7,7 @@ import re
 from pathlib import Path
 
 from click.testing import CliRunner
+from conftest import SHORT_STAGES
 
 from juggler.cli import main
 
@@ -27,6 +28,10 @@ def test_reproduce_small_budget_writes_every_output(tmp_path: Path,
         assert len(condition["hits"]) == 3
         assert all(0 <= h <= 8 for h in condition["hits"])
     assert len(results["bounce_variability"]["landing_std_m"]) == 2
+    # The stages were given up where short_learning_stages says (in full: 3 and 16 here).
+    assert len(results["first_hit"]["iterations"]) <= SHORT_STAGES["first_hit_max_iterations"]
+    assert (len(results["second_hit"]["iterations"])
+            <= SHORT_STAGES["second_hit_max_iterations"])
     first = results["first_hit"]["iterations"][0]
     assert first["aim"] == [0.0, 0.0, 1.0]
     assert first["error"] == [r - t for r, t in zip(first["result"], [0.0, 0.0, 1.0],
