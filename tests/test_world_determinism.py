@@ -118,14 +118,12 @@ def test_a_copied_lab_juggles_on_its_own_data(how: str) -> None:
         each.run_ticks(400, cameras=False)  # through the bounce
     assert lab.impacts.log.impacts and len(twin.impacts.log.impacts) == len(
         lab.impacts.log.impacts)
-    for a, b in ((lab.physics, twin.physics),):
-        assert np.array_equal(a.ball_state()[0], b.ball_state()[0])
-        assert a.ball_gap_m() == b.ball_gap_m()
-        assert np.array_equal(b.ball_state()[0], b.data.qpos[b.ball_qpos:b.ball_qpos + 3])
+    a, b = lab.physics, twin.physics
+    assert np.array_equal(a.ball_state()[0], b.ball_state()[0])
+    assert a.ball_gap_m() == b.ball_gap_m()
+    assert np.array_equal(b.ball_state()[0], b.data.qpos[b.ball_qpos:b.ball_qpos + 3])
     assert np.array_equal(twin.model.geom_quat, lab.model.geom_quat)
     twin.run_ticks(50, cameras=False)  # the twin moves on alone: only its answers change
-    assert not np.array_equal(twin.physics.ball_state()[0], lab.physics.ball_state()[0])
-    b = twin.physics
+    assert not np.array_equal(b.ball_state()[0], a.ball_state()[0])
     assert np.array_equal(b.ball_state()[0], b.data.qpos[b.ball_qpos:b.ball_qpos + 3])
-    assert np.array_equal(twin.physics.paddle_pose()[0],
-                          twin.data.xpos[twin.physics.paddle_body])
+    assert np.array_equal(b.paddle_pose()[0], twin.data.xpos[b.paddle_body])
