@@ -92,6 +92,12 @@ def test_parallel_compare_json_and_files(tmp_path) -> None:
                  "survival.png"):
         assert (tmp_path / "one" / name).stat().st_size > 0
     assert "What the robot cannot see" in (tmp_path / "one" / "compare.md").read_text()
+    # ρ(I - J G) for the sessions of an iterative learner (constant), none for the others.
+    assert [e["rho"] is None for e in one["results"]] == [True, True, False, False, True, True]
+    assert all(0.0 <= e["rho"] for e in one["results"][2:4])
+    assert "constant on lab1989: ρ(I - J G) " in (tmp_path / "one" / "compare.md").read_text()
+    header = (tmp_path / "one" / "compare.csv").read_text().splitlines()[0]
+    assert header.endswith(",max_hits,rho")
     # Run again into the same folder: the stores are resumed (already complete), same numbers.
     again = _json(*args, "--jobs", "1", "--out", str(tmp_path / "one"))
     assert again["results"] == one["results"]
@@ -283,6 +289,8 @@ def test_learning_curve_points_and_files(tmp_path) -> None:
     import juggler
     assert one["software"] == juggler.software_versions()
     assert [e["practice_hits"] for e in one["results"]] == [4, 8, 4, 8]
+    # Each point's ρ(I - J G), J from the records it was fitted on: a gain for both learners.
+    assert all(e["rho"] is not None and e["rho"] >= 0.0 for e in one["results"])
     assert (tmp_path / "one" / "learning_curve.png").stat().st_size > 0
     assert len(list((tmp_path / "one" / "stores").glob("*.db"))) == 2
     # Each point's practice runs are those its first hits took: the whole session's runs at

@@ -13,6 +13,7 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
 
@@ -253,6 +254,36 @@ def test_evaluate_reports_the_sweet_spot_and_the_base_learners_variables(lab1989
                                        "--max-hits", "3", "--seed", "1"])
     assert result.exit_code == 0, result.output
     assert "sweet spot: landing target moved by (" in result.output
+
+
+def test_evaluate_reports_the_sessions_spectral_radius(uninterrupted, lab1989,
+                                                      tmp_path) -> None:
+    """evaluate reports ρ(I - J G) of the session, with J estimated from its records: None
+    for the polynomial (a batch fit, no gain), each iterative learner's fitted to the same
+    records, and an rls session's own, which is that of rls fitted to its records."""
+    from juggler.learning.stability import ITERATIVE, estimate_jacobian, session_rho
+
+    path, _ = uninterrupted
+    stability = evaluate(path, runs=1, max_hits=3, seed=1)["stability"]
+    with ExperienceStore.open(path) as store:
+        records = store.learned_records()
+    estimate = estimate_jacobian(records)
+    assert stability["n_records"] == estimate.n_records <= HITS
+    np.testing.assert_array_equal(stability["jacobian"], estimate.matrix)
+    assert stability["rho"] is None and stability["converges"] is None
+    assert list(stability["iterative"]) == list(ITERATIVE)
+    for name, rho in stability["iterative"].items():
+        assert rho == session_rho(make_learner(name).fit(records), records), name
+        assert 0.0 <= rho, name
+    rls_path = tmp_path / "rls.db"
+    practice(lab1989, make_learner("rls"), hits=30, seed=SEED, store_path=rls_path)
+    summary = evaluate(rls_path, runs=1, max_hits=3, seed=1)["stability"]
+    assert summary["rho"] == summary["iterative"]["rls"]
+    assert summary["converges"] == (summary["rho"] < 1.0)
+    result = CliRunner().invoke(main, ["evaluate", "--store", str(rls_path), "--runs", "1",
+                                       "--max-hits", "3", "--seed", "1"])
+    assert result.exit_code == 0, result.output
+    assert f"this learner {summary['rho']:.2f} (" in " ".join(result.output.split())
 
 
 def test_store_leaves_a_file_that_is_not_a_store_as_it_was(tmp_path) -> None:

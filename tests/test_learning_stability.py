@@ -13,7 +13,9 @@ from juggler.learning import (
     NewtonCorrectionLearner,
     RecursiveLeastSquaresLearner,
 )
+from juggler.learning.registry import make_learner
 from juggler.learning.stability import (
+    ITERATIVE,
     estimate_jacobian,
     iteration_matrix,
     learner_gain,
@@ -177,7 +179,7 @@ def test_stability_ideal_world_short_run_has_rho_below_one(lab) -> None:
     run = run_episode(lab, learner, seed=3, max_hits=6, online_learning=True)
     records = run.records(from_hit=1)
     assert len(records) >= 4
-    reports = session_stability(records)
+    reports = session_stability(records, [make_learner(name) for name in ITERATIVE])
     assert len(reports) == 3  # one per iterative learner (constant, newton, rls)
     assert len({r.learner for r in reports}) == 3, [r.learner for r in reports]
     for report in reports:
@@ -186,3 +188,22 @@ def test_stability_ideal_world_short_run_has_rho_below_one(lab) -> None:
     assert report.converges and report.to_dict()["n_records"] == len(records)
     # The robot's model chain agrees with the ideal world's: the J it predicts is near I.
     np.testing.assert_allclose(learner.jacobians_[1], np.eye(3), atol=0.1)
+
+
+def test_stability_gain_is_each_learners_own_and_only_the_iterations_have_one() -> None:
+    """``learner_gain`` asks the learner (``Learner.iteration_gain``): the iterative learners
+    answer with a 3 x 3 gain, every other registered learner (and by_hit_index over two
+    learners without one) with None."""
+    from juggler.learning import LEARNERS, ByHitIndex
+
+    for name in LEARNERS:
+        gain = learner_gain(make_learner(name), STATE)
+        if name in ITERATIVE:
+            assert gain is not None and gain.shape == (3, 3), name
+            assert np.all(np.isfinite(gain)), name
+        else:
+            assert gain is None, name
+    np.testing.assert_array_equal(learner_gain(make_learner("constant")), np.eye(3))
+    newton = ByHitIndex(first=make_learner("polynomial"), rest=NewtonCorrectionLearner(damping=0.4))
+    assert learner_gain(newton, HitState(1, (0.0, 0.0), (0.0, 0.0, -5.4))) is None
+    np.testing.assert_allclose(learner_gain(newton, STATE), 0.4 * np.eye(3))

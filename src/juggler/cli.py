@@ -761,6 +761,24 @@ def evaluate(store_path: str, settings: tuple[str, ...], runs: int, max_hits: in
         Console().print(f"sweet spot: landing target moved by ({shift}) mm"
                         + ("" if se is None else f"; the peak's standard error "
                                                  f"{1000 * se:.1f} mm"))
+    _print_stability(summary.get("stability"))
+
+
+def _rho_text(rho: float | None) -> str:
+    return "no gain (its update is not an iteration)" if rho is None else (
+        f"{rho:.2f} ({'converges' if rho < 1.0 else 'does not converge'})")
+
+
+def _print_stability(stability: dict[str, Any] | None) -> None:
+    """The session's ρ(I - J G): its learner's and each iterative learner's on its hits."""
+    if stability is None:
+        return
+    others = ", ".join(f"{name} {rho:.2f}" for name, rho in stability["iterative"].items()
+                       if rho is not None)
+    Console().print(f"stability, ρ(I − J G) with J estimated from the {stability['n_records']} "
+                    f"hits on the face: this learner {_rho_text(stability['rho'])}; fitted to "
+                    f"the same hits, {others} (below 1 the error shrinks by that factor an "
+                    "iteration)")
 
 
 learners_option = click.option(
@@ -873,7 +891,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
             as_json: bool) -> None:
     """Practise every learner in every world with every seed, then evaluate it: mean hits
     with 95 % CIs, survival curves."""
-    from juggler.experiments.compare import FILES
+    from juggler.experiments.compare import FILES, convergence_lines
     from juggler.experiments.compare import compare as run_compare
     from juggler.experiments.results import counted, millimetres, session_interval_text
 
@@ -919,6 +937,9 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
     Console().print("The runs' interval is for the learners these seeds practised; the "
                     "seeds' (the session as the unit) is for the learner: judge learners "
                     "by it.")
+    for line in convergence_lines(comparison.entries):
+        Console().print(f"{line} (J estimated from each session's records; below 1 the "
+                        "iteration converges)")
     Console().print(f"written to {out_dir}: {', '.join(FILES.values())}, stores/")
 
 

@@ -44,6 +44,7 @@ from juggler.experiments.results import (
     session_interval_text,
 )
 from juggler.learning import Learner, describe_learner
+from juggler.learning.stability import session_rho
 from juggler.world.params import WorldParams
 
 EVALUATION_STREAM = 0xE7A1
@@ -71,6 +72,10 @@ class CompareEntry:
     capped_runs: int
     store: str
     unseen: UnseenErrors = UnseenErrors()
+    rho: float | None = None
+    """``ρ(I - J G)`` of the practised learner, ``J`` estimated from its session's records
+    (:func:`juggler.learning.stability.session_rho`): below 1 its iteration converges; None
+    for a learner whose update is not an iteration with a gain."""
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
@@ -84,8 +89,9 @@ class CompareEntry:
 
 def evaluation_entry(params: WorldParams, make_learner: Callable[[], Learner], *, label: str,
                      seed: int, runs: int, max_hits: int, practice_hits: int,
-                     practice_runs: int, store: str) -> CompareEntry:
-    """``runs`` frozen runs on ``seed``'s evaluation stream, as one entry."""
+                     practice_runs: int, store: str, rho: float | None = None) -> CompareEntry:
+    """``runs`` frozen runs on ``seed``'s evaluation stream, as one entry (``rho``: the
+    practised learner's, :attr:`CompareEntry.rho`)."""
     evaluation_seed = np.random.SeedSequence(seed, spawn_key=(EVALUATION_STREAM,))
     results = juggle(params, make_learner, runs=runs, max_hits=max_hits, seed=evaluation_seed)
     stats = run_length_stats([r.hits for r in results], max_hits=max_hits,
@@ -95,7 +101,8 @@ def evaluation_entry(params: WorldParams, make_learner: Callable[[], Learner], *
                         run_hits=stats.hits, max_hits=max_hits, mean_hits=stats.mean,
                         median_hits=stats.median, ci95=stats.ci95,
                         capped_runs=stats.capped_runs, store=store,
-                        unseen=UnseenErrors.of(row for r in results for row in r.rows))
+                        unseen=UnseenErrors.of(row for r in results for row in r.rows),
+                        rho=rho)
 
 
 def compare_task(params: WorldParams, learner: Learner, label: str, seed: int,
@@ -115,9 +122,10 @@ def compare_task(params: WorldParams, learner: Learner, label: str, seed: int,
         learned, fitted_on = fitted_learner(opened, practice_hits, advice=sweep_advice(
             label, params, seed, practice_hits, "--practice-hits"))
         practice_runs = practice_runs_to(opened, session, fitted_on)
+        rho = session_rho(learned, opened.learned_records()[:fitted_on])
     return evaluation_entry(params, lambda: learned, label=label, seed=seed, runs=runs,
                             max_hits=max_hits, practice_hits=fitted_on,
-                            practice_runs=practice_runs, store=str(path))
+                            practice_runs=practice_runs, store=str(path), rho=rho)
 
 
 def sweep_advice(label: str, params: WorldParams, seed: int, hits: int, option: str) -> str:
@@ -344,16 +352,32 @@ def _write_files(comparison: Comparison, out: Path) -> dict[str, Path]:
         writer = csv.writer(f)
         writer.writerow(["learner", "world", "seed", "practice_hits", "practice_runs",
                          "runs", "mean_hits", "ci95_low", "ci95_high", "median_hits",
-                         "capped_runs", "max_hits"])
+                         "capped_runs", "max_hits", "rho"])
         for e in comparison.entries:
             low, high = e.ci95 if e.ci95 is not None else ("", "")
             writer.writerow([e.learner, e.world, e.seed, e.practice_hits, e.practice_runs,
                              len(e.run_hits), e.mean_hits, low, high, e.median_hits,
-                             e.capped_runs, e.max_hits])
+                             e.capped_runs, e.max_hits, "" if e.rho is None else e.rho])
     paths["table"].write_text(markdown_table(comparison))
     _plot_means(comparison, paths["means"])
     _plot_survival(comparison, paths["survival"])
     return paths
+
+
+def convergence_lines(entries: Sequence[CompareEntry]) -> list[str]:
+    """Per learner and world whose sessions have a ``rho`` (the iterative learners), the range
+    of ``ρ(I - J G)`` over its sessions and how many are below 1."""
+    lines = []
+    for learner, world in dict.fromkeys((e.learner, e.world) for e in entries):
+        rhos = [e.rho for e in entries
+                if e.learner == learner and e.world == world and e.rho is not None]
+        if not rhos:
+            continue
+        spread = f"{min(rhos):.2f}" if len(rhos) == 1 else f"{min(rhos):.2f}-{max(rhos):.2f}"
+        below = sum(rho < 1.0 for rho in rhos)
+        lines.append(f"{learner} on {world}: ρ(I - J G) {spread} over "
+                     f"{counted(len(rhos), 'session')}, {below} below 1")
+    return lines
 
 
 def markdown_table(comparison: Comparison) -> str:
@@ -375,8 +399,14 @@ def markdown_table(comparison: Comparison) -> str:
                      f"{sum(practised)} ({counted(len(practised), 'session')}) |")
     lines += ["", "A capped run is a lower bound, and so is a mean with capped runs.",
               "The runs' interval is for the learners these seeds practised; the seeds' "
-              "(the session as the unit) is for the learner: judge learners by it.", "",
-              "## What the robot cannot see (ground truth, evaluation only)", "",
+              "(the session as the unit) is for the learner: judge learners by it.", ""]
+    convergence = convergence_lines(comparison.entries)
+    if convergence:
+        lines += ["## Convergence of the iterative learners", "",
+                  *[f"- {line}" for line in convergence], "",
+                  "J = ∂result/∂aim is estimated from each session's records; below 1 the "
+                  "error shrinks by that factor an iteration.", ""]
+    lines += ["## What the robot cannot see (ground truth, evaluation only)", "",
               "| learner | world | measured - true result x, y, apex z | where the ball "
               "met the paddle, mean x, y | its rms distance from the centre (mm) |",
               "|---|---|---|---|--:|"]

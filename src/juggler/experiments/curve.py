@@ -36,6 +36,7 @@ from juggler.experiments.plotting import new_figure
 from juggler.experiments.results import RunLengthStats, pooled_run_length_stats
 from juggler.learning import Learner, describe_learner, learner_from_description
 from juggler.learning.base import TooFewRecordsError
+from juggler.learning.stability import session_rho
 from juggler.world.params import WorldParams
 
 
@@ -67,7 +68,8 @@ def curve_task(params: WorldParams, learner: Learner, label: str, seed: int,
         entries.append((budget, evaluation_entry(
             params, lambda fitted=fitted: fitted, label=label, seed=seed, runs=runs,
             max_hits=max_hits, practice_hits=min(budget, len(records)),
-            practice_runs=practice_runs[budget], store=str(path))))
+            practice_runs=practice_runs[budget], store=str(path),
+            rho=session_rho(fitted, records[:budget]))))
     return entries
 
 

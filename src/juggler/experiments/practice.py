@@ -38,7 +38,14 @@ from juggler.learning import (
     describe_learner,
     learner_from_description,
 )
-from juggler.learning.registry import LearnerSpecError, learner_spec
+from juggler.learning.records import HitRecord
+from juggler.learning.registry import LearnerSpecError, learner_spec, make_learner
+from juggler.learning.stability import (
+    ITERATIVE,
+    estimate_jacobian,
+    session_stability,
+    stability_report,
+)
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams, apply_overrides, apply_settings
 
@@ -328,6 +335,7 @@ def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
     with ExperienceStore.open(store_path) as store:
         params = apply_settings(stored_world(store), settings)
         learner, fitted_on = fitted_learner(store)
+        records = store.learned_records()
         session = store.session()
         digest = store.records_sha256()
         max_runs = session.get("max_runs")
@@ -346,7 +354,29 @@ def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
     spot = sweet_spot_found(learner)
     if spot is not None:
         summary["sweet_spot"] = spot
+    summary["stability"] = session_stability_found(learner, records)
     return summary
+
+
+def session_stability_found(learner: Any, records: Sequence[HitRecord]) -> dict[str, Any] | None:
+    """How the session's iteration converges (:mod:`juggler.learning.stability`): ``J =
+    ∂result/∂aim`` estimated from its records (``jacobian``, m/m, from ``n_records`` on the
+    paddle's face), the spectral radius ``rho`` of ``I - J G`` for its learner as fitted (None
+    for a learner whose update is not an iteration with a gain ``G``, such as the batch
+    regressions) and ``iterative``: the same ``rho`` for each iterative learner (constant,
+    newton, rls) fitted to the same records with its default parameters. ``rho < 1``: the
+    iteration converges, the error shrinking by that factor per update. None with no record
+    on the face."""
+    try:
+        estimate = estimate_jacobian(records)
+    except ValueError:  # no record on the paddle's face: nothing to estimate J from
+        return None
+    own = stability_report(learner, records, jacobian=estimate.matrix)
+    others = session_stability(records, [make_learner(name) for name in ITERATIVE])
+    return {"n_records": estimate.n_records, "jacobian": estimate.matrix.tolist(),
+            "aim_spread_m": estimate.aim_spread_m.tolist(),
+            "rho": own.rho, "converges": own.converges,
+            "iterative": {report.learner: report.rho for report in others}}
 
 
 def sweet_spot_found(learner: Any) -> dict[str, Any] | None:

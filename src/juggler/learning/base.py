@@ -99,6 +99,13 @@ class Learner(ABC):
         is_fitted``)."""
         return not self.is_fitted
 
+    def iteration_gain(self, state: HitState) -> np.ndarray | None:
+        """The gain ``G`` (3, 3) of the learner's update at ``state``, where the update is an
+        iteration ``Δaim_{n+1} = Δaim_n + G e_n`` on the error ``e = result - target``; None
+        (the default) for a learner whose update is not one (a batch regression, a lookup).
+        Optional; :mod:`juggler.learning.stability` judges convergence by it."""
+        return None
+
     @property
     def fit_minimum(self) -> int:
         """The fewest records ``fit`` accepts (0: any number); with fewer it raises

@@ -99,6 +99,11 @@ class ConstantCorrectionLearner(Learner):
             self.pending_ = []
         return self
 
+    def iteration_gain(self, state: HitState) -> np.ndarray:
+        """``G = I`` (3, 3): equation 6 steps the correction by the whole averaged error."""
+        self._check_state(state)
+        return np.eye(3)
+
     def set_trials_per_iteration(self, trials_per_iteration: int) -> Self:
         """Average ``trials_per_iteration`` trials from the next iteration on; return ``self``.
 

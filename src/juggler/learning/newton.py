@@ -66,6 +66,7 @@ from numpy.typing import ArrayLike
 
 from juggler.learning.base import Learner
 from juggler.learning.records import TASK_VECTOR, HitRecord, HitState
+from juggler.learning.stability import estimate_jacobian, stable_damping
 from juggler.validation import (
     bool_parameter,
     finite_vector,
@@ -166,6 +167,12 @@ class NewtonCorrectionLearner(Learner):
         """Row of ``corrections_`` for a hit in ``state``."""
         return 0 if (not self.per_hit_index or state.hit_index == 1) else 1
 
+    def iteration_gain(self, state: HitState) -> np.ndarray:
+        """``G = α J_m⁻¹`` (3, 3) of the state's group: its damping over the Jacobian its last
+        step divided by."""
+        g = self.group(self._check_state(state))
+        return self.dampings_[g] * np.linalg.inv(self.jacobians_[g])
+
     def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:
         """Return ``target - Δaim`` of the state's group (m), shape (3,)."""
         self._check_state(state)
@@ -265,8 +272,6 @@ class NewtonCorrectionLearner(Learner):
         self.iterations_[g] += 1
         self.last_iterate_[g] = (aim, result)
         if self.rho_max is not None and len(self.records_[g]) >= RHO_MIN_RECORDS:
-            from juggler.learning.stability import estimate_jacobian, stable_damping
-
             estimate = estimate_jacobian(self.records_[g], prior=jacobian)
             self.dampings_[g] = stable_damping(estimate.matrix, jacobian,
                                                rho_max=self.rho_max, cap=self.damping).damping

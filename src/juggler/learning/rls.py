@@ -109,6 +109,11 @@ class RecursiveLeastSquaresLearner(Learner):
         q = float(phi @ self.covariance_ @ phi)
         return q / (self.forgetting + q)
 
+    def iteration_gain(self, state: HitState) -> np.ndarray:
+        """``G = g I`` (3, 3), with ``g`` of :meth:`gain_at`: at a state visited before, one
+        more hit there moves the correction by that share of the error."""
+        return self.gain_at(state) * np.eye(3)
+
     def update(self, record: HitRecord) -> Self:
         """One recursion step with ``record`` (and, on schedule, the selection); a record off
         the paddle's face (:func:`features.on_face`) is not learned from."""

@@ -56,6 +56,11 @@ class ByHitIndex(Learner):
         """Return the learner responsible for a hit in ``state``."""
         return self.first if self._check_state(state).hit_index == 1 else self.rest
 
+    def iteration_gain(self, state: HitState) -> np.ndarray | None:
+        """The responsible learner's gain at ``state`` (None if it has none)."""
+        gain = getattr(self.learner_for(state), "iteration_gain", None)
+        return None if gain is None else gain(state)
+
     def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:
         """Return the responsible learner's aim (m), shape (3,)."""
         return self.learner_for(state).propose_aim(target, state)

@@ -53,6 +53,9 @@ DAMPING_GRID = 4000
 """Points of the grid over ``(0, cap]`` that :func:`stable_damping` searches."""
 ITERATIVE = ("constant", "newton", "rls")
 """The registered learners whose updates are iterations with a gain (``learner_gain``)."""
+DEFAULT_STATE = HitState(2, (0.0, 0.0), (0.0, 0.0, -4.4))
+"""Where :func:`learner_gain` asks for the gain by default: a later hit at the paddle's
+centre, falling at 4.4 m/s (the ball's speed after the task's 1 m rise)."""
 
 
 @dataclass(frozen=True)
@@ -152,23 +155,11 @@ def learner_gain(learner: Any, state: HitState | None = None) -> np.ndarray | No
 
     ``state`` picks the hit group (newton, by_hit_index) and the features (rls); by default a
     later hit at the paddle's centre.
+    The learner's own :meth:`~juggler.learning.base.Learner.iteration_gain`, which any learner
+    may define (one without it has no gain).
     """
-    from juggler.learning.constant import ConstantCorrectionLearner
-    from juggler.learning.newton import NewtonCorrectionLearner
-    from juggler.learning.rls import RecursiveLeastSquaresLearner
-    from juggler.learning.schedule import ByHitIndex
-
-    state = state or HitState(2, (0.0, 0.0), (0.0, 0.0, -4.4))
-    if isinstance(learner, ByHitIndex):
-        return learner_gain(learner.learner_for(state), state)
-    if isinstance(learner, ConstantCorrectionLearner):
-        return np.eye(3)
-    if isinstance(learner, NewtonCorrectionLearner):
-        g = learner.group(state)
-        return learner.dampings_[g] * np.linalg.inv(learner.jacobians_[g])
-    if isinstance(learner, RecursiveLeastSquaresLearner):
-        return learner.gain_at(state) * np.eye(3)
-    return None
+    gain = getattr(learner, "iteration_gain", None)
+    return None if gain is None else gain(state or DEFAULT_STATE)
 
 
 @dataclass(frozen=True)
@@ -259,12 +250,23 @@ def stability_report(learner: Learner, records: Sequence[HitRecord], *,
                            gain=gain, jacobian=jacobian, n_records=len(records))
 
 
-def session_stability(records: Sequence[HitRecord], learners: Sequence[str] = ITERATIVE,
-                      ) -> list[StabilityReport]:
-    """One :class:`StabilityReport` per learner name, each fitted to ``records`` (a session)
-    with its default parameters, against one ``J`` estimated from the same records."""
-    from juggler.learning.registry import make_learner
+def session_rho(learner: Any, records: Sequence[HitRecord]) -> float | None:
+    """``ρ(I - J G)`` of a fitted ``learner`` (at ``DEFAULT_STATE``), with ``J`` estimated from
+    ``records``, its session's; None for a learner without a gain, or with no record on the
+    paddle's face to estimate ``J`` from."""
+    if learner_gain(learner) is None:
+        return None
+    try:
+        return stability_report(learner, records).rho
+    except ValueError:  # no record on the face
+        return None
 
+
+def session_stability(records: Sequence[HitRecord], learners: Sequence[Learner],
+                      ) -> list[StabilityReport]:
+    """One :class:`StabilityReport` per learner, each fitted to ``records`` (a session), against
+    one ``J`` estimated from the same records (e.g. the ``ITERATIVE`` ones, made by
+    :func:`juggler.learning.registry.make_learner` with their default parameters)."""
     jacobian = estimate_jacobian(records).matrix
-    return [stability_report(make_learner(name).fit(records), records, jacobian=jacobian)
-            for name in learners]
+    return [stability_report(learner.fit(records), records, jacobian=jacobian)
+            for learner in learners]
