@@ -275,10 +275,14 @@ def test_evaluate_reports_the_sessions_spectral_radius(uninterrupted, lab1989,
     for name, rho in stability["iterative"].items():
         assert rho == session_rho(make_learner(name).fit(records), records), name
         assert 0.0 <= rho, name
+    # practice reports the same of the learner as its session left it (here, as refitted).
+    assert uninterrupted[1]["stability"] == stability
     rls_path = tmp_path / "rls.db"
-    practice(lab1989, make_learner("rls"), hits=30, seed=SEED, store_path=rls_path)
+    practised = practice(lab1989, make_learner("rls"), hits=30, seed=SEED, store_path=rls_path)
     summary = evaluate(rls_path, runs=1, max_hits=3, seed=1)["stability"]
     assert summary["rho"] == summary["iterative"]["rls"]
+    # Online, rls learns hit by hit what its refit learns at once: the same ρ to rounding.
+    assert practised.stability["rho"] == pytest.approx(summary["rho"], rel=1e-6)
     assert summary["converges"] == (summary["rho"] < 1.0)
     result = CliRunner().invoke(main, ["evaluate", "--store", str(rls_path), "--runs", "1",
                                        "--max-hits", "3", "--seed", "1"])

@@ -708,6 +708,7 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
         out.print(f"the learner is not fitted on {summary.hits_learned} hits (it still aims at "
                   "the target): evaluate, soak, video and view refuse it until it practises "
                   "on (--resume with a larger --hits)")
+    _print_stability(summary.stability)
 
 
 @main.command(short_help="Fit a stored session's learner; juggle with it.")

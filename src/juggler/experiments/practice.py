@@ -102,6 +102,9 @@ class PracticeSummary:
     fitted: bool = True
     """Whether the learner could propose at the end (``is_fitted``): if not (too few hits for
     its ``min_records``), evaluating the session is refused until it practises on."""
+    stability: dict[str, Any] | None = None
+    """How the session's iteration converges, as the learner stands at the end (see
+    :func:`session_stability_found`)."""
 
     def to_dict(self) -> dict[str, Any]:
         from dataclasses import asdict
@@ -169,8 +172,7 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
             for record in stored_records:
                 learner.update(record)
             return _summary(store, identity, params, seed, hits=hits, resume=resume,
-                            learned=held, started=started, faults=Faults(),
-                            fitted=bool(getattr(learner, "is_fitted", True)))
+                            learned=held, started=started, faults=Faults(), learner=learner)
         finished = store.runs()
         if (finished and held == store.session().get("hits_goal")
                 and next(store.hits(run=finished[-1][0] + 1), None) is None
@@ -205,14 +207,14 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
             faults = faults + outcome.faults
             run += 1
         return _summary(store, identity, params, seed, hits=hits, resume=resume,
-                        learned=learned, started=started, faults=faults,
-                        fitted=bool(getattr(learner, "is_fitted", True)))
+                        learned=learned, started=started, faults=faults, learner=learner)
 
 
 def _summary(store: ExperienceStore, identity: dict[str, Any], params: WorldParams,
              seed: int, *, hits: int, resume: bool, learned: int, started: float,
-             faults: Faults, fitted: bool) -> PracticeSummary:
-    """The session in ``store`` as it now stands, after a call that asked for ``hits``."""
+             faults: Faults, learner: Learner) -> PracticeSummary:
+    """The session in ``store`` as it now stands, after a call that asked for ``hits``, with
+    ``learner`` as it ends it."""
     finished = store.runs()
     run_lengths = [(h, cap) for _, h, cap, _ in finished]
     # Runs that ended by a miss; the others were stopped by the goal (or timed out).
@@ -232,7 +234,9 @@ def _summary(store: ExperienceStore, identity: dict[str, Any], params: WorldPara
         ci95=None if stats is None else stats.ci95,
         reached_goal=learned >= hits, resumed=resume,
         records_sha256=store.records_sha256(),
-        elapsed_s=time.perf_counter() - started, faults=faults, fitted=fitted)
+        elapsed_s=time.perf_counter() - started, faults=faults,
+        fitted=bool(getattr(learner, "is_fitted", True)),
+        stability=session_stability_found(learner, store.learned_records()))
 
 
 @dataclass(frozen=True)
