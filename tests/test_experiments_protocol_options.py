@@ -28,6 +28,9 @@ def test_protocol_first_hit_stage_with_newton() -> None:
     assert stages["newton"].learner == "newton" and stages["constant"].learner == "constant"
     assert stages["newton"].converged
     assert len(stages["newton"].iterations) <= len(stages["constant"].iterations)
+    # ρ(I - J G) from each stage's trials: both iterations contract, Newton's the more (its G
+    # divides by the chain's J; measured 0.20 against the constant correction's 0.61).
+    assert 0.0 < stages["newton"].rho < stages["constant"].rho < 1.0
     # the first iteration is the same (aim = target); the steps differ after it
     assert stages["newton"].iterations[0] == stages["constant"].iterations[0]
     assert stages["newton"].iterations[1].aim != stages["constant"].iterations[1].aim

@@ -75,7 +75,7 @@ def make_results(target=TARGET) -> ProtocolResults:
                 _iteration((0.241, -0.437, 0.802), (0.132, -0.218, 1.104), 5, target),
                 _iteration((0.109, -0.219, 0.698), (-0.018, -0.061, 1.004), 5, target),
             ),
-            learned_aim=(0.127, -0.158, 0.694), converged=True),
+            learned_aim=(0.127, -0.158, 0.694), converged=True, rho=0.62),
         second_hit=LearningStage(
             iterations=(
                 _iteration((0.127, -0.158, 0.694), (-0.081, 0.052, 1.163), 1, target),
@@ -195,6 +195,7 @@ def test_report_first_hit_tables(written):
         assert f"| {i} | {aim} |" in first and err in first
     assert "| learned aim (m) | (0.127, -0.158, 0.694) | (0.13, -0.16, 0.67) |" in first
     assert "| iterations | 3 | 4 |" in first
+    assert "| ρ(I − J G) of its update, J from its trials | 0.62 (converges) | – |" in first
 
 
 def test_report_second_hit_table(written):
@@ -205,6 +206,8 @@ def test_report_second_hit_table(written):
     assert "| iterations | 3 | 9 |" in second  # "over nine learning iterations"
     assert "| 3 | 3 | (0.164, -0.180, 0.581) |" in second
     assert "| converged (every error component < 1σ) | no | yes |" in second
+    assert ("| ρ(I − J G) of its update, J from its trials | – (no trial on the face) | – |"
+            in second)
 
 
 def test_report_errors_are_against_the_runs_own_target(tmp_path, figures_stubbed):

@@ -51,6 +51,7 @@ from juggler.learning import (
     PolynomialStateLearner,
     mean_error_map,
 )
+from juggler.learning.stability import stability_report
 from juggler.robot.config import RobotConfig
 from juggler.task import COMPONENTS, TARGET
 from juggler.validation import int_parameter
@@ -152,11 +153,15 @@ class LearningStage:
     learned_aim: Vec3
     converged: bool
     learner: str = "constant"
+    rho: float | None = None
+    """``ρ(I - J G)`` of the stage's update as it ended, ``J`` estimated from all its trials
+    (:mod:`juggler.learning.stability`): the factor the error shrinks by per iteration;
+    None if no trial met the paddle's face."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"iterations": [asdict(it) for it in self.iterations],
                 "learned_aim": list(self.learned_aim), "converged": self.converged,
-                "learner": self.learner}
+                "learner": self.learner, "rho": self.rho}
 
 
 @dataclass(frozen=True)
@@ -415,18 +420,21 @@ class Protocol:
         learner = _stage_learner(cfg.first_hit_learner, trials=k)
         seeds = _children(self._first_seed)
         iterations: list[LearningIteration] = []
+        trials: list[HitRecord] = []
         for it in range(cfg.first_hit_max_iterations):
             aim = learner.propose_aim(TARGET, _nominal_state(1))
             correction = learner.correction_.copy()
             records = self._iteration_records("first hit", it, k, seeds,
                                               lambda c=correction: _fixed(c), hit=1)
+            trials += records
             error = _learn_iteration(learner, aim, records, iterations)
             self.progress("first hit", it + 1, cfg.first_hit_max_iterations)
             if np.all(np.abs(error) < self.sigma):
                 break
         self.progress("first hit", len(iterations), len(iterations))
         stage = dataclasses.replace(_stage(iterations, self.sigma),
-                                    learner=cfg.first_hit_learner)
+                                    learner=cfg.first_hit_learner,
+                                    rho=_stage_rho(learner, trials, hit=1))
         # The learned aim is the one that met the criterion (the last one tried).
         self.first_correction = np.asarray(TARGET) - np.asarray(stage.learned_aim)
         return stage
@@ -438,6 +446,7 @@ class Protocol:
                                  initial=tuple(float(c) for c in self.first_correction))
         seeds = _children(self._second_seed)
         iterations: list[LearningIteration] = []
+        trials: list[HitRecord] = []
         met_single = False
         for it in range(cfg.second_hit_max_iterations):
             averaging = met_single or it >= cfg.second_hit_single_max_iterations
@@ -450,6 +459,7 @@ class Protocol:
                 return ByHitIndex(first=_fixed(self.first_correction), rest=_fixed(c))
 
             records = self._iteration_records("second hit", it, k, seeds, policy, hit=2)
+            trials += records
             error = _learn_iteration(learner, aim, records, iterations)
             self.progress("second hit", it + 1, cfg.second_hit_max_iterations)
             if np.all(np.abs(error) < self.sigma):
@@ -458,7 +468,8 @@ class Protocol:
                 met_single = True
         self.progress("second hit", len(iterations), len(iterations))
         stage = dataclasses.replace(_stage(iterations, self.sigma),
-                                    learner=cfg.first_hit_learner)
+                                    learner=cfg.first_hit_learner,
+                                    rho=_stage_rho(learner, trials, hit=2))
         self.second_correction = np.asarray(TARGET) - np.asarray(stage.learned_aim)
         return stage
 
@@ -568,6 +579,16 @@ def _stage(iterations: list[LearningIteration], sigma: np.ndarray) -> LearningSt
     converged = bool(np.all(np.abs(np.asarray(iterations[-1].error)) < sigma))
     return LearningStage(iterations=tuple(iterations), learned_aim=iterations[-1].aim,
                          converged=converged)
+
+
+def _stage_rho(learner: Learner, trials: list[HitRecord], *, hit: int) -> float | None:
+    """``ρ(I - J G)`` of a learning stage's learner at its end, ``J`` from its trials (with
+    the identity as prior: three or four aims of five trials say little about some axes);
+    None with no trial on the paddle's face."""
+    try:
+        return stability_report(learner, trials, state=_nominal_state(hit)).rho
+    except ValueError:  # no trial on the face
+        return None
 
 
 def _nominal_state(hit_index: int) -> HitState:

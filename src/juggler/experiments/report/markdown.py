@@ -125,7 +125,8 @@ def _first_hit_section(results: ProtocolResults, figures: Mapping[str, str]) -> 
              ["error before learning (m)", vec(iterations[0].error),
               vec(paper.FIRST_HIT_ROWS[0].error, 2)],
              ["learned aim (m)", vec(first.learned_aim), vec(paper.FIRST_HIT_LEARNED_AIM, 2)],
-             ["converged (every error component < 1σ)", _yes_no(first.converged), "yes"]],
+             ["converged (every error component < 1σ)", _yes_no(first.converged), "yes"],
+             [RHO_ROW, _rho(first.rho), DASH]],
             align="lll",
         ),
         "", "**This run**", "",
@@ -169,7 +170,8 @@ def _second_hit_section(results: ProtocolResults, figures: Mapping[str, str]) ->
              ["error at the start aim (m)", vec(iterations[0].error), DASH],
              ["iterations", str(len(iterations)), str(paper.SECOND_HIT_ITERATIONS)],
              ["final aim (m)", vec(second.learned_aim), vec(paper.SECOND_HIT_FINAL_AIM, 2)],
-             ["converged (every error component < 1σ)", _yes_no(second.converged), "yes"]],
+             ["converged (every error component < 1σ)", _yes_no(second.converged), "yes"],
+             [RHO_ROW, _rho(second.rho), DASH]],
             align="lll",
         ),
         "", "**This run**", "",
@@ -464,6 +466,17 @@ def _trials_text(iterations: Sequence[LearningIteration]) -> str:
     """The trials per iteration: one number if they are all the same, else the list."""
     trials = list(dict.fromkeys(str(it.trials) for it in iterations))
     return trials[0] if len(trials) == 1 else ", ".join(str(it.trials) for it in iterations)
+
+
+RHO_ROW = "ρ(I − J G) of its update, J from its trials"
+"""The stage tables' row of :attr:`LearningStage.rho`."""
+
+
+def _rho(rho: float | None) -> str:
+    """A stage's ρ(I - J G): below 1 the error shrinks by that factor an iteration."""
+    if rho is None:
+        return DASH + " (no trial on the face)"
+    return f"{rho:.2f} ({'converges' if rho < 1.0 else 'does not converge'})"
 
 
 def _yes_no(flag: bool) -> str:
