@@ -29,6 +29,14 @@ def test_bench_long_runs_reports_hits_per_cpu_second_and_the_ratio() -> None:
     assert r["physics_only_hits_per_s"] == pytest.approx(r["hits"] / r["physics_s"])
     assert r["physics_only_ratio"] == pytest.approx(r["bare_fixed_step_cpu_s"] / r["physics_s"])
     assert r["physics_only_ratio"] > r["ratio"] / 1.5
+    # and the bound with no physics: the Python around it alone (none if the step timer's
+    # wall clock took the whole CPU time, as only a heavily loaded machine can make it)
+    if r["closed_loop_cpu_s"] > r["physics_s"]:
+        assert r["python_only_hits_per_s"] == pytest.approx(
+            r["hits"] / (r["closed_loop_cpu_s"] - r["physics_s"]))
+        assert r["python_only_hits_per_s"] > r["hits_per_s"]
+    else:
+        assert r["python_only_hits_per_s"] is None
 
 
 def test_bench_profile_ranks_the_long_runs_functions_by_own_time() -> None:

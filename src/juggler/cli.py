@@ -1417,7 +1417,10 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, profile: int | No
                     f"{long_runs['ratio_min_max'][0]:.2f}-{long_runs['ratio_min_max'][1]:.2f}; "
                     f"with no Python around the physics at all: "
                     f"{long_runs['physics_only_hits_per_s']:.0f} hits per second, ratio "
-                    f"{long_runs['physics_only_ratio']:.2f}")
+                    f"{long_runs['physics_only_ratio']:.2f}"
+                    + ("" if long_runs["python_only_hits_per_s"] is None else
+                       f"; with no physics at all: {long_runs['python_only_hits_per_s']:.0f} hits "
+                       "per CPU-second"))
     if profile:
         prof = result["profile"]
         table = Table(title=f"long runs under cProfile: {prof['hits']} hits, "

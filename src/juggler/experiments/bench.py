@@ -214,7 +214,12 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
 
         physics_only_hits_per_s = hits / physics_s,   physics_only_ratio = bare CPU s / physics_s
 
-    (a wall clock against CPU time: on an otherwise idle machine the two agree).
+    and the Python alone bounds what any cheaper physics can reach with this robot:
+
+        python_only_hits_per_s = hits / (closed-loop CPU s - physics_s)
+
+    (None if the step timer took the whole of the CPU time). Both are a wall clock against
+    CPU time: on an otherwise idle machine the two agree.
     """
     from juggler.experiments.runner import run_episode
 
@@ -267,6 +272,7 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
         "ratio": bare_s / loop_s,
         "physics_only_hits_per_s": total / physics_s,
         "physics_only_ratio": bare_s / physics_s,
+        "python_only_hits_per_s": total / (loop_s - physics_s) if loop_s > physics_s else None,
     }
 
 
