@@ -19,7 +19,13 @@ For each seed this script measures both on the world itself:
 4. ``--repeats`` replays of the stage's first two iterations with fresh trials: a 5-trial
    iteration at the unlearned aim, one identified Newton step from its mean, a second 5-trial
    iteration. The share whose second iteration passes is the chance that this learner
-   "converges in 2 iterations" on the seed.
+   "converges in 2 iterations" on the seed;
+5. ``--repeats`` replays of the same with a *perfect* step: one that knows the unlearned
+   aim's true mean error (its mean over ``--oracle-trials`` trials) and the oracle aim, and
+   errs only by the first iteration's own noise, ``Δaim_2 = oracle + J⁻¹ (e_1 - mean e_1)``
+   with the stage's identified Jacobian ``J``. No learner that steps from the first
+   iteration's 5-trial mean can do better: its pass share is the ceiling of "converges in 2
+   iterations" on the seed.
 
 Every trial is a real juggling run of the world (``juggling_run``), seeded from the run's
 seed; ground truth is not read. Usage::
@@ -74,6 +80,16 @@ def replay_first_two(protocol: Protocol, seeds) -> tuple[np.ndarray, np.ndarray]
     return first, _iterate(protocol, seeds, learner.correction_.copy(), 5)
 
 
+def replay_perfect_step(protocol: Protocol, seeds, oracle: np.ndarray,
+                        unlearned_error: np.ndarray) -> np.ndarray:
+    """The first two iterations afresh with a perfect step (see the module, item 5): the mean
+    error (m) of iteration 2, whose aim misses the oracle only by iteration 1's noise."""
+    learner = _stage_learner("newton", trials=5)
+    first = _iterate(protocol, seeds, learner.correction_.copy(), 5, learner)
+    perfect = oracle + np.linalg.solve(learner.jacobians_[0], first - unlearned_error)
+    return _iterate(protocol, seeds, perfect, 5)
+
+
 def measure(seed: int, *, oracle_trials: int, repeats: int, jobs: int | None,
             drops: int = 200) -> dict:
     params = load_world("lab1989")
@@ -96,6 +112,10 @@ def measure(seed: int, *, oracle_trials: int, repeats: int, jobs: int | None,
     at_best = [_iterate(protocol, seeds, best, 5) for _ in range(repeats)]
     # The protocol's stage afresh: the unlearned aim, then one Newton step.
     one_step = [replay_first_two(protocol, seeds)[1] for _ in range(repeats)]
+    # And with a perfect step from the unlearned aim's 5-trial mean.
+    unlearned = _iterate(protocol, seeds, _stage_learner("newton", trials=5).correction_.copy(),
+                         oracle_trials)
+    perfect = [replay_perfect_step(protocol, seeds, best, unlearned) for _ in range(repeats)]
 
     def passes(errors) -> int:
         return int(sum(bool(np.all(np.abs(e) < sigma)) for e in errors))
@@ -107,9 +127,11 @@ def measure(seed: int, *, oracle_trials: int, repeats: int, jobs: int | None,
         "oracle_mean_error_m": check.tolist(),
         "at_oracle_passes": passes(at_best),
         "one_step_passes": passes(one_step),
+        "perfect_step_passes": passes(perfect),
         "repeats": repeats,
         "at_oracle_rms_m": np.sqrt(np.mean(np.square(at_best), axis=0)).tolist(),
         "one_step_rms_m": np.sqrt(np.mean(np.square(one_step), axis=0)).tolist(),
+        "perfect_step_rms_m": np.sqrt(np.mean(np.square(perfect), axis=0)).tolist(),
     }
 
 
@@ -130,29 +152,36 @@ def main() -> None:
         if not args.json:
             print(f"seed {seed}: newton {row['newton_iterations']} iterations; at the oracle "
                   f"aim {row['at_oracle_passes']}/{args.repeats} iterations pass; after one "
-                  f"step {row['one_step_passes']}/{args.repeats}  "
+                  f"step {row['one_step_passes']}/{args.repeats}, after a perfect step "
+                  f"{row['perfect_step_passes']}/{args.repeats}  "
                   f"({time.perf_counter() - t0:.0f} s)", flush=True)
     n = args.repeats * len(rows)
     p_best = sum(r["at_oracle_passes"] for r in rows) / n
     p_step = sum(r["one_step_passes"] for r in rows) / n
+    p_perfect = sum(r["perfect_step_passes"] for r in rows) / n
     summary = {
         "seeds": [r["seed"] for r in rows],
         "at_oracle_pass_rate": p_best,
         "one_step_pass_rate": p_step,
+        "perfect_step_pass_rate": p_perfect,
         # Chance that all seeds pass at iteration 2 with such a step (independent seeds).
         "all_seeds_pass_at_2": p_step ** len(rows),
+        "all_seeds_pass_at_2_perfect_step": p_perfect ** len(rows),
         "all_seeds_pass_at_1_from_oracle": p_best ** len(rows),
         # 95 % Wilson intervals of the two rates.
         "at_oracle_ci95": _wilson(p_best, n),
         "one_step_ci95": _wilson(p_step, n),
+        "perfect_step_ci95": _wilson(p_perfect, n),
         "rows": rows,
     }
     if args.json:
         print(json.dumps(summary, indent=1))
     else:
         print(f"pass rate at the oracle aim {p_best:.3f} {summary['at_oracle_ci95']}; after one "
-              f"Newton step {p_step:.3f} {summary['one_step_ci95']}; all {len(rows)} seeds "
-              f"converging in 2 iterations: {summary['all_seeds_pass_at_2']:.3f}")
+              f"Newton step {p_step:.3f} {summary['one_step_ci95']}, after a perfect step "
+              f"{p_perfect:.3f} {summary['perfect_step_ci95']}; all {len(rows)} seeds "
+              f"converging in 2 iterations: {summary['all_seeds_pass_at_2']:.3f} (with a "
+              f"perfect step {summary['all_seeds_pass_at_2_perfect_step']:.3f})")
 
 
 def _wilson(p: float, n: int, z: float = 1.96) -> list[float]:
