@@ -207,3 +207,16 @@ def test_stability_gain_is_each_learners_own_and_only_the_iterations_have_one() 
     newton = ByHitIndex(first=make_learner("polynomial"), rest=NewtonCorrectionLearner(damping=0.4))
     assert learner_gain(newton, HitState(1, (0.0, 0.0), (0.0, 0.0, -5.4))) is None
     np.testing.assert_allclose(learner_gain(newton, STATE), 0.4 * np.eye(3))
+
+
+def test_stability_a_learners_bad_gain_is_a_contract_error_naming_it() -> None:
+    """A learner of one's own whose iteration_gain returns no 3 x 3 finite matrix is told so
+    by name, not met by numpy's broadcasting error deep in the spectral radius."""
+    from juggler.learning.base import ContractError
+
+    for bad in ([1.0, 2.0, 3.0], np.full((3, 3), np.nan), "fast"):
+        learner = ConstantCorrectionLearner()
+        learner.iteration_gain = lambda state, bad=bad: bad
+        with pytest.raises(ContractError, match="ConstantCorrectionLearner broke the contract: "
+                                                "its gain .iteration_gain's return."):
+            learner_gain(learner)

@@ -40,7 +40,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from juggler.learning.base import Learner
+from juggler.learning.base import ContractError, Learner
 from juggler.learning.records import HitRecord, HitState
 
 PRIOR_RECORDS = 5.0
@@ -153,13 +153,28 @@ def learner_gain(learner: Any, state: HitState | None = None) -> np.ndarray | No
     """The gain ``G`` of an iterative learner at ``state`` (see the module), or None for a
     learner that is not an iteration with a gain (the batch regressions, none, lookup).
 
-    ``state`` picks the hit group (newton, by_hit_index) and the features (rls); by default a
-    later hit at the paddle's centre.
-    The learner's own :meth:`~juggler.learning.base.Learner.iteration_gain`, which any learner
-    may define (one without it has no gain).
+    It is the learner's own :meth:`~juggler.learning.base.Learner.iteration_gain`, which any
+    learner may define (one without it has no gain). ``state`` picks the hit group (newton,
+    by_hit_index) and the features (rls); by default ``DEFAULT_STATE``.
+
+    Raises
+    ------
+    ContractError
+        If the learner's gain is neither None nor a 3 x 3 matrix of finite numbers.
     """
-    gain = getattr(learner, "iteration_gain", None)
-    return None if gain is None else gain(state or DEFAULT_STATE)
+    method = getattr(learner, "iteration_gain", None)
+    gain = None if method is None else method(state or DEFAULT_STATE)
+    if gain is None:
+        return None
+    try:
+        matrix = np.asarray(gain, dtype=float)
+    except (TypeError, ValueError):
+        matrix = None
+    if matrix is None or matrix.shape != (3, 3) or not np.all(np.isfinite(matrix)):
+        raise ContractError(
+            f"learner {type(learner).__name__} broke the contract: its gain (iteration_gain's "
+            f"return) must be None or a 3 x 3 matrix of finite numbers. Got {gain!r} instead.")
+    return matrix
 
 
 @dataclass(frozen=True)
