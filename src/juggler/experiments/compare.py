@@ -213,7 +213,7 @@ def resumed_practice(params: WorldParams, learner: Learner, *, hits: int, seed: 
     resume = store_path.exists()
     try:
         return practice(params, learner, hits=hits, seed=seed, store_path=store_path,
-                        resume=resume)
+                        resume=resume, stability=False)  # each entry has its own rho
     except SessionMismatchError as exc:  # others (a store in use, say) name their own cure
         raise another_setting(exc, store_path) from None
 

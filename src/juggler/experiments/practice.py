@@ -104,7 +104,8 @@ class PracticeSummary:
     its ``min_records``), evaluating the session is refused until it practises on."""
     stability: dict[str, Any] | None = None
     """How the session's iteration converges, as the learner stands at the end (see
-    :func:`session_stability_found`)."""
+    :func:`session_stability_found`); None if not asked for (``practice(stability=False)``)
+    or with no hit on the paddle's face."""
 
     def to_dict(self) -> dict[str, Any]:
         from dataclasses import asdict
@@ -128,7 +129,8 @@ def session_identity(params: WorldParams, learner: Learner, seed: int) -> dict[s
 
 def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
              store_path: str | Path, resume: bool = False, max_runs: int | None = None,
-             progress: Callable[[int, int], None] | None = None) -> PracticeSummary:
+             progress: Callable[[int, int], None] | None = None,
+             stability: bool = True) -> PracticeSummary:
     """Practise in ``params`` until ``learner`` has learned from ``hits`` measured hits.
 
     Parameters
@@ -143,6 +145,9 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
         ``RUNS_PER_HIT * hits``).
     progress
         Called with ``(hits learned, hits)`` after each hit.
+    stability
+        Whether the summary reports the session's ``stability`` (a sweep that refits its
+        learner computes its own, so it leaves this out).
     """
     if hits < 1:
         raise ValueError(f"hits must be >= 1, got {hits}")
@@ -172,7 +177,8 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
             for record in stored_records:
                 learner.update(record)
             return _summary(store, identity, params, seed, hits=hits, resume=resume,
-                            learned=held, started=started, faults=Faults(), learner=learner)
+                            learned=held, started=started, faults=Faults(), learner=learner,
+                            stability=stability)
         finished = store.runs()
         if (finished and held == store.session().get("hits_goal")
                 and next(store.hits(run=finished[-1][0] + 1), None) is None
@@ -207,12 +213,13 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
             faults = faults + outcome.faults
             run += 1
         return _summary(store, identity, params, seed, hits=hits, resume=resume,
-                        learned=learned, started=started, faults=faults, learner=learner)
+                        learned=learned, started=started, faults=faults, learner=learner,
+                        stability=stability)
 
 
 def _summary(store: ExperienceStore, identity: dict[str, Any], params: WorldParams,
              seed: int, *, hits: int, resume: bool, learned: int, started: float,
-             faults: Faults, learner: Learner) -> PracticeSummary:
+             faults: Faults, learner: Learner, stability: bool) -> PracticeSummary:
     """The session in ``store`` as it now stands, after a call that asked for ``hits``, with
     ``learner`` as it ends it."""
     finished = store.runs()
@@ -236,7 +243,8 @@ def _summary(store: ExperienceStore, identity: dict[str, Any], params: WorldPara
         records_sha256=store.records_sha256(),
         elapsed_s=time.perf_counter() - started, faults=faults,
         fitted=bool(getattr(learner, "is_fitted", True)),
-        stability=session_stability_found(learner, store.learned_records()))
+        stability=(session_stability_found(learner, store.learned_records())
+                   if stability else None))
 
 
 @dataclass(frozen=True)
@@ -376,7 +384,8 @@ def session_stability_found(learner: Any, records: Sequence[HitRecord]) -> dict[
     except ValueError:  # no record on the paddle's face: nothing to estimate J from
         return None
     own = stability_report(learner, records, jacobian=estimate.matrix)
-    others = session_stability(records, [make_learner(name) for name in ITERATIVE])
+    others = session_stability(records, [make_learner(name) for name in ITERATIVE],
+                               jacobian=estimate.matrix)
     return {"n_records": estimate.n_records, "jacobian": estimate.matrix.tolist(),
             "aim_spread_m": estimate.aim_spread_m.tolist(),
             "rho": own.rho, "converges": own.converges,

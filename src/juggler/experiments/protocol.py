@@ -51,7 +51,7 @@ from juggler.learning import (
     PolynomialStateLearner,
     mean_error_map,
 )
-from juggler.learning.stability import stability_report
+from juggler.learning.stability import session_rho
 from juggler.robot.config import RobotConfig
 from juggler.task import COMPONENTS, TARGET
 from juggler.validation import int_parameter
@@ -434,7 +434,7 @@ class Protocol:
         self.progress("first hit", len(iterations), len(iterations))
         stage = dataclasses.replace(_stage(iterations, self.sigma),
                                     learner=cfg.first_hit_learner,
-                                    rho=_stage_rho(learner, trials, hit=1))
+                                    rho=session_rho(learner, trials, state=_nominal_state(1)))
         # The learned aim is the one that met the criterion (the last one tried).
         self.first_correction = np.asarray(TARGET) - np.asarray(stage.learned_aim)
         return stage
@@ -469,7 +469,7 @@ class Protocol:
         self.progress("second hit", len(iterations), len(iterations))
         stage = dataclasses.replace(_stage(iterations, self.sigma),
                                     learner=cfg.first_hit_learner,
-                                    rho=_stage_rho(learner, trials, hit=2))
+                                    rho=session_rho(learner, trials, state=_nominal_state(2)))
         self.second_correction = np.asarray(TARGET) - np.asarray(stage.learned_aim)
         return stage
 
@@ -579,16 +579,6 @@ def _stage(iterations: list[LearningIteration], sigma: np.ndarray) -> LearningSt
     converged = bool(np.all(np.abs(np.asarray(iterations[-1].error)) < sigma))
     return LearningStage(iterations=tuple(iterations), learned_aim=iterations[-1].aim,
                          converged=converged)
-
-
-def _stage_rho(learner: Learner, trials: list[HitRecord], *, hit: int) -> float | None:
-    """``ρ(I - J G)`` of a learning stage's learner at its end, ``J`` from its trials (with
-    the identity as prior: three or four aims of five trials say little about some axes);
-    None with no trial on the paddle's face."""
-    try:
-        return stability_report(learner, trials, state=_nominal_state(hit)).rho
-    except ValueError:  # no trial on the face
-        return None
 
 
 def _nominal_state(hit_index: int) -> HitState:

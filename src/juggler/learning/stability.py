@@ -265,23 +265,25 @@ def stability_report(learner: Learner, records: Sequence[HitRecord], *,
                            gain=gain, jacobian=jacobian, n_records=len(records))
 
 
-def session_rho(learner: Any, records: Sequence[HitRecord]) -> float | None:
-    """``ρ(I - J G)`` of a fitted ``learner`` (at ``DEFAULT_STATE``), with ``J`` estimated from
-    ``records``, its session's; None for a learner without a gain, or with no record on the
-    paddle's face to estimate ``J`` from."""
-    if learner_gain(learner) is None:
+def session_rho(learner: Any, records: Sequence[HitRecord], *,
+                state: HitState | None = None) -> float | None:
+    """``ρ(I - J G)`` of a fitted ``learner`` at ``state`` (``DEFAULT_STATE`` by default), with
+    ``J`` estimated from ``records``, its session's; None for a learner without a gain, or
+    with no record on the paddle's face to estimate ``J`` from."""
+    if learner_gain(learner, state) is None:
         return None
     try:
-        return stability_report(learner, records).rho
+        return stability_report(learner, records, state=state).rho
     except ValueError:  # no record on the face
         return None
 
 
-def session_stability(records: Sequence[HitRecord], learners: Sequence[Learner],
-                      ) -> list[StabilityReport]:
+def session_stability(records: Sequence[HitRecord], learners: Sequence[Learner], *,
+                      jacobian: ArrayLike | None = None) -> list[StabilityReport]:
     """One :class:`StabilityReport` per learner, each fitted to ``records`` (a session), against
-    one ``J`` estimated from the same records (e.g. the ``ITERATIVE`` ones, made by
-    :func:`juggler.learning.registry.make_learner` with their default parameters)."""
-    jacobian = estimate_jacobian(records).matrix
+    one ``J``, estimated from the same records unless given (e.g. the ``ITERATIVE`` learners,
+    made by :func:`juggler.learning.registry.make_learner` with their default parameters)."""
+    if jacobian is None:
+        jacobian = estimate_jacobian(records).matrix
     return [stability_report(learner.fit(records), records, jacobian=jacobian)
             for learner in learners]
