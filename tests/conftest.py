@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import os
+import statistics
 
 os.environ.setdefault("MUJOCO_GL", "egl")
 
@@ -45,6 +46,21 @@ def assert_one_line_error(result, *fragments: str) -> str:
     for fragment in fragments:
         assert fragment in line, f"{fragment!r} not in {line!r}"
     return line
+
+
+def assert_run_lengths(summary: dict, hits, max_hits: int) -> None:
+    """A summary's run-length statistics are those of ``hits`` (each run's hits) under the
+    cap ``max_hits``: the mean, the median, the capped runs, and a 95 % interval that holds
+    the mean (none for a single run)."""
+    hits = [int(h) for h in hits]
+    assert summary["mean_hits"] == pytest.approx(statistics.fmean(hits))
+    assert summary["median_hits"] == statistics.median(hits)
+    assert summary["capped_runs"] == sum(h >= max_hits for h in hits)
+    ci = summary["ci95"]
+    if len(hits) < 2:
+        assert ci is None
+    else:
+        assert ci[0] <= summary["mean_hits"] <= ci[1], ci
 
 
 @pytest.fixture(scope="module")

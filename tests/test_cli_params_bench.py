@@ -178,7 +178,7 @@ def test_bench_json_reports_the_documented_figures_consistently(tiny_bench) -> N
         long_runs["hits"] / long_runs["physics_s"])
     assert long_runs["physics_only_ratio"] == pytest.approx(
         long_runs["bare_fixed_step_cpu_s"] / long_runs["physics_s"])
-    assert 0.0 <= long_runs["fine_tick_fraction"] <= 1.0
+    assert 0.0 < long_runs["fine_tick_fraction"] < 0.1  # fine only near the paddle
     _check_median(long_runs, 2)
 
     loop = r["closed_loop"]

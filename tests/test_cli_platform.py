@@ -10,6 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import assert_run_lengths
 
 import juggler.experiments.protocol as protocol_module
 from juggler.cli import main
@@ -58,8 +59,8 @@ def test_cli_juggle_runs_every_registered_learner(name: str) -> None:
     summary = json.loads(result.stdout)
     assert summary["learner"] == name and summary["online_learning"] is True
     assert len(summary["runs"]) == 2
-    for key in ("mean_hits", "median_hits", "ci95", "capped_runs", "max_hits_per_run"):
-        assert key in summary
+    assert summary["max_hits_per_run"] == 3
+    assert_run_lengths(summary, [r["hits"] for r in summary["runs"]], 3)
 
 
 def test_cli_juggle_param_reaches_the_learner() -> None:

@@ -20,15 +20,15 @@ def test_bench_long_runs_reports_hits_per_cpu_second_and_the_ratio() -> None:
     assert r["simulated_s"] > 4 * 0.8  # four hit cycles and the drop
     assert 0.0 < r["fine_tick_fraction"] < 0.1
     assert r["step_mode"] == "adaptive"
-    # MuJoCo's step timer: part of the closed loop (a wall clock against CPU time, so only
-    # bounded loosely), and per hit the same figures
-    assert 0.0 < r["physics_s"] and 0.0 < r["physics_share"] < 1.5
+    # MuJoCo's step timer: a wall clock, so against the loop's CPU time its share is not
+    # bounded by 1 on a loaded machine; it is reported as that quotient, and per hit
+    assert 0.0 < r["physics_s"]
+    assert r["physics_share"] == pytest.approx(r["physics_s"] / r["closed_loop_cpu_s"])
     assert r["ms_per_hit"] == pytest.approx(1000 * r["closed_loop_cpu_s"] / r["hits"])
     assert r["physics_ms_per_hit"] == pytest.approx(1000 * r["physics_s"] / r["hits"])
     # the bound with no Python at all: the physics alone, against the same bare figure
     assert r["physics_only_hits_per_s"] == pytest.approx(r["hits"] / r["physics_s"])
     assert r["physics_only_ratio"] == pytest.approx(r["bare_fixed_step_cpu_s"] / r["physics_s"])
-    assert r["physics_only_ratio"] > r["ratio"] / 1.5
     # and the bound with no physics: the Python around it alone (none if the step timer's
     # wall clock took the whole CPU time, as only a heavily loaded machine can make it)
     if r["closed_loop_cpu_s"] > r["physics_s"]:

@@ -8,13 +8,17 @@ import re
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import SHORT_STAGES
+from conftest import SHORT_STAGES, assert_run_lengths
 
 from juggler.cli import main
 from juggler.experiments.parallel import Executor
 from juggler.experiments.protocol import Protocol, ProtocolConfig, ProtocolResults
+from juggler.experiments.store import ExperienceStore
+from juggler.learning import make_learner
+from juggler.learning.stability import DEFAULT_STATE, estimate_jacobian
 from juggler.world.params import load_world
 
 README = Path(__file__).resolve().parents[1] / "README.md"
@@ -81,9 +85,8 @@ def test_parallel_compare_json_and_files(tmp_path) -> None:
         ("noise floor", "lab1989", 0), ("noise floor", "lab1989", 1)]
     assert [p["learner"] for p in one["pooled"]] == ["none", "constant", "noise floor"]
     for entry in one["results"][:4]:
-        for key in ("practice_hits", "mean_hits", "median_hits", "ci95", "capped_runs"):
-            assert key in entry
         assert entry["practice_hits"] == 6 and len(entry["run_hits"]) == 3
+        assert_run_lengths(entry, entry["run_hits"], 5)
         assert entry["unseen"]["measured_hits"] >= 1  # ground truth beside each evaluation
     for pooled in one["pooled"]:  # the seeds' unseen errors added up
         mine = [e["unseen"] for e in one["results"] if e["learner"] == pooled["learner"]]
@@ -94,7 +97,10 @@ def test_parallel_compare_json_and_files(tmp_path) -> None:
     assert "What the robot cannot see" in (tmp_path / "one" / "compare.md").read_text()
     # ρ(I - J G) for the sessions of an iterative learner (constant), none for the others.
     assert [e["rho"] is None for e in one["results"]] == [True, True, False, False, True, True]
-    assert all(0.0 <= e["rho"] for e in one["results"][2:4])
+    for entry in one["results"][2:4]:  # constant's gain is I: ρ(I - J), J from its records
+        with ExperienceStore.open(entry["store"]) as store:
+            jacobian = estimate_jacobian(store.learned_records()[:6]).matrix
+        assert entry["rho"] == pytest.approx(max(abs(np.linalg.eigvals(np.eye(3) - jacobian))))
     assert "constant on lab1989: ρ(I - J G) " in (tmp_path / "one" / "compare.md").read_text()
     header = (tmp_path / "one" / "compare.csv").read_text().splitlines()[0]
     assert header.endswith(",max_hits,rho")
@@ -290,12 +296,18 @@ def test_learning_curve_points_and_files(tmp_path) -> None:
     assert one["software"] == juggler.software_versions()
     assert [e["practice_hits"] for e in one["results"]] == [4, 8, 4, 8]
     # Each point's ρ(I - J G), J from the records it was fitted on: a gain for both learners.
-    assert all(e["rho"] is not None and e["rho"] >= 0.0 for e in one["results"])
+    for entry in one["results"]:
+        with ExperienceStore.open(entry["store"]) as store:
+            records = store.learned_records()[:entry["practice_hits"]]
+        learned = make_learner(entry["learner"]).fit(records)
+        jacobian = estimate_jacobian(records).matrix
+        gain = learned.iteration_gain(DEFAULT_STATE)
+        assert entry["rho"] == pytest.approx(
+            max(abs(np.linalg.eigvals(np.eye(3) - jacobian @ gain))))
     assert (tmp_path / "one" / "learning_curve.png").stat().st_size > 0
     assert len(list((tmp_path / "one" / "stores").glob("*.db"))) == 2
     # Each point's practice runs are those its first hits took: the whole session's runs at
     # the largest budget (lab1989's unlearned runs last a few hits, so more than one).
-    from juggler.experiments.store import ExperienceStore
 
     for learner in ("constant", "rls"):
         runs = [e["practice_runs"] for e in one["results"] if e["learner"] == learner]

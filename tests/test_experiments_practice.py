@@ -16,6 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
+from conftest import assert_one_line_error, assert_run_lengths
 
 import juggler
 from juggler.cli import main
@@ -181,8 +182,7 @@ def test_evaluate_fits_the_stored_learner_and_reports_run_lengths(uninterrupted)
     assert summary["fitted_on_hits"] == HITS and summary["learner"]["learner"] == "polynomial"
     assert summary["practice_goal"] == HITS
     assert len(summary["runs"]) == 4
-    for key in ("mean_hits", "median_hits", "ci95", "capped_runs"):
-        assert key in summary
+    assert_run_lengths(summary, [r["hits"] for r in summary["runs"]], 10)
     assert summary == evaluate(path, runs=4, max_hits=10, seed=1)  # deterministic
     result = CliRunner().invoke(main, ["evaluate", "--store", str(path), "--runs", "4",
                                        "--max-hits", "10", "--seed", "1", "--json"])
@@ -197,8 +197,6 @@ def test_evaluate_set_changes_the_stored_world_for_the_evaluation_only(uninterru
     world's name and hash say so, the runs are those of that world (as juggle gives them with
     the same learner and seed), and a bad setting is refused in one line."""
     import copy
-
-    from conftest import assert_one_line_error
 
     from juggler.experiments.juggle import juggle
     from juggler.experiments.practice import fitted_learner
@@ -274,7 +272,6 @@ def test_evaluate_reports_the_sessions_spectral_radius(uninterrupted, lab1989,
     assert list(stability["iterative"]) == list(ITERATIVE)
     for name, rho in stability["iterative"].items():
         assert rho == session_rho(make_learner(name).fit(records), records), name
-        assert 0.0 <= rho, name
     # practice reports the same of the learner as its session left it (here, as refitted).
     assert uninterrupted[1]["stability"] == stability
     rls_path = tmp_path / "rls.db"
@@ -326,7 +323,6 @@ def test_a_store_changed_by_hand_is_refused_in_one_line(uninterrupted, tmp_path,
     tracebacks (KeyError, JSONDecodeError, LearnerSpecError)."""
     import shutil
 
-    from conftest import assert_one_line_error
 
     path, _ = uninterrupted
     copy = tmp_path / "edited.db"

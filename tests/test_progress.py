@@ -106,7 +106,10 @@ def test_json_still_shows_progress_on_a_terminal_and_in_a_log(monkeypatch):
         with cli.progress_bar("juggling", 2) as bar:
             bar.update(bar.add_task("runs", total=2), completed=2)
             bar.refresh()
-        assert stream.getvalue(), terminal
+        text = stream.getvalue()
+        assert "juggling" in text and "2/2" in text, (terminal, text)
+        if not terminal:
+            assert text.startswith("juggling: 2/2 runs (100 %), ") and text.count("\n") == 1
 
 
 def test_a_log_hears_from_a_task_that_is_slow_to_count():

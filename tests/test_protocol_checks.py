@@ -169,6 +169,7 @@ def test_ratio_text_gives_the_ratio_its_bootstrap_interval() -> None:
     ([2, 2], [9, 9], True),
     ([2, 2], [3, 4], False),     # 1.75x
     ([0, 0], [1, 1], True),      # no hits without learning: any constant mean is >= 2x
+    ([0, 0], [0, 0], False),     # no hits either way: 0 >= 2 x 0, but no improvement
 ])
 def test_constant_at_least_twice_none(none, constant, passed: bool) -> None:
     juggling = {"none": _stats(none), "constant": _stats(constant),
@@ -183,13 +184,15 @@ def test_constant_at_least_twice_none(none, constant, passed: bool) -> None:
     ([10, 10], [20, 20], True),   # exactly 2x
     ([10, 10], [19, 20], False),  # 1.95x
     ([8, 8], [30, 40], True),
+    ([0, 0], [0, 0], False),      # no hits either way is no improvement
 ])
 def test_state_based_at_least_twice_constant(constant, state, passed: bool) -> None:
     juggling = {"none": _stats([1, 1]), "constant": _stats(constant),
                 "state_based": _stats(state)}
     check = _checks(juggling=juggling)[NAMES[5]]
     assert check.passed is passed
-    assert check.measured.startswith(f"{np.mean(state) / np.mean(constant):.2f}x")
+    if np.mean(constant) > 0:
+        assert check.measured.startswith(f"{np.mean(state) / np.mean(constant):.2f}x")
 
 
 @pytest.mark.parametrize(("state", "passed"), [
@@ -241,3 +244,11 @@ def test_missing_state_based_counts_as_no_hits_and_its_checks_fail() -> None:
     # the checks that do not use juggling are unaffected
     assert result[NAMES[0]].passed and result[NAMES[1]].passed and result[NAMES[2]].passed
     assert result[NAMES[4]].passed
+
+
+def test_missing_state_based_with_no_constant_hits_fails_its_ratio_check() -> None:
+    """No state-based condition and a constant mean of 0: 0 >= 2 x 0, but nothing learned."""
+    juggling = {"none": _stats([0, 0]), "constant": _stats([0, 0])}
+    result = _checks(juggling=juggling)
+    for name in NAMES[3:]:
+        assert not result[name].passed, name

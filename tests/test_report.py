@@ -335,6 +335,16 @@ def test_hits_csv_header_and_rows(written):
     assert table[0][:3] == ["condition", "run", "hit"]
     assert len(table) == 1 + len(results.hits)
     assert table[1] == [str(v) for v in first.values()]
+    # The first hit of make_results, column by column from what the fixture built.
+    row = dict(zip(table[0], table[1], strict=True))
+    assert (row["condition"], row["run"], row["hit"], row["success"]) == (
+        "constant", "0", "1", "True")
+    assert [float(row[f"state_{c}"]) for c in ("x_m", "y_m", "vz_mps")] == [0.01, -0.02, -5.4]
+    assert [float(row[f"aim_{c}_m"]) for c in "xyz"] == list(TARGET)
+    for axis, value in zip("xyz", (0.01, -0.02, TARGET[2] + 0.005), strict=True):
+        assert float(row[f"result_{axis}_m"]) == pytest.approx(value)
+        assert float(row[f"error_{axis}_m"]) == pytest.approx(value - TARGET["xyz".index(axis)])
+    assert (float(row["true_contact_x_m"]), float(row["true_contact_y_m"])) == (0.012, -0.018)
 
 
 def test_conditions_not_run_and_maps_missing_still_write(tmp_path):

@@ -156,8 +156,10 @@ def test_fit_rejects_too_few_samples() -> None:
     times, positions, _, _ = _typical_toss()
     with pytest.raises(ValueError, match="at least min_samples=3 samples, got 2"):
         ForwardBallistics().fit(times[:2], positions[:2])
-    # Two samples are enough when the caller allows it.
-    ForwardBallistics(min_samples=2).fit(times[:2], positions[:2])
+    # Two samples are enough when the caller allows it: two positions fix the line exactly.
+    fit = ForwardBallistics(min_samples=2).fit(times[:2], positions[:2])
+    assert fit.n_samples == 2
+    assert fit.residual_rms_m == pytest.approx(0.0, abs=1e-12)
 
 
 def test_fit_rejects_wrong_shapes() -> None:

@@ -100,7 +100,7 @@ def played(lab: Lab) -> list[dict[str, np.ndarray]]:
 
 
 @pytest.mark.parametrize("case", range(len(HITS)))
-def test_servos_track_hit_angles_within_2mrad(played, case: int) -> None:
+def test_servos_track_hit_angles_within_1mrad(played, case: int) -> None:
     """Joint angles at t_hit within 1 mrad of the plan (measured max 0.79 mrad)."""
     q_hit, _ = HITS[case]
     error = np.abs(played[case]["q_hit"] - np.array(q_hit))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import numpy as np
 import pytest
@@ -240,6 +241,29 @@ def test_camera_distorted_render_centroid_follows_the_distorted_projection(
         assert np.abs(c - lens.project(point)).max() < CENTROID_MAX_OFFSET_PX
         moved.append(np.abs(lens.project(point) - plain.project(point)).max())
     assert len(moved) > 30 and max(moved) > 1.0
+
+
+@pytest.mark.parametrize("k", [(1.0, 1.0), (1.0, 0.5), (-0.3, 0.1), (0.01, 0.0)])
+def test_undistort_inverts_distort_over_the_image(k) -> None:
+    """Over lab1989's image, out to its corners (each pixel centre is a distorted point the
+    rasterizer undistorts): distort(undistort(q)) = q to under 1e-4 px
+    (UNDISTORT_ITERATIONS), and along a ray the inverse agrees with a root finder's."""
+    from scipy.optimize import brentq
+
+    from juggler.world.camera import distort, undistort
+
+    k1, k2 = k
+    camera = TrueCamera("x", load_world("lab1989").cameras, 0.032)
+    focal_px, half = camera.distortion_focal_px, 0.5 * camera.resolution_px
+    grid = np.linspace(-half, half, 17) / focal_px
+    x_d, y_d = np.meshgrid(grid, grid)
+    x, y = undistort(x_d, y_d, k1, k2)
+    x_back, y_back = distort(x, y, k1, k2)
+    assert max(np.abs(x_back - x_d).max(), np.abs(y_back - y_d).max()) * focal_px < 1e-4
+    # along a ray to the corner: the undistorted radius r solves r (1 + k1 r^2 + k2 r^4) = r_d
+    r_d = math.hypot(grid[-1], grid[-1])
+    r = brentq(lambda r: r * (1.0 + k1 * r * r + k2 * r**4) - r_d, 0.0, 1.0, xtol=1e-14)
+    assert math.hypot(x[-1, -1], y[-1, -1]) * focal_px == pytest.approx(r * focal_px, abs=1e-4)
 
 
 def test_camera_distortion_is_refused_with_the_opengl_renderer() -> None:

@@ -12,6 +12,7 @@ the MuJoCo renderer (which needs OpenGL). Derandomized: the same examples on eve
 from __future__ import annotations
 
 import json
+import re
 
 from click.testing import CliRunner
 from hypothesis import HealthCheck, given, settings
@@ -54,15 +55,26 @@ def world_settings(draw) -> list[str]:
     return settings_
 
 
+PROGRESS_LINE = re.compile(r"^.+: (\d+/\d+[^(]* \(\d+ %\)|[^,]+), \d+:\d\d:\d\d elapsed$")
+"""A line of the progress a command writes to stderr as it runs
+(``juggler.progress.log_line``)."""
+
+
 def _finishes_or_refuses(args: list[str]) -> None:
+    """Exit 0 with the command's JSON on stdout, or exit 2 with nothing on stdout and a last
+    stderr line ``juggler: error: ...`` after nothing but progress lines."""
     result = CliRunner().invoke(main, args)
+    assert "Traceback" not in result.output, (args, result.output)
     if result.exit_code == 0:
+        summary = json.loads(result.stdout)
+        assert summary["world"].startswith("lab1989 (") and summary["world_version"] >= 1, args
         return
-    lines = result.output.strip().splitlines()
     assert result.exit_code == 2 and isinstance(result.exception, SystemExit), (
         args, result.exit_code, result.exception, result.output[-2000:])
-    assert len(lines) >= 1 and lines[-1].startswith("juggler: error: "), (args, result.output)
-    assert "Traceback" not in result.output, (args, result.output)
+    assert result.stdout == "", (args, result.stdout)
+    *before, last = result.stderr.strip().splitlines()
+    assert last.startswith("juggler: error: "), (args, result.stderr)
+    assert all(PROGRESS_LINE.match(line) for line in before), (args, result.stderr)
 
 
 def _settings(examples: int) -> settings:

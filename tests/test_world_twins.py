@@ -6,6 +6,7 @@ import dataclasses
 import json
 
 from click.testing import CliRunner
+from conftest import assert_run_lengths
 
 from juggler.cli import main
 from juggler.world.params import SECTIONS, load_world
@@ -41,8 +42,8 @@ def test_floor_cli_reports_run_lengths_with_their_interval() -> None:
     summary = json.loads(result.stdout)
     assert summary["world"] == "lab1989" and summary["twin_base"] == "ideal"
     assert summary["world_version"] == load_world("lab1989").version
-    for key in ("mean_hits", "median_hits", "ci95", "capped_runs"):
-        assert key in summary
+    assert_run_lengths(summary, [r["hits"] for r in summary["runs"]], 20)
+    assert summary["max_hits_per_run"] == 20 and len(summary["runs"]) == 3
     assert summary["random_terms"]["paddle.surface_tilt_std_rad"] == 0.009
     assert json.loads(CliRunner().invoke(main, args).stdout) == summary
 

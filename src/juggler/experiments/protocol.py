@@ -673,9 +673,11 @@ def checks(*, first: LearningStage, second: LearningStage,
     add("ordering of mean hits", "none < constant < state-based",
         " < ".join(mean_of(c) for c in ("none", "constant", "state_based"))
         + " (means, 95 % CI)", none < const < state)
-    add("constant at least 2x none", ">= 2x", ratio_of("constant", "none"), const >= 2 * none)
+    # A ratio of two zero means is no improvement: a condition with no hits never passes.
+    add("constant at least 2x none", ">= 2x", ratio_of("constant", "none"),
+        const > 0.0 and const >= 2 * none)
     add("state-based at least 2x constant", ">= 2x", ratio_of("state_based", "constant"),
-        state >= 2 * const)
+        state > 0.0 and state >= 2 * const)
     stats = juggling.get("state_based")
     detail = "" if stats is None else (
         ("" if stats.ci95 is None else f" (95 % CI {stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})")
