@@ -10,13 +10,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import assert_run_lengths
+from conftest import assert_one_line_error, assert_run_lengths
 
 import juggler.experiments.protocol as protocol_module
 from juggler.cli import main
 from juggler.experiments.runner import run_episode
 from juggler.learning import LEARNERS
-from juggler.learning.registry import make_learner
+from juggler.learning.registry import LearnerSpecError, make_learner
 from juggler.world.lab import Lab
 from juggler.world.params import load_world
 
@@ -396,16 +396,20 @@ def test_cli_a_nested_learner_s_bad_name_names_its_parameter() -> None:
 
 def test_a_learner_without_its_parameters_as_attributes_says_so(tmp_path, monkeypatch) -> None:
     """get_params reads each constructor parameter back by name (``*args``/``**kwargs``
-    are none); a parameter not kept is named, not an AttributeError from inside."""
+    are none); a parameter not kept is named when the learner is built, not an
+    AttributeError from inside after its runs."""
     (tmp_path / "forgetful.py").write_text(
         BUGGY_LEARNER + "class Plain(Buggy):\n    pass\n"
         "class Forgetful(Buggy):\n"
         "    def __init__(self, rate=0.5):\n        self._rate = rate\n")
     monkeypatch.chdir(tmp_path)
     assert make_learner("forgetful.py:Plain").get_params() == {}
-    with pytest.raises(TypeError, match="Forgetful keeps no attribute rate for its "
-                                        "constructor parameter"):
-        make_learner("forgetful.py:Forgetful").get_params()
+    with pytest.raises(LearnerSpecError, match="Forgetful keeps no attribute rate for its "
+                                               "constructor parameter"):
+        make_learner("forgetful.py:Forgetful")
+    assert_one_line_error(_invoke("juggle", "--learner", "forgetful.py:Forgetful", "--learn",
+                                  "--runs", "1", "--max-hits", "2"),
+                          "Forgetful keeps no attribute rate")
 
 
 def test_cli_a_sweeps_learner_short_of_records_says_which_and_what_to_raise(tmp_path) -> None:
@@ -586,3 +590,22 @@ def test_cli_learners_name_writes_values_as_param_reads_them() -> None:
     # Machine output keeps JSON's null.
     assert json.loads(_invoke("learners", "newton", "--json").stdout)[
         "parameters"]["initial_correction"] is None
+
+
+@pytest.mark.parametrize("args", [
+    ("juggle", "--max-hits", "99999999999999999999"),
+    ("practice", "--learner", "none", "--hits", "10000000000", "--store", "never.db"),
+    ("soak", "--learner", "none", "--hits", "10000000000"),
+    ("curve", "--learners", "constant", "--budgets", "10,2000000000"),
+    ("compare", "--learners", "constant", "--practice-hits", "10000000000"),
+    ("bench", "--repeats", "1000"),
+])
+def test_cli_a_hit_count_past_its_bound_is_refused_before_any_work(args, tmp_path,
+                                                                     monkeypatch) -> None:
+    """A typo of 10**20 hits ran until killed; now every hit count and cap has a bound
+    (cli.MAX_HITS, a billion) and is refused in one line naming the option."""
+    monkeypatch.chdir(tmp_path)
+    option = next(a for a in args if a in ("--max-hits", "--hits", "--budgets",
+                                           "--practice-hits", "--repeats"))
+    assert_one_line_error(_invoke(*args), option)
+    assert not (tmp_path / "never.db").exists()

@@ -129,7 +129,7 @@ def test_compare_refuses_a_folder_holding_another_settings_stores(tmp_path) -> N
     world.write_text("[ball]\nmass_kg = 0.05\n")
     result = CliRunner().invoke(main, args)
     assert result.exit_code == 2 and "Traceback" not in result.output
-    assert "holds a session with world_hash" in result.output
+    assert "holds a session in another world: ball.mass_kg 0.06 -> 0.05" in result.output
     assert "choose another --out" in " ".join(result.output.split())
 
 

@@ -132,7 +132,8 @@ def test_store_refuses_another_world_learner_seed_or_version(uninterrupted, lab1
         (dict(params=dataclasses.replace(lab1989, version=lab1989.version + 1)),
          f"with world_version {lab1989.version}, not {lab1989.version + 1}"),
         (dict(params=dataclasses.replace(lab1989, cameras=dataclasses.replace(
-            lab1989.cameras, latency_s=0.02))), "with world_hash"),
+            lab1989.cameras, latency_s=0.02))),
+         r"holds a session in another world: cameras.latency_s 0.017 -> 0.02$"),
         (dict(learner=make_learner("constant")), "learner"),
         (dict(seed=SEED + 1), "seed"),
     ]
@@ -156,6 +157,7 @@ def test_practice_cli_errors_are_one_line(uninterrupted, tmp_path) -> None:
         (["--store", str(path)], "already exists: continue its session with --resume"),
         (["--store", str(tmp_path / "no" / "such" / "s.db")], "does not exist"),
         (["--store", str(tmp_path / "afile" / "s.db")], "afile is a file, not a folder"),
+        (["--store", ""], "store '': expected a file name"),
         (["--store", str(path), "--resume", "--seed", "9"], "holds a session with seed 5"),
         (["--store", str(tmp_path / "new.db"), "--param", "bogus=1"], "takes no parameter"),
     ]
@@ -315,14 +317,21 @@ def test_store_leaves_a_file_that_is_not_a_store_as_it_was(tmp_path) -> None:
      "its session entry 'learner' is not JSON"),
     ("UPDATE session SET value = '{\"learner\": \"nosuch\", \"params\": {}}' "
      "WHERE key = 'learner'", "its learner cannot be rebuilt: Unknown learner 'nosuch'"),
+    ("UPDATE session SET value = '5' WHERE key = 'world_params'",
+     "its world_params is 5, not a table of world sections"),
+    ("UPDATE hits SET aim_x_m = 'abc' WHERE seq = (SELECT min(seq) FROM hits WHERE learned)",
+     "run 0 hit 1 is not a valid hit (HitRecord.aim must be 3 finite numbers"),
+    ("UPDATE hits SET state_hit_index = NULL WHERE seq = (SELECT min(seq) FROM hits WHERE "
+     "learned)", "run 0 hit 1 is not a valid hit (HitState.hit_index must be an int >= 1"),
+    ("ALTER TABLE hits DROP COLUMN aim_x_m", "its hits table has no column aim_x_m"),
 ])
 def test_a_store_changed_by_hand_is_refused_in_one_line(uninterrupted, tmp_path, edit: str,
                                                          fragment: str) -> None:
     """A store whose session lost an entry, holds one that is not JSON, or names a learner
-    that cannot be rebuilt (its file moved) is refused in one line by evaluate; these gave
-    tracebacks (KeyError, JSONDecodeError, LearnerSpecError)."""
+    that cannot be rebuilt (its file moved), a hit whose columns make no record, or a hits
+    table without one of its columns, is refused in one line by evaluate; these gave
+    tracebacks (KeyError, JSONDecodeError, LearnerSpecError, ValueError, sqlite3's)."""
     import shutil
-
 
     path, _ = uninterrupted
     copy = tmp_path / "edited.db"
@@ -333,6 +342,34 @@ def test_a_store_changed_by_hand_is_refused_in_one_line(uninterrupted, tmp_path,
     assert_one_line_error(CliRunner().invoke(main, ["evaluate", "--store", str(copy),
                                                     "--runs", "1"]),
                           f"store {copy}: {fragment}")
+
+
+@pytest.mark.parametrize("page", [1, 2, 3])
+def test_a_damaged_store_is_refused_in_one_line_by_every_command_that_reads_it(
+        uninterrupted, tmp_path, page: int) -> None:
+    """Bytes overwritten inside one of the file's pages (the session's, an index's, the
+    hits'): SQLite's own check at opening finds it, so evaluate, soak and a resumed practice
+    each say so in one line, before any work; they gave sqlite3's traceback, and a damaged
+    index went unnoticed until a write."""
+    import shutil
+
+    path, _ = uninterrupted
+    copy = tmp_path / f"damaged{page}.db"
+    shutil.copy(path, copy)
+    size = copy.stat().st_size
+    with sqlite3.connect(path) as db:
+        page_size = db.execute("PRAGMA page_size").fetchone()[0]
+    db.close()
+    assert (page + 1) * page_size <= size
+    with copy.open("r+b") as f:
+        f.seek(page * page_size + 8)
+        f.write(bytes(range(7, 207)))
+    for args in (["evaluate", "--runs", "1"], ["soak", "--hits", "2"],
+                 ["practice", "--world", "lab1989", "--learner", "polynomial", "--hits",
+                  str(HITS + 2), "--seed", str(SEED), "--resume"]):
+        line = assert_one_line_error(CliRunner().invoke(main, [*args, "--store", str(copy)]),
+                                     f"store {copy}: ")
+        assert "restore a copy or delete it" in line, line
 
 
 def test_resuming_with_a_smaller_goal_says_it_was_passed_and_practises_nothing(

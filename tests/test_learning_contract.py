@@ -164,6 +164,18 @@ USER_LEARNER = textwrap.dedent('''
 
     class NotALearner:
         pass
+
+    class KeepsNoRate(RunningCorrection):
+        def __init__(self, rate=0.5):
+            self.reset()
+
+    class TakesAnything(RunningCorrection):
+        def __init__(self, **options):
+            self.options = options
+            self.rate = options.get("rate", 0.5)
+            self.reset()
+        def get_params(self):
+            return dict(self.options)
 ''')
 
 
@@ -190,10 +202,25 @@ def test_user_learner_errors_name_the_problem(tmp_path) -> None:
         learner_class(f"{tmp_path}/missing.py:X")
     with pytest.raises(LearnerSpecError, match="has no class 'Missing'"):
         learner_class(f"{path}:Missing")
+    with pytest.raises(LearnerSpecError, match="np in .* is a module, not a class"):
+        learner_class(f"{path}:np")
     with pytest.raises(LearnerSpecError, match="does not follow the learner contract"):
         learner_class(f"{path}:NotALearner")
     with pytest.raises(LearnerSpecError, match="cannot import no_such_module_here"):
         learner_class("no_such_module_here:X")
+
+
+def test_user_learner_that_keeps_no_parameter_is_refused_when_built(tmp_path) -> None:
+    """Its runs would be recorded with its parameters: refused at once by name, not with a
+    TypeError after the runs; a learner taking **options takes any parameter."""
+    path = tmp_path / "my_learner.py"
+    path.write_text(USER_LEARNER)
+    with pytest.raises(LearnerSpecError, match="KeepsNoRate keeps no attribute rate"):
+        make_learner(f"{path}:KeepsNoRate")
+    anything = make_learner(f"{path}:TakesAnything", rate=0.1, flavour="x")
+    assert anything.get_params() == {"rate": 0.1, "flavour": "x"}
+    with pytest.raises(LearnerSpecError, match="takes no parameter flavour. It takes: rate"):
+        make_learner(f"{path}:RunningCorrection", flavour="x")
 
 
 def test_contract_malformed_names_and_descriptions_are_spec_errors() -> None:

@@ -178,10 +178,18 @@ def test_lookup_grid_follows_its_parameters() -> None:
     [
         ({"half_width_m": 0.0}, r"The 'half_width_m' parameter must be a finite float > 0\. Got 0"),
         ({"half_width_m": float("nan")}, r"'half_width_m' parameter .* Got nan instead"),
-        ({"cells_per_side": 0}, r"The 'cells_per_side' parameter must be an int >= 1\. Got 0"),
-        ({"cells_per_side": 2.0}, r"'cells_per_side' parameter must be an int >= 1\. Got 2\.0"),
+        ({"cells_per_side": 2.0},
+         r"'cells_per_side' parameter must be an int in \[1, 64\]\. Got 2\.0"),
     ],
 )
 def test_lookup_validates_its_parameters(params: dict[str, float], message: str) -> None:
     with pytest.raises(ValueError, match=message):
         LookupTableLearner(**params)  # type: ignore[arg-type]
+
+
+@pytest.mark.parametrize("cells", [0, 65, 100_000])
+def test_cells_per_side_outside_its_range_is_refused(cells: int) -> None:
+    """A table of 100000 cells a side would allocate ~224 GB before the first hit."""
+    with pytest.raises(ValueError, match=r"'cells_per_side' parameter must be an int in \[1, 64\]"):
+        LookupTableLearner(cells_per_side=cells)
+    assert LookupTableLearner(cells_per_side=64).cells_per_side == 64

@@ -80,3 +80,21 @@ def test_floor_cli_physical_twin_reports_its_terms() -> None:
     noise = json.loads(CliRunner().invoke(main, args[:3] + args[5:]).stdout)
     assert noise["twin"] == "noise" and "physical_terms" not in noise
     assert noise["twin_hash"] != summary["twin_hash"]
+
+
+def test_floor_refuses_a_setting_its_twin_does_not_keep() -> None:
+    """The twin is ideal plus some of the world's terms: a --set of any other changed
+    nothing, silently; it is refused, and a kept term is taken."""
+    from conftest import assert_one_line_error
+
+    common = ["floor", "--runs", "1", "--max-hits", "2", "--jobs", "1"]
+    assert_one_line_error(CliRunner().invoke(main, [*common, "--set", "cameras.latency_s=0.1"]),
+                          "--set cameras.latency_s=0.1: the noise-only twin does not keep "
+                          "cameras.latency_s", "paddle.restitution_std")
+    assert_one_line_error(CliRunner().invoke(main, [*common, "--set", "paddle.friction=0.1"]),
+                          "the noise-only twin does not keep paddle.friction")
+    kept = CliRunner().invoke(main, [*common, "--set", "paddle.friction=0.1", "--twin",
+                                     "physical", "--json"])
+    assert kept.exit_code == 0, kept.output
+    noisy = CliRunner().invoke(main, [*common, "--set", "paddle.restitution_std=0.05", "--json"])
+    assert json.loads(noisy.stdout)["random_terms"]["paddle.restitution_std"] == 0.05

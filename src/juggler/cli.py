@@ -39,6 +39,10 @@ NO_ARGS_IS_HELP = getattr(click.exceptions, "NoArgsIsHelpError", ())
 MAX_RUNS = 1_000_000
 """The most runs, drops or seeds one command takes: each has a seed made up front (a few
 hundred bytes), and a typo such as 10**12 should be refused, not fill the memory."""
+MAX_HITS = 1_000_000_000
+"""The most hits any hit count or cap takes (``--hits``, ``--max-hits``, ``--practice-hits``,
+``--budgets``): at ~25 ms of CPU a hit, a billion is most of a CPU-year, more than any run
+means; a typo such as 10**20 is refused instead of running until killed."""
 
 
 def _headless_gl() -> None:
@@ -342,7 +346,7 @@ def _seed_list(text: str, seed: int) -> list[int]:
               help="Drops of the bounce-variability test.")
 @click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
               help="Juggling runs per condition.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=100,
               show_default=True, help="End a juggling run after this many hits.")
 @click.option("--other-seeds", "other_seeds", default="", metavar="1-4",
               help="Also run the whole protocol with these seeds and tabulate their juggling "
@@ -361,7 +365,8 @@ def _seed_list(text: str, seed: int) -> list[int]:
                    "(minutes more).")
 @click.option("--beyond-runs", "beyond_runs", type=click.IntRange(min=1, max=MAX_RUNS), default=5,
               show_default=True, help="With --beyond: evaluation runs per learner and budget.")
-@click.option("--beyond-max-hits", "beyond_max_hits", type=click.IntRange(min=1), default=500,
+@click.option("--beyond-max-hits", "beyond_max_hits", type=click.IntRange(min=1, max=MAX_HITS),
+              default=500,
               show_default=True, help="With --beyond: the cap of an evaluation run.")
 @jobs_option
 @scheduler_option
@@ -562,7 +567,7 @@ def _print_faults(out: Console, f: dict[str, Any]) -> None:
 @set_option
 @click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
               help="Juggling runs.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=100,
               show_default=True, help="End a run after this many successful hits (the cap).")
 @learner_option
 @param_option
@@ -652,7 +657,7 @@ def _describe(learner: Any) -> dict[str, Any]:
 @set_option
 @learner_option
 @param_option
-@click.option("--hits", type=click.IntRange(min=1), required=True,
+@click.option("--hits", type=click.IntRange(min=1, max=MAX_HITS), required=True,
               help="Practise until the learner has learned from this many measured hits.")
 @seed_option
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), required=True,
@@ -717,7 +722,7 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
 @set_option
 @click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
               help="Evaluation runs, learning frozen.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=100,
               show_default=True, help="End a run after this many successful hits (the cap).")
 @seed_option
 @jobs_option
@@ -865,11 +870,12 @@ def seed_range(text: str, option: str = "--seeds") -> list[int]:
 @set_option
 @click.option("--seeds", "seed_text", default="0-9", show_default=True, metavar="0-9",
               help="One practice session and evaluation per seed.")
-@click.option("--practice-hits", "practice_hits", type=click.IntRange(min=1), default=300,
+@click.option("--practice-hits", "practice_hits", type=click.IntRange(min=1, max=MAX_HITS),
+              default=300,
               show_default=True, help="Hits each learner practises on per world and seed.")
 @click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
               help="Evaluation runs per learner, world and seed.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=100,
               show_default=True, help="End an evaluation run after this many hits (the cap).")
 @jobs_option
 @scheduler_option
@@ -949,7 +955,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
 @set_option
 @click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=30, show_default=True,
               help="Runs of the twin, without learning.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=2000,
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=2000,
               show_default=True, help="End a run after this many hits (the cap).")
 @click.option("--twin", type=click.Choice(["noise", "physical"]), default="noise",
               show_default=True,
@@ -964,8 +970,20 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
           seed: int, jobs: int | None, scheduler: str | None, as_json: bool) -> None:
     """The world's noise floor: its noise-only twin (ideal + its random terms), no learning."""
     from juggler.experiments.floor import noise_floor
+    from juggler.world.twins import PHYSICAL_TERMS, random_terms
 
     params = _world(world, settings)
+    # The twin keeps only some of the world's terms: a --set of any other would change
+    # nothing, which the user would not see.
+    kept = set(random_terms()) | (set(PHYSICAL_TERMS) if twin == "physical" else set())
+    for setting in settings:
+        key = setting.partition("=")[0].strip()
+        if key not in kept:
+            raise InputError(
+                f"--set {setting}: the {'noise-only' if twin == 'noise' else twin} twin does "
+                f"not keep {key} (it is the ideal world "
+                f"with only the world's {'random and physical' if twin == 'physical' else 'random'}"
+                f" terms: {', '.join(sorted(kept))}), so it would change nothing")
     with progress_bar(f"{twin} twin", runs) as bar:
         task = bar.add_task("runs", total=runs)
         summary = noise_floor(params, runs=runs, max_hits=max_hits, seed=seed,
@@ -997,7 +1015,7 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
                    "condition's first-hit error.")
 @click.option("--runs", type=click.IntRange(min=2, max=MAX_RUNS), default=10, show_default=True,
               help="Runs without learning per condition.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=100,
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=100,
               show_default=True, help="End a run after this many hits (the cap).")
 @seed_option
 @jobs_option
@@ -1054,12 +1072,12 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
               help="Soak a practice session's learner, fitted on its stored hits, in its "
                    "world.")
-@click.option("--hits", type=click.IntRange(min=1), default=10_000, show_default=True,
+@click.option("--hits", type=click.IntRange(min=1, max=MAX_HITS), default=10_000, show_default=True,
               help="Successful hits to juggle, relaunching the ball after each miss.")
 @click.option("--max-runs", "max_runs", type=click.IntRange(min=1, max=MAX_RUNS), default=None,
               help="Stop after this many runs even if the hits are not reached "
                    "[default: 10 x --hits].")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=1000,
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=1000,
               show_default=True,
               help="End a run after this many hits (the cap) and launch the next; the last "
                    "run is counted whole, so the hits may pass --hits.")
@@ -1166,7 +1184,7 @@ def learners(name: str | None, as_json: bool) -> None:
               metavar="N1,N2,...", help="Practice hits after which each learner is evaluated.")
 @click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=10, show_default=True,
               help="Evaluation runs per learner, seed and budget.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1), default=500,
+@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=500,
               show_default=True, help="End an evaluation run after this many hits (the cap).")
 @jobs_option
 @scheduler_option
@@ -1188,8 +1206,8 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
     except ValueError:
         raise InputError(f"--budgets {budget_text!r}: expected whole numbers, e.g. 25,50,100"
                          ) from None
-    if min(budgets) < 1:
-        raise InputError(f"--budgets {budget_text!r}: each budget >= 1")
+    if min(budgets) < 1 or max(budgets) > MAX_HITS:
+        raise InputError(f"--budgets {budget_text!r}: each budget in [1, {MAX_HITS}]")
     if len(set(budgets)) != len(budgets):
         raise InputError(f"--budgets {budget_text!r}: each budget once")
     _enough_practice(learners, min(budgets), f"--budgets {budget_text}")
@@ -1260,7 +1278,7 @@ def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
               help="Render a practice session's learner, fitted on its stored hits, in its "
                    "world.")
-@click.option("--hits", type=click.IntRange(min=1), default=10, show_default=True,
+@click.option("--hits", type=click.IntRange(min=1, max=MAX_HITS), default=10, show_default=True,
               help="End the run after this many successful hits.")
 @seed_option
 @click.option("--out", "out_path", type=click.Path(dir_okay=False), default="run.mp4",
@@ -1311,7 +1329,7 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
 @param_option
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
               help="Watch a practice session's fitted learner in its world.")
-@click.option("--hits", type=click.IntRange(min=1), default=100, show_default=True,
+@click.option("--hits", type=click.IntRange(min=1, max=MAX_HITS), default=100, show_default=True,
               help="End the run after this many successful hits.")
 @seed_option
 @friendly_errors
@@ -1371,7 +1389,7 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
 @main.command(short_help="Speed against bare mujoco.mj_step, same model.")
 @world_option
 @set_option
-@click.option("--repeats", type=click.IntRange(min=1), default=3, show_default=True,
+@click.option("--repeats", type=click.IntRange(min=1, max=100), default=3, show_default=True,
               help="Measure each figure this many times and keep the median repeat.")
 @click.option("--profile", type=click.IntRange(min=1), default=None, metavar="N",
               help="Also profile the long runs (cProfile) and list their N costliest "

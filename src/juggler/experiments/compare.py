@@ -169,7 +169,7 @@ def refuse_foreign_stores(planned: Sequence[tuple[WorldParams, Learner, int, Pat
     """Before a sweep: refuse it if a store it would resume (``(world, learner, seed,
     path)``) holds another setting's session, so that it fails at once and not when its
     session's turn comes, after the others have practised."""
-    from juggler.experiments.practice import IDENTITY_KEYS, session_identity
+    from juggler.experiments.practice import check_same_session, session_identity
     from juggler.experiments.store import ExperienceStore, SessionMismatchError
 
     for params, learner, seed, path in planned:
@@ -177,7 +177,7 @@ def refuse_foreign_stores(planned: Sequence[tuple[WorldParams, Learner, int, Pat
             continue
         try:
             with ExperienceStore.open(path) as store:
-                store.check_session(session_identity(params, learner, seed), IDENTITY_KEYS)
+                check_same_session(store, params, session_identity(params, learner, seed))
         except SessionMismatchError as exc:
             raise another_setting(exc, path) from None
 

@@ -17,6 +17,7 @@ checks each against what it holds) and the session goes on: no hit lost, none do
 from __future__ import annotations
 
 import copy
+import json
 import math
 import time
 from collections.abc import Callable, Sequence
@@ -31,7 +32,12 @@ from juggler.experiments.juggle import juggle, summarize
 from juggler.experiments.parallel import Executor
 from juggler.experiments.results import Faults, run_length_stats
 from juggler.experiments.runner import RUN_TIMEOUT_PER_HIT_S, Episode, choose_aim
-from juggler.experiments.store import ExperienceStore, StoreError, hit_values
+from juggler.experiments.store import (
+    ExperienceStore,
+    SessionMismatchError,
+    StoreError,
+    hit_values,
+)
 from juggler.learning import (
     Learner,
     TooFewRecordsError,
@@ -161,7 +167,7 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
     try:
         store.claim()
         if resume:
-            store.check_session(identity, IDENTITY_KEYS)
+            check_same_session(store, params, identity)
     except StoreError:
         store.close()
         raise
@@ -283,11 +289,47 @@ def _practice_run(lab: Lab, learner: Learner, store: ExperienceStore, *, run: in
     return _RunOutcome(learned=len(learned_hits), faults=result.faults)
 
 
+def check_same_session(store: ExperienceStore, params: WorldParams,
+                       identity: dict[str, Any]) -> None:
+    """Refuse (``SessionMismatchError``) a store whose session is not ``identity``'s
+    (:func:`session_identity` of ``params``): another world by name or version, then by
+    the parameters that differ, then the rest of ``IDENTITY_KEYS``."""
+    store.check_session(identity, ("world", "world_version"))
+    _check_same_world(store, params)
+    store.check_session(identity, IDENTITY_KEYS)
+
+
+def _check_same_world(store: ExperienceStore, params: WorldParams) -> None:
+    """Refuse to resume a session in a world whose parameters differ from the stored ones,
+    naming the first few that differ (``cameras.latency_s 0.1 -> 0.05``): the hashes alone
+    do not say what changed in a world file."""
+    stored = store.session().get("world_params")
+    now = json.loads(json.dumps(params.to_dict()))  # as stored: tuples become lists
+    if not isinstance(stored, dict) or stored == now:
+        return  # a malformed entry is stored_world's to report; same world: nothing to say
+    changed = [f"{section}.{key} {_plain(values.get(key))} -> {_plain(value)}"
+               for section, table in now.items() if isinstance(table, dict)
+               for key, value in table.items()
+               if isinstance(values := stored.get(section), dict) and values.get(key) != value]
+    if not changed:
+        return  # only the name or version differ: check_session names them
+    more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
+    raise SessionMismatchError(f"store {store.path} holds a session in another world: "
+                               f"{', '.join(changed[:3])}{more}")
+
+
+def _plain(value: Any) -> str:
+    return json.dumps(value)
+
+
 # ---------------------------------------------------------------------- evaluation
 def stored_world(store: ExperienceStore) -> WorldParams:
     """The session's world, rebuilt from its stored parameters and checked against its hash."""
     session = store.session()
-    stored = dict(session["world_params"])
+    stored = session["world_params"]
+    if not isinstance(stored, dict):
+        raise StoreError(f"store {store.path}: its world_params is {stored!r:.60}, not a "
+                         "table of world sections (the file was changed by hand?)")
     params = apply_overrides(WorldParams(), stored, f"store {store.path}")
     if params.parameter_hash() != session["world_hash"]:
         raise StoreError(f"store {store.path}: its world parameters do not match their hash "

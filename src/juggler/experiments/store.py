@@ -113,6 +113,10 @@ def hit_values(run: int, row: HitResult, *, learned: bool) -> dict[str, Any]:
         *row.aim, *result, int(row.success), *row.true_result), strict=True))
 
 
+DAMAGED = "(a damaged file, or one changed by hand): restore a copy or delete it"
+"""The end of the message for a store SQLite cannot read as a juggler store."""
+
+
 class ExperienceStore:
     """An open store file. Use :meth:`create` for a new session, :meth:`open` for an existing
     one; :meth:`check_writable` before any long work."""
@@ -122,11 +126,21 @@ class ExperienceStore:
         self._db = connection
         self._claim: BinaryIO | None = None  # the writer's lock (claim)
 
+    @contextlib.contextmanager
+    def _sqlite(self) -> Iterator[None]:
+        """SQLite's own errors inside the block (a malformed page, a column removed by hand)
+        as one line naming the store, instead of a traceback from the query that met them."""
+        try:
+            yield
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"store {self.path}: SQLite says {str(exc)!r} {DAMAGED}") from None
+
     # ------------------------------------------------------------------ opening
     @staticmethod
     def check_writable(path: str | Path) -> Path:
         """Refuse, before the work starts, a store path whose folder does not exist or cannot
         be written."""
+        _named(path)
         path = Path(path)
         folder = path.parent if str(path.parent) else Path(".")
         if not folder.is_dir():
@@ -186,14 +200,24 @@ class ExperienceStore:
     @classmethod
     def open(cls, path: str | Path) -> ExperienceStore:
         """An existing store (for resuming or evaluating)."""
+        _named(path)
         path = Path(path)
         if not path.is_file():
             raise StoreError(f"store {path}: no such file")
         reason = cls._foreign(path)
         if reason is not None:
             raise StoreError(f"store {path}: not a juggler store ({reason})")
-        store = cls(path, cls._connect(path))
-        rows = dict(store._db.execute("SELECT key, value FROM session"))
+        try:
+            store = cls(path, cls._connect(path))
+        except sqlite3.DatabaseError as exc:
+            raise StoreError(f"store {path}: SQLite says {str(exc)!r} {DAMAGED}") from None
+        try:
+            store._check_readable()
+        except StoreError:
+            store.close()
+            raise
+        with store._sqlite():
+            rows = dict(store._db.execute("SELECT key, value FROM session"))
         for key, value in rows.items():
             try:
                 json.loads(value)
@@ -214,6 +238,22 @@ class ExperienceStore:
             raise StoreError(f"store {path}: its session has no {', '.join(missing)} (the file "
                              "was changed by hand, or its session never started)")
         return store
+
+    def _check_readable(self) -> None:
+        """Refuse a file SQLite finds damaged (``PRAGMA quick_check``: every page, a few
+        milliseconds for thousands of hits), or whose hits table lacks a column: found at
+        opening, before any work, not by the query that first meets the damage."""
+        with self._sqlite():
+            problems = [row[0] for row in self._db.execute("PRAGMA quick_check")]
+            columns = {row[1] for row in self._db.execute("PRAGMA table_info(hits)")}
+        if problems != ["ok"]:
+            first = " ".join(problems[0].split())  # a report may run over lines
+            raise StoreError(f"store {self.path}: SQLite finds it damaged ({first:.100}) "
+                             f"{DAMAGED}")
+        missing = [c for c in HIT_COLUMNS if c not in columns]
+        if missing:
+            raise StoreError(f"store {self.path}: its hits table has no column "
+                             f"{', '.join(missing)} {DAMAGED}")
 
     @staticmethod
     def _foreign(path: Path) -> str | None:
@@ -280,10 +320,12 @@ class ExperienceStore:
 
     # ------------------------------------------------------------------ the session
     def session(self) -> dict[str, Any]:
-        return {k: json.loads(v) for k, v in self._db.execute("SELECT key, value FROM session")}
+        with self._sqlite():
+            rows = list(self._db.execute("SELECT key, value FROM session"))
+        return {k: json.loads(v) for k, v in rows}
 
     def set_session(self, key: str, value: Any) -> None:
-        with self._db:
+        with self._sqlite(), self._db:
             self._db.execute("INSERT OR REPLACE INTO session VALUES (?, ?)",
                              (key, json.dumps(value)))
 
@@ -301,15 +343,16 @@ class ExperienceStore:
         """Write one hit in its own transaction; False (and nothing written) if that run's hit
         is already stored with the same values. A stored hit that differs raises: the session
         did not replay as it ran."""
-        stored = self._db.execute(
-            f"SELECT {', '.join(HIT_COLUMNS)} FROM hits WHERE run = ? AND hit = ?",
-            (values["run"], values["hit"])).fetchone()
+        with self._sqlite():
+            stored = self._db.execute(
+                f"SELECT {', '.join(HIT_COLUMNS)} FROM hits WHERE run = ? AND hit = ?",
+                (values["run"], values["hit"])).fetchone()
         if stored is not None:
             if tuple(stored) != tuple(values[c] for c in HIT_COLUMNS):
                 raise StoreError(f"store {self.path}: run {values['run']} hit {values['hit']} "
                                  "replayed differently from what was stored")
             return False
-        with self._db:
+        with self._sqlite(), self._db:
             self._db.execute(
                 f"INSERT INTO hits ({', '.join(HIT_COLUMNS)}) "
                 f"VALUES ({', '.join('?' * len(HIT_COLUMNS))})",
@@ -317,7 +360,7 @@ class ExperienceStore:
         return True
 
     def end_run(self, run: int, *, hits: int, max_hits: int, learned: int) -> None:
-        with self._db:
+        with self._sqlite(), self._db:
             self._db.execute("INSERT OR REPLACE INTO runs VALUES (?, ?, ?, ?)",
                              (run, hits, max_hits, learned))
 
@@ -325,24 +368,28 @@ class ExperienceStore:
         """Remove run ``run`` (its hits and its end), in one transaction, so that it can be
         juggled again from its drop: the session's last run, stopped by a goal that a resumed
         session raises."""
-        with self._db:
+        with self._sqlite(), self._db:
             self._db.execute("DELETE FROM hits WHERE run = ?", (run,))
             self._db.execute("DELETE FROM runs WHERE run = ?", (run,))
 
     def runs(self) -> list[tuple[int, int, int, int]]:
         """Finished runs: ``(run, hits, max_hits, learned)``, in order."""
-        return list(self._db.execute("SELECT run, hits, max_hits, learned FROM runs "
-                                     "ORDER BY run"))
+        with self._sqlite():
+            return list(self._db.execute("SELECT run, hits, max_hits, learned FROM runs "
+                                         "ORDER BY run"))
 
     def hits(self, *, run: int | None = None) -> Iterator[StoredHit]:
         """Stored hits in order (of one run, if given)."""
         where, args = ("WHERE run = ?", (run,)) if run is not None else ("", ())
-        for seq, *values in self._db.execute(
-                f"SELECT seq, {', '.join(HIT_COLUMNS)} FROM hits {where} ORDER BY seq", args):
-            yield StoredHit(seq, dict(zip(HIT_COLUMNS, values, strict=True)))
+        with self._sqlite():
+            rows = self._db.execute(
+                f"SELECT seq, {', '.join(HIT_COLUMNS)} FROM hits {where} ORDER BY seq", args)
+            for seq, *values in rows:
+                yield StoredHit(seq, dict(zip(HIT_COLUMNS, values, strict=True)))
 
     def hit_count(self) -> int:
-        return self._db.execute("SELECT COUNT(*) FROM hits").fetchone()[0]
+        with self._sqlite():
+            return self._db.execute("SELECT COUNT(*) FROM hits").fetchone()[0]
 
     def learned_records(self, *, before_run: int | None = None) -> list[HitRecord]:
         """The records the learner learned from, in the order it did (of runs before
@@ -352,8 +399,16 @@ class ExperienceStore:
             if before_run is not None and stored.run >= before_run:
                 break
             if stored.values["learned"]:
-                records.append(stored.record())
+                records.append(self._record(stored))
         return records
+
+    def _record(self, stored: StoredHit) -> HitRecord | None:
+        """``stored.record()``, or one line naming the hit whose columns make no record."""
+        try:
+            return stored.record()
+        except (TypeError, ValueError) as exc:
+            raise StoreError(f"store {self.path}: run {stored.run} hit {stored.values['hit']} "
+                             f"is not a valid hit ({exc}) {DAMAGED}") from None
 
     def runs_to_learn(self, hits: int) -> int | None:
         """Runs the session took to learn its first ``hits`` hits (the run of the last of
@@ -375,6 +430,13 @@ class ExperienceStore:
             digest.update(json.dumps(row, separators=(",", ":")).encode())
             digest.update(b"\n")
         return digest.hexdigest()
+
+
+def _named(path: str | Path) -> None:
+    """Refuse an empty store name (``--store ''``), which ``Path`` would read as the current
+    folder."""
+    if not str(path).strip():
+        raise StoreError("store '': expected a file name, e.g. --store session.db")
 
 
 def _short(value: Any) -> str:

@@ -28,6 +28,12 @@ from juggler.learning.maps import (
 from juggler.learning.records import HitRecord, HitState
 from juggler.validation import int_parameter, positive_float_parameter
 
+MAX_CELLS_PER_SIDE = 64
+"""Most cells along a side: 64 cells of the default 0.5 m table are under 8 mm wide, finer
+than the measured result's own noise (a centimetre or more), so a finer table only spreads
+the records thinner; its arrays grow as the square (at 20000 a side, ~10 GB), which a typo
+should not reach."""
+
 
 class LookupTableLearner(Learner):
     """Per-cell mean of the correction needed, ``aim = target - Δaim[cell]`` (m).
@@ -44,7 +50,7 @@ class LookupTableLearner(Learner):
         into the edge cells. Default ``GRID_HALF_WIDTH_M`` (0.25 m): the paper's 16 cells of
         0.125 m.
     cells_per_side
-        Cells along each side, ``>= 1``.
+        Cells along each side, in ``[1, MAX_CELLS_PER_SIDE]``.
 
     Attributes
     ----------
@@ -60,7 +66,8 @@ class LookupTableLearner(Learner):
     def __init__(self, *, half_width_m: float = GRID_HALF_WIDTH_M,
                  cells_per_side: int = GRID_CELLS_PER_SIDE) -> None:
         self.half_width_m = positive_float_parameter("half_width_m", half_width_m)
-        self.cells_per_side = int_parameter("cells_per_side", cells_per_side, minimum=1)
+        self.cells_per_side = int_parameter("cells_per_side", cells_per_side, minimum=1,
+                                            maximum=MAX_CELLS_PER_SIDE)
         self.reset()
 
     def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:

@@ -112,8 +112,11 @@ def learner_class(spec: str) -> type:
     where, _, class_name = spec.rpartition(":")
     module = _import_learner_module(where, spec)
     cls = getattr(module, class_name, None)
-    if not isinstance(cls, type):
+    if cls is None:
         raise LearnerSpecError(f"Learner {spec!r}: {where} has no class {class_name!r}.")
+    if not isinstance(cls, type):
+        raise LearnerSpecError(f"Learner {spec!r}: {class_name} in {where} is a "
+                               f"{type(cls).__name__}, not a class.")
     missing = [member for member in CONTRACT if not hasattr(cls, member)]
     if missing:
         raise LearnerSpecError(f"Learner {spec!r} does not follow the learner contract: it "
@@ -236,23 +239,31 @@ def make_learner(spec: str, **params: Any) -> Learner:
         one the learner does not take (the message lists those it takes) or has a bad value.
     """
     cls = learner_class(spec)
-    accepted = [p for p in inspect.signature(cls.__init__).parameters
-                if p not in ("self", "args", "kwargs")]
-    unknown = sorted(set(params) - set(accepted))
+    signature = inspect.signature(cls.__init__).parameters
+    variadic = (inspect.Parameter.VAR_POSITIONAL, inspect.Parameter.VAR_KEYWORD)
+    accepted = [name for name, p in signature.items()
+                if name != "self" and p.kind not in variadic]
+    takes_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in signature.values())
+    unknown = [] if takes_any else sorted(set(params) - set(accepted))
     if unknown:
         raise LearnerSpecError(
             f"Learner {spec!r} ({cls.__name__}) takes no parameter {', '.join(unknown)}. "
             f"It takes: {', '.join(accepted) or 'no parameters'}."
         )
     # A learner's learner parameters (``by_hit_index``'s first, rest) may be given by name.
-    hints = inspect.signature(cls.__init__).parameters
-    params = {key: (_nested_learner(spec, key, value) if isinstance(value, str)
-                    and "Learner" in str(hints[key].annotation) else value)
+    params = {key: (_nested_learner(spec, key, value) if isinstance(value, str) and key in
+                    signature and "Learner" in str(signature[key].annotation) else value)
               for key, value in params.items()}
     try:
-        return cls(**params)
+        learner = cls(**params)
+        # Every run records its learner's parameters: a learner that cannot give them is
+        # refused now, not after its runs (get_params names the parameter it does not keep;
+        # a class of the user's without get_params is recorded without parameters).
+        if callable(get_params := getattr(learner, "get_params", None)):
+            get_params()
     except (TypeError, ValueError, ImportError) as exc:  # ImportError: an extra is missing
         raise LearnerSpecError(f"Learner {spec!r}: {exc}") from exc
+    return learner
 
 
 def _nested_learner(spec: str, key: str, value: str) -> Learner:
