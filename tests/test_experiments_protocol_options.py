@@ -1,4 +1,5 @@
-"""The protocol's options: the first-hit stages with the Newton correction."""
+"""The protocol's options: the first-hit stages with the Newton correction, the hits the
+state-based polynomial is fitted to."""
 
 from __future__ import annotations
 
@@ -13,6 +14,8 @@ def test_protocol_config_refuses_an_unknown_stage_learner() -> None:
     with pytest.raises(ValueError, match="'first_hit_learner' parameter must be one of "
                                          "constant, newton"):
         ProtocolConfig(first_hit_learner="lwr")
+    with pytest.raises(ValueError, match="'state_fit_hits' parameter must be one of face, all"):
+        ProtocolConfig(state_fit_hits="rim")
 
 
 def test_protocol_first_hit_stage_with_newton() -> None:

@@ -149,3 +149,27 @@ def test_reproduce_beyond_adds_the_learners_table_and_curves(tmp_path: Path, mon
     # Each mean with its interval, or why it has none (this tiny run's are all equal runs).
     assert half.count("95 % CI") + half.count("(no CI: ") == 2, half
     assert half.count(" capped at ") == 2, half
+
+
+def test_reproduce_state_fit_hits_all_fits_the_rim_hits_too(tmp_path: Path,
+                                                            short_learning_stages) -> None:
+    """--state-fit-hits all: the same practice (the stages before the fit are the same
+    seed's), fitted to every measured hit, so exactly the face fit's excluded rim hits more;
+    the results and the report say which."""
+    args = ["reproduce", "--world", "lab1989", "--seed", "1", "--drops", "10", "--runs", "4",
+            "--max-hits", "8", "--jobs", "1"]
+    fits = {}
+    for choice in ("face", "all"):
+        out = tmp_path / choice
+        result = CliRunner().invoke(main, [*args, "--state-fit-hits", choice, "--out", str(out)])
+        assert result.exit_code == 0, result.output
+        fits[choice] = json.loads((out / "results.json").read_text())
+        report = (out / "report.md").read_text()
+        assert fits[choice]["state_model"]["fitted_hits"] == choice
+        if choice == "all":
+            assert "every measured hit, those predicted over the paddle's rim too" in report
+    face, every = fits["face"]["state_model"], fits["all"]["state_model"]
+    assert fits["face"]["juggling"]["constant"] == fits["all"]["juggling"]["constant"]
+    assert every["rim_hits_excluded"] == 0 and face["rim_hits_excluded"] >= 1
+    assert every["n_samples"] == face["n_samples"] + face["rim_hits_excluded"]
+    assert every["coefficients"] != face["coefficients"]

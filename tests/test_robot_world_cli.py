@@ -56,8 +56,10 @@ def test_cli_juggle_other_seed_other_numbers(seed2: tuple[str, dict]) -> None:
 
 @pytest.mark.parametrize(("args", "fragment"), [
     (["--runs", "0"], "Invalid value for '--runs': 0 is not in the range 1<=x<=1000000."),
-    (["--max-hits", "-1"], "Invalid value for '--max-hits': -1 is not in the range 1<=x<=1000000000."),
-    (["--max-hits", "0"], "Invalid value for '--max-hits': 0 is not in the range 1<=x<=1000000000."),
+    (["--max-hits", "-1"],
+     "Invalid value for '--max-hits': -1 is not in the range 1<=x<=1000000000."),
+    (["--max-hits", "0"],
+     "Invalid value for '--max-hits': 0 is not in the range 1<=x<=1000000000."),
     (["--world", "lab2000"], "unknown world 'lab2000'"),
 ], ids=["runs_0", "max_hits_-1", "max_hits_0", "unknown_world"])
 def test_cli_juggle_impossible_option_one_line_exit_2(args: list[str], fragment: str) -> None:

@@ -358,6 +358,11 @@ def _seed_list(text: str, seed: int) -> list[int]:
                    "correction (equations 4-6) or the Newton correction (its Jacobian from "
                    "the robot's model chain, with the ball's restitution identified from the "
                    "stage's own trials).")
+@click.option("--state-fit-hits", "state_fit_hits", type=click.Choice(["face", "all"]),
+              default="face", show_default=True,
+              help="The practice hits the state-based polynomial is fitted to: those with the "
+                   "ball wholly on the paddle's face (as lab1989 was calibrated), or every "
+                   "measured hit, rim hits too (the paper's text read literally).")
 @click.option("--beyond", is_flag=True,
               help="Also practise and evaluate the learners beyond the paper (newton, lwr, "
                    "rls, gp, sweetspot) beside the polynomial and the noise floor on this "
@@ -374,7 +379,7 @@ def _seed_list(text: str, seed: int) -> list[int]:
 @friendly_errors
 def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, drops: int,
               runs: int, max_hits: int, other_seeds: str, first_hit_learner: str,
-              beyond: bool, beyond_runs: int, beyond_max_hits: int,
+              state_fit_hits: str, beyond: bool, beyond_runs: int, beyond_max_hits: int,
               jobs: int | None, scheduler: str | None, as_json: bool) -> None:
     """Run the paper's whole protocol and write the report (the main job)."""
     import dataclasses
@@ -399,7 +404,8 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
     executor = _executor(jobs, scheduler)  # every check before the folder is made
     _writable_folder(out_dir, "--out")
     config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits,
-                            first_hit_learner=first_hit_learner)
+                            first_hit_learner=first_hit_learner,
+                            state_fit_hits=state_fit_hits)
     started = time.perf_counter()
     with LoggedProgress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                         TimeElapsedColumn(), console=console) as bar:

@@ -41,7 +41,9 @@ class ServoSchedule:
     """Servo references for consecutive control ticks, starting at ``start_tick``.
 
     Each joint servo applies ``tau = kp (q_ref - q) + kv (qd_ref - qd) + tau_ff`` (clamped to
-    its torque limit) every tick; ``q`` is the encoder reading. Arrays have shape
+    its torque limit) every tick; ``q`` and ``q_ref`` are encoder angles (the drives close the
+    loop on the true angle, the joint's zero offset added to the reference: the same law but
+    for the encoder's quantization, ``juggler.world.lab``). Arrays have shape
     ``(n_ticks, 3)``; after the last row the last references are held.
     """
 

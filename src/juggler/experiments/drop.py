@@ -5,6 +5,13 @@ once and comes down again. Per drop we record where it lands next (x, y, at its 
 how high it rose in between (apex of the ball centre) and the coefficient of restitution of the
 first bounce, ``e = -v_out,z / v_in,z``. The paper measured sigma_x = sigma_y = 0.07 m and
 sigma_z = 0.01 m for a 1.5 m drop.
+
+This is the experimenter's measurement, not the robot's: the paper sets its learning
+criterion from it ("variability levels were set at one standard deviation") without saying
+how it was measured, and here it is taken from ground truth, the paddle levelled at the
+world's true zero (as an experimenter levels it by hand). The robot's learners never see it;
+only the protocol's stopping rule does. Measured by the robot's own vision and ballistic fit
+instead, it would be wider by their noise, and learning would stop sooner.
 """
 
 from __future__ import annotations

@@ -7,7 +7,9 @@
    then 3-trial averages until it is met again (averages also after 8 single trials that did
    not meet it: one trial is as noisy as the bounce).
 4. Juggling with the learned aims (first-hit aim for hit 1, second-hit aim for the rest).
-5. State-based polynomial Δaim(x, y) fitted to those hits (equation 7); juggling with it.
+5. State-based polynomial Δaim(x, y) fitted to those hits (equation 7), by default to those
+   with the ball wholly on the paddle's face (``ProtocolConfig.state_fit_hits``, a departure
+   from the paper's "all" that lab1989 was calibrated with); juggling with it.
 Plus the no-learning baseline. Every number the robot learns from is its own measurement;
 ground truth only referees (a run ends at the first miss) and is reported beside.
 
@@ -81,6 +83,18 @@ class ProtocolError(RuntimeError):
     """The protocol cannot go on in this world (one line, naming the stage and why)."""
 
 
+STATE_FIT_HITS = ("face", "all")
+"""``ProtocolConfig.state_fit_hits``: which practice hits the state-based polynomial is fitted
+to. The paper fitted "the 160 juggling hits from all the runs". lab1989's paddle has a dead
+rim, and a hit predicted over it (the ball not wholly on the face) often lands a metre off:
+the robot's flat-paddle models do not cover it, so by default those hits are left out, as
+the world was calibrated (the report counts them). ``"all"`` fits every measured hit, the
+paper's text read literally. On lab1989, seeds 0-4, that moves the state-based means from
+81.10, 81.05, 63.05, 82.55, 60.95 to 80.95, 65.35, 20.95, 38.45, 18.95 (the paper: 21) and
+the fits' R² of y and z from 0.72-0.81 and 0.96-0.98 to 0.11-0.45 and 0.56-0.92 (the
+paper: 0.60, 0.76); each seed passes the same checks either way."""
+
+
 @dataclass(frozen=True)
 class ProtocolConfig:
     """Sizes of the protocol's steps (the paper's where it gives them); checked when built."""
@@ -99,15 +113,21 @@ class ProtocolConfig:
     # The learner of the first- and second-hit stages: the paper's constant correction
     # (equations 4-6), or the sensitivity-scaled Newton correction (juggler.learning.newton).
     first_hit_learner: str = "constant"
+    # The practice hits the state-based polynomial is fitted to (and Figure 5's maps drawn
+    # from): "face", those whose predicted contact has the whole ball on the paddle's face,
+    # as lab1989 was calibrated; or "all", every measured one, as the paper's text reads
+    # (STATE_FIT_HITS).
+    state_fit_hits: str = "face"
 
     def __post_init__(self) -> None:
         minimum = {"drops": 2}
+        choices = {"first_hit_learner": STAGE_LEARNERS, "state_fit_hits": STATE_FIT_HITS}
         for f in fields(self):
             value = getattr(self, f.name)
-            if f.name == "first_hit_learner":
-                if value not in STAGE_LEARNERS:
-                    raise ValueError(f"The 'first_hit_learner' parameter must be one of "
-                                     f"{', '.join(STAGE_LEARNERS)}. Got {value!r}.")
+            if f.name in choices:
+                if value not in choices[f.name]:
+                    raise ValueError(f"The {f.name!r} parameter must be one of "
+                                     f"{', '.join(choices[f.name])}. Got {value!r}.")
             elif f.type in ("bool", bool):
                 if not isinstance(value, bool):
                     raise ValueError(f"The {f.name!r} parameter must be a bool. Got {value!r}.")
@@ -173,12 +193,13 @@ class StateModel:
     r2: dict[str, float]
     n_samples: int
     rim_hits_excluded: int
+    fitted_hits: str = "face"  # ProtocolConfig.state_fit_hits
 
     def to_dict(self) -> dict[str, Any]:
         return {"terms": list(self.terms),
                 "coefficients": {c: list(v) for c, v in self.coefficients.items()},
                 "r2": dict(self.r2), "n_samples": self.n_samples,
-                "rim_hits_excluded": self.rim_hits_excluded}
+                "rim_hits_excluded": self.rim_hits_excluded, "fitted_hits": self.fitted_hits}
 
 
 @dataclass(frozen=True)
@@ -502,7 +523,8 @@ class Protocol:
                                            rest=_fixed(self.second_correction)))
         juggling["constant"] = self._stats("constant", constant_runs)
         practice = _records(constant_runs, from_hit=2)
-        records = _on_paddle_face(practice)
+        fitted_hits = _on_paddle_face if self.config.state_fit_hits == "face" else list
+        records = fitted_hits(practice)
         state_model = PolynomialStateLearner()
         after = None
         model = None
@@ -513,12 +535,13 @@ class Protocol:
                                coefficients={c: tuple(v) for c, v in
                                              described["coefficients"].items()},
                                r2=described["r2"], n_samples=described["n_samples"],
-                               rim_hits_excluded=len(practice) - len(records))
+                               rim_hits_excluded=len(practice) - len(records),
+                               fitted_hits=self.config.state_fit_hits)
             state_runs = self.juggling(
                 "state_based", lambda: ByHitIndex(first=_fixed(self.first_correction),
                                                   rest=_refit(state_model, records)))
             juggling["state_based"] = self._stats("state_based", state_runs)
-            mapped = _on_paddle_face(_records(state_runs, from_hit=2))
+            mapped = fitted_hits(_records(state_runs, from_hit=2))
             after = mean_error_map(mapped) if mapped else None
         # else: too few practice hits to fit 6 coefficients: the condition cannot be run.
         before = mean_error_map(records) if records else None

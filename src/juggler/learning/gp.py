@@ -31,9 +31,9 @@ posterior with the kernel kept.
 
 Cost: a GP is cubic in its records, and online learning refits the posterior after every
 hit. Measured (features x, y, one BLAS thread): 12 ms an update at 200 records, 27 ms at 500,
-121 ms at 1000, beside the ~16 ms a hit itself costs; a re-selection with ``"auto"`` costs
-far more. It suits practice of a few hundred hits (the comparisons here use 25-210), not
-online sessions of thousands.
+121 ms at 1000, beside the 17-27 ms of CPU a hit itself costs on lab1989 (``juggler bench``);
+a re-selection with ``"auto"`` costs far more. It suits practice of a few hundred hits (the
+comparisons here use 25-210), not online sessions of thousands.
 """
 
 from __future__ import annotations

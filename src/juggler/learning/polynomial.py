@@ -9,7 +9,11 @@ second-order polynomial of the predicted contact point ``(x, y)`` on the paddle 
 fitted by ordinary least squares to the correction each recorded hit needed,
 ``result - aim`` (m). Before learning ``aim = target`` and that is the paper's performance
 error; after, it is the correction used plus the error that remained (equation 6 applied per
-state), so refitting on all records keeps improving the same surface.
+state), so refitting on all records keeps improving the same surface. The paper fitted its
+160 hits of the constant-correction runs, whose aim was not the target; that it fitted
+``result - aim`` there too is our reading of its numbers: its intercepts (-0.089, 0.092,
+0.196) are close to the second hit's learned correction, target - aim = (-0.06, 0.12,
+0.16), which a fit of ``result - target`` would have left out.
 
 The paper reports the fits' coefficients of determination (it calls them "fitting
 coefficients"): 24 %, 60 % and 76 % for x, y and z.
@@ -17,7 +21,8 @@ coefficients"): 24 %, 60 % and 76 % for x, y and z.
 As the paper's, the fit takes every measured hit, those over the paddle's edge too (their
 results, off the rim, are often a metre off). The learners beyond the paper leave those out
 (:func:`juggler.learning.features.on_face`); ``face_only=True`` does the same here, for a
-comparison that differs in the model alone.
+comparison that differs in the model alone. ``juggler reproduce`` fits it to the face's hits
+by default (``ProtocolConfig.state_fit_hits``; ``--state-fit-hits all`` for every hit).
 """
 
 from __future__ import annotations

@@ -1,14 +1,15 @@
 """Dynamics and feedback: simplified feed-forward torques plus position-velocity feedback.
 
 The paper's simplified dynamics model computes feed-forward torques from the acceleration
-profiles; here with the nominal (diagonal) joint inertias and the nominal gravity torque of
-the pitch joint:
+profiles; here with the nominal (diagonal) joint inertias and, beyond the paper (which names
+only the accelerations), the nominal gravity torque of the pitch joint, which a servo would
+otherwise hold with a steady position error:
 
     tau_ff,i = I_i q''_ref,i  (+ G3 cos q3_ref for joint 3)
 
 Coupling, friction and the true masses are left out on purpose, and so is the gravity torque
-of the link's centre of mass below the pitch axis (up to ~2 N m ``sin q3`` at the joint's
-limits, against ``G3`` = 24 N m). The position-velocity
+of the link's centre of mass below the pitch axis (``m g d sin q3`` with ``m g d`` ~3.5 N m,
+about 2 N m at the joint's limits of +-0.6 rad, against ``G3`` = 24 N m). The position-velocity
 feedback ``kp (q_ref - q) + kv (q'_ref - q')`` runs in the joint servos each tick; the robot
 sends them ``(q_ref, q'_ref, tau_ff)`` (``juggler.interface.ServoSchedule``).
 """

@@ -12,9 +12,11 @@ the result the robot expects:
     result  = (x_c + vx T, y_c + vy T, z_c + vz² / (2 g))      drag-free flight, T: z back to r
 
 The chain is not the identity: the bisector normal reproduces the desired tangential velocity
-only when ``|v_in| = |v_out|`` (see :mod:`juggler.robot.restitution`), and joint 3's rotation
-gives the paddle a tangential velocity. The Jacobian ``J = ∂result/∂aim`` of this chain, by
-central finite differences, is what a Newton-type task-level learner divides its error by.
+only when ``|v_in| = |v_out|`` (see :mod:`juggler.robot.restitution`). (The paddle's own
+tangential velocity from joint 3's rotation cancels out of the frictionless impact law:
+``u + (v_in - u)`` leaves only its normal part in ``v_res``.) The Jacobian
+``J = ∂result/∂aim`` of this chain, by central finite differences, is what a Newton-type
+task-level learner divides its error by.
 
 Only the robot's nominal models and its :class:`~juggler.robot.config.RobotConfig` are used,
 never the world. The contact is taken at the flat-plane landing point ``(x, y, r)`` of the

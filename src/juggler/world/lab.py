@@ -19,9 +19,9 @@ fine implicitfast step only while the ball touches the paddle or is within FINE_
 and one RK4 step per control tick (longer while the servo references are held) in free
 flight. Measured on lab1989: a 0.84 s flight within 0.0001 mm of a converged reference (the
 fixed 0.2 ms step: 0.8 mm), the bounce's restitution unchanged (-0.04 % averaged over the
-touch's phase), servo angles at the hit within 0.11 mrad of the fixed step's; about 2.6 % of
-the ticks are fine, and a long juggling run costs ~2.8x less CPU (``juggler bench``, with and
-without ``--set simulation.step_mode=fixed``).
+touch's phase), servo angles at the hit within 0.11 mrad of the fixed step's; in ``juggler
+bench``'s long runs 2.8 % of the ticks are fine, and they cost ~2.8x less CPU than with
+``--set simulation.step_mode=fixed``.
 
 Randomness: ``reset(seed)`` spawns independent generators (``numpy.random.SeedSequence``) for
 the solenoid, the impacts and each camera's sensor noise, so the same seed gives the same

@@ -275,7 +275,10 @@ def _state_model_section(model: StateModel | None) -> str:
         n_rim = model.rim_hits_excluded
         rim = (f"; {n_rim} {'hit' if n_rim == 1 else 'hits'} predicted over the paddle's rim "
                f"{'was' if n_rim == 1 else 'were'} left out, the flat-paddle models do not "
-               "cover them" if n_rim else "")
+               "cover them (`--state-fit-hits all` fits every hit, as the paper's text reads)"
+               if n_rim else "")
+        if model.fitted_hits == "all":
+            rim = "; every measured hit, those predicted over the paddle's rim too"
         lines += [f"Fitted to {model.n_samples} hits (the paper: "
                   f"{paper.STATE_MODEL_SAMPLES}): each constant-correction run's hits from its "
                   f"second on, its first hit having an aim of its own (section 2){rim}.", ""]
