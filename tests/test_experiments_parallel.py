@@ -95,13 +95,14 @@ def test_parallel_compare_json_and_files(tmp_path) -> None:
                  "survival.png"):
         assert (tmp_path / "one" / name).stat().st_size > 0
     assert "What the robot cannot see" in (tmp_path / "one" / "compare.md").read_text()
-    # ρ(I - J G) for the sessions of an iterative learner (constant), none for the others.
-    assert [e["rho"] is None for e in one["results"]] == [True, True, False, False, True, True]
-    for entry in one["results"][2:4]:  # constant's gain is I: ρ(I - J), J from its records
+    # ρ(I - J G): none for the learners without a gain, and none for constant's sessions
+    # either: six practice hits do not determine J (from the prior alone, ρ(I - J) would
+    # read ~0, "converges", whatever the world).
+    assert [e["rho"] for e in one["results"]] == [None] * 6
+    for entry in one["results"][2:4]:
         with ExperienceStore.open(entry["store"]) as store:
-            jacobian = estimate_jacobian(store.learned_records()[:6]).matrix
-        assert entry["rho"] == pytest.approx(max(abs(np.linalg.eigvals(np.eye(3) - jacobian))))
-    assert "constant on lab1989: ρ(I - J G) " in (tmp_path / "one" / "compare.md").read_text()
+            assert not estimate_jacobian(store.learned_records()[:6]).determined
+    assert "ρ(I - J G)" not in (tmp_path / "one" / "compare.md").read_text()
     header = (tmp_path / "one" / "compare.csv").read_text().splitlines()[0]
     assert header.endswith(",max_hits,rho")
     # Run again into the same folder: the stores are resumed (already complete), same numbers.
@@ -295,15 +296,14 @@ def test_learning_curve_points_and_files(tmp_path) -> None:
     import juggler
     assert one["software"] == juggler.software_versions()
     assert [e["practice_hits"] for e in one["results"]] == [4, 8, 4, 8]
-    # Each point's ρ(I - J G), J from the records it was fitted on: a gain for both learners.
+    # Each point's ρ(I - J G), J from the records it was fitted on: both learners have a
+    # gain, but 4 or 8 practice hits do not determine J, so no point has a ρ.
     for entry in one["results"]:
         with ExperienceStore.open(entry["store"]) as store:
             records = store.learned_records()[:entry["practice_hits"]]
-        learned = make_learner(entry["learner"]).fit(records)
-        jacobian = estimate_jacobian(records).matrix
-        gain = learned.iteration_gain(DEFAULT_STATE)
-        assert entry["rho"] == pytest.approx(
-            max(abs(np.linalg.eigvals(np.eye(3) - jacobian @ gain))))
+        assert make_learner(entry["learner"]).fit(records).iteration_gain(
+            DEFAULT_STATE).shape == (3, 3)
+        assert not estimate_jacobian(records).determined and entry["rho"] is None
     assert (tmp_path / "one" / "learning_curve.png").stat().st_size > 0
     assert len(list((tmp_path / "one" / "stores").glob("*.db"))) == 2
     # Each point's practice runs are those its first hits took: the whole session's runs at
@@ -383,8 +383,6 @@ def test_runs_in_threads_of_one_process_give_the_numbers_of_one_thread() -> None
     told ``--nthreads 1``). Their runs shared the process's one lab of the world and
     stepped it at once: a worker with two threads gave other numbers than a local run."""
     from concurrent.futures import ThreadPoolExecutor
-
-    import numpy as np
 
     from juggler.experiments.parallel import juggling_run
     from juggler.learning import make_learner

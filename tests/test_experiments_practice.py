@@ -260,7 +260,9 @@ def test_evaluate_reports_the_sessions_spectral_radius(uninterrupted, lab1989,
                                                       tmp_path) -> None:
     """evaluate reports ρ(I - J G) of the session, with J estimated from its records: None
     for the polynomial (a batch fit, no gain), each iterative learner's fitted to the same
-    records, and an rls session's own, which is that of rls fitted to its records."""
+    records where they determine J, and a constant session's own, which is that of constant
+    fitted to its records. An rls session of 30 hits, whose aims follow the state, does not
+    determine J: no ρ, and the command says why."""
     from juggler.learning.stability import ITERATIVE, estimate_jacobian, session_rho
 
     path, _ = uninterrupted
@@ -271,22 +273,33 @@ def test_evaluate_reports_the_sessions_spectral_radius(uninterrupted, lab1989,
     assert stability["n_records"] == estimate.n_records <= HITS
     np.testing.assert_array_equal(stability["jacobian"], estimate.matrix)
     assert stability["rho"] is None and stability["converges"] is None
+    assert stability["determined"] is estimate.determined
+    assert stability["aim_information_m2"] == estimate.aim_information_m2
     assert list(stability["iterative"]) == list(ITERATIVE)
     for name, rho in stability["iterative"].items():
         assert rho == session_rho(make_learner(name).fit(records), records), name
     # practice reports the same of the learner as its session left it (here, as refitted).
     assert uninterrupted[1]["stability"] == stability
-    rls_path = tmp_path / "rls.db"
-    practised = practice(lab1989, make_learner("rls"), hits=30, seed=SEED, store_path=rls_path)
-    summary = evaluate(rls_path, runs=1, max_hits=3, seed=1)["stability"]
-    assert summary["rho"] == summary["iterative"]["rls"]
-    # Online, rls learns hit by hit what its refit learns at once: the same ρ to rounding.
-    assert practised.stability["rho"] == pytest.approx(summary["rho"], rel=1e-6)
+    constant_path = tmp_path / "constant.db"
+    practised = practice(lab1989, make_learner("constant"), hits=60, seed=SEED,
+                         store_path=constant_path)
+    summary = evaluate(constant_path, runs=1, max_hits=3, seed=1)["stability"]
+    assert summary["determined"] is True  # its aims jump hit by hit, in every direction
+    assert summary["rho"] == summary["iterative"]["constant"] is not None
+    assert practised.stability == summary
     assert summary["converges"] == (summary["rho"] < 1.0)
-    result = CliRunner().invoke(main, ["evaluate", "--store", str(rls_path), "--runs", "1",
-                                       "--max-hits", "3", "--seed", "1"])
+    result = CliRunner().invoke(main, ["evaluate", "--store", str(constant_path), "--runs",
+                                       "1", "--max-hits", "3", "--seed", "1"])
     assert result.exit_code == 0, result.output
     assert f"this learner {summary['rho']:.2f} (" in " ".join(result.output.split())
+    rls_path = tmp_path / "rls.db"
+    practice(lab1989, make_learner("rls"), hits=30, seed=SEED, store_path=rls_path)
+    summary = evaluate(rls_path, runs=1, max_hits=3, seed=1)["stability"]
+    assert summary["determined"] is False
+    assert summary["rho"] is None and set(summary["iterative"].values()) == {None}
+    result = CliRunner().invoke(main, ["evaluate", "--store", str(rls_path), "--runs", "1",
+                                       "--max-hits", "3", "--seed", "1"])
+    assert "do not determine J" in " ".join(result.output.split())
 
 
 def test_store_leaves_a_file_that_is_not_a_store_as_it_was(tmp_path) -> None:

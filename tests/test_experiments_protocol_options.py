@@ -31,9 +31,12 @@ def test_protocol_first_hit_stage_with_newton() -> None:
     assert stages["newton"].learner == "newton" and stages["constant"].learner == "constant"
     assert stages["newton"].converged
     assert len(stages["newton"].iterations) <= len(stages["constant"].iterations)
-    # ρ(I - J G) from each stage's trials: both iterations contract, Newton's the more (its G
-    # divides by the chain's J; measured 0.20 against the constant correction's 0.61).
-    assert 0.0 < stages["newton"].rho < stages["constant"].rho < 1.0
+    # ρ(I - J G) from each stage's trials: none. An iteration's trials share one aim, so two
+    # or three iterations vary it along at most two directions, and J is the prior's in the
+    # third (this once read 0.20 against 0.61: mostly the identity prior's answer).
+    for stage in stages.values():
+        assert len({it.aim for it in stage.iterations}) == len(stage.iterations) <= 3
+        assert stage.rho is None
     # the first iteration is the same (aim = target); the steps differ after it
     assert stages["newton"].iterations[0] == stages["constant"].iterations[0]
     assert stages["newton"].iterations[1].aim != stages["constant"].iterations[1].aim

@@ -32,8 +32,9 @@ def test_reproduce_small_budget_writes_every_output(tmp_path: Path,
     assert len(results["first_hit"]["iterations"]) <= SHORT_STAGES["first_hit_max_iterations"]
     assert (len(results["second_hit"]["iterations"])
             <= SHORT_STAGES["second_hit_max_iterations"])
-    for stage in ("first_hit", "second_hit"):  # each stage's ρ(I - J G), from its trials
-        assert 0.0 < results[stage]["rho"] < 1.0, results[stage]
+    for stage in ("first_hit", "second_hit"):  # each stage's ρ(I - J G), from its trials:
+        # a few iterations, each one aim, do not determine J in every direction
+        assert len(results[stage]["iterations"]) <= 4 and results[stage]["rho"] is None
     first = results["first_hit"]["iterations"][0]
     assert first["aim"] == [0.0, 0.0, 1.0]
     assert first["error"] == [r - t for r, t in zip(first["result"], [0.0, 0.0, 1.0],

@@ -15,10 +15,12 @@ from juggler.learning import (
 )
 from juggler.learning.registry import make_learner
 from juggler.learning.stability import (
+    DETERMINED_FACTOR,
     ITERATIVE,
     estimate_jacobian,
     iteration_matrix,
     learner_gain,
+    session_rho,
     session_stability,
     spectral_radius,
     stability_report,
@@ -170,24 +172,60 @@ def test_stability_rls_gain_is_a_share_of_the_needed_change() -> None:
 WORLD = "ideal"
 
 
-def test_stability_ideal_world_short_run_has_rho_below_one(lab) -> None:
-    """On the ideal world, a few hits juggled with online Newton learning: the Jacobian
-    estimated from them gives ρ < 1 for every iterative learner."""
+def test_stability_ideal_world_short_run_does_not_determine_rho(lab) -> None:
+    """On the ideal world, a few hits juggled with online Newton learning: its aims barely
+    move (the world is what the models assume), so they cannot tell J from the identity
+    prior, and no ρ is given for any iterative learner (it would be the prior's: 0 for
+    the constant correction, whatever the world)."""
     from juggler.experiments.runner import run_episode
 
     learner = NewtonCorrectionLearner(damping=0.5)
     run = run_episode(lab, learner, seed=3, max_hits=6, online_learning=True)
     records = run.records(from_hit=1)
     assert len(records) >= 4
+    estimate = estimate_jacobian(records)
+    assert not estimate.determined
+    assert estimate.aim_information_m2 < DETERMINED_FACTOR * estimate.prior_weight_m2
     reports = session_stability(records, [make_learner(name) for name in ITERATIVE])
     assert len(reports) == 3  # one per iterative learner (constant, newton, rls)
     assert len({r.learner for r in reports}) == 3, [r.learner for r in reports]
     for report in reports:
-        assert report.rho is not None and report.rho < 1.0, report
+        assert report.rho is None and report.determined is False, report
     report = stability_report(learner, records)
-    assert report.converges and report.to_dict()["n_records"] == len(records)
+    assert report.converges is None and report.to_dict()["determined"] is False
+    assert report.to_dict()["n_records"] == len(records)
+    assert session_rho(learner, records) is None
     # The robot's model chain agrees with the ideal world's: the J it predicts is near I.
     np.testing.assert_allclose(learner.jacobians_[1], np.eye(3), atol=0.1)
+
+
+def _synthetic_records(aims: np.ndarray, jacobian: np.ndarray, *, seed: int) -> list:
+    """One record per aim, result = J aim + 1 cm noise, contacts scattered on the face."""
+    rng = np.random.default_rng(seed)
+    return [HitRecord(HitState(2, tuple(rng.uniform(-0.1, 0.1, 2)), (0.0, 0.0, -4.4)),
+                      tuple(TARGET), tuple(aim), tuple(jacobian @ aim + rng.normal(0.0, 0.01, 3)))
+            for aim in aims]
+
+
+def test_stability_rho_only_where_the_aims_determine_j() -> None:
+    """Aims spread in every direction (10 cm, 60 records): J is the data's (within 5 % of the
+    true 2.3 I) and ρ(I - J) of the constant correction is the true 1.3, does not converge.
+    The same J with aims on a line through the target (two iterations' worth): undetermined,
+    and no ρ (from the prior it would read 0.88 and 'converges')."""
+    true_j = 2.3 * np.eye(3)
+    rng = np.random.default_rng(7)
+    spread = _synthetic_records(np.array(TARGET) + rng.normal(0.0, 0.1, (60, 3)), true_j,
+                                seed=1)
+    estimate = estimate_jacobian(spread)
+    assert estimate.determined
+    np.testing.assert_allclose(estimate.matrix, true_j, atol=0.12)
+    constant = make_learner("constant")
+    assert session_rho(constant, spread) == pytest.approx(1.3, abs=0.12)
+    line = np.array(TARGET) + np.outer(np.repeat([0.0, 1.0], 30), [0.1, -0.2, -0.1])
+    on_a_line = _synthetic_records(line, true_j, seed=2)
+    assert not estimate_jacobian(on_a_line).determined
+    assert estimate_jacobian(on_a_line).aim_information_m2 < 1e-12
+    assert session_rho(constant, on_a_line) is None
 
 
 def test_stability_gain_is_each_learners_own_and_only_the_iterations_have_one() -> None:
@@ -220,3 +258,19 @@ def test_stability_a_learners_bad_gain_is_a_contract_error_naming_it() -> None:
         with pytest.raises(ContractError, match="ConstantCorrectionLearner broke the contract: "
                                                 "its gain .iteration_gain's return."):
             learner_gain(learner)
+
+
+def test_compare_convergence_lines_count_only_the_sessions_with_a_rho() -> None:
+    """compare.md's convergence section: per learner and world, the range of ρ over the
+    sessions that have one, and how many are below 1; a learner with none is left out."""
+    from juggler.experiments.compare import CompareEntry, convergence_lines
+
+    def entry(learner: str, seed: int, rho: float | None) -> CompareEntry:
+        return CompareEntry(learner=learner, world="lab1989", seed=seed, practice_hits=60,
+                            practice_runs=3, run_hits=(5,), max_hits=10, mean_hits=5.0,
+                            median_hits=5.0, ci95=None, capped_runs=0, store="s.db", rho=rho)
+
+    entries = [entry("constant", 0, 0.24), entry("constant", 1, 1.3), entry("constant", 2, None),
+               entry("polynomial", 0, None)]
+    assert convergence_lines(entries) == [
+        "constant on lab1989: ρ(I - J G) 0.24-1.30 over 2 sessions, 1 below 1"]

@@ -206,8 +206,8 @@ def test_report_second_hit_table(written):
     assert "| iterations | 3 | 9 |" in second  # "over nine learning iterations"
     assert "| 3 | 3 | (0.164, -0.180, 0.581) |" in second
     assert "| converged (every error component < 1σ) | no | yes |" in second
-    assert ("| ρ(I − J G) of its update, J from its trials | – (no trial on the face) | – |"
-            in second)
+    assert ("| ρ(I − J G) of its update, J from its trials | – (its trials do not determine J: "
+            "their aims varied in too few directions, or no trial met the face) | – |" in second)
 
 
 def test_report_errors_are_against_the_runs_own_target(tmp_path, figures_stubbed):

@@ -785,6 +785,13 @@ def _print_stability(stability: dict[str, Any] | None) -> None:
     """The session's ρ(I - J G): its learner's and each iterative learner's on its hits."""
     if stability is None:
         return
+    if not stability["determined"]:
+        Console().print(f"stability: the {stability['n_records']} hits on the face do not "
+                        "determine J = ∂result/∂aim (their aims, the state's part taken out, "
+                        f"vary too little in some direction: {stability['aim_information_m2']:.2g}"
+                        f" m² against the identity prior's {stability['prior_weight_m2']:.2g}), "
+                        "so no ρ(I − J G) is given")
+        return
     others = ", ".join(f"{name} {rho:.2f}" for name, rho in stability["iterative"].items()
                        if rho is not None)
     Console().print(f"stability, ρ(I − J G) with J estimated from the {stability['n_records']} "

@@ -75,7 +75,8 @@ class CompareEntry:
     rho: float | None = None
     """``ρ(I - J G)`` of the practised learner, ``J`` estimated from its session's records
     (:func:`juggler.learning.stability.session_rho`): below 1 its iteration converges; None
-    for a learner whose update is not an iteration with a gain."""
+    for a learner whose update is not an iteration with a gain, or whose session's hits do
+    not determine ``J``."""
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
@@ -365,8 +366,9 @@ def _write_files(comparison: Comparison, out: Path) -> dict[str, Path]:
 
 
 def convergence_lines(entries: Sequence[CompareEntry]) -> list[str]:
-    """Per learner and world whose sessions have a ``rho`` (the iterative learners), the range
-    of ``ρ(I - J G)`` over its sessions and how many are below 1."""
+    """Per learner and world whose sessions have a ``rho`` (the iterative learners whose
+    session's hits determine ``J``), the range of ``ρ(I - J G)`` over its sessions and how
+    many are below 1."""
     lines = []
     for learner, world in dict.fromkeys((e.learner, e.world) for e in entries):
         rhos = [e.rho for e in entries

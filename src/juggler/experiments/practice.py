@@ -419,8 +419,10 @@ def session_stability_found(learner: Any, records: Sequence[HitRecord]) -> dict[
     for a learner whose update is not an iteration with a gain ``G``, such as the batch
     regressions) and ``iterative``: the same ``rho`` for each iterative learner (constant,
     newton, rls) fitted to the same records with its default parameters. ``rho < 1``: the
-    iteration converges, the error shrinking by that factor per update. None with no record
-    on the face."""
+    iteration converges, the error shrinking by that factor per update. Every ``rho`` is None
+    where the records do not determine ``J`` (``determined``: their aims, the state's part
+    taken out, weigh ``aim_information_m2`` against the prior's ``prior_weight_m2``; see
+    :attr:`JacobianEstimate.determined`). None with no record on the face."""
     try:
         estimate = estimate_jacobian(records)
     except ValueError:  # no record on the paddle's face: nothing to estimate J from
@@ -428,10 +430,17 @@ def session_stability_found(learner: Any, records: Sequence[HitRecord]) -> dict[
     own = stability_report(learner, records, jacobian=estimate.matrix)
     others = session_stability(records, [make_learner(name) for name in ITERATIVE],
                                jacobian=estimate.matrix)
+    determined = estimate.determined
+
+    def rho(report: Any) -> float | None:
+        return report.rho if determined else None
+
     return {"n_records": estimate.n_records, "jacobian": estimate.matrix.tolist(),
-            "aim_spread_m": estimate.aim_spread_m.tolist(),
-            "rho": own.rho, "converges": own.converges,
-            "iterative": {report.learner: report.rho for report in others}}
+            "aim_spread_m": estimate.aim_spread_m.tolist(), "determined": determined,
+            "aim_information_m2": estimate.aim_information_m2,
+            "prior_weight_m2": estimate.prior_weight_m2,
+            "rho": rho(own), "converges": own.converges if determined else None,
+            "iterative": {report.learner: rho(report) for report in others}}
 
 
 def sweet_spot_found(learner: Any) -> dict[str, Any] | None:

@@ -7,9 +7,11 @@
    then 3-trial averages until it is met again (averages also after 8 single trials that did
    not meet it: one trial is as noisy as the bounce).
 4. Juggling with the learned aims (first-hit aim for hit 1, second-hit aim for the rest).
-5. State-based polynomial Δaim(x, y) fitted to those hits (equation 7), by default to those
-   with the ball wholly on the paddle's face (``ProtocolConfig.state_fit_hits``, a departure
-   from the paper's "all" that lab1989 was calibrated with); juggling with it.
+5. State-based polynomial Δaim(x, y) fitted to those hits from each run's second on (the
+   first hit keeps its own learned aim: the 1.5 m drop is another state, section 3.2), by
+   default to those with the ball wholly on the paddle's face (``ProtocolConfig.
+   state_fit_hits``, a departure from the paper's "all" that lab1989 was calibrated with);
+   juggling with it.
 Plus the no-learning baseline. Every number the robot learns from is its own measurement;
 ground truth only referees (a run ends at the first miss) and is reported beside.
 
@@ -176,7 +178,9 @@ class LearningStage:
     rho: float | None = None
     """``ρ(I - J G)`` of the stage's update as it ended, ``J`` estimated from all its trials
     (:mod:`juggler.learning.stability`): the factor the error shrinks by per iteration;
-    None if no trial met the paddle's face."""
+    None if the trials do not determine ``J`` (the trials of an iteration share one aim, so
+    a stage of three iterations varies it along two directions at most) or none met the
+    paddle's face."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"iterations": [asdict(it) for it in self.iterations],

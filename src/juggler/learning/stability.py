@@ -33,6 +33,7 @@ positive ``μ`` in ``[μ_lo, μ_hi]`` the bound is met by ``α`` in
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -47,6 +48,11 @@ PRIOR_RECORDS = 5.0
 """Weight of the prior Jacobian in :func:`estimate_jacobian`: as many records as this, each
 with an aim ``PRIOR_AIM_SPREAD_M`` off the mean along every axis."""
 PRIOR_AIM_SPREAD_M = 0.02
+DETERMINED_FACTOR = 10.0
+"""``J`` counts as determined by its records when, in the aims' least-informative direction
+(the state's effect taken out), the records weigh at least this many times the prior: the
+estimate there is then at least 10/11 the data's. Below it ``J`` is partly the prior's (the
+identity), and so would be any ``ρ`` computed from it."""
 STATE_RIDGE = 1e-6
 """Ridge on the state terms' coefficients in :func:`estimate_jacobian` (terms are ~1 in size)."""
 DAMPING_GRID = 4000
@@ -71,14 +77,30 @@ class JacobianEstimate:
     residual_std_m
         Per component, the standard deviation of the fit's residuals (m), shape (3,).
     aim_spread_m
-        Per component, the standard deviation of the records' aims (m): how much the data
-        could tell (near zero, the prior decides).
+        Per component, the standard deviation of the records' aims (m).
+    aim_information_m2
+        The smallest eigenvalue of ``Rᵀ R`` (m²), ``R`` the centred aims with the state
+        terms' part taken out (regressed on them): what the records say about ``J`` in the
+        direction they say least about. Aims that never varied along some direction
+        (the trials of one iteration share an aim: two iterations vary along one line), or
+        that only followed the state (a learner correcting by state), give ~0.
+    prior_weight_m2
+        ``μ``, the prior's weight against it (m²).
     """
 
     matrix: np.ndarray
     n_records: int
     residual_std_m: np.ndarray
     aim_spread_m: np.ndarray
+    aim_information_m2: float = np.inf
+    prior_weight_m2: float = 0.0
+
+    @property
+    def determined(self) -> bool:
+        """Whether the records, not the prior, decide ``J`` in every direction:
+        ``aim_information_m2 >= DETERMINED_FACTOR * prior_weight_m2`` (and > 0)."""
+        return bool(self.aim_information_m2 > 0.0
+                    and self.aim_information_m2 >= DETERMINED_FACTOR * self.prior_weight_m2)
 
 
 def estimate_jacobian(records: Sequence[HitRecord], *, prior: ArrayLike | None = None,
@@ -135,7 +157,18 @@ def estimate_jacobian(records: Sequence[HitRecord], *, prior: ArrayLike | None =
     solution = np.linalg.solve(normal, design.T @ target + penalty @ anchor)
     residual = target - design @ solution
     return JacobianEstimate(matrix=solution[:3, :].T, n_records=len(records),
-                            residual_std_m=residual.std(axis=0), aim_spread_m=aims.std(axis=0))
+                            residual_std_m=residual.std(axis=0), aim_spread_m=aims.std(axis=0),
+                            aim_information_m2=_aim_information(design), prior_weight_m2=mu)
+
+
+def _aim_information(design: np.ndarray) -> float:
+    """Smallest eigenvalue of ``Rᵀ R`` (m²): ``R`` the design's three (centred) aim columns
+    less their least-squares fit on its state columns. Only what of the aims the state does
+    not explain tells ``J`` apart from ``B`` (the state's own effect on the result)."""
+    aims, state = design[:, :3], design[:, 3:]
+    if state.shape[1]:
+        aims = aims - state @ np.linalg.lstsq(state, aims, rcond=None)[0]
+    return float(max(np.linalg.eigvalsh(aims.T @ aims)[0], 0.0))
 
 
 def spectral_radius(matrix: ArrayLike) -> float:
@@ -231,6 +264,10 @@ class StabilityReport:
         ``G`` and the ``J`` used, shape (3, 3) (None where there is no gain).
     n_records
         Records ``J`` was estimated from.
+    determined
+        Whether the records decided ``J`` in every direction
+        (:attr:`JacobianEstimate.determined`); if not, ``rho`` is None (it would be partly
+        the prior's). True for a ``J`` given, not estimated.
     """
 
     learner: str
@@ -238,6 +275,7 @@ class StabilityReport:
     gain: np.ndarray | None
     jacobian: np.ndarray
     n_records: int
+    determined: bool = True
 
     @property
     def converges(self) -> bool | None:
@@ -248,28 +286,35 @@ class StabilityReport:
         """Plain JSON values."""
         return {"learner": self.learner, "rho": self.rho, "converges": self.converges,
                 "gain": None if self.gain is None else self.gain.tolist(),
-                "jacobian": self.jacobian.tolist(), "n_records": self.n_records}
+                "jacobian": self.jacobian.tolist(), "n_records": self.n_records,
+                "determined": self.determined}
 
 
 def stability_report(learner: Learner, records: Sequence[HitRecord], *,
                      jacobian: ArrayLike | None = None,
                      state: HitState | None = None) -> StabilityReport:
     """``ρ(I - J G)`` for ``learner`` as it stands (fit it first), with ``J`` estimated from
-    ``records`` (identity prior) unless given."""
+    ``records`` (identity prior) unless given; ``rho`` None where the estimate is not
+    determined by the records (:attr:`JacobianEstimate.determined`)."""
+    determined = True
     if jacobian is None:
-        jacobian = estimate_jacobian(records).matrix
+        estimate = estimate_jacobian(records)
+        jacobian, determined = estimate.matrix, estimate.determined
     jacobian = np.asarray(jacobian, dtype=float)
     gain = learner_gain(learner, state)
-    rho = None if gain is None else spectral_radius(iteration_matrix(gain, jacobian))
+    rho = (None if gain is None or not determined
+           else spectral_radius(iteration_matrix(gain, jacobian)))
     return StabilityReport(learner=getattr(learner, "name", type(learner).__name__), rho=rho,
-                           gain=gain, jacobian=jacobian, n_records=len(records))
+                           gain=gain, jacobian=jacobian, n_records=len(records),
+                           determined=determined)
 
 
 def session_rho(learner: Any, records: Sequence[HitRecord], *,
                 state: HitState | None = None) -> float | None:
     """``ρ(I - J G)`` of a fitted ``learner`` at ``state`` (``DEFAULT_STATE`` by default), with
-    ``J`` estimated from ``records``, its session's; None for a learner without a gain, or
-    with no record on the paddle's face to estimate ``J`` from."""
+    ``J`` estimated from ``records``, its session's; None for a learner without a gain, with
+    no record on the paddle's face to estimate ``J`` from, or with records that do not
+    determine ``J`` (their aims varied too little, or only with the state)."""
     if learner_gain(learner, state) is None:
         return None
     try:
@@ -282,8 +327,14 @@ def session_stability(records: Sequence[HitRecord], learners: Sequence[Learner],
                       jacobian: ArrayLike | None = None) -> list[StabilityReport]:
     """One :class:`StabilityReport` per learner, each fitted to ``records`` (a session), against
     one ``J``, estimated from the same records unless given (e.g. the ``ITERATIVE`` learners,
-    made by :func:`juggler.learning.registry.make_learner` with their default parameters)."""
+    made by :func:`juggler.learning.registry.make_learner` with their default parameters);
+    estimated, each ``rho`` is None where the records do not determine it."""
+    determined = True
     if jacobian is None:
-        jacobian = estimate_jacobian(records).matrix
-    return [stability_report(learner.fit(records), records, jacobian=jacobian)
-            for learner in learners]
+        estimate = estimate_jacobian(records)
+        jacobian, determined = estimate.matrix, estimate.determined
+    reports = [stability_report(learner.fit(records), records, jacobian=jacobian)
+               for learner in learners]
+    if determined:
+        return reports
+    return [dataclasses.replace(report, rho=None, determined=False) for report in reports]

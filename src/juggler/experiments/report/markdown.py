@@ -478,7 +478,8 @@ RHO_ROW = "ρ(I − J G) of its update, J from its trials"
 def _rho(rho: float | None) -> str:
     """A stage's ρ(I - J G): below 1 the error shrinks by that factor an iteration."""
     if rho is None:
-        return DASH + " (no trial on the face)"
+        return DASH + (" (its trials do not determine J: their aims varied in too few "
+                       "directions, or no trial met the face)")
     return f"{rho:.2f} ({'converges' if rho < 1.0 else 'does not converge'})"
 
 
