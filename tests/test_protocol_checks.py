@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from juggler.experiments.protocol import LearningIteration, LearningStage, checks
+from juggler.experiments.protocol import LearningIteration, LearningStage, checks, ratio_text
 from juggler.experiments.results import (
     RunLengthStats,
     ratio_confidence_interval,
@@ -252,3 +252,24 @@ def test_missing_state_based_with_no_constant_hits_fails_its_ratio_check() -> No
     result = _checks(juggling=juggling)
     for name in NAMES[3:]:
         assert not result[name].passed, name
+
+
+@pytest.mark.parametrize(("top", "bottom", "ending"), [
+    ([100, 100, 50], [10, 20, 30], "; 2 of 3 state-based runs capped: a lower bound"),
+    ([40, 50, 60], [100, 20, 30], "; 1 of 3 constant runs capped: an upper bound"),
+    ([100, 100, 50], [100, 20, 30], "; 2 of 3 state-based runs capped and 1 of 3 constant runs "
+                                    "capped: neither a lower nor an upper bound"),
+])
+def test_ratio_text_says_which_bound_the_capped_runs_make_it(top, bottom, ending) -> None:
+    juggling = {"constant": _stats(bottom, max_hits=100), "state_based": _stats(top, max_hits=100)}
+    assert ratio_text(juggling, "state_based", "constant", seed=3).endswith(ending)
+
+
+def test_ratio_text_of_a_zero_mean_and_of_identical_runs() -> None:
+    """No hits in the denominator: no ratio (it printed 65000000000.00x); every run of each
+    the same length: no interval (it printed 95 % CI 5.00-5.00)."""
+    zero = {"none": _stats([0, 0, 0]), "constant": _stats([3, 4, 5])}
+    assert ratio_text(zero, "constant", "none", seed=1) == "no ratio: none kept no ball up (mean 0)"
+    same = {"none": _stats([2, 2, 2]), "constant": _stats([10, 10, 10])}
+    assert ratio_text(same, "constant", "none", seed=1) == (
+        "5.00x (no CI: every run of each the same length)")

@@ -279,6 +279,9 @@ def test_session_interval_takes_the_session_as_the_unit() -> None:
     one = pooled_run_length_stats(apart[:1], max_hits=10_000, seed=0)
     assert one.ci95_sessions is None and one.between_sessions_ci95 == one.ci95
     assert results.session_interval_text(one) == "no CI: one seed"
+    capped = pooled_run_length_stats([[10, 10], [10, 10]], max_hits=10, seed=0)
+    assert capped.ci95_sessions == (10.0, 10.0)  # every session at the cap: no width
+    assert results.session_interval_text(capped) == "no CI: every seed the same mean"
     assert session_mean_interval([[3, 4], [3, 4]]) == (3.5, 3.5)
     # Outputs of a single set of runs keep their keys.
     assert "ci95_sessions" not in run_length_stats([1, 2, 3], max_hits=10, seed=0).to_dict()

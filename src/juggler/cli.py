@@ -957,6 +957,9 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
     Console().print("The runs' interval is for the learners these seeds practised; the "
                     "seeds' (the session as the unit) is for the learner: judge learners "
                     "by it.")
+    if any(stats.capped_runs for stats in comparison.pooled.values()):
+        Console().print("A row with capped runs has a mean that is a lower bound (a capped "
+                        "run would have gone on).")
     for line in convergence_lines(comparison.entries):
         Console().print(f"{line} (J estimated from each session's records; below 1 the "
                         "iteration converges)")

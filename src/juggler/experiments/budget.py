@@ -295,7 +295,9 @@ def footnote(budget: Budget) -> str:
                  "world, whose other imperfections partly make up for it).")
     none = no_gap_text(budget)
     return ((none + " " if none else "") + share + " Means of runs that reached the cap are "
-            "lower bounds, and so are shares built on them. The first-hit error is the robot's "
+            "lower bounds; a share built on them is not a bound either way (the cap moves the gap "
+            "and the part together), and a share has no interval here: over a small gap it is "
+            "mostly noise. The first-hit error is the robot's "
             "own measurement, result − target from its cameras: an imperfection of the cameras "
             "alone changes it without changing the hit.")
 

@@ -637,20 +637,30 @@ def ratio_text(juggling: Mapping[str, RunLengthStats], top: str, bottom: str, *,
     """The ratio of condition ``top``'s mean hits per run to ``bottom``'s, with its 95 %
     bootstrap interval (:func:`ratio_confidence_interval`, drawn from the child RATIO_STREAM
     of ``seed``: the same interval wherever the ratio is given) and, when ``top`` has capped
-    runs, that it is a lower bound: ``9.85x (95 % CI 6.89-13.64); 11 of 20 ...``."""
+    runs, that it is a lower bound (an upper bound when only ``bottom`` has them, neither
+    when both do): ``9.85x (95 % CI 6.89-13.64); 11 of 20 ...``."""
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     ratio_seed = np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, RATIO_STREAM))
     a, b = juggling.get(top), juggling.get(bottom)
     mean_a = 0.0 if a is None else a.mean
-    text = f"{mean_a / max(b.mean, 1e-9):.2f}x"
+    if b.mean == 0.0:  # no ratio to give: any mean above is "at least 2x" of it
+        return f"no ratio: {bottom.replace('_', '-')} kept no ball up (mean 0)"
+    text = f"{mean_a / b.mean:.2f}x"
     if a is None:
         return text
     interval = ratio_confidence_interval(a.hits, b.hits, seed=ratio_seed)
     if interval is not None:
-        text += f" (95 % CI {interval[0]:.2f}-{interval[1]:.2f})"
-    if a.capped_runs:
-        text += (f"; {a.capped_runs} of {a.runs} {top.replace('_', '-')} runs capped: "
-                 "a lower bound")
+        low, high = interval
+        text += (f" (95 % CI {low:.2f}-{high:.2f})" if low < high
+                 else " (no CI: every run of each the same length)")
+    # A capped mean is a lower bound: over an uncapped one, so is the ratio; under it, the
+    # ratio is an upper bound; capped on both sides, neither.
+    capped = [f"{s.capped_runs} of {s.runs} {name.replace('_', '-')} runs capped"
+              for s, name in ((a, top), (b, bottom)) if s.capped_runs]
+    if capped:
+        bound = ("a lower bound" if not b.capped_runs else "an upper bound" if not a.capped_runs
+                 else "neither a lower nor an upper bound")
+        text += f"; {' and '.join(capped)}: {bound}"
     return text
 
 
@@ -671,7 +681,8 @@ def checks(*, first: LearningStage, second: LearningStage,
         stats = juggling.get(condition)
         if stats is None:
             return "not run"
-        ci = "" if stats.ci95 is None else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f}"
+        ci = ("" if stats.ci95 is None else " (no CI: every run the same length"
+              if stats.ci95[0] == stats.ci95[1] else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f}")
         capped = f"; {stats.capped_runs} of {stats.runs} capped" if stats.capped_runs else ""
         return f"{stats.mean:.2f}{ci}{capped}{')' if ci else ''}"
 

@@ -360,11 +360,14 @@ def interval_text(ci: Sequence[float] | None, runs: int, *, prefix: str = "",
 
 
 def session_interval_text(stats: RunLengthStats, *, digits: int = 2) -> str:
-    """The interval over seeds (``ci95_sessions``) for people, ``1.45-4.30``, or ``no CI: one
-    seed``."""
+    """The interval over seeds (``ci95_sessions``) for people, ``1.45-4.30``, or why there
+    is none: ``no CI: one seed``, ``no CI: every seed the same mean`` (every session at the
+    cap, say: an interval of no width would read as certainty)."""
     ci = stats.ci95_sessions
     if ci is None:
         return "no CI: one seed"
+    if ci[0] == ci[1]:
+        return "no CI: every seed the same mean"
     return f"{ci[0]:.{digits}f}-{ci[1]:.{digits}f}"
 
 
