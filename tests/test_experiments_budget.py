@@ -159,3 +159,23 @@ def test_budget_on_the_terminal_is_a_table_and_says_why_there_are_no_shares(tmp_
             "--max-hits may open one.") in said
     assert "No shares:" in (tmp_path / "budget.md").read_text()
     assert said.endswith("budget.json, budget.md, budget.png")
+
+
+def test_share_interval_is_paired_over_runs_and_holds_the_share() -> None:
+    """A share's interval resamples run k of every condition together. With the world 40
+    hits and the part 1 hit below the floor run for run, every paired resample has the share
+    1/40 exactly: no width (resampled apart, the runs' own spread would give it some). A
+    share over a gap that is mostly noise gets a wide interval."""
+    from juggler.experiments.budget import share_interval
+
+    rng = np.random.default_rng(0)
+    floor = rng.integers(60, 200, 30)
+    low, high = share_interval(floor, floor - 40, floor - 1, mode="alone", seed=1)
+    assert low == pytest.approx(1 / 40) and high == pytest.approx(1 / 40)
+    # removed: (part - world) / gap, the part 10 above the world: 10/40
+    low, high = share_interval(floor, floor - 40, floor - 30, mode="removed", seed=1)
+    assert low == pytest.approx(0.25) and high == pytest.approx(0.25)
+    noisy_world = floor - rng.integers(-3, 6, 30)  # a gap of ~1 hit in ~130: noise
+    interval = share_interval(floor, noisy_world, floor // 2, mode="alone", seed=1)
+    assert interval is None or interval[1] - interval[0] > 10.0
+    assert share_interval(floor[:1], floor[:1] - 40, floor[:1], mode="alone", seed=1) is None

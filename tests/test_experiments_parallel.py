@@ -575,3 +575,13 @@ def test_a_tasks_own_os_error_is_not_taken_for_a_lost_scheduler(cluster: str) ->
 
     with pytest.raises(FileNotFoundError):
         Executor(jobs=None, scheduler=cluster).map(os.stat, [("/no/such/file",)])
+
+
+def test_compare_of_one_seed_pools_to_its_entry(tmp_path) -> None:
+    """With one seed the pooled row is the entry: the same runs, the same interval (it was
+    drawn from another stream, so compare.md and compare.csv disagreed)."""
+    result = _json("compare", "--learners", "none", "--worlds", "lab1989", "--seeds", "3",
+                   "--practice-hits", "2", "--runs", "4", "--max-hits", "6", "--no-floor",
+                   "--jobs", "1", "--out", str(tmp_path / "out"), "--json")
+    (entry,), (pooled,) = result["results"], result["pooled"]
+    assert pooled["hits"] == entry["run_hits"] and pooled["ci95"] == entry["ci95"]

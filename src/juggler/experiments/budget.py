@@ -28,7 +28,7 @@ from __future__ import annotations
 import dataclasses
 import json
 import textwrap
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -118,6 +118,9 @@ class Condition:
     runs: RunLengthStats | None
     share_of_gap: float | None
     note: str = ""
+    share_ci95: tuple[float, float] | None = None
+    """95 % paired bootstrap interval of ``share_of_gap`` (:func:`share_interval`); None
+    without a share, or where resampled gaps come too near 0 to bound it."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"label": self.label, "key": self.key,
@@ -127,7 +130,9 @@ class Condition:
                 else [None if c is None else list(c) for c in self.first_hit_ci95_m],
                 "first_hits_measured": self.first_hits_measured,
                 "runs": None if self.runs is None else self.runs.to_dict(),
-                "share_of_gap": self.share_of_gap, "note": self.note}
+                "share_of_gap": self.share_of_gap,
+                "share_ci95": None if self.share_ci95 is None else list(self.share_ci95),
+                "note": self.note}
 
 
 @dataclass(frozen=True)
@@ -208,10 +213,13 @@ def error_budget(params: WorldParams, *, mode: str = "alone", drops: int = 10, r
     ranked = []
     for c in parts:
         share = None
+        interval = None
         if c.runs is not None and abs(gap) > GAP_TOLERANCE:
             share = ((floor.runs.mean - c.runs.mean) if mode == "alone"
                      else (c.runs.mean - whole.runs.mean)) / gap
-        ranked.append(dataclasses.replace(c, share_of_gap=share))
+            interval = share_interval(floor.runs.hits, whole.runs.hits, c.runs.hits,
+                                      mode=mode, seed=seed)
+        ranked.append(dataclasses.replace(c, share_of_gap=share, share_ci95=interval))
     ranked.sort(key=lambda c: -np.inf if c.share_of_gap is None else c.share_of_gap,
                 reverse=True)
     return Budget(world=params.name, world_version=params.version,
@@ -252,6 +260,31 @@ TABLE_COLUMNS = ("condition", "share of the gap",
 """The budget table's columns, in budget.md and on the terminal."""
 
 
+def share_interval(floor_hits: Sequence[int], world_hits: Sequence[int],
+                   part_hits: Sequence[int], *, mode: str,
+                   seed: int | np.random.SeedSequence) -> tuple[float, float] | None:
+    """95 % bootstrap interval of a share of the gap, the runs resampled *paired* (run ``k``
+    of every condition starts from the same seed):
+
+        alone:   (mean floor - mean part) / (mean floor - mean world)
+        removed: (mean part - mean world) / (mean floor - mean world)
+
+    None for fewer than two runs, or where resampled gaps near 0 leave it unbounded."""
+    from juggler.experiments.results import bootstrap_interval
+
+    samples = tuple(np.asarray(h, dtype=float) for h in (floor_hits, world_hits, part_hits))
+    if len(samples[0]) < 2:
+        return None
+
+    def share(f: np.ndarray, w: np.ndarray, p: np.ndarray, axis: int = -1) -> np.ndarray:
+        f, w, p = (np.mean(x, axis=axis) for x in (f, w, p))
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return ((f - p) if mode == "alone" else (p - w)) / (f - w)
+
+    return bootstrap_interval(samples, share, seed=seed, confidence=0.95, paired=True,
+                              vectorized=True)
+
+
 def table_title(budget: Budget) -> str:
     return (f"Error budget of {budget.world} (v{budget.world_version}), mode {budget.mode}, "
             f"seed {budget.seed}")
@@ -261,7 +294,10 @@ def table_rows(budget: Budget) -> list[list[str]]:
     """The world, its noise floor, then the imperfections ranked by their share."""
     rows = []
     for c in (budget.world_condition, budget.floor, *budget.conditions):
-        share = "" if c.share_of_gap is None else f"{100 * c.share_of_gap:.0f} %"
+        share = "" if c.share_of_gap is None else f"{100 * c.share_of_gap:.0f} %" + (
+            " (no CI)" if c.share_ci95 is None
+            else " (no CI: the same in every resample)" if c.share_ci95[0] == c.share_ci95[1]
+            else f" ({100 * c.share_ci95[0]:.0f} to {100 * c.share_ci95[1]:.0f})")
         rows.append([c.label, share, _error_text(c.first_hit_error_m),
                      f"{_runs_text(c.runs)}{' ' + c.note if c.note else ''}"])
     return rows
@@ -296,8 +332,9 @@ def footnote(budget: Budget) -> str:
     none = no_gap_text(budget)
     return ((none + " " if none else "") + share + " Means of runs that reached the cap are "
             "lower bounds; a share built on them is not a bound either way (the cap moves the gap "
-            "and the part together), and a share has no interval here: over a small gap it is "
-            "mostly noise. The first-hit error is the robot's "
+            "and the part together). A share's interval (95 %, the runs resampled paired: every "
+            "condition's run k starts from one seed) is wide where the gap is small: there the "
+            "share is mostly noise. The first-hit error is the robot's "
             "own measurement, result − target from its cameras: an imperfection of the cameras "
             "alone changes it without changing the hit.")
 

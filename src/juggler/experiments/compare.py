@@ -304,8 +304,12 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
     for label in labels:
         for params in worlds:
             mine = [e for e in entries if e.learner == label and e.world == params.name]
+            # One seed: its entry's own stream, so that the pooled row is that entry's, its
+            # interval the same in compare.md as in compare.csv.
+            pooled_seed = (np.random.SeedSequence(seeds[0], spawn_key=(EVALUATION_STREAM,))
+                           if len(seeds) == 1 else min(seeds))
             pooled[(label, params.name)] = pooled_run_length_stats(
-                [e.run_hits for e in mine], max_hits=max_hits, seed=min(seeds))
+                [e.run_hits for e in mine], max_hits=max_hits, seed=pooled_seed)
     comparison = Comparison(entries=entries, pooled=pooled, settings={
         "learners": [{"label": label, **describe_learner(learner)}
                      for label, learner in learners],

@@ -456,7 +456,7 @@ def ratio_confidence_interval(numerator: Sequence[float], denominator: Sequence[
         with np.errstate(divide="ignore", invalid="ignore"):
             return np.mean(x, axis=axis) / np.mean(y, axis=axis)
 
-    return _bootstrap_interval((top, bottom), ratio, seed=seed, confidence=confidence,
+    return bootstrap_interval((top, bottom), ratio, seed=seed, confidence=confidence,
                                paired=False, vectorized=True)
 
 
@@ -473,10 +473,10 @@ def mean_confidence_interval(values: Sequence[float], *, seed: int | np.random.S
         return None
     if np.all(data == data[0]):
         return float(data[0]), float(data[0])
-    return _bootstrap_interval((data,), np.mean, seed=seed, confidence=confidence)
+    return bootstrap_interval((data,), np.mean, seed=seed, confidence=confidence)
 
 
-def _bootstrap_interval(samples: tuple[np.ndarray, ...], statistic: Any, *,
+def bootstrap_interval(samples: tuple[np.ndarray, ...], statistic: Any, *,
                         seed: int | np.random.SeedSequence, confidence: float,
                         **options: Any) -> tuple[float, float] | None:
     """``scipy.stats.bootstrap``'s interval of ``statistic`` over ``samples``: BCa, else the
