@@ -296,3 +296,25 @@ def test_interval_text_of_equal_runs_is_not_an_interval_of_no_width() -> None:
     varied = results.run_length_stats([3, 50, 50, 50], max_hits=50, seed=0)
     assert results.interval_text(varied.ci95, varied.runs).startswith(" (")
     assert "no CI" not in results.interval_text(varied.ci95, varied.runs)
+
+
+def test_paired_ratio_interval_resamples_the_runs_together() -> None:
+    """A learner that keeps the ball up exactly twice as long as the noise floor run for run
+    has the ratio 2 in every paired resample: no width; resampled apart, the runs' own
+    spread would give it one. Unequal lengths or no hits below: none."""
+    from juggler.experiments.report.markdown import _floor_share
+    from juggler.experiments.results import paired_ratio_interval, ratio_confidence_interval
+
+    floor = np.random.default_rng(2).integers(5, 300, 20)
+    assert paired_ratio_interval(2 * floor, floor, seed=0) == pytest.approx((2.0, 2.0))
+    low, high = ratio_confidence_interval(2 * floor, floor, seed=0)
+    assert low < 1.8 and high > 2.2
+    assert paired_ratio_interval(floor[:5], floor, seed=0) is None
+    assert paired_ratio_interval(floor, 0 * floor, seed=0) is None
+    noisy = floor + np.random.default_rng(3).integers(-5, 50, 20)
+    text = _floor_share("gp", run_length_stats(noisy, max_hits=1000, seed=0),
+                        run_length_stats(floor, max_hits=1000, seed=0), seed=0)
+    low, high = paired_ratio_interval(noisy, floor, seed=0)
+    share = 100 * noisy.mean() / floor.mean()
+    assert text == f"gp {share:.0f} % (95 % CI {100 * low:.0f}-{100 * high:.0f})"
+    assert low < noisy.mean() / floor.mean() < high

@@ -460,6 +460,25 @@ def ratio_confidence_interval(numerator: Sequence[float], denominator: Sequence[
                                paired=False, vectorized=True)
 
 
+def paired_ratio_interval(numerator: Sequence[float], denominator: Sequence[float], *,
+                          seed: int | np.random.SeedSequence,
+                          confidence: float = 0.95) -> tuple[float, float] | None:
+    """Bootstrap interval of ``mean(numerator) / mean(denominator)`` for runs that pair up
+    (run ``k`` of each from the same seed, as a learner's and the noise floor's evaluation
+    runs): resampled together (BCa, else percentile), from the child ``BOOTSTRAP_STREAM`` of
+    ``seed``. None for unequal lengths, fewer than two runs, or a denominator of no hits."""
+    top, bottom = np.asarray(numerator, dtype=float), np.asarray(denominator, dtype=float)
+    if top.size != bottom.size or top.size < 2 or not np.any(bottom):
+        return None
+
+    def ratio(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
+        with np.errstate(divide="ignore", invalid="ignore"):
+            return np.mean(x, axis=axis) / np.mean(y, axis=axis)
+
+    return bootstrap_interval((top, bottom), ratio, seed=seed, confidence=confidence,
+                              paired=True, vectorized=True)
+
+
 def mean_confidence_interval(values: Sequence[float], *, seed: int | np.random.SeedSequence,
                              confidence: float = 0.95) -> tuple[float, float] | None:
     """Bootstrap (BCa) confidence interval of the mean; None for fewer than two values.

@@ -403,12 +403,13 @@ def _beyond_section(results: ProtocolResults, figures: Mapping[str, str]) -> str
             f"{run_lengths(half)}, against the polynomial's {run_lengths(poly)} after "
             f"{PAPER_BUDGET} ({num(ratio(half.mean, poly.mean), 2)}×).")
     if PAPER_BUDGET in budgets and floor.mean > 0:
-        shares = ", ".join(
-            f"{name} {100 * beyond.point(name, PAPER_BUDGET).mean / floor.mean:.0f} %"
-            for name in beyond.learners)
-        readings.append(f"- Share of the noise floor's mean after {PAPER_BUDGET} hits "
-                        f"(the means with their intervals and capped runs are in the table): "
-                        f"{shares}.")
+        shares = ", ".join(_floor_share(name, beyond.point(name, PAPER_BUDGET), floor,
+                                        seed=results.seed)
+                           for name in beyond.learners)
+        readings.append(f"- Share of the noise floor's mean after {PAPER_BUDGET} hits, with "
+                        "its 95 % interval (the runs paired: the learner's and the floor's "
+                        "run k start from one seed; with capped runs on either side a share "
+                        f"is no bound): {shares}.")
     if beyond.skipped:
         readings.append("- Left out: " + "; ".join(f"{name} ({why})" for name, why
                                                     in beyond.skipped.items()) + ".")
@@ -420,6 +421,21 @@ def _beyond_section(results: ProtocolResults, figures: Mapping[str, str]) -> str
     lines += _figure_link(figures, "beyond_learning_curve",
                           "mean hits against practice hits, one curve per learner")
     return "\n".join(lines)
+
+
+def _floor_share(name: str, point: RunLengthStats, floor: RunLengthStats, *,
+                 seed: int) -> str:
+    """``gp 113 % (95 % CI 80-150)``: a learner's mean over the noise floor's, on the same
+    evaluation runs, with the paired bootstrap's interval."""
+    from juggler.experiments.results import paired_ratio_interval
+
+    text = f"{name} {100 * point.mean / floor.mean:.0f} %"
+    interval = paired_ratio_interval(point.hits, floor.hits, seed=seed)
+    if interval is None:
+        return text + " (no CI)"
+    if interval[0] == interval[1]:
+        return text + " (no CI: the same in every resample)"
+    return text + f" (95 % CI {100 * interval[0]:.0f}-{100 * interval[1]:.0f})"
 
 
 def _short_run_lengths(stats: RunLengthStats) -> str:
