@@ -438,6 +438,13 @@ def session_mean_interval(sessions: Sequence[Sequence[float]], *,
     return max(pooled - half, 0.0), min(pooled + half, float(max_hits))
 
 
+def _ratio_of_means(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
+    """``mean(x) / mean(y)`` along ``axis`` (inf or nan where a resample of ``y`` has no
+    hits: the bootstrap then falls back or gives no interval)."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.mean(x, axis=axis) / np.mean(y, axis=axis)
+
+
 def ratio_confidence_interval(numerator: Sequence[float], denominator: Sequence[float], *,
                               seed: int | np.random.SeedSequence,
                               confidence: float = 0.95) -> tuple[float, float] | None:
@@ -452,11 +459,7 @@ def ratio_confidence_interval(numerator: Sequence[float], denominator: Sequence[
     if top.size < 2 or bottom.size < 2 or not np.any(bottom):
         return None
 
-    def ratio(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.mean(x, axis=axis) / np.mean(y, axis=axis)
-
-    return bootstrap_interval((top, bottom), ratio, seed=seed, confidence=confidence,
+    return bootstrap_interval((top, bottom), _ratio_of_means, seed=seed, confidence=confidence,
                                paired=False, vectorized=True)
 
 
@@ -471,11 +474,7 @@ def paired_ratio_interval(numerator: Sequence[float], denominator: Sequence[floa
     if top.size != bottom.size or top.size < 2 or not np.any(bottom):
         return None
 
-    def ratio(x: np.ndarray, y: np.ndarray, axis: int = -1) -> np.ndarray:
-        with np.errstate(divide="ignore", invalid="ignore"):
-            return np.mean(x, axis=axis) / np.mean(y, axis=axis)
-
-    return bootstrap_interval((top, bottom), ratio, seed=seed, confidence=confidence,
+    return bootstrap_interval((top, bottom), _ratio_of_means, seed=seed, confidence=confidence,
                               paired=True, vectorized=True)
 
 
