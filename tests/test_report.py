@@ -262,14 +262,21 @@ def test_report_other_seeds_table(written):
     assert "| not run | – | 6 of 7 (failed: constant at least 2x none) |" in jug
     # All seeds' runs pooled (here the seeds juggled different numbers of runs, so not the
     # mean of their means), each with its interval and capped runs, as every other cell.
-    row = next(line for line in jug.splitlines() if line.startswith("| **all seeds' runs** |"))
+    # Beside the runs' interval, the one over seeds (each seed's runs share its learning).
+    from juggler.experiments.results import session_mean_interval
+
+    row = next(line for line in jug.splitlines() if line.startswith("| **all seeds' runs** "))
     cells = [c.strip() for c in row.split("|")[4:7]]
     seeds = [results.summary(), *results.other_seeds]
     for cell, condition in zip(cells, ("none", "constant", "state_based"), strict=True):
-        hits = [h for s in seeds if condition in s.juggling for h in s.juggling[condition].hits]
+        sessions = [s.juggling[condition].hits for s in seeds if condition in s.juggling]
+        hits = [h for session in sessions for h in session]
         runs = len(hits)
         assert cell.startswith(f"{sum(hits) / runs:.2f} (95 % CI "), cell
         assert f" of {runs} capped at " in cell, cell
+        over = session_mean_interval(sessions, max_hits=70)
+        assert cell.endswith("; over seeds no CI: one seed" if over is None
+                             else f"; over seeds {over[0]:.2f}-{over[1]:.2f}"), cell
 
 
 def test_report_state_model_table(written):

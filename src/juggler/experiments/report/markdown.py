@@ -27,7 +27,12 @@ from juggler.experiments.report.tables import (
     table,
     vec,
 )
-from juggler.experiments.results import RunLengthStats, interval_text, run_length_stats
+from juggler.experiments.results import (
+    RunLengthStats,
+    interval_text,
+    pooled_run_length_stats,
+    session_interval_text,
+)
 from juggler.learning import ErrorMap
 from juggler.task import COMPONENTS
 
@@ -247,12 +252,19 @@ def _other_seeds(this_run: SeedSummary, others: Sequence[SeedSummary]) -> list[s
     pooled = []
     for cond in CONDITIONS:
         # Every seed juggles as many runs, so the pooled mean is the mean of the seeds'
-        # means; pooled, it has its interval and capped runs like every other cell.
+        # means; pooled, it has its interval and capped runs like every other cell, and
+        # beside it the interval over seeds: one seed's runs share its learned aims and
+        # fit, so the runs' interval is too narrow for the protocol itself.
         stats = [s.juggling[cond] for _, s in summaries if cond in s.juggling]
-        pooled.append(run_lengths(run_length_stats(
-            [h for st in stats for h in st.hits], max_hits=stats[0].max_hits,
-            seed=this_run.seed)) if stats else DASH)
-    rows.append(["**all seeds' runs**", "", "", *pooled, "", ""])
+        if not stats:
+            pooled.append(DASH)
+            continue
+        all_seeds = pooled_run_length_stats([st.hits for st in stats],
+                                            max_hits=stats[0].max_hits, seed=this_run.seed)
+        pooled.append(f"{run_lengths(all_seeds)}; over seeds "
+                      f"{session_interval_text(all_seeds)}")
+    rows.append(["**all seeds' runs** (95 % CI of the runs; over seeds: of the seeds' "
+                 "means, Student's t)", "", "", *pooled, "", ""])
     return ["", "### The same protocol with other seeds", "",
             *table(["seed", "first-hit error before learning", "first-hit iterations",
                     *(f"{paper.CONDITION_LABELS[c]}: hits per run" for c in CONDITIONS),
