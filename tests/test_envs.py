@@ -212,6 +212,13 @@ def test_envs_actions_are_clipped_and_checked(ideal_env: PaddleAimEnv) -> None:
     assert np.allclose(info["aim_m"], np.array(task.TARGET) + [0.3, -0.3, 0.0])
     with pytest.raises(ValueError, match="The action must be 3 finite numbers"):
         ideal_env.step([np.nan, 0.0, 0.0])
+    # Not numbers: numpy would read the strings and the flags as floats (True: 1 m, clipped
+    # to 0.3), and take the complex number's real part.
+    for action in (["0.1", "0", "0"], [True, False, False], [0.1 + 1j, 0.0, 0.0]):
+        with pytest.raises(ValueError, match=r"The action must be 3 finite numbers .*"
+                                             r"\(not numbers\) instead"):
+            ideal_env.step(action)
+    ideal_env.step(np.zeros(3, dtype=np.float32))  # any real dtype is an action
 
 
 def test_envs_parameters_are_validated() -> None:
@@ -384,6 +391,12 @@ def test_learner_policy_frozen_and_checked() -> None:
         LearnerPolicy("rls", target=(0.0, 0.0, 0.0))
     with pytest.raises(TypeError, match="needs a learner"):
         LearnerPolicy(ConstantCorrectionLearner)  # the class, not an instance
+    # A policy on another target than the environment's would learn shifted results.
+    other = LearnerPolicy("none", target=(0.0, 0.0, 1.2))
+    other.act(obs)
+    with pytest.raises(ValueError, match=r"environment's target is \[0.0, 0.0, 1.0\], this "
+                                         r"policy's \[0.0, 0.0, 1.2\]"):
+        other.observe(info)
 
 
 def test_learner_policy_takes_a_learner_that_only_has_the_contracts_methods() -> None:

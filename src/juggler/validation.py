@@ -73,14 +73,19 @@ def finite_vector(what: str, value: Any, length: int | None = None,
     """
     count = "a non-empty vector of" if length is None else str(length)
     expectation = f"{count} finite numbers" + (f" {meaning}" if meaning else "")
+    kind = None
     try:
+        # Numbers only: numpy would read "0.1" or True as a float, and take a complex
+        # number's real part with only a warning.
+        kind = np.asarray(value).dtype.kind
         # A copy, so callers never share memory with what they passed in.
-        array = np.array(value, dtype=float)
+        array = np.array(value, dtype=float) if kind in "iuf" else None
     except (TypeError, ValueError):
         array = None
     if array is None or array.ndim != 1 or array.size == 0 or (
             length is not None and array.shape != (length,)):
-        shape = "no array" if array is None else f"shape {array.shape}"
+        shape = (f"shape {array.shape}" if array is not None
+                 else "not numbers" if kind in ("b", "U", "S", "c") else "no array")
         raise ValueError(f"{what} must be {expectation}. Got {value!r} ({shape}) instead.")
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{what} must be {expectation}. Got {value!r} (not finite) instead.")

@@ -106,6 +106,14 @@ class LearnerPolicy:
         if info.get("hit") != state.hit_index:
             raise ValueError(f"info is of hit {info.get('hit')!r}, the last action was for "
                              f"hit {state.hit_index}")
+        target = info.get("target_m")
+        if target is not None and not np.array_equal(np.asarray(target, dtype=float),
+                                                     self.target):
+            # The error is the environment's result - its target: against another target
+            # every record's result would be shifted, and the learner would learn that.
+            raise ValueError(f"the environment's target is {np.asarray(target).tolist()}, "
+                             f"this policy's {self.target.tolist()}: give LearnerPolicy "
+                             "the environment's target")
         error = info.get("measured_error_m")
         if not info.get("executed") or error is None:
             return None

@@ -134,6 +134,7 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     (``max_episode_steps``, default 100).
 
     **info**: ``hit``, ``aim_m``, ``executed`` and ``note`` (the robot's plan for the hit),
+    ``target_m`` (the task's target, which ``measured_error_m`` is taken from),
     ``measured_error_m`` (None if unmeasured), and ``ground_truth`` (for evaluation only,
     never in the observation): ``successful_hits`` and ``ball_lost``. ``reset`` gives the
     ``world`` name and the ``world_seed`` it drew.
@@ -247,7 +248,9 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         episode = self.episode
         if episode is None or episode.over or self._state is None:
             raise RuntimeError("no hit is due: call reset() first (and again after the "
-                               "episode has terminated or been truncated)")
+                               "episode has terminated or reached its own cap of max_hits; "
+                               "after a TimeLimit wrapper's truncation the episode itself "
+                               "could go on, but reset() is what Gymnasium expects)")
         offset = finite_vector("The action", action, 3, "(dx_m, dy_m, dz_m)")
         offset = np.clip(offset, self.action_space.low, self.action_space.high)
         index = self._state.hit_index
@@ -274,6 +277,7 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         info = {
             "hit": index,
             "aim_m": np.array(plan.aim, dtype=float),
+            "target_m": self.target.copy(),
             "executed": plan.executed,
             "note": plan.note,
             "measured_error_m": None if error is None else error.copy(),
