@@ -95,7 +95,7 @@ def test_runner_a_learners_malformed_aim_is_a_contract_error_naming_it() -> None
 
     state = HitState(1, (0.0, 0.0), (0.0, 0.0, -5.0))
     for aim, why in (((0.0, 0.0), "shape \\(2,\\)"), ((0.0, 0.0, float("nan")), "not finite"),
-                     (None, "shape \\(\\)"), ("abc", "no array")):
+                     (None, "no array"), ("abc", "not numbers")):
         with pytest.raises(ContractError, match=f"learner _AimOf broke the contract: its aim "
                                                 f".*3 finite numbers.*{why}"):
             choose_aim(_AimOf(aim), np.array([0.0, 0.0, 1.0]), state)

@@ -1333,9 +1333,10 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
                                  progress=lambda n: bar.update(task, completed=n))
     except (RenderUnavailable, ValueError, RuntimeError) as exc:
         raise InputError(str(exc)) from None
+    # soft_wrap: a long path is not broken across lines (nor split from its colon)
     Console().print(f"{summary.path}: {summary.frames} frames, {summary.width}x"
                     f"{summary.height} px at {summary.fps:g} fps; {counted(summary.hits, 'hit')} "
-                    f"(rendered in {summary.wall_s:.1f} s)")
+                    f"(rendered in {summary.wall_s:.1f} s)", soft_wrap=True)
 
 
 @main.command(short_help="Watch a run in MuJoCo's viewer (needs a screen).")
