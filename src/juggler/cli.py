@@ -777,8 +777,9 @@ def evaluate(store_path: str, settings: tuple[str, ...], runs: int, max_hits: in
 
 
 def _rho_text(rho: float | None) -> str:
-    return "no gain (its update is not an iteration)" if rho is None else (
-        f"{rho:.2f} ({'converges' if rho < 1.0 else 'does not converge'})")
+    from juggler.learning.stability import convergence_text
+
+    return "no gain (its update is not an iteration)" if rho is None else convergence_text(rho)
 
 
 def _print_stability(stability: dict[str, Any] | None) -> None:
@@ -986,12 +987,12 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
           seed: int, jobs: int | None, scheduler: str | None, as_json: bool) -> None:
     """The world's noise floor: its noise-only twin (ideal + its random terms), no learning."""
     from juggler.experiments.floor import noise_floor
-    from juggler.world.twins import PHYSICAL_TERMS, random_terms
+    from juggler.world.twins import kept_terms
 
     params = _world(world, settings)
     # The twin keeps only some of the world's terms: a --set of any other would change
     # nothing, which the user would not see.
-    kept = set(random_terms()) | (set(PHYSICAL_TERMS) if twin == "physical" else set())
+    kept = set(kept_terms(twin))
     for setting in settings:
         key = setting.partition("=")[0].strip()
         if key not in kept:

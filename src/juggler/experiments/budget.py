@@ -41,6 +41,7 @@ from juggler.experiments.parallel import Executor, juggling_run
 from juggler.experiments.plotting import new_figure
 from juggler.experiments.results import (
     RunLengthStats,
+    bootstrap_interval,
     interval_text,
     mean_confidence_interval,
     run_length_stats,
@@ -270,8 +271,6 @@ def share_interval(floor_hits: Sequence[int], world_hits: Sequence[int],
         removed: (mean part - mean world) / (mean floor - mean world)
 
     None for fewer than two runs, or where resampled gaps near 0 leave it unbounded."""
-    from juggler.experiments.results import bootstrap_interval
-
     samples = tuple(np.asarray(h, dtype=float) for h in (floor_hits, world_hits, part_hits))
     if len(samples[0]) < 2:
         return None

@@ -307,7 +307,7 @@ def _check_same_world(store: ExperienceStore, params: WorldParams) -> None:
     now = json.loads(json.dumps(params.to_dict()))  # as stored: tuples become lists
     if not isinstance(stored, dict) or stored == now:
         return  # a malformed entry is stored_world's to report; same world: nothing to say
-    changed = [f"{section}.{key} {_plain(values.get(key))} -> {_plain(value)}"
+    changed = [f"{section}.{key} {json.dumps(values.get(key))} -> {json.dumps(value)}"
                for section, table in now.items() if isinstance(table, dict)
                for key, value in table.items()
                if isinstance(values := stored.get(section), dict) and values.get(key) != value]
@@ -316,10 +316,6 @@ def _check_same_world(store: ExperienceStore, params: WorldParams) -> None:
     more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
     raise SessionMismatchError(f"store {store.path} holds a session in another world: "
                                f"{', '.join(changed[:3])}{more}")
-
-
-def _plain(value: Any) -> str:
-    return json.dumps(value)
 
 
 # ---------------------------------------------------------------------- evaluation
@@ -427,20 +423,15 @@ def session_stability_found(learner: Any, records: Sequence[HitRecord]) -> dict[
         estimate = estimate_jacobian(records)
     except ValueError:  # no record on the paddle's face: nothing to estimate J from
         return None
-    own = stability_report(learner, records, jacobian=estimate.matrix)
+    own = stability_report(learner, records, jacobian=estimate)
     others = session_stability(records, [make_learner(name) for name in ITERATIVE],
-                               jacobian=estimate.matrix)
-    determined = estimate.determined
-
-    def rho(report: Any) -> float | None:
-        return report.rho if determined else None
-
+                               jacobian=estimate)
     return {"n_records": estimate.n_records, "jacobian": estimate.matrix.tolist(),
-            "aim_spread_m": estimate.aim_spread_m.tolist(), "determined": determined,
+            "aim_spread_m": estimate.aim_spread_m.tolist(), "determined": estimate.determined,
             "aim_information_m2": estimate.aim_information_m2,
             "prior_weight_m2": estimate.prior_weight_m2,
-            "rho": rho(own), "converges": own.converges if determined else None,
-            "iterative": {report.learner: rho(report) for report in others}}
+            "rho": own.rho, "converges": own.converges,
+            "iterative": {report.learner: report.rho for report in others}}
 
 
 def sweet_spot_found(learner: Any) -> dict[str, Any] | None:

@@ -41,6 +41,7 @@ from juggler.experiments.results import (
     RunLengthStats,
     RunResult,
     Vec3,
+    interval_text,
     ratio_confidence_interval,
     run_length_stats,
 )
@@ -681,8 +682,8 @@ def checks(*, first: LearningStage, second: LearningStage,
         stats = juggling.get(condition)
         if stats is None:
             return "not run"
-        ci = ("" if stats.ci95 is None else " (no CI: every run the same length"
-              if stats.ci95[0] == stats.ci95[1] else f" ({stats.ci95[0]:.2f}-{stats.ci95[1]:.2f}")
+        # interval_text's words, the capped runs then inside its parenthesis
+        ci = "" if stats.ci95 is None else interval_text(stats.ci95, stats.runs)[:-1]
         capped = f"; {stats.capped_runs} of {stats.runs} capped" if stats.capped_runs else ""
         return f"{stats.mean:.2f}{ci}{capped}{')' if ci else ''}"
 

@@ -33,7 +33,6 @@ positive ``μ`` in ``[μ_lo, μ_hi]`` the bound is met by ``α`` in
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -291,15 +290,16 @@ class StabilityReport:
 
 
 def stability_report(learner: Learner, records: Sequence[HitRecord], *,
-                     jacobian: ArrayLike | None = None,
+                     jacobian: ArrayLike | JacobianEstimate | None = None,
                      state: HitState | None = None) -> StabilityReport:
     """``ρ(I - J G)`` for ``learner`` as it stands (fit it first), with ``J`` estimated from
-    ``records`` (identity prior) unless given; ``rho`` None where the estimate is not
-    determined by the records (:attr:`JacobianEstimate.determined`)."""
-    determined = True
+    ``records`` (identity prior) unless given, as a matrix or an estimate; ``rho`` None where
+    an estimate is not determined by its records (:attr:`JacobianEstimate.determined`)."""
     if jacobian is None:
-        estimate = estimate_jacobian(records)
-        jacobian, determined = estimate.matrix, estimate.determined
+        jacobian = estimate_jacobian(records)
+    determined = True
+    if isinstance(jacobian, JacobianEstimate):
+        jacobian, determined = jacobian.matrix, jacobian.determined
     jacobian = np.asarray(jacobian, dtype=float)
     gain = learner_gain(learner, state)
     rho = (None if gain is None or not determined
@@ -324,17 +324,19 @@ def session_rho(learner: Any, records: Sequence[HitRecord], *,
 
 
 def session_stability(records: Sequence[HitRecord], learners: Sequence[Learner], *,
-                      jacobian: ArrayLike | None = None) -> list[StabilityReport]:
+                      jacobian: ArrayLike | JacobianEstimate | None = None,
+                      ) -> list[StabilityReport]:
     """One :class:`StabilityReport` per learner, each fitted to ``records`` (a session), against
     one ``J``, estimated from the same records unless given (e.g. the ``ITERATIVE`` learners,
     made by :func:`juggler.learning.registry.make_learner` with their default parameters);
     estimated, each ``rho`` is None where the records do not determine it."""
-    determined = True
     if jacobian is None:
-        estimate = estimate_jacobian(records)
-        jacobian, determined = estimate.matrix, estimate.determined
-    reports = [stability_report(learner.fit(records), records, jacobian=jacobian)
-               for learner in learners]
-    if determined:
-        return reports
-    return [dataclasses.replace(report, rho=None, determined=False) for report in reports]
+        jacobian = estimate_jacobian(records)
+    return [stability_report(learner.fit(records), records, jacobian=jacobian)
+            for learner in learners]
+
+
+def convergence_text(rho: float) -> str:
+    """``0.24 (converges)``: a spectral radius for people (below 1 the error shrinks by that
+    factor an iteration)."""
+    return f"{rho:.2f} ({'converges' if rho < 1.0 else 'does not converge'})"

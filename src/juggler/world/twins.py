@@ -42,21 +42,30 @@ def random_terms() -> tuple[str, ...]:
                  for f in dataclasses.fields(cls) if f.metadata.get("random"))
 
 
+def kept_terms(twin: str) -> tuple[str, ...]:
+    """The ``section.key`` of every parameter the twin ``twin`` (a key of ``TWINS``) takes
+    from its world: the random terms, and for the physical twin PHYSICAL_TERMS as well;
+    every other parameter is ``TWIN_BASE``'s."""
+    return random_terms() + (PHYSICAL_TERMS if twin == "physical" else ())
+
+
+def _twin(params: WorldParams, twin: str, label: str) -> WorldParams:
+    """``TWIN_BASE`` with ``params``' :func:`kept_terms`, named ``"<name> <label>"``."""
+    world = load_world(TWIN_BASE)
+    for key in kept_terms(twin):
+        world = world.with_value(key, params.value(key))
+    return dataclasses.replace(world, name=f"{params.name} {label}")
+
+
 def noise_only_twin(params: WorldParams) -> WorldParams:
     """``TWIN_BASE`` with ``params``' random terms, named ``"<name> noise-only twin"``."""
-    twin = load_world(TWIN_BASE)
-    for key in random_terms():
-        twin = twin.with_value(key, params.value(key))
-    return dataclasses.replace(twin, name=f"{params.name} noise-only twin")
+    return _twin(params, "noise", "noise-only twin")
 
 
 def physical_twin(params: WorldParams) -> WorldParams:
     """The noise-only twin with ``params``' PHYSICAL_TERMS as well, named
     ``"<name> physical twin"``."""
-    twin = noise_only_twin(params)
-    for key in PHYSICAL_TERMS:
-        twin = twin.with_value(key, params.value(key))
-    return dataclasses.replace(twin, name=f"{params.name} physical twin")
+    return _twin(params, "physical", "physical twin")
 
 
 TWINS = {"noise": noise_only_twin, "physical": physical_twin}

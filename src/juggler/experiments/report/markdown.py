@@ -34,6 +34,7 @@ from juggler.experiments.results import (
     session_interval_text,
 )
 from juggler.learning import ErrorMap
+from juggler.learning.stability import convergence_text
 from juggler.task import COMPONENTS
 
 _TERM_LABELS = {"1": "1", "x": "x", "y": "y", "xy": "xy", "x2": "x²", "y2": "y²"}
@@ -508,7 +509,7 @@ def _rho(rho: float | None) -> str:
     if rho is None:
         return DASH + (" (its trials do not determine J: their aims varied in too few "
                        "directions, or no trial met the face)")
-    return f"{rho:.2f} ({'converges' if rho < 1.0 else 'does not converge'})"
+    return convergence_text(rho)
 
 
 def _yes_no(flag: bool) -> str:
