@@ -321,6 +321,20 @@ def test_store_leaves_a_file_that_is_not_a_store_as_it_was(tmp_path) -> None:
         ExperienceStore.open(foreign)
     with sqlite3.connect(foreign) as db:  # still in its own journal mode, not switched to WAL
         assert db.execute("PRAGMA journal_mode").fetchone()[0] == "delete"
+    # Another program's database in WAL mode: a read-only look makes -wal and -shm files,
+    # which must not be left beside it.
+    wal = tmp_path / "wal.db"
+    db = sqlite3.connect(wal)
+    db.execute("PRAGMA journal_mode=WAL")
+    with db:
+        db.execute("CREATE TABLE t (x)")
+    db.close()
+    before = sorted(p.name for p in tmp_path.iterdir())
+    assert "wal.db-wal" not in before  # its last connection checkpointed and removed it
+    for attempt in (ExperienceStore.open, lambda path: ExperienceStore.create(path, {})):
+        with pytest.raises(StoreError, match="not a juggler store"):
+            attempt(wal)
+        assert sorted(p.name for p in tmp_path.iterdir()) == before
 
 
 @pytest.mark.parametrize(("edit", "fragment"), [
@@ -704,3 +718,36 @@ def test_a_sweep_stopped_folds_its_killed_workers_logs_into_the_stores(tmp_path)
     assert sorted(p.name for p in tmp_path.iterdir()) == ["s.db"]
     with sqlite3.connect(f"file:{path}?mode=ro", uri=True) as db:  # the file alone
         assert db.execute("SELECT COUNT(*) FROM hits").fetchone()[0] >= 3
+
+
+def test_default_bound_on_runs_is_within_what_max_runs_takes() -> None:
+    """Ten runs a hit, but never more than ``--max-runs`` itself takes: a goal of a billion
+    hits does not make a default of ten billion runs (soak's list of run lengths)."""
+    from juggler import cli
+    from juggler.experiments.practice import MAX_DEFAULT_RUNS, default_max_runs
+
+    assert MAX_DEFAULT_RUNS == cli.MAX_RUNS
+    assert default_max_runs(30) == 300
+    assert default_max_runs(cli.MAX_HITS) == cli.MAX_RUNS
+
+
+def test_sweep_sessions_stop_short_of_the_evaluation_stream(lab1989, tmp_path,
+                                                            monkeypatch) -> None:
+    """Practice run EVALUATION_STREAM would draw its cameras' noise from the generators of
+    evaluation run 2 (the lab's keys, checked here), so a sweep's sessions stop before it."""
+    from juggler.experiments import compare
+    from juggler.seeding import spawned
+
+    stream = compare.EVALUATION_STREAM
+    practice_cameras = spawned(spawned(np.random.SeedSequence(0, spawn_key=(stream,)), 3)[2], 2)
+    evaluation_run_2 = spawned(np.random.SeedSequence(0, spawn_key=(stream, 2)), 3)
+    assert ([s.spawn_key for s in practice_cameras]
+            == [s.spawn_key for s in evaluation_run_2[:2]])
+    asked = {}
+    monkeypatch.setattr(compare, "practice", lambda *a, **kw: asked.update(kw))
+    compare.resumed_practice(lab1989, make_learner("none"), hits=10**6, seed=0,
+                             store_path=tmp_path / "s.db")
+    assert asked["max_runs"] == compare.MAX_SWEEP_RUNS == stream
+    compare.resumed_practice(lab1989, make_learner("none"), hits=30, seed=0,
+                             store_path=tmp_path / "s.db")
+    assert asked["max_runs"] == 300

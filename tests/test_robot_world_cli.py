@@ -65,7 +65,9 @@ def test_cli_juggle_other_seed_other_numbers(seed2: tuple[str, dict]) -> None:
 def test_cli_juggle_impossible_option_one_line_exit_2(args: list[str], fragment: str) -> None:
     """One line on stderr, ``juggler: error: ...`` naming the problem, nothing on stdout,
     exit status 2, no traceback."""
-    result = _invoke("juggle", "--runs", "1", "--max-hits", "1", *args, "--json")
+    short = [o for pair in (["--runs", "1"], ["--max-hits", "1"]) if pair[0] not in args
+             for o in pair]  # each option once: a repeated one is refused for that
+    result = _invoke("juggle", *short, *args, "--json")
     assert result.exit_code == 2, (result.output, result.exception)
     assert isinstance(result.exception, SystemExit)
     assert result.stdout == ""

@@ -131,3 +131,23 @@ def test_cli_world_name_with_quotes_runs(tmp_path: Path) -> None:
     result = CliRunner().invoke(main, ["drop", "--drops", "2", "--world", str(path), "--json"])
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["world"] == 'my "best" <lab>'
+
+
+@pytest.mark.parametrize(("args", "named"), [
+    (["drop", "--drops", "2", "--seed", "1", "--seed", "2"], "--seed"),
+    (["drop", "--drops", "2", "--drops", "3"], "--drops"),
+    (["compare", "--floor", "--no-floor", "--learners", "none"], "--floor/--no-floor"),
+])
+def test_cli_option_given_twice_is_refused(args: list[str], named: str) -> None:
+    """click keeps the last of a repeated option silently; juggler names it instead."""
+    assert_one_line_error(CliRunner().invoke(main, args), f"option {named} is given more "
+                          "than once")
+
+
+def test_cli_repeatable_options_still_repeat() -> None:
+    """``--set`` is made to repeat: two settings both apply."""
+    result = CliRunner().invoke(main, ["drop", "--drops", "2", "--world", "ideal", "--json",
+                                       "--set", "release.height_m=1.0",
+                                       "--set", "ball.mass_kg=0.06"])
+    assert result.exit_code == 0, result.output
+    assert json.loads(result.stdout)["world"] == "ideal (ball.mass_kg=0.06, release.height_m=1.0)"

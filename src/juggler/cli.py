@@ -36,7 +36,7 @@ console = Console(stderr=True)
 NO_ARGS_IS_HELP = getattr(click.exceptions, "NoArgsIsHelpError", ())
 """click >= 8.2 raises this for a bare ``juggler`` (8.1 prints the help itself)."""
 
-MAX_RUNS = 1_000_000
+MAX_RUNS = 1_000_000  # practice.MAX_DEFAULT_RUNS, the default --max-runs, is at most this
 """The most runs, drops or seeds one command takes: each has a seed made up front (a few
 hundred bytes), and a typo such as 10**12 should be refused, not fill the memory."""
 MAX_HITS = 1_000_000_000
@@ -193,10 +193,41 @@ def on_interrupt(hint: str | Callable[[], str]) -> None:
     _interrupt_hint = hint
 
 
+class OptionsOnce(click.Command):
+    """A sub-command whose options may each be given once, unless made to repeat (``--set``,
+    ``--param``): click keeps the last of ``--seed 1 --seed 2`` silently, and a sweep run with
+    an option given twice (a pasted command, a script's default and the user's value) would
+    run with one of them unsaid. Refused by name, before any work."""
+
+    def make_parser(self, ctx: click.Context) -> Any:
+        parser = super().make_parser(ctx)
+        parse = parser.parse_args
+
+        def parse_once(args: list[str]) -> Any:
+            opts, rest, order = parse(args=args)
+            seen: set[str] = set()
+            for param in order:
+                if (not isinstance(param, click.Option) or param.multiple or param.count
+                        or param.is_eager):
+                    continue
+                if param.name in seen:
+                    names = "/".join(param.opts + param.secondary_opts)
+                    raise click.UsageError(f"option {names} is given more than once: give it "
+                                           "once", ctx=ctx)
+                seen.add(param.name)
+            return opts, rest, order
+
+        parser.parse_args = parse_once
+        return parser
+
+
 class OneLineErrors(click.Group):
     """Click's usage errors (a value out of range, a missing option) in the project's one-line
     form, ``juggler: error: ...``, exit status 2, instead of usage text; Ctrl-C and SIGTERM
-    in one line too, saying what was kept and how to go on."""
+    in one line too, saying what was kept and how to go on. Each sub-command's options are
+    given once (:class:`OptionsOnce`)."""
+
+    command_class = OptionsOnce
 
     def main(self, *args: Any, **kwargs: Any) -> Any:
         kwargs["standalone_mode"] = False
@@ -671,7 +702,7 @@ def _describe(learner: Any) -> dict[str, Any]:
 @click.option("--resume", is_flag=True,
               help="Continue the interrupted session in --store (same world, learner, seed).")
 @click.option("--max-runs", "max_runs", type=click.IntRange(min=1, max=MAX_RUNS), default=None,
-              help="Give up after this many runs [default: 10 x --hits].")
+              help="Give up after this many runs [default: 10 x --hits, at most 1,000,000].")
 @json_option
 @friendly_errors
 def practice(world: str, settings: tuple[str, ...], learner_spec: str,
@@ -1093,7 +1124,7 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
               help="Successful hits to juggle, relaunching the ball after each miss.")
 @click.option("--max-runs", "max_runs", type=click.IntRange(min=1, max=MAX_RUNS), default=None,
               help="Stop after this many runs even if the hits are not reached "
-                   "[default: 10 x --hits].")
+                   "[default: 10 x --hits, at most 1,000,000].")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=1000,
               show_default=True,
               help="End a run after this many hits (the cap) and launch the next; the last "

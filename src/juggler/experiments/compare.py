@@ -32,7 +32,7 @@ from juggler.experiments.juggle import juggle
 from juggler.experiments.outputs import write_together
 from juggler.experiments.parallel import Executor
 from juggler.experiments.plotting import new_figure
-from juggler.experiments.practice import practice
+from juggler.experiments.practice import default_max_runs, practice
 from juggler.experiments.results import (
     RunLengthStats,
     UnseenErrors,
@@ -49,7 +49,14 @@ from juggler.world.params import WorldParams
 
 EVALUATION_STREAM = 0xE7A1
 """The evaluation's runs are the children of ``SeedSequence(seed, spawn_key=(EVALUATION_STREAM,))``:
-a stream of their own, apart from the practice runs ``SeedSequence(seed, spawn_key=(r,))``."""
+a stream of their own, apart from the practice runs ``SeedSequence(seed, spawn_key=(r,))``.
+A run draws from its key's children and grandchildren (release, impacts, each camera: the
+lab's ``reset``), so practice run ``EVALUATION_STREAM`` itself would draw its camera noise
+from evaluation run 2's generators: a sweep's sessions stop short of it (``MAX_SWEEP_RUNS``)."""
+MAX_SWEEP_RUNS = EVALUATION_STREAM
+"""The most practice runs of a sweep's session (59,297: the default of ten a hit is below it
+up to 5,929 practice hits); one that reaches it stops there, as ``--max-runs`` stops
+``juggler practice``."""
 
 FILES = {"json": "compare.json", "csv": "compare.csv", "table": "compare.md",
          "means": "mean_hits.png", "survival": "survival.png"}
@@ -214,7 +221,8 @@ def resumed_practice(params: WorldParams, learner: Learner, *, hits: int, seed: 
     resume = store_path.exists()
     try:
         return practice(params, learner, hits=hits, seed=seed, store_path=store_path,
-                        resume=resume, stability=False)  # each entry has its own rho
+                        resume=resume, stability=False,  # each entry has its own rho
+                        max_runs=min(default_max_runs(hits), MAX_SWEEP_RUNS))
     except SessionMismatchError as exc:  # others (a store in use, say) name their own cure
         raise another_setting(exc, store_path) from None
 

@@ -59,8 +59,17 @@ IDENTITY_KEYS = ("world", "world_version", "world_hash", "learner", "seed", "jug
 """What a resumed session must share with the store's: a store from another world, learner,
 seed or juggler version is refused."""
 RUNS_PER_HIT = 10
-"""Default bound on runs: ``RUNS_PER_HIT * hits``. A world where the robot never gets a hit
-measured (every swing refused, say) would otherwise practise forever."""
+"""Default bound on runs: ``RUNS_PER_HIT * hits`` (at most ``MAX_DEFAULT_RUNS``). A world
+where the robot never gets a hit measured (every swing refused, say) would otherwise practise
+forever."""
+MAX_DEFAULT_RUNS = 1_000_000
+"""The default bound on runs is at most this, the most ``--max-runs`` takes (``cli.MAX_RUNS``):
+a goal of a billion hits does not make a default of ten billion runs."""
+
+
+def default_max_runs(hits: int) -> int:
+    """The bound on runs of a session (or soak) of ``hits`` hits when none is given."""
+    return min(RUNS_PER_HIT * hits, MAX_DEFAULT_RUNS)
 PRACTICE_RUN_CAP = 10**9
 """The cap of a practice run: none in effect. A run ends at a miss or once the session's goal
 is learned, never by a cap that depends on the goal, so a session with a smaller goal is
@@ -148,7 +157,7 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
         The experience store; must not exist unless ``resume``.
     max_runs
         Stop after this many runs even if the goal is not reached (default
-        ``RUNS_PER_HIT * hits``).
+        :func:`default_max_runs`).
     progress
         Called with ``(hits learned, hits)`` after each hit.
     stability
@@ -157,7 +166,7 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
     """
     if hits < 1:
         raise ValueError(f"hits must be >= 1, got {hits}")
-    max_runs = RUNS_PER_HIT * hits if max_runs is None else max_runs
+    max_runs = default_max_runs(hits) if max_runs is None else max_runs
     if max_runs < 1:
         raise ValueError(f"max_runs must be >= 1, got {max_runs}")
     started = time.perf_counter()

@@ -33,7 +33,9 @@ BOOTSTRAP_RESAMPLES = 9999
 """Resamples of the bootstrap confidence interval (scipy's default)."""
 BOOTSTRAP_STREAM = 0xB007
 """The bootstrap's generator is the child ``spawn_key=(BOOTSTRAP_STREAM,)`` of the run's seed:
-its own stream, apart from the runs' (children 0, 1, 2, ...)."""
+its own stream, apart from the runs' (children 0, 1, 2, ...). Run ``r`` draws only from its
+key's children and grandchildren, ``(r, k)`` and deeper, never from ``(r,)`` itself, so even
+run 45,063 of a long session (whose key is the bootstrap's) shares no generator with it."""
 
 
 @dataclass(frozen=True)

@@ -22,15 +22,13 @@ from typing import Any
 import numpy as np
 
 from juggler.experiments.parallel import Executor, juggling_run
+from juggler.experiments.practice import default_max_runs
 from juggler.experiments.results import Faults, RunLengthStats, run_length_stats
 from juggler.learning import Learner, describe_learner
 from juggler.world.params import WorldParams
 
 CLUSTER_BATCH_RUNS = 16
 """Runs sent to a Dask cluster at a time (its workers are not counted here)."""
-RUNS_PER_HIT = 10
-"""Default bound on runs, ``RUNS_PER_HIT * hits`` (as practice's): in a world where the robot
-never hits, a soak would otherwise relaunch the ball forever."""
 
 
 @dataclass(frozen=True)
@@ -70,10 +68,12 @@ def soak(params: WorldParams, learner: Learner, *, hits: int, seed: int = 0,
          executor: Executor | None = None,
          progress: Callable[[int], None] | None = None) -> SoakResult:
     """Juggle ``hits`` successful hits with ``learner`` (frozen), counting every fault; stop
-    after ``max_runs`` runs (default ``RUNS_PER_HIT * hits``) if the goal is not reached."""
+    after ``max_runs`` runs if the goal is not reached (default: practice's
+    ``default_max_runs``, ten per hit: in a world where the robot never hits, a soak would
+    otherwise relaunch the ball forever)."""
     if hits < 1:
         raise ValueError(f"hits must be >= 1, got {hits}")
-    max_runs = RUNS_PER_HIT * hits if max_runs is None else max_runs
+    max_runs = default_max_runs(hits) if max_runs is None else max_runs
     if max_runs < 1:
         raise ValueError(f"max_runs must be >= 1, got {max_runs}")
     executor = executor or Executor()

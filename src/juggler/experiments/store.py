@@ -258,19 +258,27 @@ class ExperienceStore:
     @staticmethod
     def _foreign(path: Path) -> str | None:
         """Why the file at ``path`` is not a juggler store, or None if it is one. Read-only:
-        a file that is not a store is left exactly as it was (no WAL switch, no header)."""
+        a file that is not a store is left exactly as it was (no WAL switch, no header), and
+        so is its folder: a read-only look at a database in WAL mode makes its ``-wal`` and
+        ``-shm`` files, which are removed again when the file is not a store."""
         with path.open("rb") as f:
             if f.read(len(SQLITE_HEADER)) != SQLITE_HEADER:
                 return "not an SQLite file"
+        companions = [Path(f"{path}{suffix}") for suffix in ("-wal", "-shm")]
+        made = [c for c in companions if not c.exists()]
         try:
             with contextlib.closing(sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro",
                                                     uri=True)) as db:
                 tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
         except sqlite3.DatabaseError as exc:
-            return str(exc)
-        if not {"session", "hits", "runs"} <= tables:
-            return "no session/hits/runs tables"
-        return None
+            reason: str | None = str(exc)
+        else:
+            reason = (None if {"session", "hits", "runs"} <= tables
+                      else "no session/hits/runs tables")
+        if reason is not None:  # a store's own companions stay: its connection uses them
+            for companion in made:
+                companion.unlink(missing_ok=True)
+        return reason
 
     @staticmethod
     def _connect(path: Path) -> sqlite3.Connection:
