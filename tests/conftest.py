@@ -95,3 +95,33 @@ def short_learning_stages(monkeypatch) -> None:
 
     monkeypatch.setattr(protocol, "ProtocolConfig",
                         functools.partial(protocol.ProtocolConfig, **SHORT_STAGES))
+
+
+EXPLORING_LEARNER = '''
+import numpy as np
+from juggler.learning import Learner
+
+
+class Exploring(Learner):
+    """Constant correction, its aims shaken by draws from its run's generator."""
+
+    def __init__(self, scale=0.01):
+        self.scale = scale
+        self.reset()
+
+    def reset(self):
+        self.delta_ = np.zeros(3)
+        return self
+
+    def update(self, record):
+        self.delta_ = self.delta_ + 0.5 * (np.subtract(record.result, record.aim) - self.delta_)
+        return self
+
+    @property
+    def is_fitted(self):
+        return True
+
+    def propose_aim(self, target, state):
+        return target - self.delta_ + self.rng.normal(0.0, self.scale, 3)
+'''
+"""A user learner that draws random numbers from its run's generator (``Learner.rng``)."""

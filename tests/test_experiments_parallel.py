@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import SHORT_STAGES, assert_run_lengths
+from conftest import EXPLORING_LEARNER, SHORT_STAGES, assert_run_lengths
 
 from juggler.cli import main
 from juggler.experiments.parallel import Executor
@@ -585,3 +585,14 @@ def test_compare_of_one_seed_pools_to_its_entry(tmp_path) -> None:
                    "--jobs", "1", "--out", str(tmp_path / "out"), "--json")
     (entry,), (pooled,) = result["results"], result["pooled"]
     assert pooled["hits"] == entry["run_hits"] and pooled["ci95"] == entry["ci95"]
+
+
+def test_parallel_learner_drawing_random_numbers_same_for_any_jobs(tmp_path) -> None:
+    """A learner's draws come from its run's seed (``Learner.rng``): the same runs for any
+    ``--jobs``, and the draws matter (another scale, other runs)."""
+    (tmp_path / "exploring.py").write_text(EXPLORING_LEARNER)
+    args = ["juggle", "--learner", f"{tmp_path / 'exploring.py'}:Exploring", "--learn", "--runs",
+            "4", "--max-hits", "5", "--seed", "3", "--json"]
+    serial = _json(*args, "--jobs", "1")
+    assert serial == _json(*args, "--jobs", "2")
+    assert serial["runs"] != _json(*args, "--jobs", "1", "--param", "scale=0.05")["runs"]

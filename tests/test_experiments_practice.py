@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import assert_one_line_error, assert_run_lengths
+from conftest import EXPLORING_LEARNER, assert_one_line_error, assert_run_lengths
 
 import juggler
 from juggler.cli import main
@@ -751,3 +751,34 @@ def test_sweep_sessions_stop_short_of_the_evaluation_stream(lab1989, tmp_path,
     compare.resumed_practice(lab1989, make_learner("none"), hits=30, seed=0,
                              store_path=tmp_path / "s.db")
     assert asked["max_runs"] == 300
+
+
+def test_user_learner_sessions_repeat_and_name_a_changed_file(lab1989, tmp_path) -> None:
+    """A learner drawing random numbers practises the same session twice (its draws come
+    from each run's seed), and a session practised by 5 hits then raised to 10 is the
+    10-hit session; once its file changes, evaluate and --resume refuse the store by name
+    (they would fit another learner's code to its hits)."""
+    path = tmp_path / "exploring.py"
+    path.write_text(EXPLORING_LEARNER)
+    spec = f"{path}:Exploring"
+    once = practice(lab1989, make_learner(spec), hits=10, seed=SEED, store_path=tmp_path / "a.db")
+    again = practice(lab1989, make_learner(spec), hits=10, seed=SEED,
+                     store_path=tmp_path / "b.db")
+    assert once.records_sha256 == again.records_sha256
+    practice(lab1989, make_learner(spec), hits=5, seed=SEED, store_path=tmp_path / "c.db")
+    raised = practice(lab1989, make_learner(spec), hits=10, seed=SEED,
+                      store_path=tmp_path / "c.db", resume=True)
+    assert raised.records_sha256 == once.records_sha256
+    with ExperienceStore.open(tmp_path / "a.db") as store:
+        assert set(store.session()["learner_sources"]) == {spec}
+    evaluate(tmp_path / "a.db", runs=1, max_hits=2, seed=1)
+    path.write_text(EXPLORING_LEARNER + "# changed\n")
+    with pytest.raises(StoreError, match=r"the learner's code has changed since the session "
+                                         r"practised \(.*exploring.py: sha256 \w{12} then"):
+        evaluate(tmp_path / "a.db", runs=1, max_hits=2, seed=1)
+    with pytest.raises(StoreError, match="the learner's code has changed"):
+        practice(lab1989, make_learner(spec), hits=20, seed=SEED, store_path=tmp_path / "a.db",
+                 resume=True)
+    practice(lab1989, make_learner("none"), hits=3, seed=SEED, store_path=tmp_path / "d.db")
+    with ExperienceStore.open(tmp_path / "d.db") as store:  # juggler's own: its version says
+        assert store.session()["learner_sources"] is None

@@ -176,6 +176,35 @@ USER_LEARNER = textwrap.dedent('''
             self.reset()
         def get_params(self):
             return dict(self.options)
+
+    class ForgetsItsOptions(RunningCorrection):
+        def __init__(self, **options):
+            self.rate = options.get("rate", 0.5)
+            self.reset()
+
+    class NoTarget(RunningCorrection):
+        def propose_aim(self, state):
+            return np.zeros(3)
+
+    class UpdateTakesTwo(RunningCorrection):
+        def update(self, record, extra):
+            return self
+
+    class Locked(RunningCorrection):
+        def __init__(self, rate=0.5):
+            import threading
+            self.rate = rate
+            self.lock_ = threading.Lock()
+            self.reset()
+
+    class ShiftsTheTarget(RunningCorrection):
+        def propose_aim(self, target, state):
+            target -= 0.01
+            return target
+
+    class Explorer(RunningCorrection):
+        def propose_aim(self, target, state):
+            return np.asarray(target, dtype=float) + self.rng.normal(0.0, 0.01, 3)
 ''')
 
 
@@ -232,3 +261,83 @@ def test_contract_malformed_names_and_descriptions_are_spec_errors() -> None:
     for bad in (None, LEARNERS["none"]):
         with pytest.raises(LearnerSpecError, match="A learner is named by a string"):
             make_learner(bad)
+
+
+def test_parse_params_refuses_python_spellings() -> None:
+    """Read as text, ``False`` would be a true string and ``.5`` no number: refused, naming
+    TOML's spellings; a bare word is still a string."""
+    assert parse_params(["x=true_ish", "y=my.py:Class"]) == {"x": "true_ish", "y": "my.py:Class"}
+    for text in ("False", "None", ".5", "5.", "(0.1, 0, 0)", "[.1, 0, 0]"):
+        with pytest.raises(LearnerSpecError, match=r"not a TOML value \(write booleans as "
+                                                    "true or false"):
+            parse_params([f"x={text}"])
+
+
+def test_user_learner_that_cannot_be_called_or_copied_is_refused_when_named(tmp_path) -> None:
+    """A method juggler cannot call as it does, a learner that cannot be copied (every run
+    starts from a copy) and parameters taken by **options that get_params does not give back
+    (a stored session could not rebuild it) are refused in one line when the learner is
+    named, not by a traceback from inside a run."""
+    path = tmp_path / "my_learner.py"
+    path.write_text(USER_LEARNER)
+    with pytest.raises(LearnerSpecError, match=r"NoTarget.propose_aim\(self, state\) cannot "
+                                                r"be called as propose_aim\(target, state\)"):
+        learner_class(f"{path}:NoTarget")
+    with pytest.raises(LearnerSpecError, match=r"update\(self, record, extra\) cannot be "
+                                                r"called as update\(record\)"):
+        learner_class(f"{path}:UpdateTakesTwo")
+    with pytest.raises(LearnerSpecError, match=r"Locked' cannot be copied \(TypeError: cannot "
+                                                r"pickle '_thread.lock' object\): every run"):
+        make_learner(f"{path}:Locked")
+    with pytest.raises(LearnerSpecError, match=r"takes flavour through \*\*options but its "
+                                                r"get_params\(\) does not return them"):
+        make_learner(f"{path}:ForgetsItsOptions", flavour="x")
+    assert make_learner(f"{path}:ForgetsItsOptions").get_params() == {}
+
+
+def test_a_learner_gets_a_read_only_target(tmp_path) -> None:
+    """Changing the target in place would change the run's task for every later hit."""
+    from juggler.experiments.runner import choose_aim
+
+    path = tmp_path / "my_learner.py"
+    path.write_text(USER_LEARNER)
+    target = np.array(TARGET)
+    with pytest.raises(ValueError, match="read-only"):
+        choose_aim(make_learner(f"{path}:ShiftsTheTarget"), target, _records(1)[0].state)
+    assert target.tolist() == list(TARGET)
+
+
+def test_a_learner_draws_from_its_runs_generator(tmp_path) -> None:
+    """``Learner.rng``: default_rng(0) before any run; set from the run's seed by the runner
+    (the same draws for the same run seed, others for another); ByHitIndex hands each part a
+    child of its own."""
+    from juggler.experiments.runner import seed_learner
+
+    path = tmp_path / "my_learner.py"
+    path.write_text(USER_LEARNER)
+    explorer = make_learner(f"{path}:Explorer")
+    assert explorer.rng.random() == np.random.default_rng(0).random()
+    state = _records(1)[0].state
+    draws = []
+    for key in ((3,), (3,), (4,)):
+        seed_learner(explorer, np.random.SeedSequence(7, spawn_key=key))
+        draws.append(explorer.propose_aim(TARGET, state).tolist())
+    assert draws[0] == draws[1] != draws[2]
+    seed_learner(explorer, np.random.SeedSequence(7, spawn_key=(3,)))
+    expected = np.random.default_rng(np.random.SeedSequence(7, spawn_key=(3, 3)))
+    assert explorer.rng.random() == expected.random()
+    both = make_learner("by_hit_index", first=make_learner(f"{path}:Explorer"),
+                        rest=make_learner(f"{path}:Explorer"))
+    seed_learner(both, np.random.SeedSequence(1))
+    assert both.first.rng.random() != both.rest.rng.random()
+
+
+def test_a_learner_that_cannot_be_found_again_says_where_to_put_it() -> None:
+    """A class from a script (__main__) or a module not on the path: the refusal says what
+    to do, as evaluate meets it for a stored session."""
+    with pytest.raises(LearnerSpecError, match=r"defined in the script that practised "
+                                                r"\(__main__\).*file.py:Class"):
+        learner_class("__main__:InlineLearnerNotHere")
+    with pytest.raises(LearnerSpecError, match="cannot import no_such_module_here: "
+                                                "ModuleNotFoundError.*PYTHONPATH"):
+        learner_class("no_such_module_here:X")

@@ -31,7 +31,7 @@ import juggler
 from juggler.experiments.juggle import juggle, summarize
 from juggler.experiments.parallel import Executor
 from juggler.experiments.results import Faults, run_length_stats
-from juggler.experiments.runner import RUN_TIMEOUT_PER_HIT_S, Episode, choose_aim
+from juggler.experiments.runner import RUN_TIMEOUT_PER_HIT_S, Episode, choose_aim, seed_learner
 from juggler.experiments.store import (
     ExperienceStore,
     SessionMismatchError,
@@ -45,7 +45,12 @@ from juggler.learning import (
     learner_from_description,
 )
 from juggler.learning.records import HitRecord
-from juggler.learning.registry import LearnerSpecError, learner_spec, make_learner
+from juggler.learning.registry import (
+    LearnerSpecError,
+    learner_sources,
+    learner_spec,
+    make_learner,
+)
 from juggler.learning.stability import (
     ITERATIVE,
     estimate_jacobian,
@@ -55,9 +60,11 @@ from juggler.learning.stability import (
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams, apply_overrides, apply_settings
 
-IDENTITY_KEYS = ("world", "world_version", "world_hash", "learner", "seed", "juggler_version")
+IDENTITY_KEYS = ("world", "world_version", "world_hash", "learner", "seed", "juggler_version",
+                 "learner_sources")
 """What a resumed session must share with the store's: a store from another world, learner,
-seed or juggler version is refused."""
+seed or juggler version, or whose user learner's file has changed since (``learner_sources``),
+is refused."""
 RUNS_PER_HIT = 10
 """Default bound on runs: ``RUNS_PER_HIT * hits`` (at most ``MAX_DEFAULT_RUNS``). A world
 where the robot never gets a hit measured (every swing refused, say) would otherwise practise
@@ -139,7 +146,8 @@ def session_identity(params: WorldParams, learner: Learner, seed: int) -> dict[s
     """The session-table entries that identify a session."""
     return {"world": params.name, "world_version": params.version,
             "world_hash": params.parameter_hash(), "learner": describe_learner(learner),
-            "seed": seed, "juggler_version": juggler.__version__}
+            "seed": seed, "juggler_version": juggler.__version__,
+            "learner_sources": learner_sources(learner)}
 
 
 def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
@@ -272,8 +280,10 @@ def _practice_run(lab: Lab, learner: Learner, store: ExperienceStore, *, run: in
                   seed: int, budget: int,
                   progress: Callable[[int], None] | None) -> _RunOutcome:
     """One run of a session: learn from at most ``budget`` hits, store each settled hit."""
-    episode = Episode(lab, seed=np.random.SeedSequence(seed, spawn_key=(run,)),
-                      max_hits=PRACTICE_RUN_CAP, stall_timeout_s=PRACTICE_STALL_TIMEOUT_S)
+    run_seed = np.random.SeedSequence(seed, spawn_key=(run,))
+    episode = Episode(lab, seed=run_seed, max_hits=PRACTICE_RUN_CAP,
+                      stall_timeout_s=PRACTICE_STALL_TIMEOUT_S)
+    seed_learner(learner, run_seed)
     learned_hits: set[int] = set()
     while True:
         seen = episode.next_hit()
@@ -305,7 +315,24 @@ def check_same_session(store: ExperienceStore, params: WorldParams,
     the parameters that differ, then the rest of ``IDENTITY_KEYS``."""
     store.check_session(identity, ("world", "world_version"))
     _check_same_world(store, params)
-    store.check_session(identity, IDENTITY_KEYS)
+    store.check_session(identity, tuple(k for k in IDENTITY_KEYS if k != "learner_sources"))
+    check_same_sources(store, identity["learner_sources"])
+
+
+def check_same_sources(store: ExperienceStore, now: dict[str, str] | None) -> None:
+    """Refuse (``SessionMismatchError``) a session whose user learner's source file has
+    changed since it practised (:func:`juggler.learning.registry.learner_sources`)."""
+    stored = store.session().get("learner_sources")
+    if stored == now:
+        return
+    stored = stored if isinstance(stored, dict) else {}
+    changed = sorted(set(stored) | set(now or {}))
+    spec = next(s for s in changed if stored.get(s) != (now or {}).get(s))
+    before, after = stored.get(spec), (now or {}).get(spec)
+    raise SessionMismatchError(
+        f"store {store.path}: the learner's code has changed since the session practised "
+        f"({spec.rpartition(':')[0]}: sha256 {(before or 'none')[:12]} then, "
+        f"{(after or 'none')[:12]} now): restore that file, or practise a new session")
 
 
 def _check_same_world(store: ExperienceStore, params: WorldParams) -> None:
@@ -359,6 +386,7 @@ def fitted_learner(store: ExperienceStore, hits: int | None = None, *,
         learner = learner_from_description(store.session()["learner"])
     except LearnerSpecError as exc:  # its file moved, or the store was changed by hand
         raise StoreError(f"store {store.path}: its learner cannot be rebuilt: {exc}") from None
+    check_same_sources(store, learner_sources(learner))
     advice = advice or ("Practise on with juggler practice --resume (the same --world, "
                         "--learner and --seed) and a larger --hits.")
     try:

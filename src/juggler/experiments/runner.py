@@ -36,7 +36,7 @@ from juggler.learning.base import ContractError
 from juggler.learning.records import TASK_VECTOR
 from juggler.robot.config import RobotConfig
 from juggler.robot.controller import HitLog, HitObservation, HitPlan, JugglingController
-from juggler.seeding import SeedLike
+from juggler.seeding import SeedLike, spawned
 from juggler.validation import finite_vector
 from juggler.world.ground_truth import GroundTruth
 from juggler.world.impacts import Impact
@@ -114,8 +114,12 @@ def choose_aim(learner: Learner, target: np.ndarray, state) -> tuple[np.ndarray,
     ContractError
         If the learner's aim is not three finite numbers.
     """
+    # A read-only copy: a learner that changed the target in place (``t -= d``) would change
+    # the run's task for every later hit; it gets a clear error instead.
+    asked = np.array(target, dtype=float)
+    asked.flags.writeable = False
     try:
-        proposed = learner.propose_aim(target, state)
+        proposed = learner.propose_aim(asked, state)
     except NotFittedError:
         return np.array(target, dtype=float), True
     try:
@@ -123,6 +127,19 @@ def choose_aim(learner: Learner, target: np.ndarray, state) -> tuple[np.ndarray,
     except ValueError as exc:
         raise ContractError(f"learner {type(learner).__name__} broke the contract: {exc}"
                             ) from None
+
+
+LEARNER_CHILD = 3
+"""A run's learner draws from the child ``LEARNER_CHILD`` of the run's seed (the lab's release,
+impacts and cameras are its children 0, 1 and 2)."""
+
+
+def seed_learner(learner: Learner, seed: SeedLike) -> None:
+    """Give ``learner`` its generator for the run of ``seed`` (:attr:`Learner.rng`): the same
+    draws for the same run, whatever ran before it and on whichever process. Learners that
+    are not :class:`Learner` subclasses have no ``rng`` and are left as they are."""
+    if isinstance(learner, Learner):
+        learner.rng = np.random.default_rng(spawned(seed, LEARNER_CHILD + 1)[LEARNER_CHILD])
 
 
 class Episode:
@@ -397,6 +414,7 @@ def run_episode(lab: Lab, learner: Learner, *, seed: SeedLike, max_hits: int,
     when ``online_learning``."""
     episode = Episode(lab, seed=seed, max_hits=max_hits, config=config, target=target,
                       on_frame=on_frame)
+    seed_learner(learner, seed)
     updates = LearnerUpdates(learner, online=online_learning)
     while True:
         seen = episode.next_hit()

@@ -120,6 +120,26 @@ class Learner(ABC):
             self.update(record)
         return self
 
+    @property
+    def rng(self) -> np.random.Generator:
+        """The learner's own random numbers (exploration, random features, initial weights).
+
+        Draw from this generator, never from NumPy's global one or an unseeded
+        ``default_rng()``: those give other numbers for the same seed, and a stored session
+        could not be resumed. juggler sets it before each run, from the run's seed (its child
+        ``runner.LEARNER_CHILD``), so a run's draws are the same for any ``--jobs``, on a
+        cluster, and when a killed session is resumed; before any run (``fit`` on a session's
+        stored hits, say) it is ``default_rng(0)``.
+        """
+        generator = self.__dict__.get("_rng")
+        if generator is None:
+            generator = self.__dict__["_rng"] = np.random.default_rng(0)
+        return generator
+
+    @rng.setter
+    def rng(self, generator: np.random.Generator) -> None:
+        self.__dict__["_rng"] = generator
+
     def get_params(self) -> dict[str, Any]:
         """Return the constructor parameters by name, with their current values."""
         signature = inspect.signature(type(self).__init__)

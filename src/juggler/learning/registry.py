@@ -15,9 +15,12 @@ subclass, or a class with the same methods) can be used. Parameters are given by
 
 from __future__ import annotations
 
+import copy
+import hashlib
 import importlib
 import importlib.util
 import inspect
+import re
 import sys
 import tomllib
 import traceback
@@ -75,6 +78,15 @@ SOURCES: dict[str, str] = {
 CONTRACT = ("propose_aim", "update", "reset", "fit", "is_fitted")
 """What a learner class must have (``fit`` comes with subclassing ``Learner``)."""
 
+CALLED_AS = {"propose_aim": ("target", "state"), "update": ("record",), "fit": ("records",),
+             "reset": ()}
+"""How juggler calls each method (by position): a class whose method cannot be called so is
+refused when it is named, not by a TypeError from inside a run."""
+
+PYTHON_SPELLINGS = re.compile(r"(?i:true|false|none)|[+-]?(\d+\.|\.\d+)([eE][+-]?\d+)?|[(\[{].*")
+"""``--param`` values that are not TOML but Python (``False``, ``.5``, ``5.``, ``(0.1, 0, 0)``,
+``[.1, 0, 0]``): read as text they would be a string, ``"False"`` being true."""
+
 
 class LearnerSpecError(ValueError):
     """A learner name, import path or parameter that cannot be used (one-line message)."""
@@ -110,6 +122,10 @@ def learner_class(spec: str) -> type:
         raise LearnerSpecError(f"Unknown learner {spec!r}. Valid names: {valid}; or give "
                                "your own class as module:Class or path/to/file.py:Class.")
     where, _, class_name = spec.rpartition(":")
+    if where == "__main__" and not hasattr(sys.modules.get("__main__"), class_name):
+        raise LearnerSpecError(f"Learner {spec!r}: it was defined in the script that practised "
+                               "(__main__), which this process is not: put the class in a file "
+                               "and name it path/to/file.py:Class")
     module = _import_learner_module(where, spec)
     cls = getattr(module, class_name, None)
     if cls is None:
@@ -125,11 +141,83 @@ def learner_class(spec: str) -> type:
     if inspect.isabstract(cls):
         abstract = ", ".join(sorted(cls.__abstractmethods__))
         raise LearnerSpecError(f"Learner {spec!r} leaves abstract: {abstract}.")
+    _check_signatures(spec, cls)
     if where.endswith(".py") and "__juggler_spec__" not in cls.__dict__:
         # The class's name for the stores, carried by the class itself: a worker process
         # gets the class by value (cloudpickle), without the file it was loaded from.
         cls.__juggler_spec__ = f"{module.__file__}:{cls.__qualname__}"
+    if module.__name__.partition(".")[0] != "juggler":
+        # Its code's fingerprint, carried the same way (a worker may not have the file).
+        cls.__juggler_source_sha256__ = _file_sha256(getattr(module, "__file__", None))
     return cls
+
+
+def _file_sha256(filename: str | None) -> str | None:
+    try:
+        return hashlib.sha256(Path(filename).read_bytes()).hexdigest() if filename else None
+    except OSError:
+        return None
+
+
+def learner_sources(learner: Any) -> dict[str, str] | None:
+    """``{spec: sha256 of its source file}`` for each user learner class in ``learner`` (it,
+    and any learner among its parameters), or None when every one is juggler's own (juggler's
+    version names their code). A stored session records it, so that ``evaluate`` and
+    ``--resume`` refuse a learner whose file has changed since it practised: they would fit
+    another learner's code to the hits. Only the class's own file is fingerprinted, not what
+    it imports."""
+    sources: dict[str, str] = {}
+    pending = [learner]
+    while pending:
+        item = pending.pop()
+        cls = type(item)
+        if cls.__module__.partition(".")[0] != "juggler":
+            digest = cls.__dict__.get("__juggler_source_sha256__")
+            if digest is None:  # built by hand, not by name: its module's file, if it has one
+                digest = _file_sha256(getattr(sys.modules.get(cls.__module__), "__file__",
+                                              None))
+            if digest is not None:
+                sources[learner_spec(item)] = digest
+        get_params = getattr(item, "get_params", None)
+        if callable(get_params):
+            pending += [v for v in get_params().values() if isinstance(v, Learner)]
+    return sources or None
+
+
+def _check_signatures(spec: str, cls: type) -> None:
+    """Refuse a class whose methods cannot be called as juggler calls them (``CALLED_AS``)."""
+    for method, arguments in CALLED_AS.items():
+        member = inspect.getattr_static(cls, method)
+        if isinstance(member, staticmethod | classmethod) or not inspect.isfunction(member):
+            continue  # not a plain method: called as it is, unchecked
+        try:
+            signature = inspect.signature(member)
+            signature.bind(*([None] * (len(arguments) + 1)))  # self and the arguments
+        except TypeError:
+            raise LearnerSpecError(
+                f"Learner {spec!r}: {cls.__name__}.{method}{signature} cannot be called as "
+                f"{method}({', '.join(arguments)}), as juggler calls it.") from None
+        except ValueError:  # no signature to be had (a builtin): called as it is
+            continue
+
+
+def _check_copyable(spec: str, learner: Any) -> None:
+    """Refuse a learner that cannot be copied or sent to a worker process: every run starts
+    from a copy of it, and ``--jobs`` and Dask send it by cloudpickle."""
+    try:
+        copy.deepcopy(learner)
+        for name in ("joblib.externals.cloudpickle", "cloudpickle"):
+            try:
+                cloudpickle = importlib.import_module(name)
+            except ImportError:
+                continue
+            cloudpickle.dumps(learner)
+            break
+    except Exception as exc:
+        raise LearnerSpecError(
+            f"Learner {spec!r} cannot be copied ({type(exc).__name__}: {exc}): every run "
+            "starts from a copy of it and --jobs sends it to other processes, so it may keep "
+            "no locks, open files, generators or other such handles.") from None
 
 
 def _import_learner_module(where: str, spec: str):
@@ -154,8 +242,11 @@ def _import_learner_module(where: str, spec: str):
     try:
         module = importlib.import_module(where)
     except Exception as exc:
+        hint = (" (run juggler from the folder that holds it, or put that folder on "
+                "PYTHONPATH)" if isinstance(exc, ModuleNotFoundError)
+                and exc.name == where.partition(".")[0] else "")
         raise LearnerSpecError(f"Learner {spec!r}: cannot import {where}: "
-                               f"{type(exc).__name__}: {exc}") from exc
+                               f"{type(exc).__name__}: {exc}{hint}") from exc
     if module.__name__.partition(".")[0] != "juggler":
         _pickle_by_value(module)
         _remember_user_file(module, spec)
@@ -259,11 +350,24 @@ def make_learner(spec: str, **params: Any) -> Learner:
         # Every run records its learner's parameters: a learner that cannot give them is
         # refused now, not after its runs (get_params names the parameter it does not keep;
         # a class of the user's without get_params is recorded without parameters).
-        if callable(get_params := getattr(learner, "get_params", None)):
-            get_params()
+        kept = (get_params() if callable(get_params := getattr(learner, "get_params", None))
+                else None)
     except (TypeError, ValueError, ImportError) as exc:  # ImportError: an extra is missing
         raise LearnerSpecError(f"Learner {spec!r}: {exc}") from exc
+    lost = sorted(set(params) - set(kept)) if takes_any and kept is not None else []
+    if lost:
+        # A stored session is rebuilt from get_params(): without them, evaluate and --resume
+        # would make another learner than the one that practised.
+        raise LearnerSpecError(
+            f"Learner {spec!r} takes {', '.join(lost)} through **{_var_keyword(signature)} "
+            "but its get_params() does not return them, so no run could record them: take "
+            "each as a named constructor parameter, or override get_params().")
+    _check_copyable(spec, learner)
     return learner
+
+
+def _var_keyword(signature) -> str:
+    return next(name for name, p in signature.items() if p.kind is inspect.Parameter.VAR_KEYWORD)
 
 
 def _nested_learner(spec: str, key: str, value: str) -> Learner:
@@ -279,7 +383,8 @@ def parse_params(items: Iterable[str]) -> dict[str, Any]:
     """``["k=5", "rate=0.3", "first=constant"]`` -> ``{"k": 5, "rate": 0.3, "first": ...}``.
 
     A value is read as a TOML value (``5``, ``0.3``, ``true``, ``[0.1, 0, 0]``, ``"text"``);
-    a bare word that is not TOML (``constant``) is taken as a string.
+    a bare word that is not TOML (``constant``) is taken as a string, but a Python spelling
+    (``False``, ``.5``, ``(0.1, 0, 0)``: ``PYTHON_SPELLINGS``) is refused, naming TOML's.
     """
     params: dict[str, Any] = {}
     for item in items:
@@ -293,6 +398,10 @@ def parse_params(items: Iterable[str]) -> dict[str, Any]:
         try:
             params[key] = tomllib.loads(f"value = {text.strip()}")["value"]
         except tomllib.TOMLDecodeError:
+            if PYTHON_SPELLINGS.fullmatch(text.strip()):
+                raise LearnerSpecError(
+                    f"--param {item!r}: not a TOML value (write booleans as true or false, "
+                    "numbers as 0.5 or 5.0, vectors as [0.1, 0, 0], text in quotes)") from None
             params[key] = text.strip()
     return params
 

@@ -52,6 +52,20 @@ class ByHitIndex(Learner):
             learners.append(learner)
         self.first, self.rest = learners
 
+    @property
+    def rng(self) -> np.random.Generator:
+        return Learner.rng.fget(self)
+
+    @rng.setter
+    def rng(self, generator: np.random.Generator) -> None:
+        """Set, the generator's two children go to ``first`` and ``rest`` (one learner given
+        twice gets the first)."""
+        Learner.rng.fset(self, generator)
+        first, rest = generator.spawn(2)
+        self.first.rng = first
+        if self.rest is not self.first:
+            self.rest.rng = rest
+
     def learner_for(self, state: HitState) -> Learner:
         """Return the learner responsible for a hit in ``state``."""
         return self.first if self._check_state(state).hit_index == 1 else self.rest
