@@ -369,9 +369,10 @@ def test_a_sweep_stopped_by_sigterm_stops_its_workers(tmp_path) -> None:
     child.send_signal(signal.SIGTERM)
     _, stderr = child.communicate(timeout=60)
     assert child.returncode == 143, stderr
-    assert stderr.strip().splitlines()[-1] == (
+    assert stderr.rstrip("\n").splitlines()[-1] == (  # after progress, no empty line
         f"juggler: terminated (SIGTERM): every session's practice so far is in {out}/stores; "
         "go on with the same command (the same --out)")
+    assert not stderr.startswith("\n") and "\n\n" not in stderr, stderr  # no empty line
     deadline = time.monotonic() + 20
     while time.monotonic() < deadline and any(_alive(p) for p in workers):
         time.sleep(0.1)
@@ -596,3 +597,48 @@ def test_parallel_learner_drawing_random_numbers_same_for_any_jobs(tmp_path) -> 
     serial = _json(*args, "--jobs", "1")
     assert serial == _json(*args, "--jobs", "2")
     assert serial["runs"] != _json(*args, "--jobs", "1", "--param", "scale=0.05")["runs"]
+
+
+def test_a_local_worker_that_dies_is_named_in_one_line() -> None:
+    """A loky worker killed (out of memory, a crash) gave joblib's 61-line
+    TerminatedWorkerError traceback, with nothing about what was kept."""
+    import os
+
+    from juggler.experiments.parallel import ClusterError, WorkerMismatchError
+
+    with pytest.raises(ClusterError, match=r"a worker process died with \d of 2 tasks "
+                                           r"\(_exit\) to go") as caught:
+        Executor(jobs=2).map(os._exit, [(3,), (3,)])
+    assert not isinstance(caught.value, WorkerMismatchError)  # running again may go on
+
+
+def test_a_task_a_worker_cannot_load_is_one_line_and_no_retry_advice(monkeypatch,
+                                                                      capsys) -> None:
+    """A module a user learner imports, missing on a Dask worker, gave a traceback from
+    unpickling; and "go on with the same command" was added to errors a rerun repeats."""
+    import juggler.experiments.parallel as parallel
+    from juggler import cli
+
+    payload = b"cno_such_module_on_this_worker\nthing\n."  # pickle: a global from a module
+    with pytest.raises(parallel.WorkerMismatchError, match=r"cannot load the task "
+                       r"\(ModuleNotFoundError: No module named 'no_such_module_on_this_"
+                       r"worker'\): install there whatever a learner's code imports"):
+        parallel._unpickled_indexed(payload, parallel.code_fingerprint(),
+                                    __import__("juggler").software_versions())
+    monkeypatch.setattr(cli, "_interrupt_hint", "go on with the same command")
+    for error, said in ((parallel.WorkerMismatchError("other code"), "other code"),
+                        (parallel.ClusterError("lost it"), "lost it; go on with the same command")):
+        def fails(error=error):
+            raise error
+        with pytest.raises(SystemExit):
+            cli.friendly_errors(fails)()
+        assert capsys.readouterr().err == f"juggler: error: {said}\n"
+
+
+def test_a_scheduler_address_dask_cannot_use_is_one_line() -> None:
+    """``tls://`` (juggler passes no security settings) raised Dask's TypeError."""
+    from juggler.experiments.parallel import ClusterError
+
+    with pytest.raises(ClusterError, match=r"cannot connect to the Dask scheduler at "
+                                           r"tls://127.0.0.1:9 \(TypeError: .*tcp://"):
+        Executor(scheduler="tls://127.0.0.1:9").check_reachable()

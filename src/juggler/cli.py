@@ -71,7 +71,7 @@ def friendly_errors(fn: Callable) -> Callable:
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
-        from juggler.experiments.parallel import ClusterError
+        from juggler.experiments.parallel import ClusterError, WorkerMismatchError
         from juggler.experiments.protocol import ProtocolError
         from juggler.experiments.store import StoreError
         from juggler.learning.base import ContractError, TooFewRecordsError
@@ -80,7 +80,8 @@ def friendly_errors(fn: Callable) -> Callable:
         try:
             return fn(*args, **kwargs)
         except ClusterError as exc:  # mid-run too: then say what was kept, as Ctrl-C does
-            said = _interrupt_hint_text()
+            # Not "go on with the same command" where that must fail the same way.
+            said = None if isinstance(exc, WorkerMismatchError) else _interrupt_hint_text()
             _fail(f"{exc}; {said}" if said else str(exc))
         except (WorldParameterError, InputError, ProtocolError,
                 TooFewRecordsError, ContractError, StoreError, LearnerSpecError) as exc:
@@ -179,6 +180,14 @@ _interrupt_hint: str | Callable[[], str] | None = None
 
 _SWEEP_HINT = ("every session's practice so far is in {out}/stores; go on with the same "
                "command (the same --out)")
+_CLUSTER_HINT = ("; the cluster's workers finish the sessions they had started first (Dask "
+                 "cannot stop a running task): until then a rerun finds their stores in use")
+
+
+def _sweep_hint(out_dir: str, scheduler: str | None) -> str:
+    """What a sweep has kept when interrupted, and how to go on; on a cluster, that the
+    workers finish their running sessions first."""
+    return _SWEEP_HINT.format(out=out_dir) + (_CLUSTER_HINT if scheduler else "")
 
 
 def _interrupt_hint_text() -> str | None:
@@ -228,6 +237,14 @@ class OneLineErrors(click.Group):
     given once (:class:`OptionsOnce`)."""
 
     command_class = OptionsOnce
+
+    def invoke(self, ctx: click.Context) -> Any:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt as exc:
+            # As click.Abort, which click passes on as it is: a KeyboardInterrupt it first
+            # answers with an empty line on stderr, before the command's one line.
+            raise click.Abort() from exc
 
     def main(self, *args: Any, **kwargs: Any) -> Any:
         kwargs["standalone_mode"] = False
@@ -959,7 +976,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
     seeds = seed_range(seed_text)
     executor = _executor(jobs, scheduler)  # every check before the folder is made
     _writable_folder(out_dir, "--out")
-    on_interrupt(_SWEEP_HINT.format(out=out_dir))
+    on_interrupt(_sweep_hint(out_dir, scheduler))
     total = (len(learners) + with_floor + with_physical) * len(worlds) * len(seeds)
     with progress_bar("practise + evaluate", total) as bar:
         task = bar.add_task("sessions", total=total)
@@ -1263,7 +1280,7 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
     seeds = seed_range(seed_text)
     executor = _executor(jobs, scheduler)
     _writable_folder(out_dir, "--out")
-    on_interrupt(_SWEEP_HINT.format(out=out_dir))
+    on_interrupt(_sweep_hint(out_dir, scheduler))
     total = len(learners) * len(seeds)
     with progress_bar("learning curves", total) as bar:
         task = bar.add_task("sessions", total=total)

@@ -45,7 +45,14 @@ numbers."""
 
 
 class ClusterError(RuntimeError):
-    """The Dask cluster cannot be used (not installed, not reachable); one-line message."""
+    """The workers cannot be used (the Dask cluster not installed, not reachable, lost; a
+    local worker process killed); one-line message. Running the command again may go on."""
+
+
+class WorkerMismatchError(ClusterError):
+    """A Dask worker that cannot run the tasks as this machine would (other juggler code,
+    other software, a module the task needs missing there): running the command again fails
+    the same way until the worker is mended."""
 
 
 def lab_for(params: WorldParams) -> Lab:
@@ -154,7 +161,7 @@ def _unpickled_indexed(payload: bytes, code: str, software: dict[str, str]) -> t
 
     here = code_fingerprint()
     if here != code:
-        raise ClusterError(
+        raise WorkerMismatchError(
             f"a Dask worker on {socket.gethostname()} runs other juggler code than this "
             f"machine (juggler {juggler.__version__}, code {here[:12]} there, {code[:12]} "
             f"here): its numbers would not be this version's; install this juggler on "
@@ -169,11 +176,18 @@ def _unpickled_indexed(payload: bytes, code: str, software: dict[str, str]) -> t
         if differ.keys() & {"blas_kernel", "numpy_simd"}:  # NumPy loaded before juggler
             hint = "; start the worker with " + " ".join(
                 f"{name}='{value}'" for name, value in numerics.pins().items())
-        raise ClusterError(
+        raise WorkerMismatchError(
             f"a Dask worker on {socket.gethostname()} computes with other software than this "
             f"machine ({said}): its numbers would not be this machine's; install the same "
             f"versions on every worker{hint}")
-    return _indexed(*cloudpickle.loads(payload))
+    try:
+        task = cloudpickle.loads(payload)
+    except Exception as exc:  # a module the task's code imports (a user learner's) is missing
+        raise WorkerMismatchError(
+            f"a Dask worker on {socket.gethostname()} cannot load the task "
+            f"({type(exc).__name__}: {exc}): install there whatever a learner's code "
+            f"imports") from None
+    return _indexed(*task)
 
 
 def _comparable(name: str, version: str | None) -> str | None:
@@ -204,13 +218,22 @@ def _joblib_map(jobs: int, fn, tasks, progress) -> list[Any]:
     results: list[Any] = [None] * len(tasks)
     # One task per dispatch: runs differ a lot in length (a miss after 1 hit, a capped run
     # after 100), and a task is long enough (>= 0.1 s) that dispatching costs little.
+    from joblib.externals.loky.process_executor import TerminatedWorkerError
+
     parallel = Parallel(n_jobs=jobs, backend="loky", return_as="generator_unordered",
                         batch_size=1)
-    for done, (index, result) in enumerate(
-            parallel(delayed(_indexed)(fn, i, *task) for i, task in enumerate(tasks)), 1):
-        results[index] = result
-        if progress is not None:
-            progress(done)
+    done = 0
+    try:
+        for index, result in parallel(delayed(_indexed)(fn, i, *task)
+                                      for i, task in enumerate(tasks)):
+            results[index] = result
+            done += 1
+            if progress is not None:
+                progress(done)
+    except TerminatedWorkerError:
+        raise ClusterError(f"a worker process died with {len(tasks) - done} of {len(tasks)} "
+                           f"tasks ({fn.__name__}) to go (killed, out of memory, or a crash "
+                           f"in MuJoCo; the system's log may say which)") from None
     return results
 
 
@@ -259,8 +282,10 @@ def _dask_client(address: str):
                            f"(the dashboard's port? the scheduler's is 8786 by default)")
     if isinstance(exc, OSError):
         raise ClusterError(f"cannot reach the Dask scheduler at {address}: {exc}") from None
-    if isinstance(exc, (ValueError, TypeError)):  # a malformed address
-        raise exc
+    if isinstance(exc, (ValueError, TypeError)):  # an address Dask cannot use as given
+        raise ClusterError(f"cannot connect to the Dask scheduler at {address} "
+                           f"({type(exc).__name__}: {exc}); juggler connects by tcp:// with "
+                           f"no security settings") from None
     raise ClusterError(f"cannot reach the Dask scheduler at {address}: what answers there is "
                        f"not a Dask scheduler (its reply raised {type(exc).__name__})") from None
 
@@ -282,12 +307,7 @@ def _dask_map(address: str, fn, tasks, progress) -> list[Any]:
 
 def _dask_gather(address: str, code: str, software: dict[str, str], fn, tasks,
                  progress) -> list[Any]:
-    import asyncio
-    import concurrent.futures
-
     import cloudpickle
-    from distributed import wait
-    from distributed.scheduler import KilledWorker
 
     with _dask_client(address) as client:
         # Workers there now, before any task: a worker that cannot import juggler leaves at
@@ -302,49 +322,69 @@ def _dask_gather(address: str, code: str, software: dict[str, str], fn, tasks,
                                  software,
                                  key=key, pure=False)
                    for (i, task), key in zip(enumerate(tasks), keys, strict=True)]
-        results: list[Any] = [None] * len(tasks)
-        pending, done_count, no_workers_since = set(futures), 0, None
+        try:
+            return _dask_results(address, client, fn, tasks, futures, keys, progress,
+                                 had_workers)
+        except KeyboardInterrupt:
+            # Tasks not started are withdrawn; those running finish first (Dask cannot stop
+            # a running task), the command's interrupt line says so.
+            client.cancel([f for f in futures if not f.done()], force=True)
+            raise
 
-        def lost(exc: BaseException) -> ClusterError:
-            return ClusterError(f"lost the Dask scheduler at {address} with {len(pending)} of "
-                                f"{len(tasks)} tasks to go ({type(exc).__name__})")
 
-        while pending:
+def _dask_results(address: str, client, fn, tasks, futures, keys, progress,
+                  had_workers: bool) -> list[Any]:
+    """The futures' results in the tasks' order, as they finish; a lost scheduler, a task
+    that killed its workers, or a cluster left with no worker is a one-line ClusterError."""
+    import asyncio
+    import concurrent.futures
+
+    from distributed import wait
+    from distributed.scheduler import KilledWorker
+
+    results: list[Any] = [None] * len(tasks)
+    pending, done_count, no_workers_since = set(futures), 0, None
+
+    def lost(exc: BaseException) -> ClusterError:
+        return ClusterError(f"lost the Dask scheduler at {address} with {len(pending)} of "
+                            f"{len(tasks)} tasks to go ({type(exc).__name__})")
+
+    while pending:
+        try:
+            finished, pending = wait(pending, timeout=WATCH_S, return_when="FIRST_COMPLETED")
+            workers = bool(finished) or bool(client.nthreads())
+        except TimeoutError:  # nothing finished within WATCH_S
+            finished, workers = set(), bool(client.nthreads())
+        except (OSError, concurrent.futures.CancelledError, asyncio.CancelledError) as exc:
+            raise lost(exc) from None
+        for future in finished:
             try:
-                finished, pending = wait(pending, timeout=WATCH_S, return_when="FIRST_COMPLETED")
-                workers = bool(finished) or bool(client.nthreads())
-            except TimeoutError:  # nothing finished within WATCH_S
-                finished, workers = set(), bool(client.nthreads())
-            except (OSError, concurrent.futures.CancelledError, asyncio.CancelledError) as exc:
-                raise lost(exc) from None
-            for future in finished:
-                try:
-                    index, result = future.result()  # a task's own error is raised as it is
-                except KilledWorker:
-                    raise ClusterError(
-                        f"task {keys.index(future.key) + 1} of {len(tasks)} ({fn.__name__}) "
-                        f"killed every Dask worker that ran it (out of memory? the workers' "
-                        f"logs say why)") from None
-                except (concurrent.futures.CancelledError, asyncio.CancelledError) as exc:
-                    raise lost(exc) from None
-                results[index] = result
-                done_count += 1
-                if progress is not None:
-                    progress(done_count)
-            if workers:
-                no_workers_since, had_workers = None, True
-            elif not had_workers:
-                continue  # not started yet: wait
-            elif no_workers_since is None:
-                no_workers_since = time.monotonic()
-            elif time.monotonic() - no_workers_since > NO_WORKERS_TIMEOUT_S:
+                index, result = future.result()  # a task's own error is raised as it is
+            except KilledWorker:
                 raise ClusterError(
-                    f"every worker of the Dask cluster at {address} has gone, for "
-                    f"{NO_WORKERS_TIMEOUT_S:g} s now, with {len(pending)} of {len(tasks)} "
-                    f"tasks to go: start some (dask worker {address}); a worker that cannot "
-                    f"import juggler stops at its first task, so install juggler on every "
-                    f"worker")
-        return results
+                    f"task {keys.index(future.key) + 1} of {len(tasks)} ({fn.__name__}) "
+                    f"killed every Dask worker that ran it (out of memory? the workers' "
+                    f"logs say why)") from None
+            except (concurrent.futures.CancelledError, asyncio.CancelledError) as exc:
+                raise lost(exc) from None
+            results[index] = result
+            done_count += 1
+            if progress is not None:
+                progress(done_count)
+        if workers:
+            no_workers_since, had_workers = None, True
+        elif not had_workers:
+            continue  # not started yet: wait
+        elif no_workers_since is None:
+            no_workers_since = time.monotonic()
+        elif time.monotonic() - no_workers_since > NO_WORKERS_TIMEOUT_S:
+            raise ClusterError(
+                f"every worker of the Dask cluster at {address} has gone, for "
+                f"{NO_WORKERS_TIMEOUT_S:g} s now, with {len(pending)} of {len(tasks)} "
+                f"tasks to go: start some (dask worker {address}); a worker that cannot "
+                f"import juggler stops at its first task, so install juggler on every "
+                f"worker")
+    return results
 
 
 # ---------------------------------------------------------------------- the run task
