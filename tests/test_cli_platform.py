@@ -371,6 +371,26 @@ def test_cli_a_user_learners_own_bug_shows_its_frames_not_juggler_s(tmp_path, mo
         assert "<dynamic-code>\", line 7, in propose_aim" in result.stderr
 
 
+def test_cli_a_learner_failing_in_practice_says_what_its_store_keeps(tmp_path,
+                                                                     monkeypatch) -> None:
+    """The store keeps the failing code's hits; the mended learner cannot resume it (a store
+    records its learner's file), so the report says what to do instead of leaving the next
+    practice to find the store taken."""
+    (tmp_path / "buggy.py").write_text(BUGGY_LEARNER)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.delenv("JUGGLER_TRACEBACK", raising=False)
+    result = _invoke("practice", "--world", "ideal", "--learner", "buggy.py:Buggy", "--hits",
+                     "5", "--store", "s.db")
+    assert result.exit_code == 1, (result.output, result.exception)
+    assert result.stderr.strip().splitlines()[-1] == (
+        "The store s.db keeps the hits practised so far by this code; the mended learner "
+        "cannot resume it (a store records its learner's file): practise into another "
+        "--store, or delete it.")
+    result = _invoke("juggle", "--world", "ideal", "--learner", "buggy.py:Buggy", "--runs", "1",
+                     "--max-hits", "3", "--jobs", "1")
+    assert result.exit_code == 1 and "store" not in result.stderr  # juggle keeps none
+
+
 def test_cli_juggler_s_own_errors_keep_their_traceback(tmp_path, monkeypatch) -> None:
     """With a user learner loaded, an error that passes through none of its frames is not
     blamed on it; and JUGGLER_TRACEBACK=1 shows a learner's fault with the whole traceback."""

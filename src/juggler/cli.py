@@ -93,8 +93,9 @@ def friendly_errors(fn: Callable) -> Callable:
             if fault is None or os.environ.get("JUGGLER_TRACEBACK"):
                 raise  # juggler's own bug, or the whole traceback asked for
             # The user's learner failed: its frames, not juggler's, are what to debug.
+            kept = _fault_hint() if callable(_fault_hint) else None
             click.echo(f"juggler: error: {fault}\n(JUGGLER_TRACEBACK=1 shows the whole "
-                       "traceback.)", err=True)
+                       f"traceback.){chr(10) + kept if kept else ''}", err=True)
             sys.exit(1)
 
     return wrapper
@@ -195,6 +196,16 @@ def _interrupt_hint_text() -> str | None:
     return _interrupt_hint() if callable(_interrupt_hint) else _interrupt_hint
 
 
+_fault_hint: Callable[[], str | None] | None = None
+"""What a command has kept when the user's learner fails, asked then (``on_learner_fault``)."""
+
+
+def on_learner_fault(hint: Callable[[], str | None]) -> None:
+    """Say what ``hint()`` returns (if anything) after the report of a failing user learner."""
+    global _fault_hint
+    _fault_hint = hint
+
+
 def on_interrupt(hint: str | Callable[[], str]) -> None:
     """Say ``hint`` (or what it returns, asked then) if the command is interrupted (Ctrl-C,
     SIGTERM) from now on."""
@@ -248,8 +259,8 @@ class OneLineErrors(click.Group):
 
     def main(self, *args: Any, **kwargs: Any) -> Any:
         kwargs["standalone_mode"] = False
-        global _interrupt_hint
-        _interrupt_hint = None
+        global _interrupt_hint, _fault_hint
+        _interrupt_hint = _fault_hint = None
         try:
             previous = signal.signal(signal.SIGTERM, _terminate)
         except ValueError:  # not the main thread: leave SIGTERM as it is
@@ -736,6 +747,10 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
         f"every settled hit is in the store {store_path}; go on with the same command"
         + ("" if resume else " and --resume") if os.path.exists(store_path)
         else f"no store was made yet ({store_path}): the same command starts afresh"))
+    on_learner_fault(lambda: (
+        f"The store {store_path} keeps the hits practised so far by this code; the mended "
+        "learner cannot resume it (a store records its learner's file): practise into "
+        "another --store, or delete it." if os.path.exists(store_path) else None))
     with progress_bar("practising", hits) as bar:
         task = bar.add_task("hits learned", total=hits)
         summary = run_practice(params, make(), hits=hits, seed=seed,
