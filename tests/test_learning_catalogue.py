@@ -101,3 +101,31 @@ def test_auto_features_never_choose_a_variable_that_never_varied() -> None:
         assert learner.selected_features_ == [], (name, learner.selected_features_)
         np.testing.assert_allclose(learner.propose_aim(TARGET, state), (-0.03, 0.02, 0.95),
                                    atol=2e-3)
+
+
+def test_cli_learners_shows_a_users_learner_from_its_file(tmp_path) -> None:
+    """``juggler learners file.py:Class``: its parameters, their meaning from its docstring,
+    and where it is, as for a registered one."""
+    (tmp_path / "mine.py").write_text(
+        "import numpy as np\n"
+        "from juggler.learning import Learner\n"
+        "class Mine(Learner):\n"
+        '    """My learner.\n\n    Parameters\n    ----------\n    rate\n'
+        '        Step size, 0-1.\n    """\n'
+        "    is_fitted = True\n"
+        "    def __init__(self, rate=0.3):\n"
+        "        self.rate = rate\n"
+        "    def reset(self): return self\n"
+        "    def update(self, record): return self\n"
+        "    def propose_aim(self, target, state): return np.asarray(target, float)\n")
+    spec = f"{tmp_path / 'mine.py'}:Mine"
+    one = CliRunner().invoke(main, ["learners", spec, "--json"])
+    assert one.exit_code == 0, one.output
+    assert json.loads(one.stdout) == {
+        "name": spec, "class": spec, "parameters": {"rate": 0.3},
+        "parameter_help": {"rate": "Step size, 0-1."}, "summary": "My learner.",
+        "source": "yours"}
+    text = CliRunner().invoke(main, ["learners", spec])
+    assert "Step size, 0-1." in text.output and f"--learner {spec} --param" in text.output
+    missing = CliRunner().invoke(main, ["learners", f"{tmp_path}/none.py:Mine"])
+    assert missing.exit_code == 2 and "no file" in missing.output

@@ -1208,18 +1208,18 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
 def learners(name: str | None, as_json: bool) -> None:
     """Every registered learner: its parameters with their defaults, what it does, its source.
     With NAME, that learner's parameters one per line, with their meaning and valid values."""
-    from juggler.learning.registry import LEARNERS, learner_catalogue
+    from juggler.learning.registry import LEARNERS, learner_catalogue, learner_entry
 
-    # The docstrings' ``literal`` quotes are markup, in the JSON as on the terminal.
-    catalogue = [{**entry, "summary": _plain_text(entry["summary"]),
-                  "parameter_help": {k: _plain_text(v)
-                                     for k, v in entry["parameter_help"].items()}}
-                 for entry in learner_catalogue()]
+    def plain(entry: dict) -> dict:  # the docstrings' ``literal`` quotes are markup
+        return {**entry, "summary": _plain_text(entry["summary"]),
+                "parameter_help": {k: _plain_text(v) for k, v in entry["parameter_help"].items()}}
+
     if name is not None:
-        if name not in LEARNERS:
+        if name not in LEARNERS and ":" not in name:
             raise InputError(f"no registered learner {name!r}; the registered ones: "
-                             f"{', '.join(LEARNERS)}")
-        entry = next(e for e in catalogue if e["name"] == name)
+                             f"{', '.join(LEARNERS)}; or name your own as module:Class or "
+                             "path/to/file.py:Class")
+        entry = plain(learner_entry(name))
         if as_json:
             emit_json(entry)
             return
@@ -1229,7 +1229,8 @@ def learners(name: str | None, as_json: bool) -> None:
         if not entry["parameters"]:
             out.print("parameters: none")
             return
-        table = Table(title=f"--learner {name} --param KEY=VALUE")
+        out.print(f"--learner {name} --param KEY=VALUE:", markup=False, highlight=False)
+        table = Table()
         for col in ("parameter", "default", "meaning"):
             table.add_column(col, overflow="fold")
         for key, default in entry["parameters"].items():
@@ -1239,6 +1240,7 @@ def learners(name: str | None, as_json: bool) -> None:
         if any(v is None for v in entry["parameters"].values()):
             out.print("unset: leave the parameter out (None from Python).")
         return
+    catalogue = [plain(entry) for entry in learner_catalogue()]
     if as_json:
         emit_json(catalogue)
         return

@@ -407,31 +407,42 @@ def parse_params(items: Iterable[str]) -> dict[str, Any]:
 
 
 def learner_catalogue() -> list[dict[str, Any]]:
-    """Every registered learner for ``juggler learners [--json]``, in registry order.
+    """Every registered learner for ``juggler learners [--json]``, in registry order
+    (:func:`learner_entry` of each)."""
+    return [learner_entry(name) for name in LEARNERS]
+
+
+def learner_entry(spec: str) -> dict[str, Any]:
+    """What ``juggler learners NAME`` says of the learner ``spec`` (a registered name, or a
+    user's ``module:Class`` or ``file.py:Class``).
 
     Returns
     -------
-    list of dict
+    dict
         ``{"name", "class" (module:Class), "parameters" ({name: default}, JSON-plain; None
         for a parameter without a default), "parameter_help" ({name: its meaning, unit and
         valid values}, from the class docstring's numpydoc ``Parameters`` section),
         "summary" (the class docstring's first line), "source"}``.
+
+    Raises
+    ------
+    LearnerSpecError
+        As :func:`learner_class`.
     """
-    catalogue = []
-    for name, cls in LEARNERS.items():
-        signature = inspect.signature(cls.__init__)
-        parameters = {
-            key: (None if p.default is inspect.Parameter.empty else _plain(p.default))
-            for key, p in signature.parameters.items()
-            if key != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)}
-        doc = inspect.getdoc(cls) or ""
-        documented = parameter_help(doc)
-        catalogue.append({"name": name, "class": f"{cls.__module__}:{cls.__qualname__}",
-                          "parameters": parameters,
-                          "parameter_help": {key: documented.get(key, "") for key in parameters},
-                          "summary": doc.strip().splitlines()[0] if doc.strip() else "",
-                          "source": SOURCES.get(name, "")})
-    return catalogue
+    cls = learner_class(spec)
+    signature = inspect.signature(cls.__init__)
+    parameters = {
+        key: (None if p.default is inspect.Parameter.empty else _plain(p.default))
+        for key, p in signature.parameters.items()
+        if key != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)}
+    doc = inspect.getdoc(cls) or ""
+    documented = parameter_help(doc)
+    where = cls.__dict__.get("__juggler_spec__", f"{cls.__module__}:{cls.__qualname__}")
+    return {"name": spec, "class": where,
+            "parameters": parameters,
+            "parameter_help": {key: documented.get(key, "") for key in parameters},
+            "summary": doc.strip().splitlines()[0] if doc.strip() else "",
+            "source": SOURCES.get(spec, "yours" if spec not in LEARNERS else "")}
 
 
 def parameter_help(doc: str) -> dict[str, str]:
