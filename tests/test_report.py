@@ -241,10 +241,10 @@ def test_report_juggling_table_shows_ci_median_and_capped_runs(written):
         "| 1 | 4 | – | ~2 | – | 4 |" in jug
     # The ratios as the checks give them: with their interval, and a lower bound where the
     # numerator has capped runs (the line gave neither).
-    assert re.search(r"constant correction / no learning: 4\.00x \(95 % CI [\d.]+-[\d.]+\) "
-                     r"\(paper 4\.0×\)", jug), jug
-    assert re.search(r"state-based polynomial / no learning: [\d.]+x \(95 % CI [\d.]+-[\d.]+\)"
-                     r"; 1 of 6 state-based runs capped: a lower bound \(paper 10\.5×\)", jug)
+    assert re.search(r"constant correction / no learning \(paper 4\.0×\): 4\.00x \(95 % CI "
+                     r"[\d.]+-[\d.]+\)", jug), jug
+    assert re.search(r"state-based polynomial / no learning \(paper 10\.5×\): [\d.]+x \(95 % "
+                     r"CI [\d.]+-[\d.]+\); 1 of 6 state-based runs capped: a lower bound", jug)
     # The checks' own text, from the same seed: the same interval in both places.
     from juggler.experiments.protocol import ratio_text
 
@@ -367,7 +367,7 @@ def test_conditions_not_run_and_maps_missing_still_write(tmp_path):
     paths = write_report(results, tmp_path)
     text = paths["report"].read_text(encoding="utf-8")
     assert "| state-based polynomial | not run | – | – | – |" in text
-    assert "state-based polynomial / constant correction: – (paper 2.6×)" in text
+    assert "state-based polynomial / constant correction (paper 2.6×): –" in text
     assert "The state-based model was not fitted in this run." in text
     assert "| Δaim_z | paper |" in text and "| Δaim_z | this run |" not in text
     assert "| y | – | – | – | – |" in text

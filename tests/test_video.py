@@ -93,6 +93,17 @@ def test_video_gif_reads_back_with_its_frames_and_size(opengl: None, tmp_path: P
     assert len(frames) == summary.frames
     assert {np.asarray(f).shape[:2] for f in frames} == {VIDEO_SHAPE[:2]}
     assert summary.hits == HITS
+    # Its frames' durations add up to the length the summary gives (a repeated frame is
+    # stored once, shown longer), which the frame count alone does not tell.
+    from PIL import Image
+
+    with Image.open(summary.path) as gif:
+        shown_ms = 0
+        for index in range(gif.n_frames):
+            gif.seek(index)
+            shown_ms += gif.info["duration"]
+    assert shown_ms == pytest.approx(1000 * summary.duration_s, abs=summary.frames)
+    assert summary.duration_s > summary.frames / summary.fps
 
 
 def test_video_rejects_other_suffixes(tmp_path: Path) -> None:
@@ -291,7 +302,7 @@ def test_video_summary_line_says_the_time_is_the_rendering(opengl: None, tmp_pat
     result = CliRunner().invoke(main, ["video", "--world", "ideal", "--hits", "1", "--width",
                                        "64", "--height", "48", "--out", str(out)])
     assert result.exit_code == 0, result.output
-    assert re.search(r"run\.gif: \d+ frames, \d+x48 px at 30 fps; 1 hit \(rendered in "
+    assert re.search(r"run\.gif: [\d.]+ s, \d+ frames, \d+x48 px at 30 fps; 1 hit \(rendered in "
                      r"[\d.]+ s\)", " ".join(result.stdout.split())), result.stdout
 
 

@@ -407,8 +407,9 @@ def _seed_list(text: str, seed: int) -> list[int]:
               help="Juggling runs per condition.")
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=100,
               show_default=True, help="End a juggling run after this many hits.")
-@click.option("--other-seeds", "other_seeds", default="", metavar="1-4",
-              help="Also run the whole protocol with these seeds and tabulate their juggling "
+@click.option("--other-seeds", "other_seeds", default="", metavar="SEEDS",
+              help="Also run the whole protocol with these seeds (e.g. 1-4 or 1,3,7) and "
+                   "tabulate their juggling "
                    "means and checks beside this run's (each about as long as the main seed's "
                    "run, one per worker).")
 @click.option("--first-hit-learner", "first_hit_learner",
@@ -500,17 +501,18 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
         return
     out = Console()
     table = Table(title=f"juggler reproduce: {params.name}, seed {seed}")
-    for col in ("condition", "mean hits (95 % CI)", "median", "min", "max", "capped",
+    for col in ("condition", "mean hits (95\u00a0% CI)", "median", "min", "max", "capped",
                 "paper mean"):
         table.add_column(col)
     for name in CONDITIONS:
         paper_mean = f"{paper.JUGGLING[name].mean:g}"
         stats = results.juggling.get(name)
+        label = paper.CONDITION_LABELS[name]  # the report's words, not the JSON's key
         if stats is None:
-            table.add_row(name, "not run", "-", "-", "-", "-", paper_mean)
+            table.add_row(label, "not run", "-", "-", "-", "-", paper_mean)
             continue
         ci = _interval(stats.ci95, stats.runs)
-        table.add_row(name, f"{stats.mean:.2f}{ci}", f"{stats.median:g}", str(stats.min),
+        table.add_row(label, f"{stats.mean:.2f}{ci}", f"{stats.median:g}", str(stats.min),
                       str(stats.max), f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}",
                       paper_mean)
     out.print(table)
@@ -524,6 +526,12 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
         took += f" for seed {seed}'s protocol, {time.perf_counter() - started:.0f} s in all"
     out.print(f"checks passed: {passed} of {len(results.checks)}; "
               f"report: {paths['report']} ({took})")
+
+
+def _table_width() -> int | None:
+    """A wide table's width: the terminal's where there is one (None: rich measures it),
+    else 200 columns, so that a log or a pager gets whole rows, not rich's 80."""
+    return None if sys.stdout.isatty() else 200
 
 
 def _as_typed(value: Any) -> str:
@@ -623,7 +631,11 @@ def _print_faults(out: Console, f: dict[str, Any]) -> None:
     out.print(f"faults: nan {f['nan']}, instability {f['instability']}, contact buffer "
               f"full {f['contact_full']}, tunnelling {f['tunnelling']}, torque saturation "
               f"{f['torque_saturation']} ticks, refused hits {f['refused_hits']}")
-    for cause, n in f["refused_causes"].items():
+    causes = f["refused_causes"]
+    if any("#" in cause for cause in causes):
+        out.print("refused hits by cause (# stands for a measured value, which varies from hit "
+                  "to hit):")
+    for cause, n in causes.items():
         out.print(f"  {n:6d}  {cause}")
 
 
@@ -842,7 +854,8 @@ def evaluate(store_path: str, settings: tuple[str, ...], runs: int, max_hits: in
 def _rho_text(rho: float | None) -> str:
     from juggler.learning.stability import convergence_text
 
-    return "no gain (its update is not an iteration)" if rho is None else convergence_text(rho)
+    return ("none (its update is not an iteration Δaim += G e)" if rho is None
+            else convergence_text(rho))
 
 
 def _print_stability(stability: dict[str, Any] | None) -> None:
@@ -859,9 +872,9 @@ def _print_stability(stability: dict[str, Any] | None) -> None:
     others = ", ".join(f"{name} {rho:.2f}" for name, rho in stability["iterative"].items()
                        if rho is not None)
     Console().print(f"stability, ρ(I − J G) with J estimated from the {stability['n_records']} "
-                    f"hits on the face: this learner {_rho_text(stability['rho'])}; fitted to "
-                    f"the same hits, {others} (below 1 the error shrinks by that factor an "
-                    "iteration)")
+                    f"hits on the face: this learner {_rho_text(stability['rho'])}; for "
+                    f"comparison, the iterative learners fitted to the same hits: {others} "
+                    "(below 1 the error shrinks by that factor an iteration)")
 
 
 learners_option = click.option(
@@ -1250,7 +1263,7 @@ def learners(name: str | None, as_json: bool) -> None:
     for entry in catalogue:
         params = ", ".join(f"{k}={_as_typed(v)}" for k, v in entry["parameters"].items())
         table.add_row(entry["name"], params or "-", entry["summary"], entry["source"])
-    out = Console(width=200)
+    out = Console(width=_table_width())
     out.print(table)
     out.print("Each parameter's meaning and valid values: juggler learners NAME.")
 
@@ -1319,7 +1332,7 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
             ci = _interval(stats.ci95, stats.runs, digits=1)  # the mean's precision
             cells.append(f"{stats.mean:.1f}{ci}; seeds "
                          f"{session_interval_text(stats, digits=1)}; "
-                         f"{stats.capped_runs}/{stats.runs} capped")
+                         f"{stats.capped_runs} of {stats.runs} capped")
         table.add_row(label, *cells)
     Console().print(table)
     Console().print(f"cells: mean hits (95 % CI of runs); 95 % CI of seeds (the session as "
@@ -1400,9 +1413,10 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
     except (RenderUnavailable, ValueError, RuntimeError) as exc:
         raise InputError(str(exc)) from None
     # soft_wrap: a long path is not broken across lines (nor split from its colon)
-    Console().print(f"{summary.path}: {summary.frames} frames, {summary.width}x"
-                    f"{summary.height} px at {summary.fps:g} fps; {counted(summary.hits, 'hit')} "
-                    f"(rendered in {summary.wall_s:.1f} s)", soft_wrap=True)
+    Console().print(f"{summary.path}: {summary.duration_s:.1f} s, {summary.frames} frames, "
+                    f"{summary.width}x{summary.height} px at {summary.fps:g} fps; "
+                    f"{counted(summary.hits, 'hit')} (rendered in {summary.wall_s:.1f} s)",
+                    soft_wrap=True)
 
 
 @main.command(short_help="Watch a run in MuJoCo's viewer (needs a screen).")
@@ -1466,7 +1480,7 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
             rng += f"; {row['limit']}"
         extra = [str(row[label])] if label else []
         table.add_row(row["key"], row["unit"], str(row["default"]), *extra, rng, row["doc"])
-    Console(width=200).print(table)
+    Console(width=_table_width()).print(table)
 
 
 @main.command(short_help="Speed against bare mujoco.mj_step, same model.")

@@ -505,7 +505,8 @@ class Protocol:
         tasks = [(self.params, make_policy(), child, cfg.max_hits) for child in seeds]
         runs = self.executor.map(
             juggling_run, tasks,
-            lambda n: self.progress(f"juggling: {condition}", n, cfg.juggling_runs))
+            lambda n: self.progress(f"juggling: {paper.CONDITION_LABELS[condition]}", n,
+                                    cfg.juggling_runs))
         for i, run in enumerate(runs):
             self._keep_hits(condition, i, run)
         self._faults[condition] = sum((run.faults for run in runs), Faults())

@@ -201,7 +201,9 @@ def counted(n: int, noun: str) -> str:
 
 def millimetres(vector: Sequence[float] | None) -> str:
     """``(+1.2, -3.4) mm`` for a vector in metres; ``-`` for None."""
-    return "-" if vector is None else "(" + ", ".join(f"{1000 * v:+.1f}" for v in vector) + ") mm"
+    # + 0.0: a component that rounds to zero reads +0.0, not -0.0.
+    return "-" if vector is None else "(" + ", ".join(f"{round(1000 * v, 1) + 0.0:+.1f}"
+                                                      for v in vector) + ") mm"
 
 
 MEASURED_NUMBER = r"[-+]?\d+\.\d+(e[-+]?\d+)?|[-+]?\d+e[-+]?\d+"

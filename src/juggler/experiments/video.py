@@ -102,8 +102,10 @@ class VideoSummary:
     width, height
         Size of each video frame (px): the scene plus the camera panel, padded to even sides.
     fps
-        Playback rate (frames/s); the video lasts ``frames / fps`` seconds: the run's
-        simulated duration, then its last state held for ``END_HOLD_S``.
+        Playback rate (frames/s).
+    duration_s
+        How long the video plays (s): the run's simulated duration, then its last state held
+        for ``END_HOLD_S`` (an MP4's ``frames / fps``; a GIF shows a repeated frame longer).
     hits
         The run's successful hits (ground truth's count).
     wall_s
@@ -120,6 +122,7 @@ class VideoSummary:
     hits: int
     wall_s: float
     run: RunResult = field(repr=False)
+    duration_s: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -584,7 +587,8 @@ def render_run(world: str | WorldParams, learner: Learner, *, hits: int, seed: S
         write(final, repeat=max(1, round(END_HOLD_S * fps)))
     return VideoSummary(path=out, frames=state["stored"], width=composer.width,
                         height=composer.height, fps=fps, hits=result.hits,
-                        wall_s=time.perf_counter() - started, run=result)
+                        wall_s=time.perf_counter() - started, run=result,
+                        duration_s=state["shown"] / fps)
 
 
 # ---------------------------------------------------------------------- the window

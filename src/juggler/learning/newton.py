@@ -89,7 +89,7 @@ RHO_MIN_RECORDS = 10
 
 
 class NewtonCorrectionLearner(Learner):
-    """One Δaim per hit group, stepped by ``α J⁻¹ (result - target)`` (see the module).
+    """One Δaim per hit group, stepped by ``α J⁻¹ (result - target)``.
 
     Parameters
     ----------
@@ -97,12 +97,12 @@ class NewtonCorrectionLearner(Learner):
         ``α`` in (0, 1]: 1 is the full Newton step; smaller averages noise over iterations.
     jacobian
         ``"model"``, ``"identified"``, ``"broyden"``, ``"identity"`` or a fixed 3 x 3
-        matrix (see the module).
+        matrix (the module ``juggler.learning.newton`` says what each is).
     per_hit_index
         One correction for the first hit and one for the rest (True), or one for all.
     trials_per_iteration
-        Trials averaged per iteration, ``>= 1`` (changeable with
-        ``set_trials_per_iteration``).
+        Trials averaged per iteration, ``>= 1`` (the protocol changes it between its
+        stages, through ``set_trials_per_iteration``).
     initial_correction
         ``Δaim_0`` of every group (m), three numbers; None means zero.
     max_step_m

@@ -12,6 +12,7 @@ from juggler.experiments.protocol import (
     CONDITIONS,
     BounceVariability,
     LearningIteration,
+    ProtocolConfig,
     ProtocolResults,
     SeedSummary,
     StateModel,
@@ -212,8 +213,8 @@ def _juggling_section(results: ProtocolResults, figures: Mapping[str, str]) -> s
         # The checks' own text (interval, and a lower bound where the top has capped runs).
         run = (ratio_text(juggling, top, bottom, seed=results.seed)
                if top in juggling and bottom in juggling else DASH)
-        ratios.append(f"{paper.CONDITION_LABELS[top]} / {paper.CONDITION_LABELS[bottom]}: "
-                      f"{run} (paper {num(ref, 1)}×)")
+        ratios.append(f"{paper.CONDITION_LABELS[top]} / {paper.CONDITION_LABELS[bottom]} "
+                      f"(paper {num(ref, 1)}×): {run}")
     lines = [
         "## 4. Juggling: consecutive hits per run (the paper's sections 3 and 4)", "",
         "Hits per run until the ball is hit out of reach, under the three conditions: no "
@@ -323,11 +324,12 @@ def _error_maps_section(results: ProtocolResults, figures: Mapping[str, str]) ->
     edges = np.asarray(maps.edges_m)
     n = len(edges) - 1
     lines += [f"Mean error of the hits from each of {n} × {n} cells of "
-              f"{num(float(np.mean(np.diff(edges))), 3)} m over the paddle (the paper: 16 cells "
-              f"of {paper.ERROR_MAP_CELL_M} m), before learning (constant correction) and after "
-              "(state-based). Below, the count-weighted mean |cell error| and the range of the "
-              f"cell means (max − min) over the cells of at least {RANGE_CELL_HITS} hits (the "
-              "mean of one or two hits is as noisy as a bounce).", ""]
+              f"{num(float(np.mean(np.diff(edges))), 3)} m over the paddle (as the paper's 16 "
+              f"cells of {paper.ERROR_MAP_CELL_M} m), before learning (constant correction) and "
+              "after (state-based). Below, the mean |cell error| over every cell, weighted by "
+              "its hits, and the range of the cell means (max − min) over the cells of at least "
+              f"{RANGE_CELL_HITS} hits only (the mean of one or two hits is as noisy as a "
+              "bounce).", ""]
     rows = []
     for k, c in enumerate(COMPONENTS):
         cells = [num(v) for phase in (maps.before, maps.after) for v in _map_summary(phase, k)]
@@ -491,7 +493,8 @@ def _second_hit_trials_rule(iterations: Sequence[LearningIteration]) -> str:
     return (f"Here a single trial each for the first {single}, then {trials[single]} "
             "averaged: a single trial is as noisy as the bounce itself, so the averaging "
             "starts once a single trial meets the criterion or after at most "
-            "`ProtocolConfig.second_hit_single_max_iterations` single trials.")
+            f"a number of single trials ({ProtocolConfig.second_hit_single_max_iterations} "
+            "by default).")
 
 
 def _trials_text(iterations: Sequence[LearningIteration]) -> str:
