@@ -151,3 +151,11 @@ def test_cli_repeatable_options_still_repeat() -> None:
                                        "--set", "ball.mass_kg=0.06"])
     assert result.exit_code == 0, result.output
     assert json.loads(result.stdout)["world"] == "ideal (ball.mass_kg=0.06, release.height_m=1.0)"
+
+
+def test_cli_setting_with_a_space_for_its_equals_sign_is_named() -> None:
+    """``--set cameras.latency_s 0.03`` was reported as an unexpected extra argument."""
+    for command in (["drop", "--drops", "2"], ["params"]):
+        result = CliRunner().invoke(main, [*command, "--set", "cameras.latency_s", "0.03"])
+        assert_one_line_error(result, "'cameras.latency_s' has no value: write "
+                                      "SECTION.KEY=VALUE")

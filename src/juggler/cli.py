@@ -119,8 +119,20 @@ world_option = click.option(
     "--world", "world", default=DEFAULT_WORLD, show_default=True,
     help="Built-in world (ideal, lab1989, workshop) or a TOML world file (its base = NAME; "
          "without one it starts from ideal).")
+def _settings_have_values(ctx: click.Context, param: click.Parameter,
+                          settings: tuple[str, ...]) -> tuple[str, ...]:
+    """``--set cameras.latency_s 0.03`` (a space for the '='): named here, before click
+    reports the value as an "unexpected extra argument"."""
+    for setting in settings:
+        if "=" not in setting:
+            raise click.BadParameter(f"{setting!r} has no value: write SECTION.KEY=VALUE, "
+                                     f"e.g. --set {setting}=... (with '=', no spaces)")
+    return settings
+
+
 set_option = click.option(
     "--set", "settings", multiple=True, metavar="SECTION.KEY=VALUE",
+    callback=_settings_have_values,
     help="Change one world parameter for this run, e.g. --set cameras.latency_s=0.02 "
          "(repeatable; juggler params lists the keys).")
 seed_option = click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
@@ -1450,6 +1462,7 @@ def view(world: str, settings: tuple[str, ...], learner_spec: str,
 @click.option("--world", "world", default=None,
               help="Also show this world's values (built-in name or TOML file).")
 @click.option("--set", "settings", multiple=True, metavar="SECTION.KEY=VALUE",
+              callback=_settings_have_values,
               help="Show the values with this parameter changed, e.g. --set "
                    f"cameras.latency_s=0.02 (repeatable; without --world, {DEFAULT_WORLD}'s).")
 @click.option("--json", "as_json", is_flag=True,

@@ -348,13 +348,26 @@ def markdown_table(budget: Budget) -> str:
 
 def _plot(budget: Budget, path: Path) -> None:
     parts = [c for c in budget.conditions if c.share_of_gap is not None]
-    fig = new_figure(figsize=(7.0, 0.35 * max(len(parts), 3) + 1.2))
+    lines = sum(c.key.count(" + ") + 1 for c in parts)
+    fig = new_figure(figsize=(7.0, 0.35 * max(lines, 3) + 1.2))
     ax = fig.add_subplot()
     y = np.arange(len(parts))[::-1]
-    ax.barh(y, [100 * c.share_of_gap for c in parts])
-    ax.set_yticks(y, [c.key for c in parts], fontsize="small")
-    ax.set_xlabel(f"share of the gap to the noise floor (%), mode {budget.mode}")
-    ax.set_title(f"What limits {budget.world}")
+    shares = np.array([100 * c.share_of_gap for c in parts])
+    # Each share's 95 % interval as a bar (none where the table says "no CI").
+    bounds = np.array([(100 * c.share_ci95[0], 100 * c.share_ci95[1]) if c.share_ci95
+                       else (s, s) for c, s in zip(parts, shares, strict=True)]).reshape(-1, 2)
+    low, high = bounds[:, 0], bounds[:, 1]
+    ax.barh(y, shares, xerr=np.vstack([shares - low, high - shares]), capsize=3,
+            error_kw={"elinewidth": 1})
+    if parts:
+        ax.axvline(100.0, color="0.4", linewidth=0.8, linestyle="--")
+        ax.text(100.0, 0.005, " the whole gap", transform=ax.get_xaxis_transform(),
+                va="bottom", fontsize="x-small", color="0.3")
+    # A grouped key ("ball.drag_coefficient + ... + air.viscosity_pas") on lines of its own,
+    # so that it does not squeeze the chart.
+    ax.set_yticks(y, [c.key.replace(" + ", " +\n") for c in parts], fontsize="small")
+    ax.set_xlabel("share of the gap to the noise floor (%; bars: 95 % interval)")
+    ax.set_title(f"What limits {budget.world} (mode {budget.mode})")
     if not parts:  # an empty frame would look like a chart of nothing
         ax.text(0.5, 0.5, textwrap.fill(no_gap_text(budget) or "no shares", 60),
                 ha="center", va="center", transform=ax.transAxes, fontsize="small")

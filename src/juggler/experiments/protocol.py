@@ -29,6 +29,7 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 import juggler
 from juggler import geometry
@@ -666,6 +667,11 @@ def ratio_text(juggling: Mapping[str, RunLengthStats], top: str, bottom: str, *,
     return text
 
 
+def vector_text(vector: ArrayLike) -> str:
+    """``(-0.141, +0.261, +0.126)``: a vector in metres as the report writes one, to the mm."""
+    return "(" + ", ".join(f"{round(float(v), 3) + 0.0:+.3f}" for v in np.asarray(vector)) + ")"
+
+
 def checks(*, first: LearningStage, second: LearningStage,
            juggling: dict[str, RunLengthStats], sigma: np.ndarray,
            seed: int | np.random.SeedSequence = 0) -> tuple[Check, ...]:
@@ -701,11 +707,12 @@ def checks(*, first: LearningStage, second: LearningStage,
     e0 = np.asarray(first.iterations[0].error)
     learned = np.asarray(first.learned_aim) - np.asarray(TARGET)
     add("learned first-hit aim opposes the initial error", "sign(aim - target) = -sign(error)",
-        f"error {np.round(e0, 3).tolist()}, aim - target {np.round(learned, 3).tolist()}",
+        f"error {vector_text(e0)} m, aim - target {vector_text(learned)} m",
         bool(np.all(np.sign(learned) == -np.sign(e0))))
     e_second = np.asarray(second.iterations[0].error)
-    add("first-hit aim does not transfer to the second hit", "first second-hit error > sigma",
-        f"{np.round(e_second, 3).tolist()} vs sigma {np.round(sigma, 3).tolist()}",
+    add("first-hit aim does not transfer to the second hit",
+        "the second hit's first error > σ on some axis",
+        f"{vector_text(e_second)} m against σ {vector_text(sigma)} m",
         bool(np.any(np.abs(e_second) > sigma)))
     none, const = juggling["none"].mean, juggling["constant"].mean
     # Not run (too few practice hits to fit): counts as no hits, so the checks fail.
