@@ -515,7 +515,7 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
     table = Table(title=f"juggler reproduce: {params.name}, seed {seed}")
     for col in ("condition", "mean hits (95\u00a0% CI)", "median", "min", "max", "capped",
                 "paper mean"):
-        table.add_column(col)
+        table.add_column(col, overflow="fold")  # a narrow log wraps the CI, never cuts it
     for name in CONDITIONS:
         paper_mean = f"{paper.JUGGLING[name].mean:g}"
         stats = results.juggling.get(name)
@@ -1336,7 +1336,7 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
                         f"{_runs(runs)}")
     table.add_column("learner")
     for budget in curves.settings["budgets"]:
-        table.add_column(f"{budget} hits", justify="right")
+        table.add_column(f"{budget} hits", justify="right", overflow="fold")
     for label in curves.settings["learners"]:
         cells = []
         for budget in curves.settings["budgets"]:
