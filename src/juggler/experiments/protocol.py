@@ -87,6 +87,9 @@ class ProtocolError(RuntimeError):
     """The protocol cannot go on in this world (one line, naming the stage and why)."""
 
 
+SECOND_HIT_SINGLE_MAX_ITERATIONS = 8
+"""``ProtocolConfig.second_hit_single_max_iterations``'s default (the report names it)."""
+
 STATE_FIT_HITS = ("face", "all")
 """``ProtocolConfig.state_fit_hits``: which practice hits the state-based polynomial is fitted
 to. The paper fitted "the 160 juggling hits from all the runs". lab1989's paddle has a dead
@@ -109,7 +112,7 @@ class ProtocolConfig:
     second_hit_single_until_met: bool = True
     # Single trials are as noisy as the bounce itself: after this many without meeting the
     # criterion, average ``second_hit_averaged_trials`` trials per iteration anyway.
-    second_hit_single_max_iterations: int = 8
+    second_hit_single_max_iterations: int = SECOND_HIT_SINGLE_MAX_ITERATIONS
     second_hit_averaged_trials: int = 3
     second_hit_max_iterations: int = 20
     juggling_runs: int = 20

@@ -10,9 +10,9 @@ import numpy as np
 from juggler.experiments import paper
 from juggler.experiments.protocol import (
     CONDITIONS,
+    SECOND_HIT_SINGLE_MAX_ITERATIONS,
     BounceVariability,
     LearningIteration,
-    ProtocolConfig,
     ProtocolResults,
     SeedSummary,
     StateModel,
@@ -493,8 +493,7 @@ def _second_hit_trials_rule(iterations: Sequence[LearningIteration]) -> str:
     return (f"Here a single trial each for the first {single}, then {trials[single]} "
             "averaged: a single trial is as noisy as the bounce itself, so the averaging "
             "starts once a single trial meets the criterion or after at most "
-            f"a number of single trials ({ProtocolConfig.second_hit_single_max_iterations} "
-            "by default).")
+            f"a number of single trials ({SECOND_HIT_SINGLE_MAX_ITERATIONS} by default).")
 
 
 def _trials_text(iterations: Sequence[LearningIteration]) -> str:
