@@ -110,10 +110,14 @@ def test_soak_stops_at_max_runs_where_the_robot_never_hits() -> None:
     assert "goal not reached: stopped after 4 runs (--max-runs) with 0 of 3 hits" in text.stdout
 
 
-def test_a_contact_that_gains_energy_counts_as_an_instability() -> None:
+def test_a_contact_that_gains_energy_counts_as_an_instability(monkeypatch) -> None:
     """A stiff contact at a coarse step (1e7 1/s^2 at 2 ms: half a step per contact) throws
     the ball hundreds of metres up with no MuJoCo warning; the ball's height above the energy
-    ceiling is counted (it read as a run with no fault)."""
+    ceiling is counted (it read as a run with no fault). Such a world is refused now
+    (params.MIN_CONTACT_STEPS); the count stays, for what the check cannot foresee."""
+    import juggler.world.params as world_params
+
+    monkeypatch.setattr(world_params, "MIN_CONTACT_STEPS", 0)
     args = ["juggle", "--world", "ideal", "--runs", "1", "--max-hits", "3", "--jobs", "1",
             "--set", "simulation.control_period_s=0.002", "--set", "simulation.timestep_s=0.002",
             "--set", "paddle.contact_stiffness=1e7", "--json"]

@@ -129,3 +129,22 @@ def test_vision_robot_centroid_equals_the_worlds() -> None:
             np.testing.assert_allclose(robot, world, rtol=0, atol=1e-12)
     assert centroid_px(np.zeros((8, 8), bool)) is None
     assert world_camera.centroid_px(np.zeros((8, 8), bool)) is None
+
+
+@pytest.mark.parametrize("resolution_px", [128, 512])
+def test_vision_reads_the_pixels_per_side_off_its_images(resolution_px: int) -> None:
+    """Cameras of another resolution: the robot scaled their centroids as 256-px images and
+    placed the ball a metre off (no hit at 128 or 512 px); the images say their size."""
+    from juggler.experiments.juggle import juggle
+    from juggler.experiments.parallel import Executor
+    from juggler.interface import CameraFrame
+    from juggler.learning import NoLearner
+    from juggler.world.params import apply_settings, load_world
+
+    world = apply_settings(load_world("ideal"), (f"cameras.resolution_px={resolution_px}",))
+    runs = juggle(world, NoLearner, runs=2, max_hits=5, seed=0, executor=Executor(1))
+    assert [run.hits for run in runs] == [5, 5]
+    vision = Vision(RobotConfig())
+    frame = CameraFrame("x", 0.0, np.zeros((resolution_px, resolution_px), dtype=bool))
+    vision.add_frame(frame)
+    assert vision.metres_per_px == RobotConfig().camera_field_of_view_m / resolution_px

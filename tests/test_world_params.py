@@ -218,6 +218,10 @@ def test_params_dependent_limits_are_described() -> None:
         "release.position_m": "over the paddle: |x| and |y| below paddle.size_m / 2",
         "arm.encoder_counts_per_rev": "0 (exact) or at least 1024",
         "cameras.radial_distortion": "(0, 0) with cameras.renderer = 'mujoco'",
+        "paddle.contact_stiffness": "its contact, pi / sqrt(k), at least 10 "
+                                    "simulation.timestep_s",
+        "cameras.frame_rate_hz": "at most 1 / simulation.control_period_s (an exposure is "
+                                 "taken on a control tick)",
     }
 
 
@@ -302,3 +306,21 @@ the same version, as IDEAL_HASH's history says."""
 def test_params_builtin_world_values_are_pinned_to_its_version(world: str) -> None:
     params = load_world(world)
     assert (params.version, params.parameter_hash()) == BUILTIN_VERSIONS_AND_HASHES[world]
+
+
+
+@pytest.mark.parametrize(("settings", "fragment"), [
+    (["paddle.contact_stiffness=1e7", "simulation.timestep_s=0.0005"],
+     "its contact (pi / sqrt(k) = 0.99 ms) spans 2.0 physics steps"),
+    (["simulation.timestep_s=0.001"], "spans 5.7 physics steps"),
+    (["cameras.frame_rate_hz=200", "simulation.control_period_s=0.01",
+      "simulation.timestep_s=0.0001"], "frame_rate_hz = 200.0: expected at most 1 / "
+                                       "simulation.control_period_s = 100 Hz"),
+])
+def test_params_numerics_that_cannot_hold_are_refused(settings: list[str],
+                                                      fragment: str) -> None:
+    """A contact of 2 steps threw the ball up with e = 1.48 (measured on ideal; 5.7 steps gave
+    0.78 for 0.72), and frames faster than the control ticks fell ever further behind."""
+    with pytest.raises(WorldParameterError, match=re.escape(fragment)):
+        apply_settings(load_world("ideal"), settings)
+    assert apply_settings(load_world("ideal"), ["paddle.contact_stiffness=1e6"])  # 31 steps

@@ -19,7 +19,7 @@ from juggler.world.params import (
     load_world,
 )
 
-PERIODS = ("simulation.timestep_s=0.002", "simulation.control_period_s=0.002")
+PERIODS = ("simulation.timestep_s=0.0005", "simulation.control_period_s=0.0005")
 
 
 def _invoke(*args: str) -> Result:
@@ -38,7 +38,7 @@ def test_settings_tied_by_a_rule_apply_in_either_order() -> None:
     lab = load_world("lab1989")
     for order in (PERIODS, PERIODS[::-1]):
         world = apply_settings(lab, order)
-        assert world.simulation.timestep_s == world.simulation.control_period_s == 0.002
+        assert world.simulation.timestep_s == world.simulation.control_period_s == 0.0005
 
 
 def test_cli_settings_tied_by_a_rule_run_in_either_order() -> None:
@@ -48,7 +48,7 @@ def test_cli_settings_tied_by_a_rule_run_in_either_order() -> None:
         assert result.exit_code == 0, (order, result.output, result.exception)
         start = result.stdout.index("{")
         assert json.loads(result.stdout[start:])["world"] == (
-            "lab1989 (simulation.control_period_s=0.002, simulation.timestep_s=0.002)")
+            "lab1989 (simulation.control_period_s=0.0005, simulation.timestep_s=0.0005)")
 
 
 def test_settings_breaking_a_rule_together_name_the_setting_responsible() -> None:

@@ -7,7 +7,10 @@ The paper's vision model: threshold the image, average the locations of the brig
 
     r_c . (p - o_c) = s (u_c - u0),    d_c . (p - o_c) = s (v_c - v0)
 
-with ``s`` metres per pixel and ``(u0, v0)`` the image centre. The four equations of the two
+with ``s`` metres per pixel and ``(u0, v0)`` the image centre. The pixels per side are read
+off the images themselves (a camera of 512 px delivers 512 x 512 images); the field of view
+and the cameras' nominal poses are the robot's configuration, and a world whose cameras
+differ from them has a calibration error the robot does not know of. The four equations of the two
 cameras are solved by least squares, ``p = A^+ b`` (A is constant, so A^+ is precomputed).
 The true cameras have perspective and pose errors; this model does not know.
 """
@@ -56,8 +59,8 @@ class Vision:
     """The robot's orthographic two-camera vision model."""
 
     def __init__(self, config: RobotConfig) -> None:
-        self.metres_per_px = config.camera_field_of_view_m / config.camera_resolution_px
-        self.image_centre_px = np.full(2, 0.5 * config.camera_resolution_px)
+        self._field_of_view_m = config.camera_field_of_view_m
+        self._set_resolution(config.camera_resolution_px)
         rows, offsets = [], []
         for name in geometry.CAMERAS:
             centre, axes = geometry.camera_nominal_pose(name)
@@ -67,8 +70,14 @@ class Vision:
         self._pinv = np.linalg.pinv(np.array(rows))
         self._offset_pairs = [(float(offsets[i]), float(offsets[i + 1]))
                               for i in range(0, len(offsets), 2)]
-        self._image_centre = tuple(self.image_centre_px.tolist())
         self._waiting: dict[float, dict[str, np.ndarray | None]] = {}
+
+    def _set_resolution(self, resolution_px: int) -> None:
+        """Scale and centre for images of ``resolution_px`` pixels a side."""
+        self.resolution_px = resolution_px
+        self.metres_per_px = self._field_of_view_m / resolution_px
+        self.image_centre_px = np.full(2, 0.5 * resolution_px)
+        self._image_centre = tuple(self.image_centre_px.tolist())
 
     def locate(self, centroids: dict[str, np.ndarray]) -> np.ndarray:
         """Ball position (3,) from the two cameras' centroids (u, v) in pixels."""
@@ -85,6 +94,8 @@ class Vision:
     def add_frame(self, frame: CameraFrame) -> tuple[float, np.ndarray] | None:
         """Take one frame; when both cameras' frames of an instant are in, return
         ``(timestamp_s, position_m)`` (None if the ball was not seen in both)."""
+        if frame.image.shape[1] != self.resolution_px:  # the images say how many pixels
+            self._set_resolution(frame.image.shape[1])
         slot = self._waiting.setdefault(frame.timestamp_s, {})
         slot[frame.camera] = centroid_px(frame.image)
         if len(slot) < len(geometry.CAMERAS):

@@ -59,6 +59,10 @@ WHOLE_NUMBER_TOLERANCE = 1e-9
 rounding error of dividing decimal times (~1e-16 relative), far below any real mismatch."""
 
 
+MIN_CONTACT_STEPS = 10
+"""The fewest physics steps a ball-paddle contact (about pi / sqrt(contact_stiffness) s) may
+span: fewer, and the spring-damper is integrated wrongly (measured on ideal: at 5.7 steps
+the restitution 0.72 came out 0.78, at 2 steps 1.48, the ball gaining energy)."""
 BUMPS_MAX = 16
 """Most dents and bumps a paddle may have (``paddle.bumps``): enough for a worn face."""
 BUMP_AMPLITUDE_MAX_M = 0.005
@@ -259,7 +263,10 @@ class PaddleParams(_Section):
                             doc="ball-paddle sliding friction; > 0 makes oblique hits spin the "
                                 "ball (0 = frictionless)")
     contact_stiffness: float = param(3e5, unit="1/s^2", low=5e4, high=1e7,
-                                     doc="contact spring stiffness per unit mass (solref -k)")
+                                     doc="contact spring stiffness per unit mass (solref -k); "
+                                         "a contact lasts about pi / sqrt(k) s",
+                                     limit=f"its contact, pi / sqrt(k), at least "
+                                           f"{MIN_CONTACT_STEPS} simulation.timestep_s")
     surface_curvature_per_m: tuple[float, float] = param(
         (0.0, 0.0), unit="1/m", low=-2.0, high=2.0, length=2,
         doc="curvature of the paddle surface along x and along y (height c x^2 / 2): > 0 is "
@@ -382,23 +389,32 @@ class CameraParams(_Section):
     projection: str = param("orthographic", unit="-", choices=("orthographic", "perspective"),
                             doc="true image formation (the robot always assumes orthographic)")
     renderer: str = param("analytic", unit="-", choices=("analytic", "mujoco"),
-                          doc="how frames are made: analytic rasterizer or MuJoCo's OpenGL")
+                          doc="how frames are made: analytic rasterizer or MuJoCo's OpenGL "
+                              "(which draws no pixel noise)")
     distance_m: float = param(geometry.CAMERA_DISTANCE_M, unit="m", low=1.0, high=20.0,
                               doc="distance of each camera from the paddle centre")
     height_m: float = param(geometry.CAMERA_HEIGHT_M, unit="m", low=-1.0, high=3.0,
                             doc="height of the optical axis above the paddle")
     resolution_px: int = param(geometry.CAMERA_RESOLUTION_PX, unit="px", low=32, high=2048,
-                               doc="image side (square images)")
+                               doc="image side (square images; the robot reads it off "
+                                   "the images)")
     field_of_view_m: float = param(geometry.CAMERA_FIELD_OF_VIEW_M, unit="m", low=0.5, high=10.0,
-                                   doc="vertical extent of the view at the paddle centre")
+                                   doc="vertical extent of the view at the paddle centre "
+                                       "(the robot's vision assumes the nominal 2.2 m: another "
+                                       "value is a calibration error it does not know of)")
     frame_rate_hz: float = param(geometry.CAMERA_FRAME_RATE_HZ, unit="Hz", low=1.0,
-                                 high=1000.0, doc="frame rate")
+                                 high=1000.0, doc="frame rate",
+                                 limit="at most 1 / simulation.control_period_s (an exposure "
+                                       "is taken on a control tick)")
     latency_s: float = param(0.0, unit="s", low=0.0, high=0.2,
                              doc="delay from exposure to delivery of a frame")
     timestamp_offset_s: float = param(0.0, unit="s", low=-0.1, high=0.1,
                                       doc="error of the frame timestamp (stamp - exposure)")
     pixel_noise_std: float = param(0.0, unit="1", low=0.0, high=1.0, random=True,
-                                   doc="sensor noise added to pixel brightness before threshold")
+                                   doc="sensor noise added to pixel brightness before threshold, "
+                                       "over a box 3 px beyond the ball's image (edge pixels "
+                                       "flip; the background stays black); analytic renderer "
+                                       "only")
     pose_error_x_camera: tuple[float, ...] = param(
         (0.0,) * 6, unit="m, rad", low=-0.5, high=0.5, length=6,
         doc="camera viewing along -y: position error (x, y, z) then rotation (roll, pitch, yaw)")
@@ -448,6 +464,22 @@ class WorldParams:
             raise WorldParameterError(
                 f"[release] height_m = {self.release.height_m!r}: expected more than the "
                 f"ball radius {self.ball_radius_m} m")
+        steps = math.pi / math.sqrt(self.paddle.contact_stiffness) / self.simulation.timestep_s
+        if steps < MIN_CONTACT_STEPS:
+            # Fewer steps than that and the contact's damping is integrated wrongly: measured,
+            # 1e7 1/s^2 at 0.5 ms (2 steps) threw the ball up with e = 1.48.
+            raise WorldParameterError(
+                f"[paddle] contact_stiffness = {self.paddle.contact_stiffness!r}: its contact "
+                f"(pi / sqrt(k) = {1000 * math.pi / math.sqrt(self.paddle.contact_stiffness):.2g}"
+                f" ms) spans {steps:.1f} physics steps of simulation.timestep_s = "
+                f"{self.simulation.timestep_s!r}; expected at least {MIN_CONTACT_STEPS}: lower "
+                f"the stiffness or the step")
+        if self.cameras.frame_rate_hz * self.simulation.control_period_s > 1.0 + 1e-9:
+            raise WorldParameterError(
+                f"[cameras] frame_rate_hz = {self.cameras.frame_rate_hz!r}: expected at most "
+                f"1 / simulation.control_period_s = {1.0 / self.simulation.control_period_s:g} "
+                "Hz (an exposure is taken on a control tick; faster, the frames fall ever "
+                "further behind)")
         half = 0.5 * self.paddle.size_m
         if any(abs(v) >= half for v in self.release.position_m):
             # Beside the paddle the ball falls past it: no drop test, no run can start.
