@@ -93,9 +93,10 @@ def friendly_errors(fn: Callable) -> Callable:
             if fault is None or os.environ.get("JUGGLER_TRACEBACK"):
                 raise  # juggler's own bug, or the whole traceback asked for
             # The user's learner failed: its frames, not juggler's, are what to debug.
+            message = (f"juggler: error: {fault}\n(JUGGLER_TRACEBACK=1 shows the whole "
+                       "traceback.)")
             kept = _fault_hint() if callable(_fault_hint) else None
-            click.echo(f"juggler: error: {fault}\n(JUGGLER_TRACEBACK=1 shows the whole "
-                       f"traceback.){chr(10) + kept if kept else ''}", err=True)
+            click.echo(message + (f"\n{kept}" if kept else ""), err=True)
             sys.exit(1)
 
     return wrapper
