@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import tomllib
 from importlib import resources
@@ -324,3 +325,15 @@ def test_params_numerics_that_cannot_hold_are_refused(settings: list[str],
     with pytest.raises(WorldParameterError, match=re.escape(fragment)):
         apply_settings(load_world("ideal"), settings)
     assert apply_settings(load_world("ideal"), ["paddle.contact_stiffness=1e6"])  # 31 steps
+
+
+
+def test_params_minus_zero_is_zero() -> None:
+    """``-0.0`` and ``0.0`` simulate alike: they are stored alike, and hash alike."""
+    lab = load_world("lab1989")
+    same = apply_settings(lab, ["paddle.surface_curvature_per_m=[-0.0, 0.15]",
+                                "cameras.latency_s=-0.0"])
+    assert same.paddle.surface_curvature_per_m == (0.0, 0.15)
+    assert math.copysign(1.0, same.paddle.surface_curvature_per_m[0]) == 1.0
+    assert math.copysign(1.0, same.cameras.latency_s) == 1.0
+    assert same.parameter_hash() == apply_settings(lab, ["cameras.latency_s=0.0"]).parameter_hash()

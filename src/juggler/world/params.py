@@ -119,7 +119,8 @@ def param(
 
 def _checked_value(section: str, f: dataclasses.Field, value: Any) -> Any:
     """Validate one value against a field's type and range; return the value as stored
-    (floats as float, vectors as tuples of floats).
+    (floats as float, vectors as tuples of floats; ``-0.0`` as ``0.0``, so that the two,
+    which simulate alike, hash alike).
 
     Raises :class:`WorldParameterError` ``[section]: key = value: expected ...``, with the
     value as it was given (a TOML list shows as a list).
@@ -156,7 +157,7 @@ def _checked_value(section: str, f: dataclasses.Field, value: Any) -> Any:
                     raise fail("each row within [" + ", ".join(f"{a}..{b}" for a, b
                                                               in zip(lows, highs, strict=True))
                                + f"]{unit}")
-            checked.append(tuple(float(x) for x in row))
+            checked.append(tuple(float(x) + 0.0 for x in row))
         return tuple(checked)
     if meta.get("choices"):
         if value not in meta["choices"]:
@@ -174,7 +175,7 @@ def _checked_value(section: str, f: dataclasses.Field, value: Any) -> Any:
             raise fail("a finite number") from None
         for x in vector:
             in_range(x)
-        return tuple(float(x) for x in vector)
+        return tuple(float(x) + 0.0 for x in vector)
     integer = f.type in ("int", int)
     if not is_number(value):
         raise fail("an integer" if integer else "a number" + unit)
@@ -183,7 +184,7 @@ def _checked_value(section: str, f: dataclasses.Field, value: Any) -> Any:
     if not math.isfinite(value):
         raise fail("a finite number")
     in_range(value)
-    return int(value) if integer else float(value)
+    return int(value) if integer else float(value) + 0.0
 
 
 class _Section:
