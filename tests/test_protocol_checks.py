@@ -11,12 +11,12 @@ from juggler.experiments.protocol import (
     LearningStage,
     checks,
     ratio_text,
-    vector_text,
 )
 from juggler.experiments.results import (
     RunLengthStats,
     ratio_confidence_interval,
     run_length_stats,
+    vec,
 )
 from juggler.task import TARGET
 
@@ -94,7 +94,7 @@ def test_learned_aim_must_oppose_the_initial_error_in_every_component(
         error: tuple, offset: tuple, passed: bool) -> None:
     check = _checks(first=_stage(first_error=error, learned_offset=offset))[NAMES[1]]
     assert check.passed is passed
-    assert check.measured == f"error {vector_text(error)} m, aim - target {vector_text(offset)} m"
+    assert check.measured == f"error {vec(error)} m, aim - target {vec(offset)} m"
 
 
 @pytest.mark.parametrize(("second_error", "passed"), [
@@ -109,7 +109,7 @@ def test_first_hit_aim_does_not_transfer_when_the_second_hit_error_exceeds_sigma
         second_error: tuple, passed: bool) -> None:
     check = _checks(second=_stage(first_error=second_error))[NAMES[2]]
     assert check.passed is passed
-    assert check.measured.endswith(f"against σ {vector_text(SIGMA)} m")
+    assert check.measured.endswith(f"against σ {vec(SIGMA)} m")
 
 
 def test_the_non_transfer_rule_uses_the_sigma_it_is_given() -> None:

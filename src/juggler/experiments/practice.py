@@ -60,11 +60,10 @@ from juggler.learning.stability import (
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams, apply_overrides, apply_settings
 
-IDENTITY_KEYS = ("world", "world_version", "world_hash", "learner", "seed", "juggler_version",
-                 "learner_sources")
+IDENTITY_KEYS = ("world", "world_version", "world_hash", "learner", "seed", "juggler_version")
 """What a resumed session must share with the store's: a store from another world, learner,
-seed or juggler version, or whose user learner's file has changed since (``learner_sources``),
-is refused."""
+seed or juggler version is refused, and so is one whose user learner's file has changed since
+(``learner_sources``, checked by :func:`check_same_sources`)."""
 RUNS_PER_HIT = 10
 """Default bound on runs: ``RUNS_PER_HIT * hits`` (at most ``MAX_DEFAULT_RUNS``). A world
 where the robot never gets a hit measured (every swing refused, say) would otherwise practise
@@ -312,10 +311,11 @@ def check_same_session(store: ExperienceStore, params: WorldParams,
                        identity: dict[str, Any]) -> None:
     """Refuse (``SessionMismatchError``) a store whose session is not ``identity``'s
     (:func:`session_identity` of ``params``): another world by name or version, then by
-    the parameters that differ, then the rest of ``IDENTITY_KEYS``."""
+    the parameters that differ, then the rest of ``IDENTITY_KEYS``, then the user learner's
+    files (:func:`check_same_sources`)."""
     store.check_session(identity, ("world", "world_version"))
     _check_same_world(store, params)
-    store.check_session(identity, tuple(k for k in IDENTITY_KEYS if k != "learner_sources"))
+    store.check_session(identity, IDENTITY_KEYS)
     check_same_sources(store, identity["learner_sources"])
 
 

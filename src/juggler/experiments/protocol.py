@@ -29,7 +29,6 @@ from dataclasses import asdict, dataclass, field, fields
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 import juggler
 from juggler import geometry
@@ -45,6 +44,7 @@ from juggler.experiments.results import (
     interval_text,
     ratio_confidence_interval,
     run_length_stats,
+    vec,
 )
 from juggler.learning import (
     ByHitIndex,
@@ -670,11 +670,6 @@ def ratio_text(juggling: Mapping[str, RunLengthStats], top: str, bottom: str, *,
     return text
 
 
-def vector_text(vector: ArrayLike) -> str:
-    """``(-0.141, +0.261, +0.126)``: a vector in metres as the report writes one, to the mm."""
-    return "(" + ", ".join(f"{round(float(v), 3) + 0.0:+.3f}" for v in np.asarray(vector)) + ")"
-
-
 def checks(*, first: LearningStage, second: LearningStage,
            juggling: dict[str, RunLengthStats], sigma: np.ndarray,
            seed: int | np.random.SeedSequence = 0) -> tuple[Check, ...]:
@@ -710,12 +705,12 @@ def checks(*, first: LearningStage, second: LearningStage,
     e0 = np.asarray(first.iterations[0].error)
     learned = np.asarray(first.learned_aim) - np.asarray(TARGET)
     add("learned first-hit aim opposes the initial error", "sign(aim - target) = -sign(error)",
-        f"error {vector_text(e0)} m, aim - target {vector_text(learned)} m",
+        f"error {vec(e0)} m, aim - target {vec(learned)} m",
         bool(np.all(np.sign(learned) == -np.sign(e0))))
     e_second = np.asarray(second.iterations[0].error)
     add("first-hit aim does not transfer to the second hit",
         "the second hit's first error > σ on some axis",
-        f"{vector_text(e_second)} m against σ {vector_text(sigma)} m",
+        f"{vec(e_second)} m against σ {vec(sigma)} m",
         bool(np.any(np.abs(e_second) > sigma)))
     none, const = juggling["none"].mean, juggling["constant"].mean
     # Not run (too few practice hits to fit): counts as no hits, so the checks fail.

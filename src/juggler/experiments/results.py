@@ -15,6 +15,7 @@ rose). The ground-truth columns are for evaluation only; learners see
 from __future__ import annotations
 
 import dataclasses
+import math
 import re
 import warnings
 from collections.abc import Iterable, Sequence
@@ -197,6 +198,26 @@ class UnseenErrors:
 def counted(n: int, noun: str) -> str:
     """``1 run``, ``2 runs``: a count and its noun, plural but for one (nouns taking an s)."""
     return f"{n} {noun}" if n == 1 else f"{n} {noun}s"
+
+
+DASH = "–"
+"""A value that is not there (not given, not run, not finite), in tables and texts."""
+
+
+def num(value: float | None, digits: int = 3) -> str:
+    """``value`` with ``digits`` decimals, ``DASH`` for None or a non-finite value."""
+    if value is None or not math.isfinite(value):
+        return DASH
+    text = f"{value:.{digits}f}"
+    # "-0.000" reads as a sign that is not there.
+    if text.startswith("-") and float(text) == 0.0:
+        text = text[1:]
+    return text
+
+
+def vec(values: Sequence[float], digits: int = 3) -> str:
+    """A task vector as ``(x, y, z)`` with ``digits`` decimals."""
+    return "(" + ", ".join(num(v, digits) for v in values) + ")"
 
 
 def millimetres(vector: Sequence[float] | None) -> str:

@@ -206,13 +206,8 @@ def _check_copyable(spec: str, learner: Any) -> None:
     from a copy of it, and ``--jobs`` and Dask send it by cloudpickle."""
     try:
         copy.deepcopy(learner)
-        for name in ("joblib.externals.cloudpickle", "cloudpickle"):
-            try:
-                cloudpickle = importlib.import_module(name)
-            except ImportError:
-                continue
+        for cloudpickle in _cloudpickles()[:1]:
             cloudpickle.dumps(learner)
-            break
     except Exception as exc:
         raise LearnerSpecError(
             f"Learner {spec!r} cannot be copied ({type(exc).__name__}: {exc}): every run "
@@ -311,13 +306,20 @@ def _pickle_by_value(module) -> None:
     """Let a user's learner travel to worker processes and cluster nodes that cannot import
     its module (a file beside the user): cloudpickle, which joblib's workers and Dask use,
     then sends the class itself rather than a reference to it."""
-    for name in ("joblib.externals.cloudpickle", "cloudpickle"):
-        try:
-            cloudpickle = importlib.import_module(name)
-        except ImportError:
-            continue
+    for cloudpickle in _cloudpickles():
         if module.__name__ not in cloudpickle.list_registry_pickle_by_value():
             cloudpickle.register_pickle_by_value(module)
+
+
+def _cloudpickles() -> list:
+    """The cloudpickles installed: joblib's own copy (its workers') and the package (Dask's)."""
+    found = []
+    for name in ("joblib.externals.cloudpickle", "cloudpickle"):
+        try:
+            found.append(importlib.import_module(name))
+        except ImportError:
+            continue
+    return found
 
 
 def make_learner(spec: str, **params: Any) -> Learner:

@@ -19,20 +19,20 @@ from juggler.experiments.protocol import (
     ratio_text,
 )
 from juggler.experiments.report.tables import (
-    DASH,
     duration,
     integer,
-    num,
     ratio,
     run_lengths,
     table,
-    vec,
 )
 from juggler.experiments.results import (
+    DASH,
     RunLengthStats,
     interval_text,
+    num,
     pooled_run_length_stats,
     session_interval_text,
+    vec,
 )
 from juggler.learning import ErrorMap
 from juggler.learning.stability import convergence_text

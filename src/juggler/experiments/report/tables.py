@@ -6,28 +6,9 @@ non-finite statistic) is shown as ``DASH``.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 
-from juggler.experiments.results import RunLengthStats, interval_text
-
-DASH = "–"
-
-
-def num(value: float | None, digits: int = 3) -> str:
-    """``value`` with ``digits`` decimals, ``DASH`` for None or a non-finite value."""
-    if value is None or not math.isfinite(value):
-        return DASH
-    text = f"{value:.{digits}f}"
-    # "-0.000" reads as a sign that is not there.
-    if text.startswith("-") and float(text) == 0.0:
-        text = text[1:]
-    return text
-
-
-def vec(values: Sequence[float], digits: int = 3) -> str:
-    """A task vector as ``(x, y, z)`` with ``digits`` decimals."""
-    return "(" + ", ".join(num(v, digits) for v in values) + ")"
+from juggler.experiments.results import DASH, RunLengthStats, interval_text
 
 
 def integer(value: int | None) -> str:
