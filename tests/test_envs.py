@@ -332,7 +332,8 @@ def test_envs_cem_example_runs_with_a_tiny_budget() -> None:
 
 # ---------------------------------------------------------------------- learners as policies
 def _drive(env, policy, world_seed: int) -> tuple[list[np.ndarray], dict]:
-    obs, _ = env.reset(seed=0, options={"world_seed": world_seed})
+    obs, info = env.reset(seed=0, options={"world_seed": world_seed})
+    policy.reset(info)
     aims = []
     while True:
         obs, _, terminated, truncated, info = env.step(policy.act(obs))
@@ -363,6 +364,36 @@ def test_learner_policy_drives_the_env_as_the_runner_does() -> None:
     assert policy.learned == sum(row.executed and row.result is not None for row in run.rows)
 
 
+def test_learner_policy_seeds_an_exploring_learner_as_the_runner_does(tmp_path,
+                                                                    monkeypatch) -> None:
+    """A learner drawing from ``self.rng`` makes the runner's aims to the bit through the env,
+    once ``policy.reset(info)`` has given it the episode's generator; two episodes of other
+    world seeds draw other numbers, and the same world seed again the same ones."""
+    from conftest import EXPLORING_LEARNER
+
+    from juggler.envs import LearnerPolicy
+    from juggler.experiments.runner import run_episode
+    from juggler.learning import make_learner
+    from juggler.world.lab import Lab
+    from juggler.world.params import load_world
+
+    (tmp_path / "exploring_env.py").write_text(EXPLORING_LEARNER)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    env = PaddleAimEnv("lab1989", max_hits=6)
+    episodes = {}
+    for world_seed in (3, 4, 3):
+        policy = LearnerPolicy("exploring_env:Exploring", learn=False)
+        episodes.setdefault(world_seed, []).append(np.array(_drive(env, policy, world_seed)[0]))
+    env.close()
+    run = run_episode(Lab(load_world("lab1989")), make_learner("exploring_env:Exploring"),
+                      seed=3, max_hits=6)
+    # The env stops at its cap of 6 hits; the runner's run goes on to the hit after.
+    assert len(episodes[3][0]) == 6 and run.hits == 6
+    np.testing.assert_array_equal(episodes[3][0], np.array([row.aim for row in run.rows[:6]]))
+    np.testing.assert_array_equal(episodes[3][0], episodes[3][1])
+    assert not np.array_equal(episodes[3][0][0], episodes[4][0][0])
+
+
 def test_learner_policy_frozen_and_checked() -> None:
     from juggler.envs import LearnerPolicy
     from juggler.learning import ConstantCorrectionLearner
@@ -370,7 +401,12 @@ def test_learner_policy_frozen_and_checked() -> None:
     learner = ConstantCorrectionLearner(initial_correction=(0.05, -0.02, 0.0))
     policy = LearnerPolicy(learner, learn=False)
     env = PaddleAimEnv("ideal", max_hits=4)
-    obs, _ = env.reset(seed=1)
+    obs, reset_info = env.reset(seed=1)
+    with pytest.raises(RuntimeError, match=r"call policy.reset\(info\)"):
+        policy.act(obs)
+    with pytest.raises(ValueError, match="takes the info dict that env.reset returns"):
+        policy.reset({"world": "ideal"})
+    policy.reset(reset_info)
     np.testing.assert_allclose(policy.act(obs), (-0.05, 0.02, 0.0))
     _, _, _, _, info = env.step(policy.act(obs))
     record = policy.observe(info)
@@ -393,6 +429,7 @@ def test_learner_policy_frozen_and_checked() -> None:
         LearnerPolicy(ConstantCorrectionLearner)  # the class, not an instance
     # A policy on another target than the environment's would learn shifted results.
     other = LearnerPolicy("none", target=(0.0, 0.0, 1.2))
+    other.reset(reset_info)
     other.act(obs)
     with pytest.raises(ValueError, match=r"environment's target is \[0.0, 0.0, 1.0\], this "
                                          r"policy's \[0.0, 0.0, 1.2\]"):
@@ -407,8 +444,9 @@ def test_learner_policy_takes_a_learner_that_only_has_the_contracts_methods() ->
 
     duck = SimpleNamespace(is_fitted=True, update=None, reset=None, fit=None,
                            propose_aim=lambda target, state: np.subtract(target, (0.01, 0, 0)))
-    np.testing.assert_allclose(LearnerPolicy(duck).act(np.r_[1.0, np.zeros(8)]),
-                               (-0.01, 0.0, 0.0))
+    policy = LearnerPolicy(duck)
+    policy.reset({"world_seed": 0})  # a duck has no generator to seed: left as it is
+    np.testing.assert_allclose(policy.act(np.r_[1.0, np.zeros(8)]), (-0.01, 0.0, 0.0))
 
 
 def test_envs_impossible_targets_are_refused_when_made() -> None:

@@ -10,6 +10,7 @@ your offset``) in the environment:
     env = gym.make("juggler/PaddleAim-v0", world="lab1989")
     policy = LearnerPolicy("rls")                 # learns online from every measured hit
     obs, info = env.reset(seed=0)
+    policy.reset(info)                            # the learner's generator for this episode
     while True:
         obs, reward, terminated, truncated, info = env.step(policy.act(obs))
         policy.observe(info)
@@ -21,6 +22,11 @@ It sees what the environment's observation and ``info`` give the robot: the stat
 clipping) and the result it measured (``info["measured_error_m"]`` plus the target); it never
 reads ``info["ground_truth"]``. It learns, like the episode runner's online learning, from a
 hit that was executed and measured, and from nothing else.
+
+``reset(info)`` after each ``env.reset`` gives the learner (:attr:`Learner.rng`) the
+generator the episode runner gives a run of the same world seed (``info["world_seed"]``), so
+a learner that explores draws the same numbers here as in ``juggler juggle``, and the same on
+every rerun. ``act`` refuses to run before the first ``reset``.
 """
 
 from __future__ import annotations
@@ -31,7 +37,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from juggler import task
-from juggler.experiments.runner import choose_aim
+from juggler.experiments.runner import choose_aim, seed_learner
 from juggler.learning import Learner, make_learner
 from juggler.learning.records import HitRecord, HitState
 from juggler.learning.registry import CONTRACT
@@ -80,7 +86,20 @@ class LearnerPolicy:
         self.target = task.checked_target(target)
         self.aimed_at_target = 0
         self.learned = 0
+        self.world_seed: int | None = None
+        """The world seed of the episode the learner was last seeded for (None: not yet)."""
         self._state: HitState | None = None
+
+    def reset(self, info: dict[str, Any]) -> None:
+        """Start an episode, from ``env.reset``'s ``info``: seed the learner's generator from
+        its ``world_seed``, as the episode runner seeds a run's (``runner.seed_learner``).
+        What the learner has learned is kept: online learning goes on across episodes."""
+        if not isinstance(info, dict) or "world_seed" not in info:
+            raise ValueError("LearnerPolicy.reset takes the info dict that env.reset returns "
+                             f"(with its 'world_seed'), got {info!r}")
+        self.world_seed = int(info["world_seed"])
+        self._state = None
+        seed_learner(self.learner, self.world_seed)
 
     @staticmethod
     def state_of(observation: ArrayLike) -> HitState:
@@ -91,6 +110,9 @@ class LearnerPolicy:
 
     def act(self, observation: ArrayLike) -> np.ndarray:
         """The action for the due hit: the learner's aim less the target (m), shape (3,)."""
+        if self.world_seed is None:
+            raise RuntimeError("call policy.reset(info) with env.reset's info before the "
+                               "first act(): it seeds the learner for the episode")
         state = self.state_of(observation)
         self._state = state
         aim, at_target = choose_aim(self.learner, self.target, state)
