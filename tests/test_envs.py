@@ -323,7 +323,7 @@ def test_envs_cem_example_runs_with_a_tiny_budget() -> None:
     assert out.returncode == 0, out.stderr
     assert "before (aim = target): hits per episode [3]: mean 3.00 (no CI: one run)" in (
         out.stdout), out.stdout
-    assert "1 of 1 runs reached the cap of 3" in out.stdout, out.stdout
+    assert "1 of 1 run reached the cap of 3" in out.stdout, out.stdout
     assert "after: hits per episode" in out.stdout, out.stdout
     refused = subprocess.run([sys.executable, str(script), "--max-hits", "1"],
                              capture_output=True, text=True, env=env, timeout=120)

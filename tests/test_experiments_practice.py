@@ -22,6 +22,7 @@ import juggler
 from juggler.cli import main
 from juggler.experiments.practice import evaluate, practice
 from juggler.experiments.store import (
+    HIT_COLUMNS,
     ROBOT_COLUMNS,
     TRUTH_COLUMNS,
     ExperienceStore,
@@ -431,6 +432,32 @@ def _interrupted_copy(path: Path, tmp_path: Path, keep_learned: int) -> Path:
         db.execute("DELETE FROM runs WHERE run = ?", (last,))
     db.close()
     return copy
+
+
+def test_a_resumed_run_that_replays_otherwise_than_stored_is_refused(uninterrupted, lab1989,
+                                                                     tmp_path) -> None:
+    """Resuming juggles a killed session's last run again from its drop and checks each hit
+    it already holds: one that comes out otherwise (here a stored result altered) is refused,
+    naming run and hit, and the store keeps what it held; the same hit unaltered is not
+    written twice (``add_hit`` is False)."""
+    path, _ = uninterrupted
+    copy = _interrupted_copy(path, tmp_path, keep_learned=1)
+    with sqlite3.connect(copy) as db:
+        run, hit = db.execute("SELECT run, MIN(hit) FROM hits WHERE run = (SELECT MAX(run) "
+                              "FROM hits) AND result_x_m IS NOT NULL").fetchone()
+        db.execute("UPDATE hits SET result_x_m = result_x_m + 0.001 WHERE run = ? AND hit = ?",
+                   (run, hit))
+    db.close()
+    before = _hits(copy)
+    with pytest.raises(StoreError, match=f"run {run} hit {hit} replayed differently from what "
+                                         "was stored"):
+        practice(lab1989, make_learner("polynomial"), hits=HITS + 5, seed=SEED,
+                 store_path=copy, resume=True)
+    assert _hits(copy) == before
+    with ExperienceStore.open(path) as store:
+        (first,) = [dict(zip(HIT_COLUMNS, row[1:], strict=True)) for row in _hits(path)[:1]]
+        assert store.add_hit(first) is False
+    assert _hits(path)[:1] == [(1, *first.values())]
 
 
 def test_a_session_with_a_smaller_goal_is_the_start_of_one_with_a_larger(

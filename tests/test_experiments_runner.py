@@ -139,3 +139,21 @@ def test_runner_a_stalled_run_ends_without_a_cap_that_binds(lab: Lab) -> None:
     assert episode.result().hits == 0
     with pytest.raises(ValueError, match="stall_timeout_s must be > 0"):
         Episode(lab, seed=0, max_hits=5, stall_timeout_s=0.0)
+
+
+def test_juggling_run_learns_on_a_copy_and_leaves_the_callers_learner_as_it_was() -> None:
+    """Every experiment maps ``juggling_run`` over one learner object (soak, juggle): with
+    ``--jobs 1`` the runs would otherwise share it, each learning on from the last, where the
+    workers of ``--jobs 2`` each get a copy, and a library caller's learner would change."""
+    from juggler.experiments.parallel import juggling_run
+    from juggler.learning import make_learner
+    from juggler.world.params import load_world
+
+    params = load_world("lab1989")
+    learner = make_learner("constant")
+    seed = np.random.SeedSequence(0, spawn_key=(0,))
+    first = juggling_run(params, learner, seed, 5, online_learning=True)
+    assert sum(row.record() is not None for row in first.rows) >= 1  # it learned in the run
+    assert learner.iterations_ == 0 and not np.any(learner.correction_)  # ... on its copy
+    again = juggling_run(params, learner, seed, 5, online_learning=True)
+    assert [row.aim for row in again.rows] == [row.aim for row in first.rows]

@@ -152,7 +152,7 @@ def test_ratio_text_gives_the_ratio_its_bootstrap_interval() -> None:
     ratio, and a capped numerator makes the ratio a lower bound."""
     from juggler.experiments.protocol import RATIO_STREAM
 
-    none, constant = [1, 2, 3, 2, 1], [5, 6, 7, 8, 9]
+    none, constant = [1, 2, 3, 2, 1] * 2, [5, 6, 7, 8, 9] * 2
     juggling = {"none": _stats(none), "constant": _stats(constant),
                 "state_based": _stats([30, 100, 100, 60], max_hits=100)}
     one = checks(first=_stage(), second=_stage(first_error=(0.2, 0.0, 0.0)),
@@ -166,7 +166,8 @@ def test_ratio_text_gives_the_ratio_its_bootstrap_interval() -> None:
                    juggling=juggling, sigma=SIGMA, seed=7)
     assert [c.measured for c in again] == [c.measured for c in one]
     assert ratio_confidence_interval([1, 2], [0, 0], seed=0) is None  # no denominator
-    assert ratio_confidence_interval([3, 3, 3], [1, 1, 1], seed=0) == (3.0, 3.0)
+    assert ratio_confidence_interval([3] * 10, [1] * 10, seed=0) == (3.0, 3.0)
+    assert ratio_confidence_interval([3, 4] * 4, [1, 2] * 4, seed=0) is None  # 8 runs: too few
 
 
 @pytest.mark.parametrize(("none", "constant", "passed"), [
@@ -234,7 +235,7 @@ def test_state_based_single_run_has_no_interval_in_its_text() -> None:
     stats = _stats([100], max_hits=100)
     juggling = {"none": _stats([1, 1]), "constant": _stats([2, 2]), "state_based": stats}
     check = _checks(juggling=juggling)[NAMES[6]]
-    assert check.measured == "100.00, 1 of 1 runs capped at 100: a lower bound"
+    assert check.measured == "100.00 (no CI: one run), 1 of 1 run capped at 100: a lower bound"
 
 
 def test_missing_state_based_counts_as_no_hits_and_its_checks_fail() -> None:
@@ -275,6 +276,9 @@ def test_ratio_text_of_a_zero_mean_and_of_identical_runs() -> None:
     the same length: no interval (it printed 95 % CI 5.00-5.00)."""
     zero = {"none": _stats([0, 0, 0]), "constant": _stats([3, 4, 5])}
     assert ratio_text(zero, "constant", "none", seed=1) == "no ratio: none kept no ball up (mean 0)"
-    same = {"none": _stats([2, 2, 2]), "constant": _stats([10, 10, 10])}
+    same = {"none": _stats([2] * 10), "constant": _stats([10] * 10)}
     assert ratio_text(same, "constant", "none", seed=1) == (
         "5.00x (no CI: every run of each the same length)")
+    # Fewer than ten runs: a bootstrap would cover far less than it says, so none is given.
+    few = {"none": _stats([1, 2, 3, 2, 1]), "constant": _stats([5, 6, 7, 8, 9])}
+    assert ratio_text(few, "constant", "none", seed=1) == "3.89x (no CI: fewer than 10 runs)"

@@ -171,6 +171,47 @@ def test_report_checks_marked(written):
     assert "**2 of 3 checks passed.**" in checks
 
 
+def test_report_checks_say_they_judge_point_values(written):
+    _, _, text = written
+    assert "A check is judged on the point values" in _section(text, "## Checks", "## 1.")
+
+
+def test_report_sizes_the_first_error_against_the_papers(written):
+    """This run's first error (-0.241, 0.437, 0.198) beside the paper's (-0.26, 0.46, 0.21)."""
+    _, _, text = written
+    ours = np.linalg.norm([-0.241, 0.437, 0.198])
+    theirs = np.linalg.norm(paper.FIRST_HIT_ROWS[0].error)
+    assert (f"This run's first error is {ours / theirs:.2f} times the paper's in size "
+            f"({ours:.2f} m against {theirs:.2f} m).") in _section(text, "## 2.", "## 3.")
+    # The paper's words read the axes as the tables do: -x left, +y forward.
+    assert "−x, +y, +z, to the left, forward and too high" in text
+    assert "reads its axes two ways" not in text
+
+
+def test_report_explains_a_state_based_mean_far_above_the_papers() -> None:
+    """Within twice the paper's 21 hits: nothing to explain; far above: why, and that the
+    checks do not fail on it."""
+    from juggler.experiments.report.markdown import _overshoot
+
+    assert _overshoot(run_length_stats([20, 30, 25], max_hits=100, seed=0)) == []
+    assert _overshoot(None) == []
+    text = " ".join(_overshoot(run_length_stats([100, 60, 100, 64], max_hits=100, seed=0)))
+    assert text.startswith(" The state-based mean here, 81.00 hits, is 3.9 times the paper's "
+                           "21 (a lower bound: capped runs).")
+    assert "`--state-fit-hits all`" in text and "do not fail on an overshoot" in text
+
+
+def test_report_lists_its_departures_from_the_paper(written):
+    from juggler.experiments.report.markdown import DEPARTURES
+
+    _, _, text = written
+    section = _section(text, "## Departures from the paper", "## What limits performance")
+    assert len(DEPARTURES) >= 5
+    for item in DEPARTURES:
+        assert f"- {item}" in section
+    assert "ground truth" in section and "--state-fit-hits all" in section
+
+
 def test_report_bounce_table(written):
     _, _, text = written
     bounce = _section(text, "## 1.", "## 2.")
@@ -239,12 +280,12 @@ def test_report_juggling_table_shows_ci_median_and_capped_runs(written):
             "1 of 6 capped at 70 | 7 | 70 | – | 21 | 7 | 70 |") in jug
     assert "| no learning | 6 | 2.17 (95 % CI " in jug and ", median 2, 0 of 6 capped at 70 " \
         "| 1 | 4 | – | ~2 | – | 4 |" in jug
-    # The ratios as the checks give them: with their interval, and a lower bound where the
-    # numerator has capped runs (the line gave neither).
-    assert re.search(r"constant correction / no learning \(paper 4\.0×\): 4\.00x \(95 % CI "
-                     r"[\d.]+-[\d.]+\)", jug), jug
-    assert re.search(r"state-based polynomial / no learning \(paper 10\.5×\): [\d.]+x \(95 % "
-                     r"CI [\d.]+-[\d.]+\); 1 of 6 state-based runs capped: a lower bound", jug)
+    # The ratios as the checks give them: with why there is no interval (6 runs: too few for
+    # a bootstrap's), and a lower bound where the numerator has capped runs.
+    assert ("constant correction / no learning (paper 4.0×): 4.00x (no CI: fewer than 10 "
+            "runs)") in jug, jug
+    assert re.search(r"state-based polynomial / no learning \(paper 10\.5×\): [\d.]+x \(no CI: "
+                     r"fewer than 10 runs\); 1 of 6 state-based runs capped: a lower bound", jug)
     # The checks' own text, from the same seed: the same interval in both places.
     from juggler.experiments.protocol import ratio_text
 

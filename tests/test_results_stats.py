@@ -22,18 +22,21 @@ from juggler.experiments.results import (
 
 REAL_BOOTSTRAP = scipy.stats.bootstrap  # before any test replaces it
 
-VARIED = [
-    [0, 1],
-    [1, 3],
-    [0, 0, 0, 1],
-    [1, 1, 1, 1, 5],
-    [1, 2, 4, 2, 1, 3],
-    [3, 8, 23, 5, 9, 4],
-    [7, 21, 70, 15, 12, 30],
-    [2, 2, 2, 2, 2, 2, 3],
+VARIED = [  # T_INTERVAL_BELOW (10) runs or more: the bootstrap's interval
+    [0] * 9 + [1],
+    [1, 3] * 5,
+    [0, 0, 0, 1] * 3,
+    [1, 1, 1, 1, 5] * 2,
+    [1, 2, 4, 2, 1, 3] * 2,
+    [3, 8, 23, 5, 9, 4] * 2,
+    [7, 21, 70, 15, 12, 30] * 2,
+    [2] * 9 + [3],
     list(range(40)),
     [1] * 19 + [100],
 ]
+FEW = [[0, 1], [1, 3], [0, 0, 0, 1], [1, 1, 1, 1, 5], [3, 8, 23, 5, 9, 4],
+       [7, 21, 70, 15, 12, 30, 2, 9, 11]]
+"""Fewer than T_INTERVAL_BELOW runs: Student's t."""
 
 
 def _scipy_interval(values, seed: int, method: str) -> tuple[float, float]:
@@ -58,6 +61,23 @@ def test_interval_holds_the_mean(hits: list[int]) -> None:
     assert low < high  # the data vary, so does the mean of a resample
 
 
+@pytest.mark.parametrize("hits", FEW, ids=[str(v)[:30] for v in FEW])
+def test_few_runs_get_students_t_interval_cut_to_what_a_run_can_be(hits: list[int]) -> None:
+    """A bootstrap of a few runs is about their range and covers the mean far less often than
+    95 % (benchmarks/ci_coverage.py): below T_INTERVAL_BELOW runs the interval is Student's t,
+    scipy's, and run lengths cut it at 0 hits and at the cap."""
+    assert len(hits) < results.T_INTERVAL_BELOW
+    data = np.asarray(hits, dtype=float)
+    expected = scipy.stats.t.interval(0.95, data.size - 1, loc=data.mean(),
+                                      scale=scipy.stats.sem(data))
+    assert mean_confidence_interval(hits, seed=3) == pytest.approx(expected, rel=1e-12)
+    assert mean_confidence_interval(hits, seed=4) == mean_confidence_interval(hits, seed=3)
+    stats = run_length_stats(hits, max_hits=max(hits), seed=3)
+    assert stats.ci95 == pytest.approx((max(expected[0], 0.0), min(expected[1], max(hits))))
+    assert stats.ci95[0] >= 0.0 and stats.ci95[1] <= max(hits)
+    assert stats.ci95[0] <= stats.mean <= stats.ci95[1]
+
+
 def test_interval_holds_the_mean_on_random_run_lengths() -> None:
     rng = np.random.default_rng(12)
     for k in range(15):
@@ -68,7 +88,7 @@ def test_interval_holds_the_mean_on_random_run_lengths() -> None:
         assert low <= hits.mean() <= high, (hits, low, high)
 
 
-@pytest.mark.parametrize("hits", [[1, 1, 1, 1, 5], [3, 8, 23, 5, 9, 4]])
+@pytest.mark.parametrize("hits", [[1, 1, 1, 1, 5, 1, 1, 1, 2, 9], [3, 8, 23, 5, 9, 4] * 2])
 def test_interval_is_the_bca_bootstrap_of_the_documented_stream(hits: list[int]) -> None:
     """BCa and percentile intervals differ on these skewed samples: the function's is BCa."""
     assert _scipy_interval(hits, 5, "BCa") != _scipy_interval(hits, 5, "percentile")
@@ -76,15 +96,15 @@ def test_interval_is_the_bca_bootstrap_of_the_documented_stream(hits: list[int])
 
 
 def test_interval_is_reproducible_for_a_seed_and_changes_with_another() -> None:
-    hits = [3, 8, 23, 5, 9, 4, 11, 2]
+    hits = [30, 80, 230, 51, 97, 43, 112, 21, 64, 143]  # many resampled means: seeds differ
     first = mean_confidence_interval(hits, seed=7)
     assert mean_confidence_interval(hits, seed=7) == first
-    assert run_length_stats(hits, max_hits=100, seed=7).ci95 == first
+    assert run_length_stats(hits, max_hits=1000, seed=7).ci95 == first
     assert mean_confidence_interval(hits, seed=8) != first
 
 
 def test_seed_sequence_and_its_int_seed_give_the_same_interval_children_differ() -> None:
-    hits = [3, 8, 23, 5, 9, 4, 11, 2]
+    hits = [30, 80, 230, 51, 97, 43, 112, 21, 64, 143]  # many resampled means: seeds differ
     parent = np.random.SeedSequence(7)
     assert mean_confidence_interval(hits, seed=parent) == mean_confidence_interval(hits, seed=7)
     child_0, child_1 = parent.spawn(2)
@@ -178,7 +198,7 @@ class _FakeBootstrap:
 def test_bca_that_works_is_used_alone(monkeypatch: pytest.MonkeyPatch) -> None:
     fake = _FakeBootstrap(fail=set())
     monkeypatch.setattr(scipy.stats, "bootstrap", fake)
-    hits = [1, 1, 1, 1, 5]
+    hits = [1, 1, 1, 1, 5] * 2
     assert mean_confidence_interval(hits, seed=2) == _scipy_interval(hits, 2, "BCa")
     assert fake.methods == ["BCa"]
 
@@ -187,7 +207,7 @@ def test_failed_bca_falls_back_to_the_percentile_interval_of_the_same_stream(
         monkeypatch: pytest.MonkeyPatch) -> None:
     fake = _FakeBootstrap(fail={"BCa"})
     monkeypatch.setattr(scipy.stats, "bootstrap", fake)
-    hits = [1, 1, 1, 1, 5]
+    hits = [1, 1, 1, 1, 5] * 2
     assert mean_confidence_interval(hits, seed=2) == _scipy_interval(hits, 2, "percentile")
     assert fake.methods == ["BCa", "percentile"]
 
@@ -195,9 +215,9 @@ def test_failed_bca_falls_back_to_the_percentile_interval_of_the_same_stream(
 def test_no_interval_when_both_bootstrap_methods_fail(monkeypatch: pytest.MonkeyPatch) -> None:
     fake = _FakeBootstrap(fail={"BCa", "percentile"})
     monkeypatch.setattr(scipy.stats, "bootstrap", fake)
-    assert mean_confidence_interval([1, 1, 1, 1, 5], seed=2) is None
+    assert mean_confidence_interval([1, 1, 1, 1, 5] * 2, seed=2) is None
     assert fake.methods == ["BCa", "percentile"]
-    stats = run_length_stats([1, 1, 1, 1, 5], max_hits=10, seed=2)
+    stats = run_length_stats([1, 1, 1, 1, 5] * 2, max_hits=10, seed=2)
     assert stats.ci95 is None and "(no CI: the bootstrap failed)" in stats.describe()
 
 
@@ -207,7 +227,7 @@ def test_bca_failure_warnings_do_not_escape(monkeypatch: pytest.MonkeyPatch) -> 
     monkeypatch.setattr(scipy.stats, "bootstrap", fake)
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        low, high = mean_confidence_interval([0, 0, 1], seed=0)
+        low, high = mean_confidence_interval([0, 0, 1] * 4, seed=0)
     assert fake.warned == ["BCa"]  # the fake did warn, inside the function
     assert low <= 1 / 3 <= high
 

@@ -60,21 +60,23 @@ PROGRESS_LINE = re.compile(r"^.+: (\d+/\d+[^(]* \(\d+ %\)|[^,]+), \d+:\d\d:\d\d 
 (``juggler.progress.log_line``)."""
 
 
-def _finishes_or_refuses(args: list[str]) -> None:
-    """Exit 0 with the command's JSON on stdout, or exit 2 with nothing on stdout and a last
-    stderr line ``juggler: error: ...`` after nothing but progress lines."""
+def _finishes_or_refuses(args: list[str]) -> str:
+    """Exit 0 with the command's JSON on stdout (``"ran"``), or exit 2 with nothing on stdout
+    and a last stderr line ``juggler: error: ...`` after nothing but progress lines
+    (``"refused"``)."""
     result = CliRunner().invoke(main, args)
     assert "Traceback" not in result.output, (args, result.output)
     if result.exit_code == 0:
         summary = json.loads(result.stdout)
         assert summary["world"].startswith("lab1989 (") and summary["world_version"] >= 1, args
-        return
+        return "ran"
     assert result.exit_code == 2 and isinstance(result.exception, SystemExit), (
         args, result.exit_code, result.exception, result.output[-2000:])
     assert result.stdout == "", (args, result.stdout)
     *before, last = result.stderr.strip().splitlines()
     assert last.startswith("juggler: error: "), (args, result.stderr)
     assert all(PROGRESS_LINE.match(line) for line in before), (args, result.stderr)
+    return "refused"
 
 
 def _settings(examples: int) -> settings:
@@ -83,23 +85,50 @@ def _settings(examples: int) -> settings:
                                            HealthCheck.function_scoped_fixture])
 
 
-@_settings(40)
-@given(world=world_settings())
-def test_property_drop_finishes_or_refuses(world: list[str]) -> None:
-    _finishes_or_refuses(["drop", "--drops", "4", "--jobs", "1", "--json", *world])
+def _most_ran(outcomes: list[str]) -> None:
+    """A refusal is a valid outcome, but a validator that refused every sampled world would
+    pass each example: at least half of the documented ranges' worlds must run (measured:
+    35 of the 40 drop examples, 2 of the 4 short reproduce examples)."""
+    assert outcomes.count("ran") >= len(outcomes) / 2, outcomes
 
 
-@_settings(30)
-@given(world=world_settings())
-def test_property_juggle_finishes_or_refuses(world: list[str]) -> None:
-    _finishes_or_refuses(["juggle", "--runs", "2", "--max-hits", "3", "--jobs", "1",
-                          "--json", *world])
+def test_property_drop_finishes_or_refuses() -> None:
+    outcomes: list[str] = []
+
+    @_settings(40)
+    @given(world=world_settings())
+    def example(world: list[str]) -> None:
+        outcomes.append(_finishes_or_refuses(["drop", "--drops", "4", "--jobs", "1", "--json",
+                                              *world]))
+
+    example()
+    _most_ran(outcomes)
 
 
-@_settings(4)
-@given(world=world_settings())
-def test_property_short_reproduce_finishes_or_refuses(world: list[str], tmp_path_factory,
+def test_property_juggle_finishes_or_refuses() -> None:
+    outcomes: list[str] = []
+
+    @_settings(30)
+    @given(world=world_settings())
+    def example(world: list[str]) -> None:
+        outcomes.append(_finishes_or_refuses(["juggle", "--runs", "2", "--max-hits", "3",
+                                              "--jobs", "1", "--json", *world]))
+
+    example()
+    _most_ran(outcomes)
+
+
+def test_property_short_reproduce_finishes_or_refuses(tmp_path_factory,
                                                       short_learning_stages) -> None:
-    out = tmp_path_factory.mktemp("reproduce")
-    _finishes_or_refuses(["reproduce", "--drops", "4", "--runs", "1", "--max-hits", "2",
-                          "--jobs", "1", "--json", "--out", str(out), *world])
+    outcomes: list[str] = []
+
+    @_settings(4)
+    @given(world=world_settings())
+    def example(world: list[str]) -> None:
+        out = tmp_path_factory.mktemp("reproduce")
+        outcomes.append(_finishes_or_refuses(["reproduce", "--drops", "4", "--runs", "1",
+                                              "--max-hits", "2", "--jobs", "1", "--json",
+                                              "--out", str(out), *world]))
+
+    example()
+    _most_ran(outcomes)

@@ -599,7 +599,7 @@ def _interval(ci: Any, runs: int, *, prefix: str = "", digits: int = 2) -> str:
 def _run_length_line(summary: dict[str, Any]) -> str:
     ci_text = _interval(summary["ci95"], len(summary["runs"]), prefix="95 % CI ")
     capped = summary["capped_runs"]
-    cap_text = (f"; {capped} of {len(summary['runs'])} runs reached the cap of "
+    cap_text = (f"; {capped} of {_runs(len(summary['runs']))} reached the cap of "
                 f"{summary['max_hits_per_run']}" + (" (a lower bound)" if capped else ""))
     return (f"hits per run: mean {summary['mean_hits']:.2f}{ci_text}, median "
             f"{summary['median_hits']:g}, min {summary['min_hits']}, max "
@@ -798,9 +798,9 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
     if summary.mean_hits is not None:
         ci_text = _interval(summary.ci95, summary.complete_runs, prefix="95 % CI ")
         stopped = summary.runs - summary.complete_runs
-        out.print(f"hits per run over the {summary.complete_runs} runs that ended by a miss: "
+        out.print(f"hits per run over the {_runs(summary.complete_runs)} that ended by a miss: "
                   f"mean {summary.mean_hits:.2f}{ci_text}, median {summary.median_hits:g}; "
-                  f"{stopped} of {summary.runs} runs stopped at the goal, left out")
+                  f"{stopped} of {_runs(summary.runs)} stopped at the goal, left out")
     out.print(f"store: {summary.store}: {summary.hits_stored} hits, records sha256 "
               f"{summary.records_sha256[:16]}...")
     if not summary.fitted:
@@ -1222,7 +1222,8 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     lengths = result.run_lengths
     ci = _interval(lengths.ci95, lengths.runs, prefix="95 % CI ")
     out.print(f"hits per run: mean {lengths.mean:.2f}{ci}, {lengths.capped_runs} of "
-              f"{lengths.runs} runs capped at {lengths.max_hits}")
+              f"{_runs(lengths.runs)} capped at {lengths.max_hits}"
+              + (", so the mean is a lower bound" if lengths.capped_runs else ""))
     _print_faults(out, f.to_dict())
 
 

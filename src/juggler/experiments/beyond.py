@@ -22,7 +22,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from juggler.experiments.compare import CompareEntry, floor_task
+from juggler.experiments.compare import CompareEntry, floor_task, pooled_seed
 from juggler.experiments.curve import LearningCurves, learning_curves
 from juggler.experiments.parallel import Executor
 from juggler.experiments.results import RunLengthStats, run_length_stats
@@ -122,5 +122,7 @@ def beyond_the_paper(params: WorldParams, *, seed: int, report_dir: str | Path, 
 
 
 def _stats(entry: CompareEntry) -> RunLengthStats:
-    """The floor's runs pooled as ``juggler compare`` pools a world's seeds."""
-    return run_length_stats(entry.run_hits, max_hits=entry.max_hits, seed=entry.seed)
+    """The floor's runs pooled as ``juggler compare`` pools a world's seeds (one seed: the
+    entry's own interval)."""
+    return run_length_stats(entry.run_hits, max_hits=entry.max_hits,
+                            seed=pooled_seed([entry.seed]))

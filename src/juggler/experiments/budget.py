@@ -44,6 +44,7 @@ from juggler.experiments.results import (
     bootstrap_interval,
     interval_text,
     mean_confidence_interval,
+    no_resampled_interval_text,
     run_length_stats,
 )
 from juggler.learning import NoLearner
@@ -121,7 +122,8 @@ class Condition:
     note: str = ""
     share_ci95: tuple[float, float] | None = None
     """95 % paired bootstrap interval of ``share_of_gap`` (:func:`share_interval`); None
-    without a share, or where resampled gaps come too near 0 to bound it."""
+    without a share, for fewer than ``results.T_INTERVAL_BELOW`` runs, or where resampled gaps
+    come too near 0 to bound it."""
 
     def to_dict(self) -> dict[str, Any]:
         return {"label": self.label, "key": self.key,
@@ -293,9 +295,9 @@ def table_rows(budget: Budget) -> list[list[str]]:
     """The world, its noise floor, then the imperfections ranked by their share."""
     rows = []
     for c in (budget.world_condition, budget.floor, *budget.conditions):
+        missing = no_resampled_interval_text(c.share_ci95, 0 if c.runs is None else c.runs.runs)
         share = "" if c.share_of_gap is None else f"{100 * c.share_of_gap:.0f} %" + (
-            " (no CI)" if c.share_ci95 is None
-            else " (no CI: the same in every resample)" if c.share_ci95[0] == c.share_ci95[1]
+            missing if missing is not None
             else f" ({100 * c.share_ci95[0]:.0f} to {100 * c.share_ci95[1]:.0f})")
         rows.append([c.label, share, _error_text(c.first_hit_error_m),
                      f"{_runs_text(c.runs)}{' ' + c.note if c.note else ''}"])

@@ -8,9 +8,10 @@ never evaluated on the drops it practised on.
 
 Each (learner, world, seed) is one task: the tasks go to the executor's workers (every core,
 or a Dask cluster) and the numbers are the same for any ``jobs``. Per learner and world the
-table pools the runs of all seeds: mean hits with a 95 % bootstrap interval, median, capped
-runs; the figures show those means with their intervals and the survival curves (the
-fraction of runs still going after n hits).
+table pools the runs of all seeds: mean hits with two 95 % intervals (over the runs, and over
+the seeds where there are several: ``results.session_mean_interval``), median, capped runs;
+the figures show those means with their intervals and the survival curves (the fraction of
+runs still going after n hits).
 """
 
 from __future__ import annotations
@@ -279,6 +280,15 @@ class Comparison:
         }
 
 
+def pooled_seed(seeds: Sequence[int]) -> int | np.random.SeedSequence:
+    """The seed of the interval of runs pooled over ``seeds``: for one seed, its evaluation
+    runs' own stream (child EVALUATION_STREAM), so that the pooled row is that seed's entry,
+    with the same interval in every output; for several, the smallest seed."""
+    if len(seeds) == 1:
+        return np.random.SeedSequence(seeds[0], spawn_key=(EVALUATION_STREAM,))
+    return min(seeds)
+
+
 def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParams], *,
             seeds: Sequence[int], practice_hits: int, runs: int, max_hits: int,
             out_dir: str | Path, executor: Executor | None = None,
@@ -312,12 +322,8 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
     for label in labels:
         for params in worlds:
             mine = [e for e in entries if e.learner == label and e.world == params.name]
-            # One seed: its entry's own stream, so that the pooled row is that entry's, its
-            # interval the same in compare.md as in compare.csv.
-            pooled_seed = (np.random.SeedSequence(seeds[0], spawn_key=(EVALUATION_STREAM,))
-                           if len(seeds) == 1 else min(seeds))
             pooled[(label, params.name)] = pooled_run_length_stats(
-                [e.run_hits for e in mine], max_hits=max_hits, seed=pooled_seed)
+                [e.run_hits for e in mine], max_hits=max_hits, seed=pooled_seed(seeds))
     comparison = Comparison(entries=entries, pooled=pooled, settings={
         "learners": [{"label": label, **describe_learner(learner)}
                      for label, learner in learners],

@@ -4,7 +4,8 @@ For every learner and seed: one practice session up to the largest budget (store
 ``out/stores/``), then, for each budget N, the learner fitted on the first N hits it learned
 from (what it knew after N practice hits: every learner's ``fit`` forgets, then learns from
 the records in order) evaluated on the seed's evaluation runs, as in ``juggler compare``.
-The curve's points pool the seeds: mean hits with a 95 % bootstrap interval.
+The curve's points pool the seeds: mean hits with their 95 % interval, over the seeds
+(Student's t of the seeds' means) where there are several, else over the runs.
 """
 
 from __future__ import annotations
@@ -23,6 +24,7 @@ from juggler.experiments.compare import (
     CompareEntry,
     evaluation_entry,
     map_into_stores,
+    pooled_seed,
     practice_runs_to,
     refuse_foreign_stores,
     refuse_shared_stores,
@@ -107,7 +109,7 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams,
         for budget in budgets:
             points[(label, budget)] = pooled_run_length_stats(
                 [e.run_hits for b, e in pairs if e.learner == label and b == budget],
-                max_hits=max_hits, seed=min(seeds))
+                max_hits=max_hits, seed=pooled_seed(seeds))
     curves = LearningCurves(entries=entries, points=points, settings={
         "world": world.name, "world_version": world.version,
         "world_hash": world.parameter_hash(), "learners": [label for label, _ in learners],

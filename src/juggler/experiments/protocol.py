@@ -10,8 +10,8 @@
 5. State-based polynomial Δaim(x, y) fitted to those hits from each run's second on (the
    first hit keeps its own learned aim: the 1.5 m drop is another state, section 3.2), by
    default to those with the ball wholly on the paddle's face (``ProtocolConfig.
-   state_fit_hits``, a departure from the paper's "all" that lab1989 was calibrated with);
-   juggling with it.
+   state_fit_hits``: a departure from the paper, which fitted all of them, as lab1989's
+   calibration did); juggling with it.
 Plus the no-learning baseline. Every number the robot learns from is its own measurement;
 ground truth only referees (a run ends at the first miss) and is reported beside.
 
@@ -41,7 +41,9 @@ from juggler.experiments.results import (
     RunLengthStats,
     RunResult,
     Vec3,
+    counted,
     interval_text,
+    no_resampled_interval_text,
     ratio_confidence_interval,
     run_length_stats,
     vec,
@@ -655,13 +657,15 @@ def ratio_text(juggling: Mapping[str, RunLengthStats], top: str, bottom: str, *,
     if a is None:
         return text
     interval = ratio_confidence_interval(a.hits, b.hits, seed=ratio_seed)
-    if interval is not None:
+    if interval is None:
+        text += no_resampled_interval_text(interval, min(a.runs, b.runs))
+    else:
         low, high = interval
         text += (f" (95 % CI {low:.2f}-{high:.2f})" if low < high
                  else " (no CI: every run of each the same length)")
     # A capped mean is a lower bound: over an uncapped one, so is the ratio; under it, the
     # ratio is an upper bound; capped on both sides, neither.
-    capped = [f"{s.capped_runs} of {s.runs} {name.replace('_', '-')} runs capped"
+    capped = [f"{s.capped_runs} of {counted(s.runs, name.replace('_', '-') + ' run')} capped"
               for s, name in ((a, top), (b, bottom)) if s.capped_runs]
     if capped:
         bound = ("a lower bound" if not b.capped_runs else "an upper bound" if not a.capped_runs
@@ -688,9 +692,9 @@ def checks(*, first: LearningStage, second: LearningStage,
         if stats is None:
             return "not run"
         # interval_text's words, the capped runs then inside its parenthesis
-        ci = "" if stats.ci95 is None else interval_text(stats.ci95, stats.runs)[:-1]
+        ci = interval_text(stats.ci95, stats.runs)[:-1]
         capped = f"; {stats.capped_runs} of {stats.runs} capped" if stats.capped_runs else ""
-        return f"{stats.mean:.2f}{ci}{capped}{')' if ci else ''}"
+        return f"{stats.mean:.2f}{ci}{capped})"
 
     def ratio_of(top: str, bottom: str) -> str:
         return ratio_text(juggling, top, bottom, seed=seed)
@@ -725,8 +729,8 @@ def checks(*, first: LearningStage, second: LearningStage,
         state > 0.0 and state >= 2 * const)
     stats = juggling.get("state_based")
     detail = "" if stats is None else (
-        ("" if stats.ci95 is None else f" (95 % CI {stats.ci95[0]:.2f}-{stats.ci95[1]:.2f})")
-        + f", {stats.capped_runs} of {stats.runs} runs capped at {stats.max_hits}"
+        interval_text(stats.ci95, stats.runs, prefix="95 % CI ")
+        + f", {stats.capped_runs} of {counted(stats.runs, 'run')} capped at {stats.max_hits}"
         + (": a lower bound" if stats.capped_runs else ""))
     add("state-based mean hits", ">= 15", f"{state:.2f}{detail}", state >= 15)
     return tuple(out)

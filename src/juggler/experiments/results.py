@@ -37,6 +37,15 @@ BOOTSTRAP_STREAM = 0xB007
 its own stream, apart from the runs' (children 0, 1, 2, ...). Run ``r`` draws only from its
 key's children and grandchildren, ``(r, k)`` and deeper, never from ``(r,)`` itself, so even
 run 45,063 of a long session (whose key is the bootstrap's) shares no generator with it."""
+T_INTERVAL_BELOW = 10
+"""Below this many values (runs) a mean's interval is Student's t, from there on the
+bootstrap's; a ratio's or a share's, which has no t interval, is given only from this many on.
+A bootstrap interval of a few values is about their range, and covers the mean far less often
+than it says. Measured with ``python benchmarks/ci_coverage.py --runs 2,3,5,8,10,15,20``
+(geometric run lengths of mean 20, 400 samples a size), the share of intervals that held the
+mean: BCa 0.52, 0.66, 0.81, 0.84 for 2, 3, 5, 8 runs, Student's t 0.92, 0.87, 0.89, 0.87; at
+10, 15 and 20 runs BCa 0.89, 0.90, 0.94 and t 0.90, 0.91, 0.93. Capped at 30 hits
+(``--cap 30``), 3 and 5 runs: BCa 0.73, 0.90, t 0.92, 0.94."""
 
 
 @dataclass(frozen=True)
@@ -312,8 +321,9 @@ class RunResult:
 class RunLengthStats:
     """Hits per run over several runs, with the uncertainty of the mean.
 
-    ``ci95`` is a 95 % bootstrap confidence interval of the mean (BCa, ``scipy.stats``), None
-    for a single run; ``capped_runs`` counts runs that reached ``max_hits`` (the cap): their
+    ``ci95`` is a 95 % confidence interval of the mean (:func:`mean_confidence_interval`:
+    Student's t below T_INTERVAL_BELOW runs, else the BCa bootstrap's; cut to [0, the cap]),
+    None for a single run; ``capped_runs`` counts runs that reached ``max_hits`` (the cap): their
     true lengths are longer, so with capped runs the mean is a lower bound.
     """
 
@@ -364,10 +374,10 @@ class RunLengthStats:
     def describe(self) -> str:
         """One line for people: mean with its interval, median, range and capped runs."""
         ci = interval_text(self.ci95, self.runs, prefix="95 % CI ")
-        capped = (f"; {self.capped_runs} of {self.runs} runs reached the cap of "
+        capped = (f"; {self.capped_runs} of {counted(self.runs, 'run')} reached the cap of "
                   f"{self.max_hits}, so the mean is a lower bound" if self.capped_runs else "")
         return (f"mean {self.mean:.2f}{ci}, median {self.median:g}, min {self.min}, "
-                f"max {self.max}, {self.runs} runs{capped}")
+                f"max {self.max}, {counted(self.runs, 'run')}{capped}")
 
 
 def interval_text(ci: Sequence[float] | None, runs: int, *, prefix: str = "",
@@ -382,6 +392,19 @@ def interval_text(ci: Sequence[float] | None, runs: int, *, prefix: str = "",
     if ci[0] == ci[1] and runs > 1:
         return " (no CI: every run the same length)"
     return f" ({prefix}{ci[0]:.{digits}f}-{ci[1]:.{digits}f})"
+
+
+def no_resampled_interval_text(ci: Sequence[float] | None, runs: int) -> str | None:
+    """Why a ratio's or a share's bootstrap interval over ``runs`` runs (the fewest of its
+    samples) is not printed, for people: `` (no CI: fewer than 10 runs)``, `` (no CI: resampled
+    means reach 0)`` (the denominator's or the gap's, leaving it unbounded) or `` (no CI: the
+    same in every resample)``; None where there is an interval to print."""
+    if ci is None:
+        return (f" (no CI: fewer than {T_INTERVAL_BELOW} runs)" if runs < T_INTERVAL_BELOW
+                else " (no CI: resampled means reach 0)")
+    if ci[0] == ci[1]:
+        return " (no CI: the same in every resample)"
+    return None
 
 
 def session_interval_text(stats: RunLengthStats, *, digits: int = 2) -> str:
@@ -413,10 +436,13 @@ def run_length_stats(hits: Iterable[int], *, max_hits: int,
     values = np.array(list(hits), dtype=int)
     if values.size == 0:
         raise ValueError("run_length_stats needs at least one run, got none")
+    ci95 = mean_confidence_interval(values, seed=seed)
+    if ci95 is not None:  # Student's t can reach past what a run can be: 0 hits, the cap
+        ci95 = max(ci95[0], 0.0), min(ci95[1], float(max_hits))
     return RunLengthStats(hits=tuple(int(h) for h in values), max_hits=int(max_hits),
                           mean=float(values.mean()), median=float(np.median(values)),
                           min=int(values.min()), max=int(values.max()),
-                          ci95=mean_confidence_interval(values, seed=seed),
+                          ci95=ci95,
                           capped_runs=int(np.sum(values >= max_hits)))
 
 
@@ -503,19 +529,34 @@ def paired_ratio_interval(numerator: Sequence[float], denominator: Sequence[floa
                               paired=True, vectorized=True)
 
 
+def student_t_interval(data: np.ndarray, *, confidence: float) -> tuple[float, float]:
+    """``mean +- t_{n-1} s / sqrt(n)``, Student's t interval of the mean of ``data`` (n >= 2;
+    s the sample standard deviation)."""
+    from scipy.stats import t
+
+    mean = float(np.mean(data))
+    half = float(t.ppf(0.5 + confidence / 2, data.size - 1)
+                 * np.std(data, ddof=1) / np.sqrt(data.size))
+    return mean - half, mean + half
+
+
 def mean_confidence_interval(values: Sequence[float], *, seed: int | np.random.SeedSequence,
                              confidence: float = 0.95) -> tuple[float, float] | None:
-    """Bootstrap (BCa) confidence interval of the mean; None for fewer than two values.
+    """Confidence interval of the mean; None for fewer than two values.
 
-    When every value is the same the interval is that value (the bootstrap has nothing to
-    resample); BCa can also fail on tiny samples with ties, then the percentile interval is
-    used.
+    Student's t (:func:`student_t_interval`) for fewer than T_INTERVAL_BELOW values, else the
+    bootstrap's (BCa; :func:`bootstrap_interval`), which needs no normal mean but covers too
+    little on a few values. When every value is the same the interval is that value (the
+    bootstrap has nothing to resample); BCa can also fail on small samples with ties, then
+    the percentile interval is used.
     """
     data = np.asarray(values, dtype=float)
     if data.size < 2:
         return None
     if np.all(data == data[0]):
         return float(data[0]), float(data[0])
+    if data.size < T_INTERVAL_BELOW:
+        return student_t_interval(data, confidence=confidence)
     return bootstrap_interval((data,), np.mean, seed=seed, confidence=confidence)
 
 
@@ -523,10 +564,13 @@ def bootstrap_interval(samples: tuple[np.ndarray, ...], statistic: Any, *,
                         seed: int | np.random.SeedSequence, confidence: float,
                         **options: Any) -> tuple[float, float] | None:
     """``scipy.stats.bootstrap``'s interval of ``statistic`` over ``samples``: BCa, else the
-    percentile interval where BCa gives no finite one, else None; drawn from the child
-    ``BOOTSTRAP_STREAM`` of ``seed``. ``options`` go to ``bootstrap`` as they are."""
+    percentile interval where BCa gives no finite one, else None (and None for a sample of
+    fewer than T_INTERVAL_BELOW values); drawn from the child ``BOOTSTRAP_STREAM`` of
+    ``seed``. ``options`` go to ``bootstrap`` as they are."""
     from scipy.stats import bootstrap
 
+    if min(len(sample) for sample in samples) < T_INTERVAL_BELOW:
+        return None  # an interval that would cover far less than it says
     seq = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     stream = np.random.SeedSequence(seq.entropy, spawn_key=(*seq.spawn_key, BOOTSTRAP_STREAM))
     for method in ("BCa", "percentile"):

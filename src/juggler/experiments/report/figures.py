@@ -16,7 +16,7 @@ import numpy as np
 from juggler.experiments import paper
 from juggler.experiments.plotting import new_figure
 from juggler.experiments.protocol import CONDITIONS, ErrorMaps, LearningStage
-from juggler.experiments.results import RunLengthStats
+from juggler.experiments.results import RunLengthStats, counted
 from juggler.task import COMPONENTS
 
 _DPI = 120
@@ -179,7 +179,7 @@ def plot_hits_per_run(juggling: Mapping[str, RunLengthStats], path: str | Path) 
         ax.axhline(cap, color="0.5", ls="--", lw=1,
                    label=once("the cap (runs there are lower bounds)"))
     ax.set_xticks(range(len(order)))
-    ax.set_xticklabels([f"{paper.CONDITION_LABELS[c]}\n({juggling[c].runs} runs"
+    ax.set_xticklabels([f"{paper.CONDITION_LABELS[c]}\n({counted(juggling[c].runs, 'run')}"
                         + (f", {juggling[c].capped_runs} capped" if juggling[c].capped_runs
                            else "") + ")" for c in order])
     ax.set_xlim(-0.6, len(order) - 0.3)

@@ -54,6 +54,7 @@ def render_markdown(results: ProtocolResults, figures: Mapping[str, str]) -> str
         _juggling_section(results, figures),
         _state_model_section(results.state_model),
         _error_maps_section(results, figures),
+        _departures_section(),
         _limits_section(results),
         _beyond_section(results, figures),
         _footer_section(),
@@ -89,7 +90,9 @@ def _checks_section(results: ProtocolResults) -> str:
         "## Checks", "",
         *table(["", "check", "target", "measured"], rows, align="clll"),
         "", f"**{passed} of {len(checks)} checks passed.** Each target restates a shape the "
-        "paper reports (signs, orderings, rough ratios), not its digits.",
+        "paper reports (signs, orderings, rough ratios), not its digits. A check is judged on "
+        "the point values (the means and their ratios), not on their intervals: a pass or a "
+        "fail near its bound is to be read with the interval beside it.",
     ])
 
 
@@ -149,13 +152,23 @@ def _first_hit_section(results: ProtocolResults, figures: Mapping[str, str]) -> 
             align="rlll",
         ),
         "",
-        "Compare the signs of the first error (the paper: −x, +y, +z, i.e. forward, to the "
-        "left and too high), the number of iterations until every component is within 1σ, "
-        "and the learned aim (the paper's aims backward, to the right and low).",
+        "Compare the signs of the first error (the paper: −x, +y, +z, to the left, forward "
+        "and too high), the number of iterations until every component is within 1σ, and "
+        "the learned aim (the paper's aims to the right, backward and low). "
+        + _first_error_size(np.asarray(iterations[0].error)),
     ]
     lines += _figure_link(figures, "first_hit_errors",
                           "x, y, z error of the first hit per learning iteration")
     return "\n".join(lines)
+
+
+def _first_error_size(error: np.ndarray) -> str:
+    """How large this run's first error is beside the paper's: a smaller one takes fewer
+    iterations to learn away."""
+    ours = float(np.linalg.norm(error))
+    theirs = float(np.linalg.norm(paper.FIRST_HIT_ROWS[0].error))
+    return (f"This run's first error is {ours / theirs:.2f} times the paper's in size "
+            f"({ours:.2f} m against {theirs:.2f} m).")
 
 
 def _second_hit_section(results: ProtocolResults, figures: Mapping[str, str]) -> str:
@@ -229,11 +242,30 @@ def _juggling_section(results: ProtocolResults, figures: Mapping[str, str]) -> s
         "Compare the ordering no learning < constant < state-based and the rough ratios of the "
         "means (the paper: about 2 → 8 → 21), not the digits; a lone run's count is noisy, so "
         "look at the means and the spread.",
+        *_overshoot(juggling.get("state_based")),
     ]
     if results.other_seeds:
         lines += _other_seeds(results.summary(), results.other_seeds)
     lines += _figure_link(figures, "hits_per_run", "hits per run for each condition")
     return "\n".join(lines)
+
+
+def _overshoot(stats: RunLengthStats | None) -> list[str]:
+    """Why a state-based mean far above the paper's is no failure of the checks, and what it
+    owes to the world: nothing where it is within twice the paper's."""
+    reference = paper.JUGGLING["state_based"].mean
+    if stats is None or stats.mean <= 2.0 * reference:
+        return []
+    return ["", f"The state-based mean here, {stats.mean:.2f} hits, is "
+            f"{stats.mean / reference:.1f} times the paper's {num(reference, 0)}"
+            + (" (a lower bound: capped runs)" if stats.capped_runs else "") + ". The "
+            "polynomial is a quadratic in the point of the paddle the ball is hit from: in a "
+            "world whose errors over the paddle are mostly such a quadratic (lab1989's bowed "
+            "paddle) it corrects more of them than the paper's did (its R², section 5, beside "
+            "the paper's), and by default it is fitted without the hits predicted over the "
+            "paddle's rim (`--state-fit-hits all` fits every hit, as the paper did). The "
+            "checks ask for at least twice the constant correction's mean and 15 hits; they "
+            "do not fail on an overshoot."]
 
 
 def _other_seeds(this_run: SeedSummary, others: Sequence[SeedSummary]) -> list[str]:
@@ -281,8 +313,11 @@ def _state_model_section(model: StateModel | None) -> str:
     terms = paper.STATE_MODEL_TERMS
     lines = ["## 5. The state-based correction Δaim(x, y) (the paper's section 4)", "",
              "Δaim_c(x, y) = b₀ + b_x·x + b_y·y + b_xy·xy + b_x²·x² + b_y²·y², fitted by "
-             "least squares per component c to the errors of the constant-correction runs, "
-             "(x, y) the point on the paddle the ball is hit from (m).", ""]
+             "least squares per component c to the correction each hit of the "
+             "constant-correction runs needed, result − aim (equation 6 per state: the "
+             "learned second-hit correction plus the error that remained, so the intercepts "
+             "include that correction), (x, y) the point on the paddle the ball is hit from "
+             "(m).", ""]
     if model is None:
         lines += ["The state-based model was not fitted in this run.", ""]
     else:
@@ -343,14 +378,44 @@ def _error_maps_section(results: ProtocolResults, figures: Mapping[str, str]) ->
     lines += ["", "Compare: before learning the errors should depend on where the ball is hit "
               "(a large range); after learning they should be smaller and more uniform (the "
               f"paper: {paper.ERROR_MAP_NOTES['after']}). Grey cells in the figure are empty. "
-              "The errors are signed, in the paddle coordinates of every table. The "
-              "paper's own text reads its axes two ways: its first hit's error (−x, +y) is "
-              "'forward and to the left', its Figure 5's negative x error 'to the left' and "
-              "its y error 'forward', so compare the patterns over the paddle, not the "
-              "words."]
+              "The errors are signed, in the paddle coordinates of every table, which the "
+              "paper's words read alike: −x is to the left and +y forward (its first hit's "
+              "error (−0.26, +0.46) is 'forward, to the left', its Figure 5's negative x "
+              "error 'to the left')."]
     lines += _figure_link(figures, "error_maps",
                           "x, y, z error per paddle cell before and after learning")
     return "\n".join(lines)
+
+
+DEPARTURES = (
+    "**The bounce variability σ**, the learning stages' stopping rule, is measured from "
+    "ground truth, the paddle levelled by hand as an experimenter would (the paper does not "
+    "say how it measured it); the learners never see it.",
+    "**The state-based fit** leaves out the hits predicted over the paddle's rim by default "
+    "(`--state-fit-hits all` fits every hit, as the paper did), and takes each run's hits "
+    "from its second on, the first having an aim of its own.",
+    "**The second hit** goes from single trials to averages of 3 once a single trial meets "
+    "the criterion, or after 8 single trials that did not (the paper: a single trial for "
+    "seven iterations, then 3, without saying why; section 3).",
+    "**The feed-forward torque** adds the pitch joint's nominal gravity torque to the "
+    "paper's inertia times acceleration.",
+    "**The swing** passes through the contact at a constant joint velocity between its two "
+    "quintic phases (the paper: fifth-order polynomials), so that the hitting state holds "
+    "over the whole contact.",
+    "**The contact point** is found again on the paddle in its hitting pose (tilted and "
+    "raised, it meets the ball a little before the z = 0 plane), and the landing plane of "
+    "the ballistic fits is the ball centre's, one radius above the paddle's surface.",
+    "**The impact speeds**: the paper's 1.5 and 1.0 m/s do not match its drop heights; the "
+    "physics gives about 5.4 and 4.4 m/s.",
+)
+"""What this replica does otherwise than the paper says, each where the paper is silent or
+its numbers disagree with themselves; the modules' docstrings have the details."""
+
+
+def _departures_section() -> str:
+    """What this replica does otherwise than the paper (DEPARTURES)."""
+    return "\n".join(["## Departures from the paper", "",
+                      *(f"- {item}" for item in DEPARTURES)])
 
 
 def _limits_section(results: ProtocolResults) -> str:
@@ -442,14 +507,13 @@ def _floor_share(name: str, point: RunLengthStats, floor: RunLengthStats, *,
                  seed: int) -> str:
     """``gp 113 % (95 % CI 80-150)``: a learner's mean over the noise floor's, on the same
     evaluation runs, with the paired bootstrap's interval."""
-    from juggler.experiments.results import paired_ratio_interval
+    from juggler.experiments.results import no_resampled_interval_text, paired_ratio_interval
 
     text = f"{name} {100 * point.mean / floor.mean:.0f} %"
     interval = paired_ratio_interval(point.hits, floor.hits, seed=seed)
-    if interval is None:
-        return text + " (no CI)"
-    if interval[0] == interval[1]:
-        return text + " (no CI: the same in every resample)"
+    missing = no_resampled_interval_text(interval, min(point.runs, floor.runs))
+    if missing is not None:
+        return text + missing
     return text + f" (95 % CI {100 * interval[0]:.0f}-{100 * interval[1]:.0f})"
 
 
