@@ -629,3 +629,71 @@ def test_cli_a_hit_count_past_its_bound_is_refused_before_any_work(args, tmp_pat
                                            "--practice-hits", "--repeats"))
     assert_one_line_error(_invoke(*args), option)
     assert not (tmp_path / "never.db").exists()
+
+
+def test_an_output_that_cannot_encode_greek_gets_escapes_not_a_traceback() -> None:
+    """Under PYTHONIOENCODING=ascii (or a latin-1 locale) the Δ of a learner's help ended the
+    command with a UnicodeEncodeError."""
+    import os
+    import subprocess
+    import sys
+
+    for encoding in ("ascii", "latin-1"):
+        result = subprocess.run([sys.executable, "-m", "juggler", "learners", "newton"],
+                                capture_output=True, text=True, encoding=encoding,
+                                env={**os.environ, "PYTHONIOENCODING": encoding}, timeout=120)
+        assert result.returncode == 0, result.stderr
+        assert "Traceback" not in result.stderr
+        assert r"\N{GREEK CAPITAL LETTER DELTA}aim" in result.stdout
+
+
+def test_practice_short_of_its_goal_exits_1_and_its_log_counts_the_runs(tmp_path) -> None:
+    """--max-runs stopping practice short of its goal exited 0; and a learner that learned
+    no more froze the log's count of hits learned while run after run was juggled."""
+    result = CliRunner().invoke(main, ["practice", "--world", "ideal", "--learner", "none",
+                                       "--set", "cameras.frame_rate_hz=1", "--hits", "3",
+                                       "--max-runs", "2", "--store", str(tmp_path / "s.db")])
+    assert result.exit_code == 1, result.output
+    assert "(NOT reached: 2 runs juggled, and --max-runs allows 2)" in " ".join(
+        result.stdout.split())
+    assert "practising: 0/3 hits learned (run 2 of at most 2)" in result.stderr
+
+
+def test_jobs_far_beyond_the_cores_are_refused() -> None:
+    """--jobs 99999999 started dozens of workers on 2 cores."""
+    from juggler.cli import JOBS_PER_CORE
+    from juggler.experiments.parallel import cpu_count
+
+    most = max(8, JOBS_PER_CORE * cpu_count())
+    for command in (["juggle"], ["drop"], ["soak", "--hits", "2"]):
+        result = CliRunner().invoke(main, [*command, "--jobs", str(most + 1)])
+        assert result.exit_code == 2 and result.stdout == ""
+        assert result.stderr.strip() == (
+            f"juggler: error: --jobs {most + 1}: this process may use {cpu_count()} cores, and "
+            f"runs on more processes than cores are no faster; give at most {most}, or use "
+            "--scheduler for a cluster")
+
+
+def test_a_set_value_with_a_comment_is_refused() -> None:
+    """TOML read '0.07 # c' as 0.07, and the world's name kept the comment."""
+    result = CliRunner().invoke(main, ["drop", "--set", "ball.mass_kg=0.07 # c"])
+    assert result.exit_code == 2
+    assert result.stderr.strip() == ("juggler: error: --set ball.mass_kg=0.07 # c: a --set "
+                                     "value takes no comment (#)")
+
+
+def test_options_of_a_stored_learners_command_are_refused_before_it_is_fitted(tmp_path) -> None:
+    """A bad --set or --fps came only after the seconds of fitting a stored learner."""
+    store = tmp_path / "s.db"
+    made = CliRunner().invoke(main, ["practice", "--world", "ideal", "--learner", "constant",
+                                     "--hits", "3", "--store", str(store)])
+    assert made.exit_code == 0, made.output
+    for args, message in (
+            (["soak", "--set", "ball.mass_kg=-1"], "--set ball.mass_kg=-1: [ball]"),
+            (["video", "--fps", "7", "--out", str(tmp_path / "v.mp4")],
+             "--fps must be the camera rate 30 Hz divided by a whole number"),
+            (["video", "--out", str(tmp_path / "v.avi")], "video file must end in .mp4")):
+        result = CliRunner().invoke(main, [*args, "--store", str(store)])
+        assert result.exit_code == 2, result.output
+        assert "fitting its learner" not in result.output
+        assert result.stderr.strip().startswith(f"juggler: error: {message}"), result.stderr

@@ -121,6 +121,12 @@ def test_envs_replays_a_runner_seed(ideal_env: PaddleAimEnv) -> None:
     """``options={"world_seed": n}`` gives the episode the runner would run with seed n."""
     obs, info = ideal_env.reset(seed=1, options={"world_seed": 5})
     assert info["world_seed"] == 5
+    # Which world ran, as every output records it: the env's id stays across world versions.
+    from juggler.world.params import load_world
+
+    ideal = load_world("ideal")
+    assert (info["world"], info["world_version"], info["world_hash"]) == (
+        "ideal", ideal.version, ideal.parameter_hash())
     again, _ = ideal_env.reset(seed=2, options={"world_seed": 5})
     assert np.array_equal(obs, again)
 
@@ -168,7 +174,8 @@ def test_envs_reward_is_bonus_minus_capped_squared_error(ideal_env: PaddleAimEnv
     penalties = []
     for reward, info in zip(rewards, infos[1:], strict=True):
         error = info["measured_error_m"]
-        penalty = ERROR_CAP if error is None else min(
+        assert error.shape == (3,) and info["measured"] == bool(np.all(np.isfinite(error)))
+        penalty = ERROR_CAP if not info["measured"] else min(
             float(np.sum((error / np.array(BOUNCE_SPREAD_M)) ** 2)), ERROR_CAP)
         hits = info["ground_truth"]["successful_hits"]
         assert reward == pytest.approx(HIT_BONUS * (hits - counted) - penalty, abs=1e-9)

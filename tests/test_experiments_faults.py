@@ -102,11 +102,14 @@ def test_soak_stops_at_max_runs_where_the_robot_never_hits() -> None:
     --max-runs runs and says that it did not reach its goal (it used to relaunch forever)."""
     args = ["soak", "--world", "ideal", "--set", "cameras.frame_rate_hz=1", "--hits", "3",
             "--max-runs", "4", "--jobs", "1"]
-    summary = json.loads(CliRunner().invoke(main, [*args, "--json"]).stdout)
+    as_json = CliRunner().invoke(main, [*args, "--json"])
+    summary = json.loads(as_json.stdout)
     assert summary["hits"] == 0 and summary["runs"] == summary["max_runs"] == 4
     assert summary["reached_goal"] is False
+    # Exit status 1 after its output: a script can tell a goal not reached from one reached.
+    assert as_json.exit_code == 1
     text = CliRunner().invoke(main, args)
-    assert text.exit_code == 0, text.output
+    assert text.exit_code == 1, text.output
     assert "goal not reached: stopped after 4 runs (--max-runs) with 0 of 3 hits" in text.stdout
 
 

@@ -135,7 +135,11 @@ def test_store_refuses_another_world_learner_seed_or_version(uninterrupted, lab1
         (dict(params=dataclasses.replace(lab1989, cameras=dataclasses.replace(
             lab1989.cameras, latency_s=0.02))),
          r"holds a session in another world: cameras.latency_s 0.017 -> 0.02$"),
-        (dict(learner=make_learner("constant")), "learner"),
+        (dict(learner=make_learner("constant")),
+         'with learner.learner "polynomial", not "constant"'),
+        # Another parameter is named, not hidden in a cut JSON text of the whole learner.
+        (dict(learner=make_learner("polynomial", min_records=9)),
+         r"with learner.params.min_records \d+, not 9$"),
         (dict(seed=SEED + 1), "seed"),
     ]
     for change, pattern in cases:
@@ -147,6 +151,48 @@ def test_store_refuses_another_world_learner_seed_or_version(uninterrupted, lab1
     with pytest.raises(StoreError, match="juggler_version"):
         practice(lab1989, make_learner("polynomial"), hits=HITS, seed=SEED, store_path=copy,
                  resume=True)
+
+
+def test_a_read_only_store_is_called_read_only_not_damaged(uninterrupted, lab1989,
+                                                          tmp_path, monkeypatch) -> None:
+    """SQLite's 'attempt to write a readonly database' was reported as a damaged file, with
+    the advice to delete it; a store in a read-only folder as 'not a juggler store'."""
+    import os
+
+    path, _ = uninterrupted
+    copy = tmp_path / "copy.db"
+    with sqlite3.connect(path) as source, sqlite3.connect(copy) as target:
+        source.backup(target)
+    real_access = os.access
+    for read_only in (copy, tmp_path):  # the file, then its folder
+        monkeypatch.setattr(os, "access", lambda p, mode, ro=read_only: (
+            False if Path(p) == ro and mode & os.W_OK else real_access(p, mode)))
+        for call in (lambda: evaluate(copy, runs=1, max_hits=2, seed=0),
+                     lambda: practice(lab1989, make_learner("polynomial"), hits=HITS + 1,
+                                      seed=SEED, store_path=copy, resume=True)):
+            with pytest.raises(StoreError, match="read-only, and a store is opened in SQLite's "
+                                                 "WAL mode") as caught:
+                call()
+            assert "damaged" not in str(caught.value) and "delete" not in str(caught.value)
+
+
+def test_a_store_removed_while_practice_writes_it_is_not_reported_stored(tmp_path,
+                                                                        monkeypatch) -> None:
+    """SQLite goes on writing a removed file; the summary said '300 hits' of a store that no
+    longer existed, with exit 0."""
+    import juggler.experiments.practice as practice_module
+
+    path = tmp_path / "gone.db"
+    real_run = practice_module._practice_run
+
+    def run_then_remove(*args, **kwargs):
+        outcome = real_run(*args, **kwargs)
+        path.unlink(missing_ok=True)
+        return outcome
+
+    monkeypatch.setattr(practice_module, "_practice_run", run_then_remove)
+    with pytest.raises(StoreError, match="was removed or replaced while this session wrote it"):
+        practice(load_world("ideal"), make_learner("none"), hits=3, seed=SEED, store_path=path)
 
 
 def test_practice_cli_errors_are_one_line(uninterrupted, tmp_path) -> None:

@@ -14,6 +14,7 @@ def run() -> None:
     exit handlers, where a Ctrl-C printed another; there is nothing left to keep by then, so
     Ctrl-C ends the process at once, by the signal.
     """
+    tolerate_narrow_encodings()
     try:
         from juggler.cli import main
     except KeyboardInterrupt:
@@ -23,6 +24,21 @@ def run() -> None:
         main(prog_name="juggler")
     finally:
         signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+def tolerate_narrow_encodings() -> None:
+    """Write what an output's encoding cannot hold (Δ, ρ, ∂, −, ² under
+    ``PYTHONIOENCODING=ascii``, a latin-1 locale, an old Windows console) as ``\\N{...}``
+    escapes, instead of ending the command with a UnicodeEncodeError's traceback; UTF-8
+    outputs, the usual, are left as they are."""
+    for stream in (sys.stdout, sys.stderr):
+        encoding = getattr(stream, "encoding", None) or "ascii"
+        try:
+            "Δρ∂−²σ✓✗–→×".encode(encoding)
+        except (UnicodeEncodeError, LookupError):
+            reconfigure = getattr(stream, "reconfigure", None)
+            if reconfigure is not None:
+                reconfigure(errors="namereplace")
 
 
 if __name__ == "__main__":

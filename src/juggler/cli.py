@@ -150,9 +150,24 @@ scheduler_option = click.option(
          "juggler[dask]. Same numbers as a local run.")
 
 
-def _executor(jobs: int | None, scheduler: str | None):
-    from juggler.experiments.parallel import Executor
+GOAL_NOT_REACHED = 1
+"""Exit status of ``practice`` and ``soak`` when ``--max-runs`` stopped them short of their goal
+(after their output, which says so): a script can tell it from a goal reached (0) and from an
+error (2)."""
+JOBS_PER_CORE = 4
+"""``--jobs`` above this many processes a core (or 8 on a small machine) is refused: the runs
+are CPU-bound, so more processes than cores only share them, each holding its own MuJoCo
+model, and a typo (``--jobs 99999``) started dozens of workers on 2 cores."""
 
+
+def _executor(jobs: int | None, scheduler: str | None):
+    from juggler.experiments.parallel import Executor, cpu_count
+
+    if jobs is not None and jobs > max(8, JOBS_PER_CORE * cpu_count()):
+        raise InputError(f"--jobs {jobs}: this process may use {cpu_count()} cores, and runs "
+                         "on more processes than cores are no faster; give at most "
+                         f"{max(8, JOBS_PER_CORE * cpu_count())}, or use --scheduler for a "
+                         "cluster")
     if scheduler is not None and jobs is not None:
         raise InputError("--jobs and --scheduler exclude each other: the cluster has its own "
                          "workers")
@@ -512,7 +527,7 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
     if as_json:
         emit_json(results.to_dict())
         return
-    out = Console()
+    out = Console(width=_table_width())
     table = Table(title=f"juggler reproduce: {params.name}, seed {seed}")
     for col in ("condition", "mean hits (95\u00a0% CI)", "median", "min", "max", "capped",
                 "paper mean"):
@@ -615,7 +630,7 @@ def _print_juggle_summary(summary: dict[str, Any], title: str) -> None:
         err = run["mean_error_m"]
         table.add_row(str(i + 1), str(run["hits"]),
                       "-" if err is None else ", ".join(f"{e:+.3f}" for e in err))
-    out = Console()
+    out = Console(width=_table_width())
     out.print(table)
     rms = summary["landing_error_rms_m"]
     out.print(f"{_run_length_line(summary)}; landing error RMS "
@@ -762,6 +777,7 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
              learner_params: tuple[str, ...], hits: int, seed: int, store_path: str,
              resume: bool, max_runs: int | None, as_json: bool) -> None:
     """Practise while juggling: learn after every hit, store every hit, relaunch after a miss."""
+    from juggler.experiments.practice import default_max_runs
     from juggler.experiments.practice import practice as run_practice
     from juggler.experiments.store import ExperienceStore
 
@@ -778,15 +794,21 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
         "another --store, or delete it." if os.path.exists(store_path) else None))
     with progress_bar("practising", hits) as bar:
         task = bar.add_task("hits learned", total=hits)
-        summary = run_practice(params, make(), hits=hits, seed=seed,
-                               store_path=store_path, resume=resume, max_runs=max_runs,
-                               progress=lambda n, total: bar.update(task, completed=n))
+        summary = run_practice(
+            params, make(), hits=hits, seed=seed, store_path=store_path, resume=resume,
+            max_runs=max_runs, progress=lambda n, total: bar.update(task, completed=n),
+            # The run too: a learner that no longer learns juggles on with no hit learned.
+            on_run=lambda run, most: bar.update(
+                task, description=f"hits learned (run {run + 1} of at most {most})"))
     if as_json:
         emit_json(summary.to_dict())
+        if not summary.reached_goal:
+            sys.exit(GOAL_NOT_REACHED)
         return
     out = Console()
+    most = default_max_runs(hits) if max_runs is None else max_runs
     goal = ("reached" if summary.reached_goal
-            else f"NOT reached: stopped after {_runs(summary.runs)} (--max-runs)")
+            else f"NOT reached: {_runs(summary.runs)} juggled, and --max-runs allows {most}")
     if summary.hits_learned > summary.hits_goal:  # a resumed store that had more already
         goal = "passed before this call: the store already held more; nothing practised"
     out.print(f"practice: {summary.world} v{summary.world_version}, learner "
@@ -808,6 +830,8 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
                   "the target): evaluate, soak, video and view refuse it until it practises "
                   "on (--resume with a larger --hits)")
     _print_stability(summary.stability)
+    if not summary.reached_goal:
+        sys.exit(GOAL_NOT_REACHED)
 
 
 @main.command(short_help="Fit a stored session's learner; juggle with it.")
@@ -1043,7 +1067,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
                       f"{stats.median:g}",
                       f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}",
                       millimetres(bias), millimetres(mean))
-    Console().print(table)
+    Console(width=_table_width()).print(table)
     Console().print("The runs' interval is for the learners these seeds practised; the "
                     "seeds' (the session as the unit) is for the learner: judge learners "
                     "by it.")
@@ -1200,16 +1224,19 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     saturation, refused hits."""
     from juggler.experiments.soak import soak as run_soak
 
+    executor = _executor(jobs, scheduler)  # refused before a stored learner is fitted
     params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
     _refuse_unfitted(learner, "a soak juggles with learning frozen, so it",
                      "soak a practice session's learner with --store FILE")
     with progress_bar("soak", hits) as bar:
         task = bar.add_task("hits", total=hits)
         result = run_soak(params, learner, hits=hits, seed=seed, max_runs=max_runs,
-                          max_hits_per_run=max_hits, executor=_executor(jobs, scheduler),
+                          max_hits_per_run=max_hits, executor=executor,
                           progress=lambda n: bar.update(task, completed=n))
     if as_json:
         emit_json(result.to_dict())
+        if not result.reached_goal:
+            sys.exit(GOAL_NOT_REACHED)
         return
     f = result.faults
     out = Console()
@@ -1225,6 +1252,8 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
               f"{_runs(lengths.runs)} capped at {lengths.max_hits}"
               + (", so the mean is a lower bound" if lengths.capped_runs else ""))
     _print_faults(out, f.to_dict())
+    if not result.reached_goal:
+        sys.exit(GOAL_NOT_REACHED)
 
 
 @main.command(short_help="Every registered learner: parameters, source.")
@@ -1348,7 +1377,7 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
                          f"{session_interval_text(stats, digits=1)}; "
                          f"{stats.capped_runs} of {stats.runs} capped")
         table.add_row(label, *cells)
-    Console().print(table)
+    Console(width=_table_width()).print(table)
     Console().print(f"cells: mean hits (95 % CI of runs); 95 % CI of seeds (the session as "
                     f"the unit: judge learners by it); the runs capped at {max_hits} (a "
                     "capped mean is a lower bound)")
@@ -1356,11 +1385,16 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
 
 
 def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
-                 learner_params: tuple[str, ...], store_path: str | None):
+                 learner_params: tuple[str, ...], store_path: str | None,
+                 check: Callable[[WorldParams], None] | None = None):
     """The world and learner of a watched run: as given, or a practice session's (its world
-    and its learner fitted on its stored hits) with ``--store``."""
+    and its learner fitted on its stored hits) with ``--store``; ``check(world)`` refuses
+    the command's other options first, before the learner is made or fitted."""
     if store_path is None:
-        return _world(world, settings), _learner_factory(learner_spec, learner_params)()
+        params = _world(world, settings)
+        if check is not None:
+            check(params)
+        return params, _learner_factory(learner_spec, learner_params)()
     from juggler.experiments.practice import fitted_learner, stored_world
     from juggler.experiments.store import ExperienceStore
 
@@ -1371,12 +1405,16 @@ def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
     if given:
         raise InputError(f"--store brings its own world and learner: drop {', '.join(given)}")
     with ExperienceStore.open(store_path) as store:
-        params = stored_world(store)
-        # Before any bar: a learner such as sweetspot takes seconds to fit.
+        # The settings first: a bad --set is refused before the seconds a learner such as
+        # sweetspot takes to fit.
+        params = apply_settings(stored_world(store), settings)
+        if check is not None:
+            check(params)
+        # Before any bar, saying what the wait is.
         console.print(f"{store_path}: fitting its learner on its stored hits",
                       markup=False, highlight=False, soft_wrap=True)
         learner, _ = fitted_learner(store)
-    return apply_settings(params, settings), learner
+    return params, learner
 
 
 @main.command(short_help="Render a run to MP4 or GIF.")
@@ -1411,7 +1449,19 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
         raise InputError(f"--out {out_path!r} names a folder (it ends in /): expected a video "
                          "file name ending in .mp4 or .gif")
     _headless_gl()
-    params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path)
+    from juggler.experiments.video import check_video_options
+
+    def check_options(params: WorldParams) -> None:
+        try:
+            check_video_options(params, out=out_path, fps=fps, hits=hits, width=width,
+                                height=height)
+        except ValueError as exc:  # in the command line's words: "--fps must be ..."
+            name = str(exc).split(" ", 1)[0]
+            raise InputError(f"--{exc}" if name in ("fps", "hits", "width", "height")
+                             else str(exc)) from None
+
+    params, learner = _run_learner(world, settings, learner_spec, learner_params, store_path,
+                                   check=check_options)
     if not learn:
         _refuse_unfitted(learner, "without --learn it", "add --learn, or watch a practice "
                          "session's learner with --store FILE")
@@ -1539,7 +1589,7 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, profile: int | No
                   f"{long_runs['bare_fixed_step_cpu_s']:.3f}", f"{long_runs['ratio']:.2f}")
     table.add_row("world: free flight + 2 cameras", f"{w['world_s']:.3f}",
                   f"{w['bare_mj_step_s']:.3f}", f"{w['ratio']:.2f}")
-    Console().print(table)
+    Console(width=_table_width()).print(table)
     Console().print(f"long runs: {long_runs['hits_per_s']:.1f} hits per CPU-second "
                     f"(bare fixed step: {long_runs['bare_fixed_step_hits_per_s']:.1f}); "
                     f"{long_runs['ms_per_hit']:.1f} ms a hit, of which physics (mj_step) "

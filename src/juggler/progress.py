@@ -54,7 +54,7 @@ class LoggedProgress(Progress):
         self.title = title
         self.log_interval_s = log_interval_s
         self._logged_at: dict[TaskID, float] = {}
-        self._logged_count: dict[TaskID, float] = {}
+        self._logged_state: dict[TaskID, tuple[float, str]] = {}
         self._completed_logged: set[TaskID] = set()
         self._log_lock = threading.Lock()
         self._quiet = threading.Event()
@@ -74,10 +74,12 @@ class LoggedProgress(Progress):
             self._heartbeat = None
         if self.logs:
             # Work that ended short of its total (a goal not reached, a cap of runs) ends
-            # its log with its last count, not one from up to an interval before.
+            # its log with its last count (and description: practice's names its run), not
+            # one from up to an interval before.
             for task in list(self.tasks):
                 if (task.id in self._logged_at and task.id not in self._completed_logged
-                        and self._logged_count.get(task.id) != task.completed):
+                        and self._logged_state.get(task.id)
+                        != (task.completed, task.description)):
                     self._log(task.id, force=True)
         super().stop()
 
@@ -115,7 +117,7 @@ class LoggedProgress(Progress):
                   < self.log_interval_s):
                 return
             self._logged_at[task_id] = now
-            self._logged_count[task_id] = task.completed
+            self._logged_state[task_id] = (task.completed, task.description)
             title, unit = ((task.description, "") if self.title is None
                            else (self.title, task.description))
             self.console.print(log_line(title, unit, task.completed, task.total,

@@ -33,7 +33,8 @@ ENV_ID = "juggler/PaddleAim-v0"
 MAX_EPISODE_STEPS = 100
 """Hits per episode before the TimeLimit wrapper truncates it: enough for a learned policy to
 show a long run (the paper's learned runs reached tens of hits), short enough to step through
-in seconds (100 steps of ideal took 1.0 s of wall time here)."""
+in seconds (100 steps of ideal, resets included: 1.0 s of wall time on the faster machine of
+earlier stops, 1.9 s on an AMD EPYC (Zen 1) of 2026-12-22, zero actions)."""
 
 if ENV_ID not in gymnasium.registry:  # a re-import (importlib.reload) must not warn
     gymnasium.register(id=ENV_ID, entry_point="juggler.envs.paddle_aim:PaddleAimEnv",

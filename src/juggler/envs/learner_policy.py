@@ -137,8 +137,9 @@ class LearnerPolicy:
                              f"this policy's {self.target.tolist()}: give LearnerPolicy "
                              "the environment's target")
         error = info.get("measured_error_m")
-        if not info.get("executed") or error is None:
-            return None
+        if (not info.get("executed") or error is None
+                or not np.all(np.isfinite(np.asarray(error, dtype=float)))):
+            return None  # not executed, or nothing measured (NaN)
         record = HitRecord(state, tuple(self.target.tolist()),
                            tuple(np.asarray(info["aim_m"], dtype=float).tolist()),
                            tuple((self.target + np.asarray(error, dtype=float)).tolist()))

@@ -12,9 +12,12 @@ The action ``a = (dx_m, dy_m, dz_m)`` is the offset of the aim from the task tar
 other sign, ``aim = target - Δaim``.)
 
 The observation is the robot's own knowledge only (its state estimate from vision and the
-result it measured), never the simulator's ground truth; the referee reads ground truth only
-to end the run and to count the hits that came down on the paddle, and ``info`` carries those
-counts under ``"ground_truth"`` for evaluation.
+result it measured), never the simulator's ground truth. The reward is not: its bonus per
+hit is the referee's count of the hits that came down on the paddle (ground truth, as a
+person watching the real lab would count them), and ``terminated`` is the referee's end of
+the run; only its error term is the robot's own measurement. A policy trained on it has
+learned from that count as well, where the learners of :mod:`juggler.learning` learn from
+the measured results alone. ``info`` carries the count under ``"ground_truth"``.
 """
 
 from __future__ import annotations
@@ -135,7 +138,8 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
 
     **info**: ``hit``, ``aim_m``, ``executed`` and ``note`` (the robot's plan for the hit),
     ``target_m`` (the task's target, which ``measured_error_m`` is taken from),
-    ``measured_error_m`` (None if unmeasured), and ``ground_truth`` (for evaluation only,
+    ``measured`` (whether the robot measured the hit's result), ``measured_error_m`` (NaN
+    where it did not), and ``ground_truth`` (for evaluation only,
     never in the observation): ``successful_hits`` and ``ball_lost``. ``reset`` gives the
     ``world`` name and the ``world_seed`` it drew.
 
@@ -148,7 +152,8 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     Parameters
     ----------
     world
-        A built-in world's name (``"lab1989"``, ``"ideal"``), a world file, or parameters.
+        A built-in world's name (``"lab1989"``, ``"ideal"``, ``"workshop"``), a world file, or
+        parameters.
     max_hits
         The episode's own cap on hits (>= 2).
     render_mode
@@ -241,7 +246,12 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
                                "dropped ball never came due for a first hit")
         self.episode.take_measured()  # nothing is measured before the first hit
         self._state = seen.state
-        return self._observation(), {"world": self.params.name, "world_seed": world_seed}
+        # What ran, as every output of juggler records it: the env's id stays, while a
+        # built-in world's numbers change with its version.
+        return self._observation(), {"world": self.params.name,
+                                     "world_version": self.params.version,
+                                     "world_hash": self.params.parameter_hash(),
+                                     "world_seed": world_seed}
 
     def step(self, action: ArrayLike) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Swing at the due ball with ``aim = target + action``; watch until the next hit."""
@@ -280,7 +290,10 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
             "target_m": self.target.copy(),
             "executed": plan.executed,
             "note": plan.note,
-            "measured_error_m": None if error is None else error.copy(),
+            # Always three floats (NaN where nothing was measured): a vector env stacks one
+            # dtype whichever of its environments answers first.
+            "measured": error is not None,
+            "measured_error_m": np.full(3, np.nan) if error is None else error.copy(),
             "ground_truth": {"successful_hits": successes,
                              "ball_lost": bool(episode.lab.truth.ball_lost)},
         }

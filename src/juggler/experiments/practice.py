@@ -152,6 +152,7 @@ def session_identity(params: WorldParams, learner: Learner, seed: int) -> dict[s
 def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
              store_path: str | Path, resume: bool = False, max_runs: int | None = None,
              progress: Callable[[int, int], None] | None = None,
+             on_run: Callable[[int, int], None] | None = None,
              stability: bool = True) -> PracticeSummary:
     """Practise in ``params`` until ``learner`` has learned from ``hits`` measured hits.
 
@@ -167,6 +168,10 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
         :func:`default_max_runs`).
     progress
         Called with ``(hits learned, hits)`` after each hit.
+    on_run
+        Called with ``(run, max_runs)`` as each run starts (from 0): a session whose learner
+        has stopped learning (every run a miss at once) juggles run after run with no hit
+        learned, and a count of hits alone would look hung.
     stability
         Whether the summary reports the session's ``stability`` (a sweep that refits its
         learner computes its own, so it leaves this out).
@@ -224,6 +229,8 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
         if progress is not None and held:
             progress(held, hits)  # what the store held; its unfinished run is replayed
         while learned < hits and run < max_runs:
+            if on_run is not None:
+                on_run(run, max_runs)
             # The count never goes back below what the store held while an unfinished run
             # is juggled again up to where it was.
             outcome = _practice_run(lab, learner, store, run=run, seed=seed,
@@ -243,7 +250,8 @@ def _summary(store: ExperienceStore, identity: dict[str, Any], params: WorldPara
              seed: int, *, hits: int, resume: bool, learned: int, started: float,
              faults: Faults, learner: Learner, stability: bool) -> PracticeSummary:
     """The session in ``store`` as it now stands, after a call that asked for ``hits``, with
-    ``learner`` as it ends it."""
+    ``learner`` as it ends it (refused if the file was removed meanwhile: not stored)."""
+    store.check_in_place()
     finished = store.runs()
     run_lengths = [(h, cap) for _, h, cap, _ in finished]
     # Runs that ended by a miss; the others were stopped by the goal (or timed out).

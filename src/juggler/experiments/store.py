@@ -115,6 +115,10 @@ def hit_values(run: int, row: HitResult, *, learned: bool) -> dict[str, Any]:
 
 DAMAGED = "(a damaged file, or one changed by hand): restore a copy or delete it"
 """The end of the message for a store SQLite cannot read as a juggler store."""
+READ_ONLY = ("the file or its folder is read-only, and a store is opened in SQLite's WAL mode, "
+             "which writes beside it even to read it: make both writable, or copy the file "
+             "to a folder that is")
+"""Why a store that cannot be written cannot be used (even by ``evaluate``)."""
 
 
 class ExperienceStore:
@@ -125,6 +129,8 @@ class ExperienceStore:
         self.path = path
         self._db = connection
         self._claim: BinaryIO | None = None  # the writer's lock (claim)
+        info = os.stat(path)
+        self._file_id = (info.st_dev, info.st_ino)  # the file opened (check_in_place)
 
     @contextlib.contextmanager
     def _sqlite(self) -> Iterator[None]:
@@ -133,7 +139,21 @@ class ExperienceStore:
         try:
             yield
         except sqlite3.DatabaseError as exc:
+            if "readonly" in str(exc):  # an intact file that cannot be written, not damage
+                raise StoreError(f"store {self.path}: {READ_ONLY}") from None
             raise StoreError(f"store {self.path}: SQLite says {str(exc)!r} {DAMAGED}") from None
+
+    def check_in_place(self) -> None:
+        """Refuse a store whose file was removed or replaced under its name while this process
+        wrote it (SQLite goes on writing the removed file, and its hits are then lost with
+        it), rather than report them as stored."""
+        try:
+            now = os.stat(self.path)
+        except OSError:
+            now = None
+        if now is None or (now.st_dev, now.st_ino) != self._file_id:
+            raise StoreError(f"store {self.path} was removed or replaced while this session "
+                             "wrote it: the hits it wrote are not in the file of that name")
 
     # ------------------------------------------------------------------ opening
     @staticmethod
@@ -204,6 +224,9 @@ class ExperienceStore:
         path = Path(path)
         if not path.is_file():
             raise StoreError(f"store {path}: no such file")
+        folder = path.parent if str(path.parent) else Path(".")
+        if not (os.access(path, os.R_OK | os.W_OK) and os.access(folder, os.W_OK)):
+            raise StoreError(f"store {path}: {READ_ONLY}")
         reason = cls._foreign(path)
         if reason is not None:
             raise StoreError(f"store {path}: not a juggler store ({reason})")
@@ -343,8 +366,9 @@ class ExperienceStore:
         stored = self.session()
         for key in keys:
             if stored.get(key) != expected[key]:
-                raise SessionMismatchError(f"store {self.path} holds a session with {key} "
-                                 f"{_short(stored.get(key))}, not {_short(expected[key])}")
+                path, held, asked = _first_difference(stored.get(key), expected[key], key)
+                raise SessionMismatchError(f"store {self.path} holds a session with {path} "
+                                           f"{_short(held)}, not {_short(asked)}")
 
     # ------------------------------------------------------------------ hits and runs
     def add_hit(self, values: dict[str, Any]) -> bool:
@@ -445,6 +469,17 @@ def _named(path: str | Path) -> None:
     folder."""
     if not str(path).strip():
         raise StoreError("store '': expected a file name, e.g. --store session.db")
+
+
+def _first_difference(held: Any, asked: Any, name: str) -> tuple[str, Any, Any]:
+    """Where two session values first differ, as ``(dotted name, held, asked)``: the learner
+    ``{"learner": "constant", "params": {...}}`` of another parameter is named by that
+    parameter (``learner.params.trials_per_iteration``), which a cut JSON text would hide."""
+    while isinstance(held, dict) and isinstance(asked, dict):
+        keys = sorted(set(held) | set(asked))
+        key = next(k for k in keys if held.get(k) != asked.get(k))
+        name, held, asked = f"{name}.{key}", held.get(key), asked.get(key)
+    return name, held, asked
 
 
 def _short(value: Any) -> str:

@@ -485,6 +485,31 @@ def _render_scene(renderer: mujoco.Renderer, lab: Lab, camera: mujoco.MjvCamera)
     return renderer.render()
 
 
+def check_video_options(params: WorldParams, *, out: Path | str, fps: float | None,
+                        hits: int, width: int, height: int) -> tuple[str, float, int]:
+    """Refuse a video's options before any work (``ValueError`` naming the option): its
+    ``(suffix, fps, camera frames per video frame)``. :func:`render_run` calls it first;
+    the command line before it fits a stored session's learner, which takes seconds."""
+    out = Path(out)
+    suffix = _video_suffix(out)
+    if hits < 1:
+        raise ValueError(f"hits must be >= 1, got {hits}")
+    for name, value in (("width", width), ("height", height)):
+        if int(value) != value or not 16 <= value <= MAX_FRAME_PX:
+            raise ValueError(f"{name} must be a whole number of pixels in [16, "
+                             f"{MAX_FRAME_PX}], got {value!r}")
+    if not out.parent.is_dir():
+        parent = str(out.parent)
+        why = (f"{parent!r} is a file, not a folder" if out.parent.exists()
+               else f"folder {parent!r} does not exist")
+        raise ValueError(f"cannot write {str(out)!r}: {why}")
+    _check_writable(out)
+    camera_rate_hz = params.cameras.frame_rate_hz
+    fps = camera_rate_hz if fps is None else float(fps)
+    stride = _frame_stride(camera_rate_hz, fps)
+    return suffix, fps, stride
+
+
 # ---------------------------------------------------------------------- the video
 def render_run(world: str | WorldParams, learner: Learner, *, hits: int, seed: SeedLike,
                out: Path | str, fps: float | None = None, width: int = 480, height: int = 360,
@@ -531,23 +556,9 @@ def render_run(world: str | WorldParams, learner: Learner, *, hits: int, seed: S
     """
     started = time.perf_counter()
     out = Path(out)
-    suffix = _video_suffix(out)
-    if hits < 1:
-        raise ValueError(f"hits must be >= 1, got {hits}")
-    for name, value in (("width", width), ("height", height)):
-        if int(value) != value or not 16 <= value <= MAX_FRAME_PX:
-            raise ValueError(f"{name} must be a whole number of pixels in [16, "
-                             f"{MAX_FRAME_PX}], got {value!r}")
-    if not out.parent.is_dir():
-        parent = str(out.parent)
-        why = (f"{parent!r} is a file, not a folder" if out.parent.exists()
-               else f"folder {parent!r} does not exist")
-        raise ValueError(f"cannot write {str(out)!r}: {why}")
-    _check_writable(out)
     params = _world_params(world)
-    camera_rate_hz = params.cameras.frame_rate_hz
-    fps = camera_rate_hz if fps is None else float(fps)
-    stride = _frame_stride(camera_rate_hz, fps)
+    suffix, fps, stride = check_video_options(params, out=out, fps=fps, hits=hits, width=width,
+                                              height=height)
     check_rendering()
 
     with ExitStack() as cleanup:  # closed in reverse order, whatever fails
@@ -561,7 +572,7 @@ def render_run(world: str | WorldParams, learner: Learner, *, hits: int, seed: S
         composer = _Composer(int(width), int(height))
         # Video frame n shows the lab at the first camera frame at or after n k / camera_rate:
         # every k-th frame, counted by the clock (robust to a frame that comes late).
-        period_ticks = stride / (camera_rate_hz * lab.control_period_s)
+        period_ticks = stride / (params.cameras.frame_rate_hz * lab.control_period_s)
         state = {"shown": 0, "stored": 0, "hits": 0}  # frames played, frames in the file
 
         def write(frame: np.ndarray, repeat: int = 1) -> None:

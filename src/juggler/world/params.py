@@ -635,6 +635,9 @@ def apply_settings(params: WorldParams, settings: Sequence[str]) -> WorldParams:
         if set(parsed) != {"value"}:
             raise WorldFileError(f"{source}: expected a single value after '='")
         value = parsed["value"]
+        if "#" in text and not (isinstance(value, str) and "#" in value):
+            # TOML read a comment, which the world's name would keep as written.
+            raise WorldFileError(f"{source}: a --set value takes no comment (#)")
         with _from_source(source):
             _checked_value(section, fields[name], value)  # this value on its own
         data.setdefault(section, {})[name] = value
