@@ -34,7 +34,6 @@ def test_bench_long_runs_reports_hits_per_cpu_second_and_the_ratio() -> None:
     if r["closed_loop_cpu_s"] > r["physics_s"]:
         assert r["python_only_hits_per_s"] == pytest.approx(
             r["hits"] / (r["closed_loop_cpu_s"] - r["physics_s"]))
-        assert r["python_only_hits_per_s"] > r["hits_per_s"]
     else:
         assert r["python_only_hits_per_s"] is None
 

@@ -6,6 +6,7 @@ import json
 import re
 from pathlib import Path
 
+import pytest
 from click.testing import CliRunner
 from conftest import SHORT_STAGES
 
@@ -44,6 +45,16 @@ def test_reproduce_small_budget_writes_every_output(tmp_path: Path,
     rows = (out / "hits.csv").read_text().splitlines()
     assert rows[0].startswith("condition,run,hit")
     assert len(rows) > 1 + 3
+    # The first hit's learned aim tried on the second hit, 5 trials averaged, for the
+    # non-transfer check; its trials are in hits.csv.
+    transfer = results["transfer"]
+    learned = results["first_hit"]["learned_aim"]
+    assert transfer["trials"] == 5 and transfer["aim"] == pytest.approx(learned, abs=1e-12)
+    assert transfer["error"] == pytest.approx(
+        [r - t for r, t in zip(transfer["result"], [0.0, 0.0, 1.0], strict=True)])
+    assert sum(row.startswith("transfer,") for row in rows) >= 5 * 2  # hits 1 and 2
+    (check,) = [c for c in results["checks"] if c["name"].endswith("transfer to the second hit")]
+    assert "(5 trials averaged)" in check["measured"]
     # The versions the numbers depend on are recorded beside them, and in the report.
     import mujoco
 
@@ -88,10 +99,10 @@ def test_reproduce_other_seeds_tabulated(tmp_path: Path, short_learning_stages) 
     assert result.exit_code == 0, result.output
     results = json.loads((out / "results.json").read_text())
     [other] = results["other_seeds"]
-    assert other["seed"] == 2 and other["checks"] == 7
+    assert other["seed"] == 2 and other["checks"] == 8
     assert 0.0 <= other["none_mean"] <= 4.0 and 0.0 <= other["constant_mean"] <= 4.0
     assert len(other["first_hit_error"]) == 3 and other["first_hit_iterations"] >= 1
-    assert len(other["failed_checks"]) == 7 - other["checks_passed"]
+    assert len(other["failed_checks"]) == 8 - other["checks_passed"]
     for condition in ("none", "constant"):  # the statistics the report's table gives
         stats = other["juggling"][condition]
         assert stats["mean"] == other[f"{condition}_mean"] and len(stats["hits"]) == 2

@@ -3,6 +3,8 @@ both sides of its threshold with made-up learning stages and run-length statisti
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -23,6 +25,7 @@ from juggler.task import TARGET
 SIGMA = np.array([0.07, 0.07, 0.01])
 
 NAMES = (
+    "first-hit error has the paper's signs",
     "first hit converges",
     "learned first-hit aim opposes the initial error",
     "first-hit aim does not transfer to the second hit",
@@ -34,8 +37,8 @@ NAMES = (
 
 
 def _stage(*, iterations: int = 3, converged: bool = True,
-           first_error: tuple[float, float, float] = (0.2, -0.3, 0.05),
-           learned_offset: tuple[float, float, float] = (-0.1, 0.15, -0.02)) -> LearningStage:
+           first_error: tuple[float, float, float] = (-0.2, 0.3, 0.05),
+           learned_offset: tuple[float, float, float] = (0.1, -0.15, -0.02)) -> LearningStage:
     """A stage of ``iterations`` iterations whose first error is ``first_error`` and whose
     learned aim is ``TARGET + learned_offset``."""
     aim = tuple(float(v) for v in TARGET)
@@ -76,7 +79,7 @@ def test_a_run_like_the_papers_passes_all_seven_checks() -> None:
     (3, False, False), (6, False, False)])
 def test_first_hit_converges_within_six_iterations_and_only_if_converged(
         iterations: int, converged: bool, passed: bool) -> None:
-    check = _checks(first=_stage(iterations=iterations, converged=converged))[NAMES[0]]
+    check = _checks(first=_stage(iterations=iterations, converged=converged))[NAMES[1]]
     assert check.passed is passed
     assert check.target == "<= 6 iterations"
     state = "converged" if converged else "not converged"
@@ -92,7 +95,7 @@ def test_first_hit_converges_within_six_iterations_and_only_if_converged(
 ])
 def test_learned_aim_must_oppose_the_initial_error_in_every_component(
         error: tuple, offset: tuple, passed: bool) -> None:
-    check = _checks(first=_stage(first_error=error, learned_offset=offset))[NAMES[1]]
+    check = _checks(first=_stage(first_error=error, learned_offset=offset))[NAMES[2]]
     assert check.passed is passed
     assert check.measured == f"error {vec(error)} m, aim - target {vec(offset)} m"
 
@@ -107,15 +110,44 @@ def test_learned_aim_must_oppose_the_initial_error_in_every_component(
 ])
 def test_first_hit_aim_does_not_transfer_when_the_second_hit_error_exceeds_sigma(
         second_error: tuple, passed: bool) -> None:
-    check = _checks(second=_stage(first_error=second_error))[NAMES[2]]
+    check = _checks(second=_stage(first_error=second_error))[NAMES[3]]
     assert check.passed is passed
     assert check.measured.endswith(f"against σ {vec(SIGMA)} m")
 
 
+def test_the_non_transfer_check_judges_the_averaged_trials_where_there_are_some() -> None:
+    """A single first trial of the second hit exceeds σ on some axis by chance alone most
+    times; the transfer trials' average is what the check judges, saying how many."""
+    from juggler.experiments.protocol import LearningIteration
+
+    second = _stage(first_error=(0.2, 0.0, 0.0))  # its first, single, trial: way off
+    near = LearningIteration(aim=TARGET, result=TARGET, error=(0.01, -0.02, 0.005), trials=5)
+    out = {c.name: c for c in checks(first=_stage(), second=second, juggling=GOOD_JUGGLING,
+                                     sigma=SIGMA, transfer=near)}
+    check = out[NAMES[3]]
+    assert not check.passed  # the average is within σ: the aim transferred
+    assert check.measured == ("(0.010, -0.020, 0.005) m (5 trials averaged) against σ "
+                              f"{vec(SIGMA)} m")
+    assert check.target == "its error on the second hit > σ on some axis"
+    far = dataclasses.replace(near, error=(0.01, -0.02, 0.03))
+    assert {c.name: c for c in checks(first=_stage(), second=second, juggling=GOOD_JUGGLING,
+                                      sigma=SIGMA, transfer=far)}[NAMES[3]].passed
+
+
+@pytest.mark.parametrize(("error", "passed"), [
+    ((-0.2, 0.3, 0.05), True), ((-0.01, 0.01, 0.001), True),  # the paper's signs: -, +, +
+    ((0.2, 0.3, 0.05), False), ((-0.2, -0.3, 0.05), False), ((-0.2, 0.3, -0.05), False),
+    ((0.0, 0.3, 0.05), False)])  # no sign at all is not the paper's
+def test_the_first_hit_error_has_the_papers_signs(error: tuple, passed: bool) -> None:
+    check = _checks(first=_stage(first_error=error, learned_offset=tuple(-e for e in error)))
+    assert check[NAMES[0]].passed is passed
+    assert check[NAMES[0]].target == "−++ (the paper: (-0.26, 0.46, 0.21) m)"
+
+
 def test_the_non_transfer_rule_uses_the_sigma_it_is_given() -> None:
     second = _stage(first_error=(0.05, 0.0, 0.0))
-    assert not _checks(second=second, sigma=np.array([0.07, 0.07, 0.01]))[NAMES[2]].passed
-    assert _checks(second=second, sigma=np.array([0.04, 0.07, 0.01]))[NAMES[2]].passed
+    assert not _checks(second=second, sigma=np.array([0.07, 0.07, 0.01]))[NAMES[3]].passed
+    assert _checks(second=second, sigma=np.array([0.04, 0.07, 0.01]))[NAMES[3]].passed
 
 
 @pytest.mark.parametrize(("none", "constant", "state", "passed"), [
@@ -129,7 +161,7 @@ def test_ordering_none_below_constant_below_state_based(none, constant, state,
                                                         passed: bool) -> None:
     juggling = {"none": _stats(none), "constant": _stats(constant),
                 "state_based": _stats(state)}
-    check = _checks(juggling=juggling)[NAMES[3]]
+    check = _checks(juggling=juggling)[NAMES[4]]
     assert check.passed is passed
     means = [f"{float(np.mean(v)):.2f}" for v in (none, constant, state)]
     assert check.measured.split(" < ")[0].startswith(means[0])
@@ -141,7 +173,7 @@ def test_ordering_text_gives_each_mean_its_interval_and_capped_runs() -> None:
                 "state_based": _stats([20, 30, 100])}
     (nl, nh), (cl, ch), (sl, sh) = (juggling[c].ci95 for c in ("none", "constant",
                                                                 "state_based"))
-    assert _checks(juggling=juggling)[NAMES[3]].measured == (
+    assert _checks(juggling=juggling)[NAMES[4]].measured == (
         f"2.00 ({nl:.2f}-{nh:.2f}) < 6.00 ({cl:.2f}-{ch:.2f}) < "
         f"50.00 ({sl:.2f}-{sh:.2f}; 1 of 3 capped) (means, 95 % CI)")
 
@@ -160,8 +192,8 @@ def test_ratio_text_gives_the_ratio_its_bootstrap_interval() -> None:
     low, high = ratio_confidence_interval(
         constant, none, seed=np.random.SeedSequence(7, spawn_key=(RATIO_STREAM,)))
     assert low < 7.0 / 1.8 < high
-    assert one[4].measured == f"{7.0 / 1.8:.2f}x (95 % CI {low:.2f}-{high:.2f})"
-    assert one[5].measured.endswith("; 2 of 4 state-based runs capped: a lower bound")
+    assert one[5].measured == f"{7.0 / 1.8:.2f}x (95 % CI {low:.2f}-{high:.2f})"
+    assert one[6].measured.endswith("; 2 of 4 state-based runs capped: a lower bound")
     again = checks(first=_stage(), second=_stage(first_error=(0.2, 0.0, 0.0)),
                    juggling=juggling, sigma=SIGMA, seed=7)
     assert [c.measured for c in again] == [c.measured for c in one]
@@ -180,7 +212,7 @@ def test_ratio_text_gives_the_ratio_its_bootstrap_interval() -> None:
 def test_constant_at_least_twice_none(none, constant, passed: bool) -> None:
     juggling = {"none": _stats(none), "constant": _stats(constant),
                 "state_based": _stats([50, 50])}
-    check = _checks(juggling=juggling)[NAMES[4]]
+    check = _checks(juggling=juggling)[NAMES[5]]
     assert check.passed is passed
     if np.mean(none) > 0:
         assert check.measured.startswith(f"{np.mean(constant) / np.mean(none):.2f}x")
@@ -195,7 +227,7 @@ def test_constant_at_least_twice_none(none, constant, passed: bool) -> None:
 def test_state_based_at_least_twice_constant(constant, state, passed: bool) -> None:
     juggling = {"none": _stats([1, 1]), "constant": _stats(constant),
                 "state_based": _stats(state)}
-    check = _checks(juggling=juggling)[NAMES[5]]
+    check = _checks(juggling=juggling)[NAMES[6]]
     assert check.passed is passed
     if np.mean(constant) > 0:
         assert check.measured.startswith(f"{np.mean(state) / np.mean(constant):.2f}x")
@@ -206,7 +238,7 @@ def test_state_based_at_least_twice_constant(constant, state, passed: bool) -> N
 def test_state_based_mean_of_at_least_15_hits(state, passed: bool) -> None:
     juggling = {"none": _stats([1, 1]), "constant": _stats([2, 2]),
                 "state_based": _stats(state)}
-    check = _checks(juggling=juggling)[NAMES[6]]
+    check = _checks(juggling=juggling)[NAMES[7]]
     assert check.passed is passed
     assert check.target == ">= 15"
     assert check.measured.startswith(f"{np.mean(state):.2f}")
@@ -216,7 +248,7 @@ def test_state_based_measured_text_gives_the_interval_and_the_capped_runs() -> N
     stats = RunLengthStats(hits=(10, 30, 30, 30), max_hits=30, mean=25.0, median=30.0, min=10,
                            max=30, ci95=(15.0, 30.0), capped_runs=3)
     juggling = {"none": _stats([1, 1]), "constant": _stats([2, 2]), "state_based": stats}
-    check = _checks(juggling=juggling)[NAMES[6]]
+    check = _checks(juggling=juggling)[NAMES[7]]
     assert check.passed
     assert check.measured == ("25.00 (95 % CI 15.00-30.00), 3 of 4 runs capped at 30: "
                               "a lower bound")
@@ -225,7 +257,7 @@ def test_state_based_measured_text_gives_the_interval_and_the_capped_runs() -> N
 def test_state_based_measured_text_without_capped_runs_is_not_a_lower_bound() -> None:
     stats = run_length_stats([16, 18, 20], max_hits=100, seed=4)
     juggling = {"none": _stats([1, 1]), "constant": _stats([2, 2]), "state_based": stats}
-    check = _checks(juggling=juggling)[NAMES[6]]
+    check = _checks(juggling=juggling)[NAMES[7]]
     low, high = stats.ci95
     assert check.measured == f"18.00 (95 % CI {low:.2f}-{high:.2f}), 0 of 3 runs capped at 100"
     assert "lower bound" not in check.measured
@@ -234,7 +266,7 @@ def test_state_based_measured_text_without_capped_runs_is_not_a_lower_bound() ->
 def test_state_based_single_run_has_no_interval_in_its_text() -> None:
     stats = _stats([100], max_hits=100)
     juggling = {"none": _stats([1, 1]), "constant": _stats([2, 2]), "state_based": stats}
-    check = _checks(juggling=juggling)[NAMES[6]]
+    check = _checks(juggling=juggling)[NAMES[7]]
     assert check.measured == "100.00 (no CI: one run), 1 of 1 run capped at 100: a lower bound"
 
 
@@ -242,21 +274,21 @@ def test_missing_state_based_counts_as_no_hits_and_its_checks_fail() -> None:
     """Too few practice hits to fit the polynomial: no state-based condition was run."""
     juggling = {"none": _stats([1, 2, 3]), "constant": _stats([5, 6, 7])}
     result = _checks(juggling=juggling)
-    for name in (NAMES[3], NAMES[5], NAMES[6]):  # the three that use the state-based mean
+    for name in (NAMES[4], NAMES[6], NAMES[7]):  # the three that use the state-based mean
         assert not result[name].passed, name
-    assert result[NAMES[3]].measured.endswith(" < not run (means, 95 % CI)")
-    assert result[NAMES[5]].measured == "0.00x"
-    assert result[NAMES[6]].measured == "0.00"  # no interval, no capped runs: nothing ran
+    assert result[NAMES[4]].measured.endswith(" < not run (means, 95 % CI)")
+    assert result[NAMES[6]].measured == "0.00x"
+    assert result[NAMES[7]].measured == "0.00"  # no interval, no capped runs: nothing ran
     # the checks that do not use juggling are unaffected
-    assert result[NAMES[0]].passed and result[NAMES[1]].passed and result[NAMES[2]].passed
-    assert result[NAMES[4]].passed
+    assert result[NAMES[1]].passed and result[NAMES[2]].passed and result[NAMES[3]].passed
+    assert result[NAMES[5]].passed
 
 
 def test_missing_state_based_with_no_constant_hits_fails_its_ratio_check() -> None:
     """No state-based condition and a constant mean of 0: 0 >= 2 x 0, but nothing learned."""
     juggling = {"none": _stats([0, 0]), "constant": _stats([0, 0])}
     result = _checks(juggling=juggling)
-    for name in NAMES[3:]:
+    for name in NAMES[4:]:
         assert not result[name].passed, name
 
 

@@ -264,7 +264,7 @@ def test_report_errors_are_against_the_runs_own_target(tmp_path, figures_stubbed
     assert "| 3 | 5 | (0.109, -0.219, 0.698) | (-0.018, -0.061, 1.004) | " \
            "(-0.118, 0.039, 0.104) | no (x, z) |" in first
     second = _section(text, "## 3.", "## 4.")
-    assert "| error at the start aim (m) | (-0.181, 0.152, 0.263) |" in second
+    assert "| error at the start aim (m), its first trial | (-0.181, 0.152, 0.263) |" in second
     with (tmp_path / FILES["hits"]).open(newline="", encoding="utf-8") as f:
         for row in csv.DictReader(f):
             assert float(row["error_z_m"]) == pytest.approx(float(row["result_z_m"]) - 0.9)

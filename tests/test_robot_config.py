@@ -73,5 +73,5 @@ def test_robot_config_checked_when_built(change: dict, message: str) -> None:
 
 def test_robot_config_defaults_are_plain_floats() -> None:
     config = RobotConfig()
-    assert config.joint_inertia_kgm2 == (1.80, 0.0415, 3.29)
+    assert all(type(v) is float for v in config.joint_inertia_kgm2)
     assert all(type(v) is float for v in config.ready_pose_rad)

@@ -131,7 +131,10 @@ def test_lab1989_error_depends_on_incoming_speed() -> None:
 def test_lab1989_first_hit_error_within_factor_two_of_paper(lab: Lab) -> None:
     """Calibration target: the first-hit error, 5 drops on each of seeds 0-4, is within a
     factor of two of the paper's (-0.26, +0.46, +0.21) m in every component (measured
-    (-0.206, +0.239, +0.118): 0.79x, 0.52x, 0.56x; seed 0 alone 0.95x, 0.52x, 0.56x)."""
+    (-0.206, +0.239, +0.118): 0.79x, 0.52x, 0.56x; seed 0 alone 0.95x, 0.52x, 0.56x). y sits
+    close to the bound: this is lab1989's calibration result held as a regression check,
+    and a world version whose y error shrank further would fail it (the report gives the
+    error's size against the paper's)."""
     mean = np.concatenate([_first_hit_errors(lab, seed) for seed in CALIBRATION_SEEDS]).mean(axis=0)
     ratio = mean / PAPER_FIRST_HIT_ERROR_M
     assert np.all(ratio >= 0.5) and np.all(ratio <= 2.0), (mean, ratio)

@@ -540,7 +540,7 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
             table.add_row(label, "not run", "-", "-", "-", "-", paper_mean)
             continue
         ci = _interval(stats.ci95, stats.runs)
-        table.add_row(label, f"{stats.mean:.2f}{ci}", f"{stats.median:g}", str(stats.min),
+        table.add_row(label, f"{stats.mean:.2f}{ci}", stats.median_text, str(stats.min),
                       str(stats.max), f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}",
                       paper_mean)
     out.print(table)
@@ -616,8 +616,9 @@ def _run_length_line(summary: dict[str, Any]) -> str:
     capped = summary["capped_runs"]
     cap_text = (f"; {capped} of {_runs(len(summary['runs']))} reached the cap of "
                 f"{summary['max_hits_per_run']}" + (" (a lower bound)" if capped else ""))
+    median_bound = " (a lower bound)" if 2 * capped >= len(summary["runs"]) else ""
     return (f"hits per run: mean {summary['mean_hits']:.2f}{ci_text}, median "
-            f"{summary['median_hits']:g}, min {summary['min_hits']}, max "
+            f"{summary['median_hits']:g}{median_bound}, min {summary['min_hits']}, max "
             f"{summary['max_hits']}{cap_text}")
 
 
@@ -1064,7 +1065,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
         unseen = comparison.unseen(learner, world)
         bias, mean = unseen.measurement_bias_m, unseen.contact_mean_xy_m
         table.add_row(learner, world, f"{stats.mean:.2f}{ci}", session_interval_text(stats),
-                      f"{stats.median:g}",
+                      stats.median_text,
                       f"{stats.capped_runs} of {stats.runs} at {stats.max_hits}",
                       millimetres(bias), millimetres(mean))
     Console(width=_table_width()).print(table)

@@ -414,7 +414,7 @@ def markdown_table(comparison: Comparison) -> str:
                      if e.learner == learner and e.world == world]
         ci = interval_text(stats.ci95, stats.runs)
         lines.append(f"| {learner} | {world} | {stats.mean:.2f}{ci} | "
-                     f"{session_interval_text(stats)} | {stats.median:g} | "
+                     f"{session_interval_text(stats)} | {stats.median_text} | "
                      f"{stats.capped_runs} of {stats.runs} at {stats.max_hits} | "
                      f"{sum(practised)} ({counted(len(practised), 'session')}) |")
     lines += ["", "A capped run is a lower bound, and so is a mean with capped runs.",

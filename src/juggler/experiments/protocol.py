@@ -10,8 +10,8 @@
 5. State-based polynomial Δaim(x, y) fitted to those hits from each run's second on (the
    first hit keeps its own learned aim: the 1.5 m drop is another state, section 3.2), by
    default to those with the ball wholly on the paddle's face (``ProtocolConfig.
-   state_fit_hits``: a departure from the paper, which fitted all of them, as lab1989's
-   calibration did); juggling with it.
+   state_fit_hits``: a departure from the paper, which fitted all of them; lab1989 was
+   calibrated with this default); juggling with it.
 Plus the no-learning baseline. Every number the robot learns from is its own measurement;
 ground truth only referees (a run ends at the first miss) and is reported beside.
 
@@ -117,6 +117,10 @@ class ProtocolConfig:
     second_hit_single_max_iterations: int = SECOND_HIT_SINGLE_MAX_ITERATIONS
     second_hit_averaged_trials: int = 3
     second_hit_max_iterations: int = 20
+    # Trials of the second hit at the first hit's learned aim, averaged, for the check that
+    # the aim does not transfer (as many as the first hit's iterations average): one trial
+    # is as noisy as the bounce, and exceeds σ on some axis by chance alone most times.
+    transfer_trials: int = 5
     juggling_runs: int = 20
     max_hits: int = 100
     # The learner of the first- and second-hit stages: the paper's constant correction
@@ -306,6 +310,9 @@ class ProtocolResults:
     error_maps: ErrorMaps
     elapsed_s: float
     checks: tuple[Check, ...]
+    transfer: LearningIteration | None = None
+    """The second hit at the first hit's learned aim, ``ProtocolConfig.transfer_trials``
+    trials averaged (:meth:`Protocol.transfer`); None in results made without it."""
     other_seeds: tuple[SeedSummary, ...] = field(default=())
     faults: dict[str, Faults] = field(default_factory=dict)
     """Per juggling condition, the faults its runs saw."""
@@ -342,6 +349,7 @@ class ProtocolResults:
                                    "lost_drops": self.bounce_variability.lost_drops},
             "first_hit": self.first_hit.to_dict(),
             "second_hit": self.second_hit.to_dict(),
+            "transfer": None if self.transfer is None else asdict(self.transfer),
             "state_model": None if self.state_model is None else self.state_model.to_dict(),
             "juggling": {c: s.to_dict() for c, s in self.juggling.items()},
             "error_maps": self.error_maps.to_dict(),
@@ -393,6 +401,8 @@ class Protocol:
         self.executor = executor or Executor()
         (self._drop_seed, self._first_seed, self._second_seed,
          *self._juggle_seeds) = np.random.SeedSequence(seed).spawn(3 + len(CONDITIONS))
+        # The next child, added later: the children above stay as they were.
+        self._transfer_seed = np.random.SeedSequence(seed, spawn_key=(3 + len(CONDITIONS),))
         self._hits: list[ProtocolHit] = []
         self._faults: dict[str, Faults] = {}
 
@@ -505,6 +515,24 @@ class Protocol:
         self.second_correction = np.asarray(TARGET) - np.asarray(stage.learned_aim)
         return stage
 
+    def transfer(self) -> LearningIteration:
+        """The second hit at the first hit's learned aim, ``transfer_trials`` trials of their
+        own seeds averaged: how far the first hit's correction misses the second hit (the
+        paper's section 3.2 reports the second hit's first, single, trial)."""
+        k = self.config.transfer_trials
+        first = self.first_correction
+
+        def policy() -> ByHitIndex:
+            return ByHitIndex(first=_fixed(first), rest=_fixed(first))
+
+        records = self._iteration_records("transfer", 0, k, _children(self._transfer_seed),
+                                          policy, hit=2)
+        self.progress("transfer", 1, 1)
+        mean = np.mean([r.result for r in records], axis=0)
+        aim = np.asarray(TARGET) - first
+        return LearningIteration(aim=tuple(aim.tolist()), result=tuple(mean.tolist()),
+                                 error=tuple((mean - np.asarray(TARGET)).tolist()), trials=k)
+
     def juggling(self, condition: str, make_policy: Callable[[], Learner]) -> list[RunResult]:
         cfg = self.config
         seeds = self._juggle_seeds[CONDITIONS.index(condition)].spawn(cfg.juggling_runs)
@@ -528,6 +556,7 @@ class Protocol:
         bounce = self.bounce_variability()
         first = self.first_hit()
         second = self.second_hit()
+        transfer = self.transfer()
         juggling: dict[str, RunLengthStats] = {}
         juggling["none"] = self._stats("none", self.juggling("none", NoLearner))
         constant_runs = self.juggling(
@@ -569,7 +598,8 @@ class Protocol:
             state_model=model, juggling=juggling, error_maps=maps,
             elapsed_s=time.perf_counter() - started,
             checks=checks(first=first, second=second, juggling=juggling, sigma=self.sigma,
-                          seed=self.seed),
+                          seed=self.seed, transfer=transfer),
+            transfer=transfer,
             hits=tuple(self._hits), faults=dict(self._faults))
 
     def _keep_hits(self, condition: str, run: int, result: RunResult) -> None:
@@ -676,14 +706,16 @@ def ratio_text(juggling: Mapping[str, RunLengthStats], top: str, bottom: str, *,
 
 def checks(*, first: LearningStage, second: LearningStage,
            juggling: dict[str, RunLengthStats], sigma: np.ndarray,
-           seed: int | np.random.SeedSequence = 0) -> tuple[Check, ...]:
+           seed: int | np.random.SeedSequence = 0,
+           transfer: LearningIteration | None = None) -> tuple[Check, ...]:
     """The paper's observations (docs/DESIGN.md, section 4) restated as checks on this run: the
     same signs, orderings and rough ratios, not the paper's digits.
 
     A check passes on the point values (means, their ratios); what it reports carries each
     mean's 95 % interval and capped runs, and each ratio's 95 % bootstrap interval
     (:func:`ratio_confidence_interval`, drawn from the child RATIO_STREAM of ``seed``), so a
-    pass near its bound can be read as such.
+    pass near its bound can be read as such. ``transfer`` is the first hit's aim tried on
+    the second hit (:meth:`Protocol.transfer`); without it, the second hit's first iteration.
     """
     out = []
 
@@ -702,20 +734,26 @@ def checks(*, first: LearningStage, second: LearningStage,
     def add(name: str, target: str, measured: str, passed: bool) -> None:
         out.append(Check(name=name, target=target, measured=measured, passed=bool(passed)))
 
+    e0 = np.asarray(first.iterations[0].error)
+    signs = np.sign(paper.FIRST_HIT_ROWS[0].error)
+    add("first-hit error has the paper's signs",
+        f"{''.join('+' if v > 0 else '−' for v in signs)} (the paper: "
+        f"{vec(paper.FIRST_HIT_ROWS[0].error, 2)} m)", f"{vec(e0)} m",
+        bool(np.all(np.sign(e0) == signs)))
     n_first = len(first.iterations)
     add("first hit converges", "<= 6 iterations", f"{n_first} iterations "
         f"({'converged' if first.converged else 'not converged'})",
         first.converged and n_first <= 6)
-    e0 = np.asarray(first.iterations[0].error)
     learned = np.asarray(first.learned_aim) - np.asarray(TARGET)
     add("learned first-hit aim opposes the initial error", "sign(aim - target) = -sign(error)",
         f"error {vec(e0)} m, aim - target {vec(learned)} m",
         bool(np.all(np.sign(learned) == -np.sign(e0))))
-    e_second = np.asarray(second.iterations[0].error)
+    tried = transfer if transfer is not None else second.iterations[0]
+    e_second = np.asarray(tried.error)
     add("first-hit aim does not transfer to the second hit",
-        "the second hit's first error > σ on some axis",
-        f"{vec(e_second)} m against σ {vec(sigma)} m",
-        bool(np.any(np.abs(e_second) > sigma)))
+        "its error on the second hit > σ on some axis",
+        f"{vec(e_second)} m ({counted(tried.trials, 'trial')} averaged) against σ "
+        f"{vec(sigma)} m", bool(np.any(np.abs(e_second) > sigma)))
     none, const = juggling["none"].mean, juggling["constant"].mean
     # Not run (too few practice hits to fit): counts as no hits, so the checks fail.
     state = juggling["state_based"].mean if "state_based" in juggling else 0.0

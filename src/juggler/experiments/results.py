@@ -371,12 +371,20 @@ class RunLengthStats:
         ci = self.between_sessions_ci95
         return (0.0, 0.0) if ci is None else (self.mean - ci[0], ci[1] - self.mean)
 
+    @property
+    def median_text(self) -> str:
+        """The median for people, ``18`` or, where at least half the runs reached the cap (it
+        is then at or next to the cap, and the uncapped runs' would be longer),
+        ``100 (a lower bound)``."""
+        bound = " (a lower bound)" if 2 * self.capped_runs >= self.runs else ""
+        return f"{self.median:g}{bound}"
+
     def describe(self) -> str:
         """One line for people: mean with its interval, median, range and capped runs."""
         ci = interval_text(self.ci95, self.runs, prefix="95 % CI ")
         capped = (f"; {self.capped_runs} of {counted(self.runs, 'run')} reached the cap of "
                   f"{self.max_hits}, so the mean is a lower bound" if self.capped_runs else "")
-        return (f"mean {self.mean:.2f}{ci}, median {self.median:g}, min {self.min}, "
+        return (f"mean {self.mean:.2f}{ci}, median {self.median_text}, min {self.min}, "
                 f"max {self.max}, {counted(self.runs, 'run')}{capped}")
 
 

@@ -187,7 +187,11 @@ def _second_hit_section(results: ProtocolResults, figures: Mapping[str, str]) ->
         *table(
             ["", "this run", "paper"],
             [["start aim (m)", vec(iterations[0].aim), vec(paper.SECOND_HIT_START_AIM, 2)],
-             ["error at the start aim (m)", vec(iterations[0].error), DASH],
+             ["error at the start aim (m), its first trial", vec(iterations[0].error),
+              DASH],
+             *([] if results.transfer is None else [[
+                 f"error at the start aim (m), {results.transfer.trials} trials of their own "
+                 "averaged (the non-transfer check's)", vec(results.transfer.error), DASH]]),
              ["iterations", str(len(iterations)), str(paper.SECOND_HIT_ITERATIONS)],
              ["final aim (m)", vec(second.learned_aim), vec(paper.SECOND_HIT_FINAL_AIM, 2)],
              ["converged (every error component < 1σ)", _yes_no(second.converged), "yes"],
@@ -198,8 +202,10 @@ def _second_hit_section(results: ProtocolResults, figures: Mapping[str, str]) ->
         *_iteration_table(iterations, results.sigma_m),
         "",
         "Compare: the first hit's aim should not transfer (an error above 1σ at the start "
-        "aim), and the final aim should differ from the first hit's learned aim, as the "
-        "paper's (0.06, −0.12, 0.84) differs from (0.13, −0.16, 0.67).",
+        "aim, judged on the trials averaged: a single trial is as noisy as the bounce and "
+        "exceeds 1σ on some axis by chance alone most times), and the final aim should "
+        "differ from the first hit's learned aim, as the paper's (0.06, −0.12, 0.84) differs "
+        "from (0.13, −0.16, 0.67).",
     ]
     lines += _figure_link(figures, "second_hit_errors",
                           "x, y, z error of the second hit per learning iteration")
@@ -405,6 +411,9 @@ DEPARTURES = (
     "**The contact point** is found again on the paddle in its hitting pose (tilted and "
     "raised, it meets the ball a little before the z = 0 plane), and the landing plane of "
     "the ballistic fits is the ball centre's, one radius above the paddle's surface.",
+    "**The non-transfer check** tries the first hit's learned aim on the second hit in 5 "
+    "trials of their own, averaged, beside the second hit's learning (the paper reports its "
+    "first, single, trial); they are `transfer` in `results.json` and `hits.csv`.",
     "**The impact speeds**: the paper's 1.5 and 1.0 m/s do not match its drop heights; the "
     "physics gives about 5.4 and 4.4 m/s.",
 )

@@ -28,7 +28,7 @@ def run_lengths(stats: RunLengthStats) -> str:
     how many runs reached the cap (their true lengths are longer, so the mean is a lower
     bound), e.g. ``82.90 (95 % CI 78.10-87.40), median 100, 12 of 20 capped at 100``."""
     ci = interval_text(stats.ci95, stats.runs, prefix="95 % CI ")
-    return (f"{stats.mean:.2f}{ci}, median {stats.median:g}, "
+    return (f"{stats.mean:.2f}{ci}, median {stats.median_text}, "
             f"{stats.capped_runs} of {stats.runs} capped at {stats.max_hits}")
 
 
