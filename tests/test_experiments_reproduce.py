@@ -99,10 +99,10 @@ def test_reproduce_other_seeds_tabulated(tmp_path: Path, short_learning_stages) 
     assert result.exit_code == 0, result.output
     results = json.loads((out / "results.json").read_text())
     [other] = results["other_seeds"]
-    assert other["seed"] == 2 and other["checks"] == 8
+    assert other["seed"] == 2 and other["checks"] == 9
     assert 0.0 <= other["none_mean"] <= 4.0 and 0.0 <= other["constant_mean"] <= 4.0
     assert len(other["first_hit_error"]) == 3 and other["first_hit_iterations"] >= 1
-    assert len(other["failed_checks"]) == 8 - other["checks_passed"]
+    assert len(other["failed_checks"]) == 9 - other["checks_passed"]
     for condition in ("none", "constant"):  # the statistics the report's table gives
         stats = other["juggling"][condition]
         assert stats["mean"] == other[f"{condition}_mean"] and len(stats["hits"]) == 2

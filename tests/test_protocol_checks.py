@@ -11,6 +11,7 @@ import pytest
 from juggler.experiments.protocol import (
     LearningIteration,
     LearningStage,
+    StateModel,
     checks,
     ratio_text,
 )
@@ -33,6 +34,7 @@ NAMES = (
     "constant at least 2x none",
     "state-based at least 2x constant",
     "state-based mean hits",
+    "a ball hit further forward is sent further back",
 )
 
 
@@ -59,12 +61,22 @@ GOOD_JUGGLING = {"none": _stats([1, 2, 3]), "constant": _stats([5, 6, 7]),
                  "state_based": _stats([20, 30, 40])}
 
 
+def _state_model(y_slope: float = -1.1) -> StateModel:
+    """A fitted polynomial whose Δaim_y has the coefficient ``y_slope`` of y."""
+    terms = ("1", "x", "y", "xy", "x2", "y2")
+    coefficients = {"x": (0.0,) * 6, "y": (0.1, 0.0, y_slope, 0.0, 0.0, 0.0),
+                    "z": (0.0,) * 6}
+    return StateModel(terms=terms, coefficients=coefficients,
+                      r2={"x": 0.1, "y": 0.7, "z": 0.9}, n_samples=120, rim_hits_excluded=0)
+
+
 def _checks(*, first: LearningStage | None = None, second: LearningStage | None = None,
             juggling: dict[str, RunLengthStats] | None = None,
-            sigma: np.ndarray = SIGMA) -> dict:
+            sigma: np.ndarray = SIGMA, state_model: StateModel | None = None) -> dict:
     out = checks(first=first or _stage(),
                  second=second or _stage(first_error=(0.2, 0.0, 0.0)),
-                 juggling=GOOD_JUGGLING if juggling is None else juggling, sigma=sigma)
+                 juggling=GOOD_JUGGLING if juggling is None else juggling, sigma=sigma,
+                 state_model=state_model or _state_model())
     assert tuple(c.name for c in out) == NAMES
     return {c.name: c for c in out}
 
@@ -142,6 +154,21 @@ def test_the_first_hit_error_has_the_papers_signs(error: tuple, passed: bool) ->
     check = _checks(first=_stage(first_error=error, learned_offset=tuple(-e for e in error)))
     assert check[NAMES[0]].passed is passed
     assert check[NAMES[0]].target == "−++ (the paper: (-0.26, 0.46, 0.21) m)"
+
+
+@pytest.mark.parametrize(("slope", "passed"), [(-1.15, True), (-0.01, True), (0.0, False),
+                                               (0.4, False)])
+def test_the_y_error_falls_where_the_ball_is_hit_further_forward(slope: float,
+                                                                  passed: bool) -> None:
+    """The paper's section 4: a ball hit forward of the centre was sent too far back
+    (Δaim_y's coefficient of y, -1.02); no fitted polynomial, no pass."""
+    check = _checks(state_model=_state_model(slope))[NAMES[8]]
+    assert check.passed is passed and check.measured == f"{slope:.2f}"
+    assert check.target == ("the y error's slope in y < 0 (Δaim_y's y coefficient; the "
+                            "paper: -1.02)")
+    unfitted = {c.name: c for c in checks(first=_stage(), second=_stage(first_error=(
+        0.2, 0.0, 0.0)), juggling=GOOD_JUGGLING, sigma=SIGMA)}[NAMES[8]]
+    assert not unfitted.passed and unfitted.measured == "not fitted"
 
 
 def test_the_non_transfer_rule_uses_the_sigma_it_is_given() -> None:
@@ -288,7 +315,7 @@ def test_missing_state_based_with_no_constant_hits_fails_its_ratio_check() -> No
     """No state-based condition and a constant mean of 0: 0 >= 2 x 0, but nothing learned."""
     juggling = {"none": _stats([0, 0]), "constant": _stats([0, 0])}
     result = _checks(juggling=juggling)
-    for name in NAMES[4:]:
+    for name in NAMES[4:8]:  # the juggling checks (the last reads the fitted polynomial)
         assert not result[name].passed, name
 
 

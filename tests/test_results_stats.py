@@ -338,3 +338,33 @@ def test_paired_ratio_interval_resamples_the_runs_together() -> None:
     share = 100 * noisy.mean() / floor.mean()
     assert text == f"gp {share:.0f} % (95 % CI {100 * low:.0f}-{100 * high:.0f})"
     assert low < noisy.mean() / floor.mean() < high
+
+
+def test_figures_mark_a_mean_without_an_interval(tmp_path, monkeypatch) -> None:
+    """A bar or point with no interval was drawn with no error bar, as if it had no spread:
+    compare's and curve's figures now say "no CI" beside it (and still count capped runs)."""
+    from juggler.experiments import compare, curve, plotting
+    from juggler.experiments.results import pooled_run_length_stats
+
+    drawn = []
+    real = plotting.new_figure
+
+    def keeping(**kwargs):
+        fig = real(**kwargs)
+        drawn.append(fig)
+        return fig
+
+    monkeypatch.setattr(compare, "new_figure", keeping)
+    monkeypatch.setattr(curve, "new_figure", keeping)
+    one_run = pooled_run_length_stats([[7]], max_hits=10, seed=0)
+    capped = pooled_run_length_stats([[10, 3], [10, 10]], max_hits=10, seed=0)
+    comparison = compare.Comparison(entries=(), pooled={("a", "w"): one_run, ("b", "w"): capped},
+                                    settings={"seeds": [0, 1], "max_hits": 10})
+    compare._plot_means(comparison, tmp_path / "means.png")
+    curves = curve.LearningCurves(entries=(), points={("a", 5): one_run, ("a", 10): capped},
+                                  settings={"learners": ["a"], "budgets": [5, 10],
+                                            "seeds": [0, 1], "world": "w", "max_hits": 10})
+    curve._plot(curves, tmp_path / "curve.png")
+    bars, points = ([t.get_text() for t in fig.axes[0].texts] for fig in drawn)
+    assert bars == ["no CI", "3/4\ncapped"]
+    assert points == ["no CI", "3/4"]

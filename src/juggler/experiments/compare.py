@@ -456,9 +456,13 @@ def _plot_means(comparison: Comparison, path: Path) -> None:
         low, high = np.array([s.error_bar() for s in stats]).T
         ax.bar(x, means, width, yerr=[low, high], capsize=3, label=learner)
         for xi, top, s in zip(x, means + high, stats, strict=True):
-            if s.capped_runs:  # a capped mean is a lower bound: say how many runs were cut
-                ax.annotate(f"{s.capped_runs}/{s.runs}\ncapped", (xi, top), fontsize=6,
-                            ha="center", va="bottom", xytext=(0, 2), textcoords="offset points")
+            # A capped mean is a lower bound: say how many runs were cut; a bar with no
+            # interval (one run, one seed of one run) is not one of no spread.
+            notes = ([f"{s.capped_runs}/{s.runs}\ncapped"] if s.capped_runs else []) + (
+                ["no CI"] if s.between_sessions_ci95 is None else [])
+            if notes:
+                ax.annotate("\n".join(notes), (xi, top), fontsize=6, ha="center",
+                            va="bottom", xytext=(0, 2), textcoords="offset points")
     ax.margins(y=0.15)  # room above the bars for the capped counts
     ax.set_xticks(np.arange(len(worlds)), worlds)
     several = len(comparison.settings["seeds"]) > 1

@@ -147,8 +147,12 @@ def _plot(curves: LearningCurves, path: Path) -> None:
         line = ax.errorbar(x, means, yerr=[low, high], capsize=2, marker="o", markersize=4,
                            label=label)
         for xk, mean, s in zip(x, means, stats, strict=True):
-            if s.capped_runs:  # a capped mean is a lower bound: say how many runs were cut
-                ax.annotate(f"{s.capped_runs}/{s.runs}", (xk, mean), fontsize=6,
+            # A capped mean is a lower bound: say how many runs were cut; a point with no
+            # interval is not one of no spread.
+            notes = ([f"{s.capped_runs}/{s.runs}"] if s.capped_runs else []) + (
+                ["no CI"] if s.between_sessions_ci95 is None else [])
+            if notes:
+                ax.annotate(" ".join(notes), (xk, mean), fontsize=6,
                             color=line.lines[0].get_color(), ha="left", va="center",
                             xytext=(3, 0), textcoords="offset points")
     ax.set_xscale("log")

@@ -598,7 +598,7 @@ class Protocol:
             state_model=model, juggling=juggling, error_maps=maps,
             elapsed_s=time.perf_counter() - started,
             checks=checks(first=first, second=second, juggling=juggling, sigma=self.sigma,
-                          seed=self.seed, transfer=transfer),
+                          seed=self.seed, transfer=transfer, state_model=model),
             transfer=transfer,
             hits=tuple(self._hits), faults=dict(self._faults))
 
@@ -707,7 +707,8 @@ def ratio_text(juggling: Mapping[str, RunLengthStats], top: str, bottom: str, *,
 def checks(*, first: LearningStage, second: LearningStage,
            juggling: dict[str, RunLengthStats], sigma: np.ndarray,
            seed: int | np.random.SeedSequence = 0,
-           transfer: LearningIteration | None = None) -> tuple[Check, ...]:
+           transfer: LearningIteration | None = None,
+           state_model: StateModel | None = None) -> tuple[Check, ...]:
     """The paper's observations (docs/DESIGN.md, section 4) restated as checks on this run: the
     same signs, orderings and rough ratios, not the paper's digits.
 
@@ -716,6 +717,8 @@ def checks(*, first: LearningStage, second: LearningStage,
     (:func:`ratio_confidence_interval`, drawn from the child RATIO_STREAM of ``seed``), so a
     pass near its bound can be read as such. ``transfer`` is the first hit's aim tried on
     the second hit (:meth:`Protocol.transfer`); without it, the second hit's first iteration.
+    ``state_model`` is the fitted polynomial, whose y slope the last check reads (a check of
+    the paper's section 4: a ball hit forward of the centre was sent too far back).
     """
     out = []
 
@@ -771,6 +774,14 @@ def checks(*, first: LearningStage, second: LearningStage,
         + f", {stats.capped_runs} of {counted(stats.runs, 'run')} capped at {stats.max_hits}"
         + (": a lower bound" if stats.capped_runs else ""))
     add("state-based mean hits", ">= 15", f"{state:.2f}{detail}", state >= 15)
+    # Errors that depend on where the ball is hit: Δaim_y's coefficient of y, the y error's
+    # slope at the paddle's centre, under the constant correction.
+    paper_slope = paper.STATE_MODEL_COEFFICIENTS["y"][paper.STATE_MODEL_TERMS.index("y")]
+    slope = (None if state_model is None
+             else state_model.coefficients["y"][state_model.terms.index("y")])
+    add("a ball hit further forward is sent further back",
+        f"the y error's slope in y < 0 (Δaim_y's y coefficient; the paper: {paper_slope:.2f})",
+        "not fitted" if slope is None else f"{slope:.2f}", slope is not None and slope < 0.0)
     return tuple(out)
 
 

@@ -181,7 +181,8 @@ def _second_hit_section(results: ProtocolResults, figures: Mapping[str, str]) ->
         "The ball comes down from the first hit's 1.0 m bounce; same target, learning starts "
         "from the first hit's learned aim. The paper tabulates only the start and final aims "
         f"and the number of iterations; trials per iteration here: {_trials_text(iterations)}"
-        f" (the paper: 1 for seven iterations, then 3, without saying why). "
+        f" (the paper: 1 for seven iterations, until one met the criterion, then 3 \"to "
+        f"further improve the aim\"). "
         f"{_second_hit_trials_rule(iterations)}",
         "",
         *table(
@@ -401,8 +402,8 @@ DEPARTURES = (
     "(`--state-fit-hits all` fits every hit, as the paper did), and takes each run's hits "
     "from its second on, the first having an aim of its own.",
     "**The second hit** goes from single trials to averages of 3 once a single trial meets "
-    "the criterion, or after 8 single trials that did not (the paper: a single trial for "
-    "seven iterations, then 3, without saying why; section 3).",
+    "the criterion, as the paper's did after seven, and also after 8 single trials that did "
+    "not, which the paper does not say (section 3).",
     "**The feed-forward torque** adds the pitch joint's nominal gravity torque to the "
     "paper's inertia times acceleration.",
     "**The swing** passes through the contact at a constant joint velocity between its two "
