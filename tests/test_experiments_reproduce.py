@@ -158,8 +158,10 @@ def test_reproduce_beyond_adds_the_learners_table_and_curves(tmp_path: Path, mon
     assert (out / "beyond" / "learning_curve.png").is_file()
     assert "Half the practice: rls" in section
     half = next(line for line in section.splitlines() if "Half the practice" in line)
-    # Each mean with its interval, or why it has none (this tiny run's are all equal runs).
-    assert half.count("95 % CI") + half.count("(no CI: ") == 2, half
+    # Each mean with its interval, or why it has none (this tiny run's are all equal runs),
+    # and the ratio's (2 runs: too few for its bootstrap), and that the pick favours it.
+    assert half.count("95 % CI") + half.count("(no CI: ") == 3, half
+    assert "× (no CI: fewer than 10 runs); picked as the best of" in half, half
     assert half.count(" capped at ") == 2, half
 
 

@@ -495,3 +495,50 @@ def test_rim_hits_are_not_learned_from(name: str) -> None:
     state = records[0].state
     np.testing.assert_array_equal(clean.propose_aim(TARGET, state),
                                   dirty.propose_aim(TARGET, state))
+
+
+@pytest.mark.parametrize("name", ["lwr", "gp", "sweetspot"])
+def test_memory_learners_fit_is_their_updates_to_the_bit(name: str) -> None:
+    """``evaluate``, ``compare`` and ``curve`` rebuild a session's learner with ``fit``: it
+    must be the learner that practised. lwr's and gp's ``fit`` tuned once on all the records,
+    where their updates had tuned on the schedule's last count and refreshed since (gp on 12
+    records: other state variables, aims up to 31 mm apart)."""
+    from juggler.learning import make_learner
+    from juggler.learning.memory import last_tuning
+
+    # 10, then each 25 % more: 13, 17, 22, 28, 35, 44, 55, 69
+    assert [last_tuning(n, 10) for n in (9, 10, 12, 13, 16, 17, 70)] == [0, 10, 10, 13, 13,
+                                                                         17, 69]
+    probes = [HitState(2, (x, y), (0.05, -0.1, -4.6))
+              for x, y in np.random.default_rng(9).uniform(-0.15, 0.15, (12, 2))]
+    for n in (12, 30):
+        records = _records(n, noise_m=0.005, seed=n)
+        fitted = make_learner(name).fit(records)
+        updated = make_learner(name)
+        for record in records:
+            updated.update(record)
+        assert getattr(fitted, "tuned_at_", None) == getattr(updated, "tuned_at_", None)
+        np.testing.assert_array_equal(
+            [fitted.propose_aim(TARGET, s) for s in probes],
+            [updated.propose_aim(TARGET, s) for s in probes])
+
+
+def test_sweetspot_hands_its_base_a_child_of_its_generator() -> None:
+    """As ByHitIndex does: a base that draws random numbers drew default_rng(0)'s in every
+    run of every seed."""
+    from juggler.learning import make_learner
+
+    learner = make_learner("sweetspot", base="rls")
+    learner.rng = np.random.default_rng(np.random.SeedSequence(5))
+    (child,) = np.random.default_rng(np.random.SeedSequence(5)).spawn(1)
+    assert learner.base.rng.random() == child.random()
+    assert learner.base.rng.random() != np.random.default_rng(0).random()
+
+
+def test_lwr_reset_forgets_the_last_fit_memory() -> None:
+    from juggler.learning import make_learner
+
+    learner = make_learner("lwr").fit(_records(30, noise_m=0.005))
+    assert learner.memory_z_ is not None
+    learner.reset()
+    assert learner.memory_z_ is None and learner.memory_v_ is None and not learner.is_fitted

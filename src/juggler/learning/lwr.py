@@ -130,6 +130,8 @@ class LocallyWeightedRegressionLearner(MemoryLearner):
         self.bandwidths_ = np.full(3, np.nan)
         self.n_samples_ = 0
         self.tuned_at_ = 0
+        # The last fit's memory goes too: a copy or a pickle of a reset learner carried it.
+        self.columns_ = self.memory_z_ = self.memory_v_ = None
         return self
 
     @property

@@ -21,6 +21,17 @@ RETUNE_GROWTH = 1.25
 """Re-select and re-tune once the records have grown by this factor since the last tuning."""
 
 
+def last_tuning(records: int, min_records: int) -> int:
+    """How many records :meth:`MemoryLearner.update` had tuned on at its last tuning, after
+    ``records`` face records one at a time (0: none yet): the first at ``min_records``, then
+    each time they have grown by RETUNE_GROWTH since."""
+    tuned_at = 0
+    for n in range(min_records, records + 1):
+        if tuned_at == 0 or n >= RETUNE_GROWTH * tuned_at:
+            tuned_at = n
+    return tuned_at
+
+
 class MemoryLearner(Learner):
     """The update and fit rules of a learner that keeps its records (see the module).
 
@@ -48,13 +59,25 @@ class MemoryLearner(Learner):
         return self
 
     def fit(self, records: Sequence[HitRecord]) -> Self:
-        """Forget, then select, tune and fit on ``records`` (those on the face); return
-        ``self``."""
+        """Forget, then learn ``records`` (those on the face) as :meth:`update` one at a time
+        would, in one tuning: the updates' last tuning was on the first ``tuned_at``
+        records (:func:`last_tuning`), then refreshes on the rest, so ``fit`` tunes on those
+        and refreshes on all. A session rebuilt from its store (``evaluate``, ``compare``,
+        ``curve``) is then the learner that practised, to the bit; a tuning on all the
+        records chose other state variables or widths (gp on 12 records: aims up to 31 mm
+        apart); return ``self``."""
         records = [self._check_record(record) for record in records]
         self.reset()
-        self.records_ = [record for record in records if F.on_face(record)]
-        if len(self.records_) >= self.min_records:
+        face = [record for record in records if F.on_face(record)]
+        tuned_at = last_tuning(len(face), self.min_records)
+        if tuned_at:
+            self.records_ = face[:tuned_at]
             self._tune()
+            self.records_ = face
+            if len(face) > tuned_at:
+                self._refresh()
+        else:
+            self.records_ = face
         return self
 
     @abstractmethod

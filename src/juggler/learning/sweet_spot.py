@@ -274,6 +274,19 @@ class SweetSpotLearner(Learner):
         """``record``'s apex change from the arm's recoil under this learner's ball (m)."""
         return recoil_apex_m(record, self.ball_mass_kg, servo_held=self.servo_held)
 
+    @property
+    def rng(self) -> np.random.Generator:
+        return Learner.rng.fget(self)
+
+    @rng.setter
+    def rng(self, generator: np.random.Generator) -> None:
+        """Set, the generator's child goes to the base learner (a base that draws random
+        numbers would otherwise draw the same ones in every run)."""
+        Learner.rng.fset(self, generator)
+        (child,) = generator.spawn(1)
+        if isinstance(self.base, Learner):
+            self.base.rng = child
+
     def reset(self) -> Self:
         """Forget the records, the sweet spot and the base learner's state; return ``self``."""
         self.base.reset()

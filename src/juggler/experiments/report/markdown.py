@@ -491,7 +491,10 @@ def _beyond_section(results: ProtocolResults, figures: Mapping[str, str]) -> str
         readings.append(
             f"- Half the practice: {best}, the best after {HALF_BUDGET} hits, "
             f"{run_lengths(half)}, against the polynomial's {run_lengths(poly)} after "
-            f"{PAPER_BUDGET} ({num(ratio(half.mean, poly.mean), 2)}×).")
+            f"{PAPER_BUDGET} ({num(ratio(half.mean, poly.mean), 2)}×"
+            f"{_paired_ratio_text(half, poly, seed=results.seed)}; picked as the best of "
+            f"{len(beyond.learners) - 1} on these same runs, which favours it: the ratio is "
+            "biased up).")
     if PAPER_BUDGET in budgets and floor.mean > 0:
         shares = ", ".join(_floor_share(name, beyond.point(name, PAPER_BUDGET), floor,
                                         seed=results.seed)
@@ -525,6 +528,17 @@ def _floor_share(name: str, point: RunLengthStats, floor: RunLengthStats, *,
     if missing is not None:
         return text + missing
     return text + f" (95 % CI {100 * interval[0]:.0f}-{100 * interval[1]:.0f})"
+
+
+def _paired_ratio_text(top: RunLengthStats, bottom: RunLengthStats, *, seed: int) -> str:
+    """`` (95 % CI 1.10-1.40)``, the paired bootstrap's interval of ``mean(top) /
+    mean(bottom)`` over runs that pair up (the same evaluation runs), or why there is none."""
+    from juggler.experiments.results import no_resampled_interval_text, paired_ratio_interval
+
+    interval = paired_ratio_interval(top.hits, bottom.hits, seed=seed)
+    missing = no_resampled_interval_text(interval, min(top.runs, bottom.runs))
+    return missing if missing is not None else (
+        f" (95 % CI {interval[0]:.2f}-{interval[1]:.2f})")
 
 
 def _short_run_lengths(stats: RunLengthStats) -> str:
