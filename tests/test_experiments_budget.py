@@ -92,6 +92,12 @@ def test_budget_cli_writes_table_chart_and_json(tmp_path) -> None:
     assert summary["software"] == juggler.software_versions()
     assert summary["world_version"] == load_world("ideal").version
     assert [c["key"] for c in summary["imperfections"]] == ["paddle.restitution"]
+    # The twin that ran, by its hash: it is made by code, not named by the world's version.
+    from juggler.world.params import apply_settings
+    from juggler.world.twins import noise_only_twin
+
+    world = apply_settings(load_world("ideal"), ["paddle.restitution=0.8"])
+    assert summary["twin_hash"] == noise_only_twin(world).parameter_hash()
     for name in ("budget.json", "budget.md", "budget.png"):
         assert (tmp_path / name).stat().st_size > 0
 
@@ -179,3 +185,28 @@ def test_share_interval_is_paired_over_runs_and_holds_the_share() -> None:
     interval = share_interval(floor, noisy_world, floor // 2, mode="alone", seed=1)
     assert interval is None or interval[1] - interval[0] > 10.0
     assert share_interval(floor[:1], floor[:1] - 40, floor[:1], mode="alone", seed=1) is None
+
+
+def test_budget_warns_when_most_of_the_floors_runs_are_capped() -> None:
+    """At budget's default cap of 100 most of lab1989's floor runs reach it: the gap it shares
+    is then mostly the cap's, which the table gave confident intervals for, unsaid."""
+    from juggler.experiments.budget import Budget, Condition, censored_floor_text, footnote
+    from juggler.experiments.results import run_length_stats
+
+    def condition(hits: list[int]) -> Condition:
+        return Condition(label="x", key=None, first_hit_error_m=None, first_hit_ci95_m=None,
+                         first_hits_measured=0, share_of_gap=None,
+                         runs=run_length_stats(hits, max_hits=50, seed=0))
+
+    def budget(floor_hits: list[int]) -> Budget:
+        return Budget(world="w", world_version=1, world_hash="h", mode="alone", seed=0,
+                      world_condition=condition([3, 4, 5]), floor=condition(floor_hits),
+                      conditions=())
+
+    capped = budget([50, 50, 50, 12])
+    assert censored_floor_text(capped) == (
+        "Most of the noise floor's runs (3 of 4) reached the cap of 50: the gap the shares "
+        "divide is mostly the cap's; a higher --max-hits (the floor command's default is "
+        "2000) leaves fewer capped.")
+    assert censored_floor_text(capped) in footnote(capped)
+    assert censored_floor_text(budget([50, 50, 12, 13])) is None  # half: not most

@@ -157,3 +157,19 @@ def test_juggling_run_learns_on_a_copy_and_leaves_the_callers_learner_as_it_was(
     assert learner.iterations_ == 0 and not np.any(learner.correction_)  # ... on its copy
     again = juggling_run(params, learner, seed, 5, online_learning=True)
     assert [row.aim for row in again.rows] == [row.aim for row in first.rows]
+
+
+def test_a_twins_row_names_the_twin_that_ran_by_its_hash() -> None:
+    """compare's floor row carried the world's name and hash only; the twin is made by code
+    that can change while the world keeps its version."""
+    from juggler.experiments.compare import floor_task
+    from juggler.world.params import load_world
+    from juggler.world.twins import noise_only_twin, physical_twin
+
+    lab1989 = load_world("lab1989")
+    noise = floor_task(lab1989, 0, 1, 2)
+    physical = floor_task(lab1989, 0, 1, 2, twin="physical")
+    assert noise.world == physical.world == "lab1989"
+    assert noise.twin_hash == noise_only_twin(lab1989).parameter_hash()
+    assert physical.twin_hash == physical_twin(lab1989).parameter_hash() != noise.twin_hash
+    assert noise.to_dict()["twin_hash"] == noise.twin_hash

@@ -148,6 +148,9 @@ class Budget:
     world_condition: Condition
     floor: Condition
     conditions: tuple[Condition, ...]
+    twin_hash: str = ""
+    """The parameter hash of the noise-only twin that ran: the twin is made by code
+    (``juggler.world.twins``), which can change while the world keeps its version."""
     software: dict[str, str] = field(default_factory=software_versions)
     """The versions the numbers were made with."""
 
@@ -156,6 +159,7 @@ class Budget:
                 "world_hash": self.world_hash, "mode": self.mode, "seed": self.seed,
                 "software": dict(self.software),
                 "world_condition": self.world_condition.to_dict(),
+                "twin_hash": self.twin_hash,
                 "noise_floor": self.floor.to_dict(),
                 "imperfections": [c.to_dict() for c in self.conditions]}
 
@@ -227,7 +231,8 @@ def error_budget(params: WorldParams, *, mode: str = "alone", drops: int = 10, r
                 reverse=True)
     return Budget(world=params.name, world_version=params.version,
                   world_hash=params.parameter_hash(), mode=mode, seed=seed,
-                  world_condition=whole, floor=floor, conditions=tuple(ranked))
+                  world_condition=whole, floor=floor, conditions=tuple(ranked),
+                  twin_hash=twin.parameter_hash())
 
 
 # ---------------------------------------------------------------------- files
@@ -318,6 +323,17 @@ def no_gap_text(budget: Budget) -> str | None:
             f"may open one.")
 
 
+def censored_floor_text(budget: Budget) -> str | None:
+    """A warning where most of the noise floor's runs reached the cap: the gap the shares
+    divide is then mostly the cap's, not the world's (None otherwise)."""
+    runs = budget.floor.runs
+    if runs is None or 2 * runs.capped_runs <= runs.runs:
+        return None
+    return (f"Most of the noise floor's runs ({runs.capped_runs} of {runs.runs}) reached the "
+            f"cap of {runs.max_hits}: the gap the shares divide is mostly the cap's; a "
+            "higher --max-hits (the floor command's default is 2000) leaves fewer capped.")
+
+
 def footnote(budget: Budget) -> str:
     """What the share and the first-hit error mean, for this mode."""
     if budget.mode == "removed":
@@ -331,7 +347,9 @@ def footnote(budget: Budget) -> str:
                  "and one can pass 100 %: alone, an imperfection may cost more than the whole "
                  "world, whose other imperfections partly make up for it).")
     none = no_gap_text(budget)
-    return ((none + " " if none else "") + share + " Means of runs that reached the cap are "
+    censored = censored_floor_text(budget)
+    return ((none + " " if none else "") + (censored + " " if censored else "") + share
+            + " Means of runs that reached the cap are "
             "lower bounds; a share built on them is not a bound either way (the cap moves the gap "
             "and the part together). A share's interval (95 %, the runs resampled paired: every "
             "condition's run k starts from one seed) is wide where the gap is small: there the "

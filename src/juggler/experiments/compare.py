@@ -85,6 +85,11 @@ class CompareEntry:
     (:func:`juggler.learning.stability.session_rho`): below 1 its iteration converges; None
     for a learner whose update is not an iteration with a gain, or whose session's hits do
     not determine ``J``."""
+    twin_hash: str | None = None
+    """For a twin's row (the noise floor, the physical twin): the parameter hash of the twin
+    that ran, which ``world`` (the row's world) does not tell: a twin is made by code
+    (``juggler.world.twins``) that can change while the world keeps its version; None for a
+    learner's row."""
 
     def to_dict(self) -> dict[str, Any]:
         out = asdict(self)
@@ -251,10 +256,11 @@ def floor_task(params: WorldParams, seed: int, runs: int, max_hits: int,
     from juggler.learning import NoLearner
     from juggler.world.twins import TWINS
 
-    entry = evaluation_entry(TWINS[twin](params), NoLearner, label=TWIN_LABELS[twin],
-                             seed=seed, runs=runs, max_hits=max_hits, practice_hits=0,
-                             practice_runs=0, store="")
-    return dataclasses.replace(entry, world=params.name)  # the row of the world, not the twin
+    made = TWINS[twin](params)
+    entry = evaluation_entry(made, NoLearner, label=TWIN_LABELS[twin], seed=seed, runs=runs,
+                             max_hits=max_hits, practice_hits=0, practice_runs=0, store="")
+    # The row of the world, not the twin; the twin that ran named by its hash.
+    return dataclasses.replace(entry, world=params.name, twin_hash=made.parameter_hash())
 
 
 @dataclass(frozen=True)
