@@ -139,6 +139,12 @@ class Learner(ABC):
     @rng.setter
     def rng(self, generator: np.random.Generator) -> None:
         self.__dict__["_rng"] = generator
+        self._hand_down_rng(generator)
+
+    def _hand_down_rng(self, generator: np.random.Generator) -> None:
+        """Give the learners this one is made of (a schedule's parts, a wrapper's base)
+        generators of their own, children of ``generator``, when it is set; none here."""
+        return None  # a learner made of no others hands down nothing
 
     def get_params(self) -> dict[str, Any]:
         """Return the constructor parameters by name, with their current values."""

@@ -52,15 +52,9 @@ class ByHitIndex(Learner):
             learners.append(learner)
         self.first, self.rest = learners
 
-    @property
-    def rng(self) -> np.random.Generator:
-        return Learner.rng.fget(self)
-
-    @rng.setter
-    def rng(self, generator: np.random.Generator) -> None:
-        """Set, the generator's two children go to ``first`` and ``rest`` (one learner given
-        twice gets the first)."""
-        Learner.rng.fset(self, generator)
+    def _hand_down_rng(self, generator: np.random.Generator) -> None:
+        """The generator's two children go to ``first`` and ``rest`` (one learner given twice
+        gets the first)."""
         first, rest = generator.spawn(2)
         self.first.rng = first
         if self.rest is not self.first:

@@ -274,15 +274,9 @@ class SweetSpotLearner(Learner):
         """``record``'s apex change from the arm's recoil under this learner's ball (m)."""
         return recoil_apex_m(record, self.ball_mass_kg, servo_held=self.servo_held)
 
-    @property
-    def rng(self) -> np.random.Generator:
-        return Learner.rng.fget(self)
-
-    @rng.setter
-    def rng(self, generator: np.random.Generator) -> None:
-        """Set, the generator's child goes to the base learner (a base that draws random
-        numbers would otherwise draw the same ones in every run)."""
-        Learner.rng.fset(self, generator)
+    def _hand_down_rng(self, generator: np.random.Generator) -> None:
+        """The generator's child goes to the base learner (a base that draws random numbers
+        would otherwise draw the same ones in every run)."""
         (child,) = generator.spawn(1)
         if isinstance(self.base, Learner):
             self.base.rng = child

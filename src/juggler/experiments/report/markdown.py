@@ -520,25 +520,21 @@ def _floor_share(name: str, point: RunLengthStats, floor: RunLengthStats, *,
                  seed: int) -> str:
     """``gp 113 % (95 % CI 80-150)``: a learner's mean over the noise floor's, on the same
     evaluation runs, with the paired bootstrap's interval."""
-    from juggler.experiments.results import no_resampled_interval_text, paired_ratio_interval
-
-    text = f"{name} {100 * point.mean / floor.mean:.0f} %"
-    interval = paired_ratio_interval(point.hits, floor.hits, seed=seed)
-    missing = no_resampled_interval_text(interval, min(point.runs, floor.runs))
-    if missing is not None:
-        return text + missing
-    return text + f" (95 % CI {100 * interval[0]:.0f}-{100 * interval[1]:.0f})"
+    return (f"{name} {100 * point.mean / floor.mean:.0f} %"
+            + _paired_ratio_text(point, floor, seed=seed, scale=100.0, digits=0))
 
 
-def _paired_ratio_text(top: RunLengthStats, bottom: RunLengthStats, *, seed: int) -> str:
+def _paired_ratio_text(top: RunLengthStats, bottom: RunLengthStats, *, seed: int,
+                       scale: float = 1.0, digits: int = 2) -> str:
     """`` (95 % CI 1.10-1.40)``, the paired bootstrap's interval of ``mean(top) /
-    mean(bottom)`` over runs that pair up (the same evaluation runs), or why there is none."""
+    mean(bottom)`` over runs that pair up (the same evaluation runs), times ``scale`` (100:
+    in per cent), or why there is none."""
     from juggler.experiments.results import no_resampled_interval_text, paired_ratio_interval
 
     interval = paired_ratio_interval(top.hits, bottom.hits, seed=seed)
     missing = no_resampled_interval_text(interval, min(top.runs, bottom.runs))
     return missing if missing is not None else (
-        f" (95 % CI {interval[0]:.2f}-{interval[1]:.2f})")
+        f" (95 % CI {scale * interval[0]:.{digits}f}-{scale * interval[1]:.{digits}f})")
 
 
 def _short_run_lengths(stats: RunLengthStats) -> str:
