@@ -618,8 +618,8 @@ def _run_length_line(summary: dict[str, Any]) -> str:
                 f"{summary['max_hits_per_run']}" + (" (a lower bound)" if capped else ""))
     median_bound = " (a lower bound)" if 2 * capped >= len(summary["runs"]) else ""
     return (f"hits per run: mean {summary['mean_hits']:.2f}{ci_text}, median "
-            f"{summary['median_hits']:g}{median_bound}, min {summary['min_hits']}, max "
-            f"{summary['max_hits']}{cap_text}")
+            f"{summary['median_hits']:g}{median_bound}, min {summary['shortest_run_hits']}, max "
+            f"{summary['longest_run_hits']}{cap_text}")
 
 
 def _print_juggle_summary(summary: dict[str, Any], title: str) -> None:

@@ -40,7 +40,9 @@ def juggle(params: WorldParams, make_learner: Callable[[], Learner], *, runs: in
 
 def summarize(world: str, seed: int, results: list[RunResult]) -> dict[str, Any]:
     """The JSON summary of ``juggler juggle``: per-run hits and mean measured error, the
-    run-length statistics (``mean_hits``, ``median_hits``, ``ci95``, ``capped_runs``) and the
+    run-length statistics (``mean_hits``, ``median_hits``, ``ci95``, ``capped_runs``, the
+    ``shortest_run_hits`` and ``longest_run_hits``: not ``max_hits``, which in every output
+    that has it is the cap) and the
     landing error RMS of the successful hits (the robot's own measurement), and from ground
     truth what the robot cannot see (``unseen``: :class:`UnseenErrors`)."""
     stats = run_length_stats([r.hits for r in results], max_hits=results[0].max_hits,
@@ -63,8 +65,8 @@ def summarize(world: str, seed: int, results: list[RunResult]) -> dict[str, Any]
         "median_hits": stats.median,
         "ci95": None if stats.ci95 is None else list(stats.ci95),
         "capped_runs": stats.capped_runs,
-        "min_hits": stats.min,
-        "max_hits": stats.max,
+        "shortest_run_hits": stats.min,
+        "longest_run_hits": stats.max,
         "landing_error_rms_m": landing_rms,
         "faults": faults.to_dict(),
         "unseen": UnseenErrors.of(row for r in results for row in r.rows).to_dict(),
