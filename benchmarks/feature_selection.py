@@ -4,7 +4,8 @@ Synthetic hits: contact point (x, y) uniform over ±0.15 m, incoming velocity no
 (0, 0, -4.4) m/s, aims jittered by 2 cm around the target, and a needed correction
 ``result - aim = c + B (x, y) + noise`` (1 cm): it depends on x and y alone. For each learner
 and number of hits, ``--sets`` independent sets are fitted and the sets whose
-``selected_features_`` hold an incoming velocity (vx, vy or vz) are counted.
+``selected_features_`` hold an incoming velocity (vx, vy or vz) are counted, and those that
+hold both x and y (the variables the correction does depend on).
 
     python benchmarks/feature_selection.py --learners lwr,rls,gp --hits 12,30,60 --sets 10
 """
@@ -50,8 +51,9 @@ def main() -> None:
             chosen = [make_learner(name, features="auto").fit(records(n, 1000 + k))
                       .selected_features_ for k in range(args.sets)]
             spurious = sum(any(v in features for v in VELOCITIES) for features in chosen)
+            both = sum({"x", "y"} <= set(features) for features in chosen)
             print(f"{name} {n} hits: an incoming velocity taken in {spurious} of "
-                  f"{args.sets} sets; {chosen}", flush=True)
+                  f"{args.sets} sets, x and y both in {both}; {chosen}", flush=True)
 
 
 if __name__ == "__main__":

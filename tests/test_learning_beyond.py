@@ -427,7 +427,7 @@ def test_rls_closed_form_leave_one_out_matches_refitting() -> None:
     phi = np.column_stack([np.ones(20), rng.normal(size=(20, 2))])
     v = phi @ rng.normal(size=(3, 3)) + rng.normal(0, 0.1, size=(20, 3))
     w = 0.9 ** np.arange(19, -1, -1, dtype=float)
-    fast = weighted_ridge_loo(phi, v, w, 0.5)
+    fast, shares = weighted_ridge_loo(phi, v, w, 0.5)
     residuals = []
     for i in range(20):
         keep = np.arange(20) != i
@@ -436,6 +436,10 @@ def test_rls_closed_form_leave_one_out_matches_refitting() -> None:
         residuals.append(v[i] - phi[i] @ theta)
     slow = float(np.sum(w[:, None] * np.square(residuals)) / np.sum(w))
     assert fast == pytest.approx(slow, rel=1e-9)
+    # Each record's share is its weighted left-out error over the mean weight.
+    np.testing.assert_allclose(shares, w * np.sum(np.square(residuals), axis=1) / np.mean(w),
+                               rtol=1e-9)
+    assert np.mean(shares) == pytest.approx(fast, rel=1e-12)
 
 
 def test_rls_tracks_a_drifting_offset() -> None:
@@ -542,3 +546,48 @@ def test_lwr_reset_forgets_the_last_fit_memory() -> None:
     assert learner.memory_z_ is not None
     learner.reset()
     assert learner.memory_z_ is None and learner.memory_v_ is None and not learner.is_fitted
+
+
+def test_forward_selection_wants_a_gain_beyond_chance(monkeypatch) -> None:
+    """A candidate whose mean gain passes the 3 % tolerance but lies within twice its
+    standard error over the records is not taken in; a consistent gain is."""
+    n = 40
+    base = np.full(n, 1.0)
+    steady = base * 0.5                                  # every record gains 0.5
+    noisy = base - 0.05 + 0.5 * (-1.0) ** np.arange(n)   # mean gain 0.05, spread 0.5
+    table = {(): base, ("x",): steady, ("vz",): noisy, ("x", "vz"): steady - (base - noisy)}
+
+    def cv_error(names):
+        shares = table[tuple(names)]
+        return float(np.mean(shares)), shares
+
+    assert F.forward_selection(cv_error, ["vz"]) == ([], pytest.approx(1.0))
+    assert F.forward_selection(cv_error, ["x", "vz"])[0] == ["x"]
+    # The same gain is taken in by the tolerance alone: the check can fail.
+    monkeypatch.setattr(F, "FORWARD_STANDARD_ERRORS", 0.0)
+    assert F.forward_selection(cv_error, ["vz"])[0] == ["vz"]
+
+
+def test_each_records_share_of_the_cv_error_averages_to_it(monkeypatch) -> None:
+    """What forward selection weighs a gain's standard error on: per record shares whose mean
+    is the error the learner reports, for every variable set it tries."""
+    seen = []
+    select = F.forward_selection
+
+    def spy(cv_error, candidates):
+        def tried(names):
+            error, shares = cv_error(names)
+            seen.append((error, np.asarray(shares)))
+            return error, shares
+        return select(tried, candidates)
+
+    monkeypatch.setattr(F, "forward_selection", spy)
+    records = _records(40, noise_m=0.01)
+    for learner in (LocallyWeightedRegressionLearner(), RecursiveLeastSquaresLearner(
+            select_at=40), GaussianProcessLearner()):
+        seen.clear()
+        learner.fit(records)
+        assert len(seen) > 6, type(learner).__name__   # the empty set, then candidates
+        for error, shares in seen:
+            assert shares.ndim == 1 and 30 <= shares.size <= len(records)
+            assert np.mean(shares) == pytest.approx(error, rel=1e-12)

@@ -17,7 +17,12 @@ hands its learner, so it is not a candidate.)
 
 ``features="auto"`` chooses by greedy forward selection: start from no variable (a constant
 correction) and add, one at a time, the candidate that lowers the learner's cross-validated
-error most; stop when no candidate lowers it by more than ``FORWARD_TOLERANCE`` of itself.
+error most; stop when the best gain is under ``FORWARD_TOLERANCE`` of the error, or under
+``FORWARD_STANDARD_ERRORS`` standard errors of itself: the gain is a mean over the records
+of each record's fall in left-out error, ``d_i``, and its standard error is
+``std(d) / sqrt(n)``. On few records chance alone lowers the error by several per cent, as
+the first rule allows; most of all a Gaussian process's, whose kernel is tuned on every
+record, the left-out one too (figures at ``FORWARD_STANDARD_ERRORS``).
 """
 
 from __future__ import annotations
@@ -40,6 +45,17 @@ not: on 20 synthetic sets whose needed correction is pure noise, rls (its first 
 records) chose some variable in 8 and at 120 records in none; lwr at 60 records in 3 of 10.
 An early choice is made again as the records grow (rls at every doubling, lwr and gp at
 every 25 % more, ``memory.RETUNE_GROWTH``)."""
+FORWARD_STANDARD_ERRORS = 2.0
+"""Forward selection also stops when the best gain is less than twice its standard error over
+the records (a paired comparison of the records' left-out errors, about a one-sided 2.5 %
+test). Measured with ``python benchmarks/feature_selection.py --sets 20`` (synthetic hits
+whose needed correction depends on x and y alone; each learner's ``fit``, which selects on
+the records of its last re-tuning), sets of 12 / 30 / 60 hits that took in an incoming
+velocity, of 20, with the 3 % rule alone and with this one as well: gp 20 / 14 / 7 and
+7 / 1 / 1; lwr 8 / 3 / 1 and 1 / 0 / 0; rls (which selects from 30 records) 4 / 2 and 0 / 0.
+The price is on the fewest hits: at 12, both x and y were taken in by gp in 12 of 20 sets
+and by lwr in 7 (all 20 before); from 30 hits on by every learner in all 20. At 1 standard
+error gp still took in a velocity in 18 / 9 / 7 sets, at 1.5 in 12 / 5 / 3."""
 
 
 FACE_HALF_SIZE_M = 0.5 * geometry.PADDLE_SIZE_M
@@ -97,25 +113,40 @@ def varying(z: np.ndarray) -> list[str]:
             if np.ptp(column) > 0.0]
 
 
-def forward_selection(cv_error: Callable[[list[str]], float],
+def forward_selection(cv_error: Callable[[list[str]], tuple[float, np.ndarray]],
                       candidates: Sequence[str] = CANDIDATES) -> tuple[list[str], float]:
     """Greedy forward selection: ``(chosen names, their CV error)``.
 
     ``cv_error(names)`` is the learner's cross-validated error with those variables (the
-    empty list: no state, a constant correction).
+    empty list: no state, a constant correction), and each record's share of it: ``(error,
+    shares)``, ``shares`` of shape ``(n,)`` with mean ``error`` (a record's left-out squared
+    error, m², summed over the correction's components). A candidate is added when it lowers
+    the error by more than ``FORWARD_TOLERANCE`` of itself and by more than
+    ``FORWARD_STANDARD_ERRORS`` standard errors of the records' paired falls.
     """
     chosen: list[str] = []
-    best = float(cv_error(chosen))
+    best, best_shares = cv_error(chosen)
     remaining = list(candidates)
     while remaining:
-        scores = [(float(cv_error(chosen + [name])), name) for name in remaining]
-        score, name = min(scores)
-        if not score < best * (1.0 - FORWARD_TOLERANCE):
+        trials = {name: cv_error(chosen + [name]) for name in remaining}
+        score, name = min((float(trials[name][0]), name) for name in remaining)
+        if not (score < best * (1.0 - FORWARD_TOLERANCE)
+                and _beyond_chance(best_shares, trials[name][1])):
             break
         chosen.append(name)
         remaining.remove(name)
-        best = score
-    return chosen, best
+        best, best_shares = score, trials[name][1]
+    return chosen, float(best)
+
+
+def _beyond_chance(before: np.ndarray, after: np.ndarray) -> bool:
+    """Whether the records' mean fall in left-out error from ``before`` to ``after`` (each
+    ``(n,)``) exceeds ``FORWARD_STANDARD_ERRORS`` of its standard errors."""
+    falls = np.asarray(before, dtype=float) - np.asarray(after, dtype=float)
+    if falls.size < 2:
+        return False
+    standard_error = float(np.std(falls, ddof=1)) / np.sqrt(falls.size)
+    return float(np.mean(falls)) > FORWARD_STANDARD_ERRORS * standard_error
 
 
 def quadratic_terms(z: np.ndarray, names: Sequence[str]) -> np.ndarray:

@@ -213,14 +213,16 @@ class GaussianProcessLearner(MemoryLearner):
         return self.n_samples_ > 0
 
     # ------------------------------------------------------------------ internals
-    def _fit(self, names: list[str]) -> tuple[list[Any], float]:
+    def _fit(self, names: list[str]) -> tuple[list[Any], float, np.ndarray]:
+        """The three GPs on ``names``, their summed leave-one-out error (m²) and each
+        record's share of it ``(n,)`` (its left-out squared error summed over components)."""
         from sklearn.exceptions import ConvergenceWarning
         from threadpoolctl import threadpool_limits
 
         z, v = F.training_data(self.records_)
         zs = _inputs(z, names)
         y, _, scale = _normalise(v)
-        regressors, error = [], 0.0
+        regressors, error, shares = [], 0.0, np.zeros(len(zs))
         # One thread: these matrices are small, and threads fighting over shared cores made
         # a fit 10-20 times slower. A hyperparameter at its bound (a variable the data say
         # nothing about) is an answer here, not a problem to warn of.
@@ -229,15 +231,17 @@ class GaussianProcessLearner(MemoryLearner):
             for c in range(3):
                 gp = _regressor(len(names)).fit(zs, y[:, c])
                 regressors.append(gp)
-                error += float(np.mean((scale[c] * _leave_one_out(gp)) ** 2))
-        return regressors, error
+                squared = (scale[c] * _leave_one_out(gp)) ** 2
+                error += float(np.mean(squared))
+                shares += squared
+        return regressors, error, shares
 
     def _tune(self) -> None:
         if self.features == "auto":
             z = F.training_data(self.records_)[0]
-            self.selected_features_, _ = F.forward_selection(lambda n: self._fit(n)[1],
+            self.selected_features_, _ = F.forward_selection(lambda n: self._fit(n)[1:],
                                                              F.varying(z))
-        self.regressors_, self.cv_error_ = self._fit(self.selected_features_)
+        self.regressors_, self.cv_error_, _ = self._fit(self.selected_features_)
         _, self.means_, self.scales_ = _normalise(F.training_data(self.records_)[1])
         self.tuned_at_ = self.n_samples_ = len(self.records_)
 

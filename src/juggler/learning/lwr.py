@@ -150,20 +150,25 @@ class LocallyWeightedRegressionLearner(MemoryLearner):
         z, v = F.training_data(self.records_)
 
         def loo(names: list[str]) -> np.ndarray:
-            """Per bandwidth and component: leave-one-out mean squared error (m²)."""
+            """Per bandwidth, record and component: the left-out squared error (m²)."""
             zs = z[:, F.columns(names)]
-            return np.array([np.mean(local_linear(zs, v, zs, h, leave_one_out=True)**2,
-                                     axis=0) for h in BANDWIDTHS])
+            return np.array([local_linear(zs, v, zs, h, leave_one_out=True)**2
+                             for h in BANDWIDTHS])
 
-        def cv_error(names: list[str]) -> float:
-            return float(np.sum(np.min(loo(names), axis=0)))
+        def cv_error(names: list[str]) -> tuple[float, np.ndarray]:
+            """The summed error of each component's best width, and each record's share."""
+            squared = loo(names)
+            means = np.mean(squared, axis=1)
+            best = np.argmin(means, axis=0)
+            shares = np.sum(squared[best, :, np.arange(squared.shape[2])], axis=0)
+            return float(np.sum(np.min(means, axis=0))), shares
 
         if self.features == "auto":
             self.selected_features_, self.cv_error_ = F.forward_selection(cv_error,
                                                                           F.varying(z))
         else:
-            self.cv_error_ = cv_error(self.selected_features_)
-        errors = loo(self.selected_features_)
+            self.cv_error_ = cv_error(self.selected_features_)[0]
+        errors = np.mean(loo(self.selected_features_), axis=1)
         self.bandwidths_ = np.array(BANDWIDTHS)[np.argmin(errors, axis=0)]
         self.tuned_at_ = len(self.records_)
         self._refresh()

@@ -180,7 +180,7 @@ class RecursiveLeastSquaresLearner(Learner):
         n = len(records)
         weights = self.forgetting ** np.arange(n - 1, -1, -1, dtype=float)
 
-        def cv_error(names: list[str]) -> float:
+        def cv_error(names: list[str]) -> tuple[float, np.ndarray]:
             phi = F.quadratic_terms(z[:, F.columns(names)], names)
             return weighted_ridge_loo(phi, v, weights, self.ridge)
 
@@ -188,22 +188,26 @@ class RecursiveLeastSquaresLearner(Learner):
             self.selected_features_, self.cv_error_ = F.forward_selection(cv_error,
                                                                           F.varying(z))
         else:
-            self.cv_error_ = cv_error(self.selected_features_)
+            self.cv_error_ = cv_error(self.selected_features_)[0]
         self._restart()
         for record in records:
             self._recurse(record)
 
 
 def weighted_ridge_loo(phi: np.ndarray, v: np.ndarray, weights: np.ndarray,
-                       ridge: float) -> float:
-    """Leave-one-out error of ``min Σ w_i |v_i - Θᵀ φ_i|² + δ |Θ|²``, closed form.
+                       ridge: float) -> tuple[float, np.ndarray]:
+    """Leave-one-out error of ``min Σ w_i |v_i - Θᵀ φ_i|² + δ |Θ|²``, closed form, and each
+    record's share of it.
 
     With ``A = Φᵀ W Φ + δ I`` the leverage of row ``i`` is ``h_i = w_i φ_iᵀ A⁻¹ φ_i`` and its
     left-out residual ``r_i / (1 - h_i)`` (exact for the weighted fit, up to the ridge's
-    share of ``A``); returns ``Σ w_i |r_i / (1 - h_i)|² / Σ w_i`` (m², summed over x, y, z).
+    share of ``A``); returns ``Σ w_i |r_i / (1 - h_i)|² / Σ w_i`` (m², summed over x, y, z)
+    and the shares ``w_i |r_i / (1 - h_i)|² / mean(w)`` ``(n,)``, whose mean it is.
     """
     a = phi.T @ (weights[:, None] * phi) + ridge * np.eye(phi.shape[1])
     theta = np.linalg.solve(a, phi.T @ (weights[:, None] * v))
     leverage = weights * np.einsum("ij,ij->i", phi, np.linalg.solve(a, phi.T).T)
     residual = (v - phi @ theta) / np.maximum(1.0 - leverage, 1e-9)[:, None]
-    return float(np.sum(weights[:, None] * residual**2) / np.sum(weights))
+    weighted = weights[:, None] * residual**2
+    return (float(np.sum(weighted) / np.sum(weights)),
+            np.sum(weighted, axis=1) / np.mean(weights))
