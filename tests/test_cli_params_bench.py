@@ -46,12 +46,16 @@ def test_params_json_lists_every_world_parameter_with_meaning_and_unit() -> None
     assert rows == json.loads(json.dumps(describe_parameters()))
 
 
-def test_params_json_defaults_are_the_ideal_world() -> None:
+def test_params_json_defaults_are_the_ideal_world_but_its_restitution_setting() -> None:
+    """Ideal's version 3 sets paddle.restitution (ideal.toml); the table's title says so."""
     ideal = load_world("ideal").to_dict()
+    departed = []
     for row in _ok_json("params"):
         section, key = row["key"].split(".")
-        assert row["default"] == json.loads(json.dumps(ideal[section][key])), row["key"]
+        if row["default"] != json.loads(json.dumps(ideal[section][key])):
+            departed.append(row["key"])
         assert "ideal" not in row and "lab1989" not in row  # no world asked for: no column
+    assert departed == ["paddle.restitution"]  # the table's title says so (below)
 
 
 # (key, lab1989's value as written in src/juggler/world/worlds/lab1989.toml)
@@ -90,7 +94,8 @@ def test_params_set_changes_the_shown_world_value() -> None:
 def test_params_table_lists_every_key() -> None:
     result = _invoke("params")
     assert result.exit_code == 0, result.output
-    assert "World parameters (defaults = the ideal world)" in result.stdout
+    title = " ".join(result.stdout.split())
+    assert "World parameters (defaults = the ideal world but paddle.restitution = 0.704)" in title
     for key in _world_keys():
         assert key in result.stdout, key
     assert "lab1989" not in result.stdout
@@ -99,7 +104,8 @@ def test_params_table_lists_every_key() -> None:
 def test_params_table_with_a_world_has_its_column() -> None:
     result = _invoke("params", "--world", "lab1989")
     assert result.exit_code == 0, result.output
-    line = next(ln for ln in result.stdout.splitlines() if " paddle.restitution " in ln)
+    line = next(ln for ln in result.stdout.splitlines()
+                if ln.lstrip("│ ").startswith("paddle.restitution "))
     cells = [c.strip() for c in line.split("│") if c.strip()]
     unit = next(r["unit"] for r in describe_parameters() if r["key"] == "paddle.restitution")
     # key, unit, ideal default, lab1989 (0.80 in lab1989.toml)

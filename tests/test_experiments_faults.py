@@ -147,7 +147,7 @@ def test_soak_max_hits_is_the_cap_of_a_run_and_the_table_names_the_learner() -> 
     assert lengths["max_hits_per_run"] == 5 and lengths["hits"] == [5, 5, 5]
     assert summary["hits"] == 15  # the last run counted whole, past --hits
     text = " ".join(CliRunner().invoke(main, args).stdout.split())
-    assert text.startswith("soak: ideal v2, learner none, 15 hits in 3 runs")
+    assert text.startswith("soak: ideal v3, learner none, 15 hits in 3 runs")
 
 
 def test_floor_table_gives_the_faults_its_json_has() -> None:

@@ -113,8 +113,12 @@ def test_params_defaults_within_their_ranges() -> None:
             assert row["low"] <= value <= row["high"], (row["key"], value)
 
 
-def test_params_defaults_are_the_ideal_world() -> None:
-    assert load_world("ideal") == WorldParams(name="ideal", version=2)
+def test_params_defaults_are_the_ideal_world_but_its_restitution_setting() -> None:
+    """Every default is the ideal world's value but the setting of its contact's restitution
+    (version 3, set so that the unlearned robot's hits rise to their aims: ideal.toml)."""
+    defaults = WorldParams(name="ideal", version=3)
+    paddle = dataclasses.replace(defaults.paddle, restitution=0.704)
+    assert load_world("ideal") == dataclasses.replace(defaults, paddle=paddle)
 
 
 @pytest.mark.parametrize("world", BUILTIN_WORLDS)
@@ -228,9 +232,10 @@ def test_params_dependent_limits_are_described() -> None:
 
 @pytest.mark.parametrize("world", BUILTIN_WORLDS)
 def test_params_builtin_worlds_state_their_version(world: str) -> None:
-    """Version 2: the adaptive step changed ideal's and lab1989's numbers; workshop is new."""
+    """Version 2: the adaptive step changed ideal's and lab1989's numbers; workshop is new.
+    Version 3 of ideal: its restitution set so that unlearned hits rise to their aims."""
     text = resources.files("juggler.world").joinpath("worlds", f"{world}.toml").read_text()
-    expected = {"ideal": 2, "lab1989": 2, "workshop": 1}[world]
+    expected = {"ideal": 3, "lab1989": 2, "workshop": 1}[world]
     assert tomllib.loads(text)["version"] == load_world(world).version == expected
 
 
@@ -278,11 +283,12 @@ def test_params_hash_ignores_name_and_version_and_follows_every_parameter() -> N
 
 
 IDEAL_HASH = "bb5c300373371b9080a2ca62111160eec56f7438ab4d33798480da459aa07b64"
-"""The ideal world's parameter hash, written down when it was introduced, again when
-``simulation.step_mode`` and ``simulation.flight_integrator`` were added (world version 2), and
-again when the imperfections of issue 11 were added, each off (bumps, speed-dependent
-restitution, lens distortion, encoder counts, the zero offsets' warm-up): same numbers, same
-version, a new hash."""
+"""The defaults' parameter hash (until ideal's version 3, the ideal world's), written down
+when it was introduced, again when ``simulation.step_mode`` and
+``simulation.flight_integrator`` were added (world version 2), and again when the
+imperfections of issue 11 were added, each off (bumps, speed-dependent restitution, lens
+distortion, encoder counts, the zero offsets' warm-up): same numbers, same version, a new
+hash."""
 
 
 def test_params_hash_is_stable_across_processes() -> None:
@@ -292,7 +298,7 @@ def test_params_hash_is_stable_across_processes() -> None:
 
 
 BUILTIN_VERSIONS_AND_HASHES = {
-    "ideal": (2, IDEAL_HASH),
+    "ideal": (3, "6ecdb53852dc5091bb5a122965740d6d92840c21feb1b5f7d50d73034864c2b6"),
     "lab1989": (2, "34b35fe0aa00bbde6da4bedb1355296dd2553be6b2bb4a2efa4763aec0700ebe"),
     "workshop": (1, "6b2ce312c8cc57240e144cf7a9836b562b64ac076235a4ca7c15e69c82a77f55"),
 }

@@ -1522,7 +1522,7 @@ def view(world: str, settings: tuple[str, ...], learner_spec: str,
               help="Print a JSON array, one object per parameter, instead of a table.")
 @friendly_errors
 def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
-    """List every world parameter: meaning, unit, ideal default, allowed range."""
+    """List every world parameter: meaning, unit, default, allowed range."""
     rows = describe_parameters()
     if settings and world is None:
         world = DEFAULT_WORLD  # the values the settings change are the default world's
@@ -1536,7 +1536,11 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
     if as_json:
         emit_json(rows)
         return
-    table = Table(title="World parameters (defaults = the ideal world)")
+    ideal = load_world("ideal")
+    departures = ", ".join(f"{row['key']} = {ideal.value(row['key'])}" for row in rows
+                           if ideal.value(row["key"]) != row["default"])
+    table = Table(title="World parameters (defaults = the ideal world"
+                        + (f" but {departures})" if departures else ")"))
     for col in ("key", "unit", "default", *([label] if label else []), "range", "meaning"):
         table.add_column(col)
     for row in rows:

@@ -13,8 +13,10 @@ the chosen world the same way, e.g. ``--set cameras.latency_s=0.02``.
 
 The dataclass defaults below describe the **ideal** world: the lab exactly as the robot's
 simple models assume it (orthographic cameras without pose error, no drag, no spin, no
-latency, no noise, nominal geometry). The ``lab1989`` file lists each way the real lab
-differs, with the reason for its value.
+latency, no noise, nominal geometry), but for one setting: ``ideal.toml`` (version 3) sets
+``paddle.restitution`` to the value at which MuJoCo's soft contact sends the unlearned
+robot's hits to their aims. The ``lab1989`` file lists each way the real lab differs, with
+the reason for its value.
 
 Every field carries its unit, its meaning and its allowed range. Each section checks its
 fields when it is built (``__post_init__``), so a world made in Python or with
@@ -746,7 +748,8 @@ def load_world(spec: str | Path) -> WorldParams:
 
 
 def describe_parameters() -> list[dict[str, Any]]:
-    """Every world parameter with its section, unit, default (ideal), range (per component
+    """Every world parameter with its section, unit, default (ideal's, but where
+    ``ideal.toml`` sets another), range (per component
     for a list of rows: ``rows`` is then the most rows allowed, else None), the limit it has
     from other parameters (or None) and meaning."""
     rows = []
