@@ -1,11 +1,11 @@
 """The juggling loop in the ideal world: every model in the chain, closed through the lab.
 
 With no learning (aim = target = (0, 0, 1 m)) the ideal world is the lab the robot's models
-describe, so the robot juggles indefinitely. Measured (seed 0, 15 hits, 0.8 s wall on a loaded
-machine; adaptive step): all 15 succeed; the robot's landing errors (its own vision) have RMS
-0.0102 m (x 0, y -7 to -19 mm); its apex error is +26 to +41 mm (mean +33 mm: the ideal
-world's soft contact realises a restitution of ~0.733 rather than the robot's 0.72, +1.8 %);
-its measurements agree with ground truth within 1.6 mm in x, y and 0.4 mm in z.
+describe, so the robot juggles indefinitely. Measured (seed 0, 15 hits; adaptive step; ideal's
+version 3): all 15 succeed; the robot's landing errors (its own vision) have RMS 0.0105 m
+(x 0, y -7 to -20 mm: the paddle turns under the ball during the 5.7 ms contact); its apex
+error is -10 to +11 mm (mean +2.7 mm; version 2's restitution setting, the robot's 0.72, gave
++26 to +41 mm); its measurements agree with ground truth within 1.6 mm in x, y and 0.4 mm in z.
 """
 
 from __future__ import annotations
@@ -56,9 +56,29 @@ def test_juggle_ideal_landing_error_rms_below_2cm(run: RunResult) -> None:
 
 
 def test_juggle_ideal_apex_error_is_small(run: RunResult) -> None:
-    """Apex heights within 5 cm of the 1 m target on every hit (measured +26 to +41 mm)."""
+    """Apex heights within 5 cm of the 1 m target on every hit (measured -10 to +11 mm)."""
     z_errors = np.array([row.error[2] for row in _successful(run)])
     assert np.abs(z_errors).max() < 0.05
+
+
+@pytest.mark.parametrize(("restitution", "apex_mm"), [(None, (-3.0, 3.0)), (0.72, (25.0, 40.0))])
+def test_juggle_ideal_unlearned_hits_rise_to_their_aims(restitution: float | None,
+                                                         apex_mm: tuple[float, float]) -> None:
+    """Ideal's calibration (version 3, ``ideal.toml``): over 100 unlearned hits the true
+    results' mean error is within 3 mm of the target's apex and 1 mm of its x (measured +0.3
+    and 0.0 mm); y lands 10-20 mm short (measured -15.7 mm), the paddle turning under the ball
+    during its contact. With version 2's setting, the robot's 0.72, the apex was 33.1 mm high.
+    Ideal has no random term, so one seed's hits are every seed's."""
+    world = load_world("ideal")
+    if restitution is not None:
+        world = world.with_value("paddle.restitution", restitution)
+    run = run_episode(Lab(world), NoLearner(), seed=np.random.SeedSequence(0), max_hits=100)
+    assert run.hits == 100
+    errors = np.array([np.subtract(row.true_result, row.target) for row in run.rows
+                       if row.success]) * 1000.0
+    x, y, apex = errors.mean(axis=0)
+    assert abs(x) < 1.0 and -20.0 < y < -10.0
+    assert apex_mm[0] < apex < apex_mm[1]
 
 
 def test_juggle_ideal_robot_measurements_agree_with_truth(run: RunResult) -> None:
