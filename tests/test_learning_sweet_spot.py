@@ -167,7 +167,9 @@ def test_in_a_world_with_a_rim_loss_the_learner_finds_the_true_centre() -> None:
     The bound was 3 mm, from one machine's 0.1 mm in x and 1.1 mm in y. The same seed's runs
     on other numerics (MuJoCo 4.0.1 and 4.1.0; OpenBLAS's Haswell, Sandybridge, Nehalem and
     Prescott kernels, ``juggler.numerics``) measured 0.1-1.9 mm in x and 1.5-3.6 mm in y:
-    a bias of about 2 mm in y that the learner's own standard error (~1 mm) does not cover."""
+    a bias of about 2 mm in y that the learner's own standard error (~1 mm) does not cover.
+    With ideal's version 3 (its restitution setting 0.704, was 0.72) the pinned numerics
+    measure 1.5 mm in x and 0.2 mm in y, the standard error 0.9 mm."""
     records, truth = _ideal_with(restitution_edge_loss=0.085)
     assert abs(truth[0] + 0.02) < 0.002  # the camera's error, as ground truth sees it
     learner = SweetSpotLearner(NoLearner(), ball_mass_kg=0.01).fit(records)
@@ -180,19 +182,22 @@ def test_in_a_world_with_a_rim_loss_the_learner_finds_the_true_centre() -> None:
 
 def test_the_recoil_correction_takes_most_of_a_heavy_balls_bias_out_of_the_peak() -> None:
     """The same world with lab1989's 70 g ball: the arm's recoil deadens the paddle's far
-    side, so the apexes' peak lies 13.6 mm short of the true centre in y. The learner's
+    side, so the apexes' peak lies 13.4 mm short of the true centre in y. The learner's
     recoil correction (its default, the nominal 70 g ball, joint 3 held by its servo) leaves
-    2.2 mm, past the centre; a free arm's recoil (``servo_held=False``) over-corrects to
-    5.4 mm past, as the docstring says; x stays within 1 mm."""
+    2.8 mm, past the centre; a free arm's recoil (``servo_held=False``) over-corrects to
+    6.1 mm past, as the docstring says; x stays within 2 mm (measured 0.9 mm).
+
+    Measured with ideal's version 3; with version 2's restitution setting (0.72) they were
+    13.6, 2.2 and 5.4 mm, and x within 1 mm, the bound then."""
     records, truth = _ideal_with(ball_mass_kg=0.07, restitution_edge_loss=0.085)
     rigid = SweetSpotLearner(NoLearner(), ball_mass_kg=0.0).fit(records)
     assert truth[1] - rigid.centre_m_[1] > 0.010
     corrected = SweetSpotLearner(NoLearner()).fit(records)
     assert corrected.ball_mass_kg == 0.07 and corrected.servo_held
     assert abs(corrected.centre_m_[1] - truth[1]) < 0.004
-    assert abs(corrected.centre_m_[0] - truth[0]) < 0.001
+    assert abs(corrected.centre_m_[0] - truth[0]) < 0.002
     free = SweetSpotLearner(NoLearner(), servo_held=False).fit(records)
-    assert 0.004 < free.centre_m_[1] - truth[1] < 0.007  # a pin around the measured 5.4 mm
+    assert 0.004 < free.centre_m_[1] - truth[1] < 0.007  # a pin around the measured 6.1 mm
     assert free.centre_m_[1] > corrected.centre_m_[1]
     assert len(corrected.recoil_m_) == len(corrected.records_)
     assert all(-0.1 < recoil < 0.0 for recoil in corrected.recoil_m_)

@@ -44,7 +44,7 @@ can tell apart. The largest is the arm's recoil: a heavy ball meets an arm that 
 under it, the more so the longer joint 3's lever ``ℓ`` at the contact, so the bounce is
 deader on the paddle's far side (:mod:`juggler.robot.sensitivity`: ``e' = (e - r) / (1 + r)``,
 ``r = (m ℓ² / I3) (1 - kv T / (2 I3))``, joint 3's servo holding it through the contact).
-Measured on the ideal world with lab1989's rim loss and tilt noise (6
+Measured on the ideal world (version 2) with lab1989's rim loss and tilt noise (6
 runs of 150 hits without learning, an exploratory script), lab1989's 70 g ball put ĉ 14.1 mm
 off the true centre in y; its rubber face's friction alone 1.2 mm, both together 13.6 mm.
 So each residual is corrected by the apex change the robot's nominal chain predicts from
@@ -57,8 +57,9 @@ With the free body's recoil (no servo) the correction over-corrected: on that wo
 friction) ĉ lay 5.6 mm past the true centre in y (0.2 mm off in x), and on lab1989, from
 210 practice hits, 32-39 mm against the true centre's ~27. Drops on the still paddle showed
 why: the servo takes back 17 % of the free body's recoil. With it (the default;
-``servo_held=False`` is the free arm), ĉ lies 2.2 mm past the centre on the tests' version
-of that world (5.4 mm with the free arm), and at 28-33 mm on lab1989 (seeds 0-9). The rest
+``servo_held=False`` is the free arm), ĉ lies 2.8 mm past the centre on the tests' version
+of that world (6.1 mm with the free arm; 2.2 and 5.4 mm with ideal's version 2, whose
+restitution setting was 0.72), and at 28-33 mm on lab1989 (seeds 0-9). The rest
 is lab1989's softer ball, whose ~10 ms contact lets the servo take back ~30 %, more than
 the design's 5.7 ms the robot knows (210-hit practice records of seeds 0-3 refitted with
 the world's own contact: 27-31 mm). See the README.
