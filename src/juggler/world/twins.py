@@ -9,10 +9,10 @@ noise, the reference any learner in the world should approach (docs/DESIGN.md, s
 
 A learner that beats the floor by more than its uncertainty means the twin misses something
 that makes the world easier. On lab1989 it does (``juggler budget --world lab1989 --runs 20
---max-hits 2000``, each term alone on the twin, mean hits against the twin's 286, measured
-with ideal's version 2, whose hits rose 33 mm above their aims): the rubber
-paddle's friction (0.4) gives 1159 (6 of 20 runs at the cap), the 70 g ball 507, the softer
-contact 195, the air (drag and spin with the air, one term: ``budget.COUPLED``) 726. Those are
+--max-hits 2000``, each term alone on the twin, mean hits against the twin's 380.6, ideal's
+version 3): the rubber paddle's friction (0.4) gives 1214.7 (8 of 20 runs at the cap), the
+70 g ball 612.4, the air (drag and spin with the air, one term: ``budget.COUPLED``) 757.8;
+the softer contact alone costs hits (259.2). Those are
 PHYSICAL_TERMS: the ball, the air and the paddle's contact, what the world is made of rather
 than how the robot is miscalibrated. The **physical twin** keeps them as well, for a second
 reference: how long a robot calibrated perfectly (cameras, arm, paddle shape, restitution
