@@ -154,7 +154,7 @@ def _check_median(d: dict, repeats: int) -> None:
 def test_bench_json_reports_the_documented_figures_consistently(tiny_bench) -> None:
     r = _ok_json("bench", "--world", "ideal", "--repeats", "2")
     assert set(r) == {"hits_per_s", "bare_physics_hits_per_s", "ratio", "closed_loop",
-                      "world", "long_runs", "software", "cpus"}
+                      "world", "long_runs", "software", "cpus", "targets"}
     import juggler
     from juggler.experiments.parallel import cpu_count
     assert r["software"] == juggler.software_versions() and r["cpus"] == cpu_count()
@@ -186,6 +186,14 @@ def test_bench_json_reports_the_documented_figures_consistently(tiny_bench) -> N
         long_runs["bare_fixed_step_cpu_s"] / long_runs["physics_s"])
     assert 0.0 < long_runs["fine_tick_fraction"] < 0.1  # fine only near the paddle
     _check_median(long_runs, 2)
+    # The speed targets, each against the long runs' own figure.
+    goals = r["targets"]
+    assert goals["world"] == "lab1989"
+    assert {k: goals[k]["target"] for k in bench.TARGETS} == {"hits_per_s": 100.0,
+                                                               "ratio": 4.0}
+    for key in bench.TARGETS:
+        assert goals[key]["measured"] == long_runs[key]
+        assert goals[key]["met"] == (long_runs[key] >= goals[key]["target"])
 
     loop = r["closed_loop"]
     _positive_finite(loop, "hits", "closed_loop_s", "bare_mj_step_s", "hits_per_s",
@@ -222,6 +230,14 @@ def test_bench_table_names_the_runs_it_timed(tiny_bench) -> None:
     assert re.search(r"long runs: \d+ hits in 2 runs", text)
     assert re.search(r"\(polynomial; \d of 2 at the cap of", text), text
     assert "hits per CPU-second" in text
+    assert re.search(r"targets \(set for lab1989, docs/speed.md\): hits per CPU-second at "
+                     r"least 100: (met|missed) \([\d.]+\); ratio at least 4: (met|missed)", text)
+
+
+def test_bench_targets_are_met_at_the_target_and_missed_below_it() -> None:
+    goals = bench.targets({"hits_per_s": 100.0, "ratio": 3.99})
+    assert goals["hits_per_s"] == {"target": 100.0, "measured": 100.0, "met": True}
+    assert goals["ratio"] == {"target": 4.0, "measured": 3.99, "met": False}
 
 
 def test_bench_median_keeps_the_repeat_with_the_median_ratio() -> None:

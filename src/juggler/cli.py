@@ -1606,6 +1606,13 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, profile: int | No
                     + ("" if long_runs["python_only_hits_per_s"] is None else
                        f"; with no physics at all: {long_runs['python_only_hits_per_s']:.0f} hits "
                        "per CPU-second"))
+    goals = result["targets"]
+    verdicts = []
+    for key, label, digits in (("hits_per_s", "hits per CPU-second", 1), ("ratio", "ratio", 2)):
+        goal = goals[key]
+        verdicts.append(f"{label} at least {goal['target']:g}: "
+                        f"{'met' if goal['met'] else 'missed'} ({goal['measured']:.{digits}f})")
+    Console().print(f"targets (set for {goals['world']}, docs/speed.md): " + "; ".join(verdicts))
     if profile:
         prof = result["profile"]
         table = Table(title=f"long runs under cProfile: {prof['hits']} hits, "

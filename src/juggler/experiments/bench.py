@@ -276,12 +276,30 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
     }
 
 
+TARGETS = {"hits_per_s": 100.0, "ratio": 4.0}
+"""The project's speed targets for the long runs on lab1989 (issue 10; docs/speed.md):
+``long_runs.hits_per_s`` at least 100 hits per CPU-second, and ``long_runs.ratio`` at least
+4, the whole robot in the loop four times faster than bare fixed-step physics."""
+
+
+def targets(long_runs: dict) -> dict:
+    """Each of :data:`TARGETS` against the long runs' figure: ``{name: {"target",
+    "measured", "met"}}``, and ``"world"``, the world they are set for (``"lab1989"``): on
+    another world the comparison is only indicative."""
+    out: dict = {"world": "lab1989"}
+    for name, target in TARGETS.items():
+        measured = float(long_runs[name])
+        out[name] = {"target": target, "measured": measured, "met": measured >= target}
+    return out
+
+
 def bench_report(params: WorldParams, *, repeats: int = 3, profile: int | None = None) -> dict:
     """Everything ``juggler bench --json`` reports: the headline figures of the short closed
     loop, and the median-of-``repeats`` short closed loop, free-flight world and long runs
     (each the repeat with the median ratio, with the ratio's range: on a virtual machine one
     long-run measurement varies by well over 10 %; on this project's 2-core VM 43-65 hits per
-    CPU-second from one run to the next, the machine otherwise idle); with ``profile``, also
+    CPU-second from one run to the next, the machine otherwise idle); the long runs against
+    the project's speed targets (:func:`targets`); with ``profile``, also
     the long runs' ``profile`` costliest functions (:func:`bench_profile`)."""
     loop = bench_median(bench_closed_loop, repeats, params=params)
     report = {**{k: loop[k] for k in ("hits_per_s", "bare_physics_hits_per_s", "ratio")},
@@ -289,6 +307,7 @@ def bench_report(params: WorldParams, *, repeats: int = 3, profile: int | None =
               "world": bench_median(bench_world, repeats, params=params),
               "long_runs": bench_median(bench_long_runs, repeats, params=params),
               "software": software_versions(), "cpus": cpu_count()}
+    report["targets"] = targets(report["long_runs"])
     if profile is not None:
         report["profile"] = bench_profile(params, top=profile)
     return report
