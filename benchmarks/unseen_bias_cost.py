@@ -27,11 +27,11 @@ import argparse
 import json
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
-from juggler.cli import seed_range
+from juggler.cli import progress_bar, seed_range
 from juggler.experiments.compare import compare
 from juggler.experiments.juggle import juggle, summarize
 from juggler.experiments.parallel import Executor
@@ -45,9 +45,10 @@ TWIN_SEED = 0x7A1
 
 
 def twin_with_bias(world: str, bias_m: Sequence[float] | None, *, runs: int, max_hits: int,
-                   jobs: int | None) -> dict:
+                   jobs: int | None, progress: Callable[[int], None] | None = None) -> dict:
     """The physical twin of ``world`` juggled without learning, every aim moved by ``bias_m``
-    (None: aimed at the target): ``juggle --json``'s summary."""
+    (None: aimed at the target): ``juggle --json``'s summary. ``progress(n)`` after each of
+    the ``n`` runs done so far."""
     twin = physical_twin(load_world(world))
     if bias_m is None:
         make = NoLearner
@@ -56,25 +57,40 @@ def twin_with_bias(world: str, bias_m: Sequence[float] | None, *, runs: int, max
         def make():
             return make_learner("constant", initial_correction=correction)
     results = juggle(twin, make, runs=runs, max_hits=max_hits, seed=TWIN_SEED,
-                     executor=Executor(jobs=jobs))
+                     executor=Executor(jobs=jobs), progress=progress)
     return summarize(twin.name, TWIN_SEED, results)
+
+
+def steps(learners: Sequence[str], seeds: Sequence[int], twin_runs: int) -> int:
+    """What :func:`measure` counts in its ``progress``: each learner's practice-and-evaluation
+    sessions (one per seed), then the twin's runs, once aimed at the target and once per
+    learner's bias."""
+    return len(learners) * len(seeds) + twin_runs * (1 + len(learners))
 
 
 def measure(world: str, learners: Sequence[str], seeds: Sequence[int], *, practice_hits: int,
             runs: int, twin_runs: int, max_hits: int, jobs: int | None,
-            out_dir: str) -> dict:
-    """Steps 1-3 of the module docstring; one row per learner."""
+            out_dir: str, progress: Callable[[int], None] | None = None) -> dict:
+    """Steps 1-3 of the module docstring; one row per learner. ``progress(n)`` after each of
+    the ``n`` of :func:`steps` done so far."""
+
+    def counted_from(offset: int) -> Callable[[int], None] | None:
+        return None if progress is None else lambda n: progress(offset + n)
+
     comparison = compare([(name, make_learner(name)) for name in learners], [load_world(world)],
                          seeds=seeds, practice_hits=practice_hits, runs=runs,
                          max_hits=max_hits, out_dir=out_dir, executor=Executor(jobs=jobs),
-                         floor=False)
-    twin = twin_with_bias(world, None, runs=twin_runs, max_hits=max_hits, jobs=jobs)
+                         floor=False, progress=progress)
+    done = len(learners) * len(seeds)
+    twin = twin_with_bias(world, None, runs=twin_runs, max_hits=max_hits, jobs=jobs,
+                          progress=counted_from(done))
     rows = []
     for name in learners:
+        done += twin_runs
         stats = comparison.pooled[(name, world)]
         unseen = comparison.unseen(name, world)
         shifted = twin_with_bias(world, unseen.measurement_bias_m, runs=twin_runs,
-                                 max_hits=max_hits, jobs=jobs)
+                                 max_hits=max_hits, jobs=jobs, progress=counted_from(done))
         rows.append({"learner": name, "mean_hits": stats.mean,
                      "ci95": None if stats.ci95 is None else list(stats.ci95),
                      "capped_runs": stats.capped_runs, "runs": stats.runs,
@@ -106,14 +122,15 @@ def main() -> None:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     start = time.perf_counter()
-    with tempfile.TemporaryDirectory() as out:
-        if not args.json:
-            print("practising and evaluating the learners, then juggling the twin ...",
-                  flush=True)
-        summary = measure(args.world, args.learners.split(","), args.seeds,
+    learners = args.learners.split(",")
+    total = steps(learners, args.seeds, args.twin_runs)
+    # On stderr: stdout keeps the table or the JSON object alone.
+    with tempfile.TemporaryDirectory() as out, progress_bar("unseen bias", total) as bar:
+        task = bar.add_task("sessions, then the twin's runs", total=total)
+        summary = measure(args.world, learners, args.seeds,
                           practice_hits=args.practice_hits, runs=args.runs,
                           twin_runs=args.twin_runs, max_hits=args.max_hits, jobs=args.jobs,
-                          out_dir=out)
+                          out_dir=out, progress=lambda n: bar.update(task, completed=n))
     summary["elapsed_s"] = time.perf_counter() - start
     if args.json:
         print(json.dumps(summary, indent=1))

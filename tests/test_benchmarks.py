@@ -79,8 +79,12 @@ def test_twin_aimed_off_by_a_bias_lands_off_by_it(bias_cost) -> None:
 
 
 def test_unseen_bias_cost_rows(bias_cost, tmp_path) -> None:
+    counts = []
     out = bias_cost.measure("lab1989", ["constant"], [0], practice_hits=4, runs=2,
-                            twin_runs=2, max_hits=4, jobs=1, out_dir=str(tmp_path))
+                            twin_runs=2, max_hits=4, jobs=1, out_dir=str(tmp_path),
+                            progress=counts.append)
+    # Its progress counts the session, then the twin's runs at the target and off by the bias.
+    assert counts == [1, 2, 3, 4, 5] == list(range(1, bias_cost.steps(["constant"], [0], 2) + 1))
     row = out["learners"][0]
     assert row["learner"] == "constant" and row["runs"] == 2
     assert row["unseen"]["measurement_bias_m"][0] < -0.015  # lab1989's cameras, unlearnable
