@@ -81,12 +81,12 @@ def measure(world: str, learners: Sequence[str], seeds: Sequence[int], *, practi
                          seeds=seeds, practice_hits=practice_hits, runs=runs,
                          max_hits=max_hits, out_dir=out_dir, executor=Executor(jobs=jobs),
                          floor=False, progress=progress)
-    done = len(learners) * len(seeds)
+    sessions = len(learners) * len(seeds)
     twin = twin_with_bias(world, None, runs=twin_runs, max_hits=max_hits, jobs=jobs,
-                          progress=counted_from(done))
+                          progress=counted_from(sessions))
     rows = []
-    for name in learners:
-        done += twin_runs
+    for i, name in enumerate(learners):
+        done = sessions + (i + 1) * twin_runs  # the sessions, the twin, the biases before
         stats = comparison.pooled[(name, world)]
         unseen = comparison.unseen(name, world)
         shifted = twin_with_bias(world, unseen.measurement_bias_m, runs=twin_runs,
