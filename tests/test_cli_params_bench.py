@@ -15,6 +15,7 @@ from conftest import assert_one_line_error
 
 from juggler.cli import main
 from juggler.experiments import bench
+from juggler.experiments.results import run_length_stats
 from juggler.world.params import WorldParams, apply_settings, describe_parameters, load_world
 
 
@@ -69,9 +70,10 @@ def test_params_json_with_a_world_adds_its_values() -> None:
     lab = load_world("lab1989").to_dict()
     for key, row in rows.items():
         section, name = key.split(".")
-        assert row["lab1989"] == json.loads(json.dumps(lab[section][name])), key
+        assert row["world"] == "lab1989"
+        assert row["value"] == json.loads(json.dumps(lab[section][name])), key
     for key, value in LAB1989_VALUES:
-        assert rows[key]["lab1989"] == value
+        assert rows[key]["value"] == value
         assert rows[key]["default"] != value  # the ideal world's differs
 
 
@@ -81,14 +83,15 @@ def test_params_set_changes_the_shown_world_value() -> None:
     assert apply_settings(load_world("lab1989"), ("paddle.restitution=0.75",)).name == label
     rows = {row["key"]: row for row in _ok_json("params", "--world", "lab1989",
                                                 "--set", "paddle.restitution=0.75")}
-    assert rows["paddle.restitution"][label] == 0.75
-    assert rows["ball.mass_kg"][label] == 0.07  # the others unchanged
-    assert "lab1989" not in rows["ball.mass_kg"]
+    assert rows["paddle.restitution"]["value"] == 0.75
+    assert rows["ball.mass_kg"]["value"] == 0.07  # the others unchanged
+    assert {row["world"] for row in rows.values()} == {label}
     # --set without --world changes the default world (lab1989), and shows it
     rows = {row["key"]: row for row in _ok_json("params", "--set", "ball.mass_kg=0.05")}
     label = "lab1989 (ball.mass_kg=0.05)"
-    assert rows["ball.mass_kg"][label] == 0.05
-    assert rows["paddle.restitution"][label] == 0.80
+    assert rows["ball.mass_kg"]["value"] == 0.05
+    assert rows["paddle.restitution"]["value"] == 0.80
+    assert rows["ball.mass_kg"]["world"] == label
 
 
 def test_params_table_lists_every_key() -> None:
@@ -112,6 +115,21 @@ def test_params_table_with_a_world_has_its_column() -> None:
     assert cells[:4] == ["paddle.restitution", unit, "0.72", "0.8"]
     header = next(ln for ln in result.stdout.splitlines() if " key " in ln)
     assert "lab1989" in header
+
+
+@pytest.mark.parametrize("name", ["default", "key", "value", "unit"])
+def test_params_a_world_named_like_a_column_keeps_the_columns(tmp_path, name) -> None:
+    """The world's values went under its name: a world named "default" overwrote the
+    defaults, one named "key" crashed the table."""
+    world = tmp_path / f"{name}.toml"
+    world.write_text("base = 'lab1989'\n[cameras]\nlatency_s = 0.03\n")
+    rows = {row["key"]: row for row in _ok_json("params", "--world", str(world))}
+    latency = rows["cameras.latency_s"]
+    assert (latency["world"], latency["value"], latency["default"]) == (name, 0.03, 0.0)
+    result = _invoke("params", "--world", str(world))
+    assert result.exit_code == 0, result.output
+    title = " ".join(result.stdout.split())
+    assert "the ideal world but paddle.restitution = 0.704)" in title
 
 
 @pytest.mark.parametrize("json_flag", [[], ["--json"]])
@@ -174,6 +192,11 @@ def test_bench_json_reports_the_documented_figures_consistently(tiny_bench) -> N
     assert long_runs["hits"] == sum(long_runs["hits_per_run"])
     assert len(long_runs["hits_per_run"]) == 2
     assert long_runs["capped_runs"] == sum(h >= 3 for h in long_runs["hits_per_run"])
+    # Its run lengths with their interval, as every other command gives them.
+    expected = run_length_stats(long_runs["hits_per_run"], max_hits=3, seed=0)
+    assert (long_runs["mean_hits"], long_runs["median_hits"]) == (expected.mean,
+                                                                  expected.median)
+    assert long_runs["ci95"] == (None if expected.ci95 is None else list(expected.ci95))
     assert long_runs["ratio"] == pytest.approx(
         long_runs["bare_fixed_step_cpu_s"] / long_runs["closed_loop_cpu_s"])
     assert long_runs["hits_per_s"] == pytest.approx(
@@ -228,7 +251,9 @@ def test_bench_table_names_the_runs_it_timed(tiny_bench) -> None:
     assert re.search(r"closed loop: \d+ hits in 1 run", text)
     # The long runs' cap and how many reached it (they all do, learning online on ideal).
     assert re.search(r"long runs: \d+ hits in 2 runs", text)
-    assert re.search(r"\(polynomial; \d of 2 at the cap of", text), text
+    # with the mean's interval (2 runs at the cap of 3: every run the same length)
+    assert re.search(r"\(polynomial; mean [\d.]+ \((95 % CI [\d.]+-[\d.]+|no CI: [a-z ]+)\); "
+                     r"\d of 2 at the cap of", text), text
     assert "hits per CPU-second" in text
     assert re.search(r"targets \(set for lab1989, docs/speed.md\): hits per CPU-second at "
                      r"least 100: (met|missed) \([\d.]+\); ratio at least 4: (met|missed)", text)

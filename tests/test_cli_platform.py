@@ -201,6 +201,8 @@ def test_cli_bad_values_are_refused_in_one_line_before_any_work(tmp_path) -> Non
     _one_line_error(_invoke("compare", "--learners", "none", "--seeds", "0-2,9-7"),
                     "--seeds '0-2,9-7': the range 9-7 runs backwards; expected low-high, "
                     "e.g. 7-9")
+    _one_line_error(_invoke("compare", "--learners", "none", "--seeds", "0--2"),
+                    "--seeds '0--2': expected seeds >= 0")  # not "e.g. -2-0"
     _one_line_error(_invoke("drop", "--height", "nan"), "--height nan: expected a finite")
     _one_line_error(_invoke("juggle", "--scheduler", "tcp://127.0.0.1:99999"),
                     "not a Dask scheduler address (port 99999 is not in 1-65535)")
@@ -316,7 +318,7 @@ def test_cli_a_world_file_may_begin_with_a_byte_order_mark(tmp_path) -> None:
     result = _invoke("params", "--world", str(world), "--json")
     assert result.exit_code == 0, result.output
     row = next(r for r in json.loads(result.stdout) if r["key"] == "cameras.latency_s")
-    assert row["bom"] == 0.03  # the world, named after its file
+    assert (row["world"], row["value"]) == ("bom", 0.03)  # the world, named after its file
 
 
 @pytest.mark.parametrize("command", [
@@ -455,7 +457,9 @@ def test_cli_a_learner_left_unfitted_by_its_practice_is_refused(tmp_path) -> Non
     target on every hit, and its results were no learning's under its name. compare, curve
     and evaluate now say so in one line."""
     args = ["--seeds", "0", "--runs", "1", "--max-hits", "3", "--jobs", "1"]
-    message = "learner 'gp' is not fitted on 5 learned hits: it would aim at the target"
+    message = ("learner 'gp' is not fitted on 5 learned hits (it learns from hits on the "
+               "paddle's face only, 4 of them here, and needs min_records = 10): it would aim "
+               "at the target")
     _one_line_error(_invoke("compare", "--learners", "gp", "--worlds", "lab1989",
                             "--practice-hits", "5", "--no-floor", *args,
                             "--out", str(tmp_path / "c")), message)
@@ -670,8 +674,9 @@ def test_jobs_far_beyond_the_cores_are_refused() -> None:
         assert result.exit_code == 2 and result.stdout == ""
         assert result.stderr.strip() == (
             f"juggler: error: --jobs {most + 1}: this process may use {cpu_count()} cores, and "
-            f"runs on more processes than cores are no faster; give at most {most}, or use "
-            "--scheduler for a cluster")
+            f"runs on more processes than cores only share them (no faster); at most {most} "
+            f"are allowed (the default, one a core, is {cpu_count()}), or use --scheduler for "
+            "a cluster")
 
 
 def test_a_set_value_with_a_comment_is_refused() -> None:

@@ -89,7 +89,8 @@ def test_soak_cli_counts_and_is_the_same_for_any_jobs() -> None:
     lengths = summary["run_lengths"]  # the runs' hits, with their CI and capped count
     assert sum(lengths["hits"]) == summary["hits"] and len(lengths["hits"]) == summary["runs"]
     assert lengths["ci95"] is not None
-    # No run of lab1989 without learning reaches the 40-hit cap (the longest is 13).
+    # The default cap of 1000 lowered to --hits; no run of lab1989 without learning
+    # reaches it (the longest is 13).
     assert lengths["max_hits_per_run"] == 40 and max(lengths["hits"]) < 40
     assert lengths["capped_runs"] == 0
     two = CliRunner().invoke(main, [*args, "--jobs", "2"])

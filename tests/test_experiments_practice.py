@@ -65,6 +65,11 @@ def test_practice_learns_from_the_goal_and_stores_every_hit(uninterrupted) -> No
         stored_runs = db.execute("SELECT run, hits FROM runs ORDER BY run").fetchall()
         session = dict(db.execute("SELECT key, value FROM session"))
     assert [h for _, h in stored_runs] == summary["run_hits"]
+    # The statistics' runs: those that ended by a miss, the last (goal-stopped) one left out.
+    complete = summary["run_hits"][:summary["complete_runs"]]
+    assert summary["complete_runs"] == summary["runs"] - summary["capped_runs"] >= 1
+    assert (summary["shortest_run_hits"], summary["longest_run_hits"]) == (min(complete),
+                                                                           max(complete))
     assert json.loads(session["world"]) == "lab1989"
     assert json.loads(session["world_version"]) == load_world("lab1989").version
     assert json.loads(session["world_hash"]) == load_world("lab1989").parameter_hash()

@@ -42,6 +42,7 @@ def test_reproduce_small_budget_writes_every_output(tmp_path: Path,
                                                     strict=True)]
     assert results["state_model"]["terms"] == ["1", "x", "y", "xy", "x2", "y2"]
     assert set(results["state_model"]["r2"]) == {"x", "y", "z"}
+    assert "state_model_unfitted" not in results
     rows = (out / "hits.csv").read_text().splitlines()
     assert rows[0].startswith("condition,run,hit")
     assert len(rows) > 1 + 3
@@ -76,6 +77,8 @@ def test_reproduce_too_few_practice_hits_skips_the_state_based_condition(
     assert "state-based model was not fitted" in result.output
     results = json.loads((out / "results.json").read_text())
     assert results["state_model"] is None
+    assert "fewer practice hits than the state-based polynomial's 6 coefficients" in results[
+        "state_model_unfitted"]  # the JSON says why, as the table does
     assert set(results["juggling"]) == {"none", "constant"}
     assert "The state-based model was not fitted in this run." in (
         out / "report.md").read_text()

@@ -127,5 +127,16 @@ def test_cli_learners_shows_a_users_learner_from_its_file(tmp_path) -> None:
         "source": "yours"}
     text = CliRunner().invoke(main, ["learners", spec])
     assert "Step size, 0-1." in text.output and f"--learner {spec} --param" in text.output
+    # A class with no docstring of its own has no summary, not its base class's.
+    (tmp_path / "bare.py").write_text(
+        "from juggler.learning import Learner\n"
+        "class Bare(Learner):\n"
+        "    is_fitted = True\n"
+        "    def reset(self): return self\n"
+        "    def update(self, record): return self\n"
+        "    def propose_aim(self, target, state): return target\n")
+    bare = CliRunner().invoke(main, ["learners", f"{tmp_path / 'bare.py'}:Bare", "--json"])
+    assert bare.exit_code == 0, bare.output
+    assert json.loads(bare.stdout)["summary"] == ""
     missing = CliRunner().invoke(main, ["learners", f"{tmp_path}/none.py:Mine"])
     assert missing.exit_code == 2 and "no file" in missing.output

@@ -267,7 +267,10 @@ def test_parse_params_refuses_python_spellings() -> None:
     """Read as text, ``False`` would be a true string and ``.5`` no number: refused, naming
     TOML's spellings; a bare word is still a string."""
     assert parse_params(["x=true_ish", "y=my.py:Class"]) == {"x": "true_ish", "y": "my.py:Class"}
-    for text in ("False", "None", ".5", "5.", "(0.1, 0, 0)", "[.1, 0, 0]"):
+    # Lowercase none is the no-learning learner's name (by_hit_index's first=none): text.
+    assert parse_params(["first=none", "base=none"]) == {"first": "none", "base": "none"}
+    for text in ("False", "TRUE", "None", "NONE", "nOne", ".5", "5.", "(0.1, 0, 0)",
+                 "[.1, 0, 0]"):
         with pytest.raises(LearnerSpecError, match=r"not a TOML value \(write booleans as "
                                                     "true or false"):
             parse_params([f"x={text}"])

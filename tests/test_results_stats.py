@@ -368,3 +368,37 @@ def test_figures_mark_a_mean_without_an_interval(tmp_path, monkeypatch) -> None:
     bars, points = ([t.get_text() for t in fig.axes[0].texts] for fig in drawn)
     assert bars == ["no CI", "3/4\ncapped"]
     assert points == ["no CI", "3/4"]
+
+
+@pytest.mark.parametrize("label", ["gp",
+                                   "/home/someone/experiments/my_learner.py:RunningCorrection"])
+def test_compare_means_figure_has_room_for_a_long_learner_label(tmp_path, monkeypatch,
+                                                                label) -> None:
+    """A user's learner labelled by its path squeezed the axes to nothing (matplotlib's
+    "constrained_layout not applied" warning) and cut the legend off the figure."""
+    import warnings
+
+    from juggler.experiments import compare, plotting
+    from juggler.experiments.results import pooled_run_length_stats
+
+    drawn = []
+    real = plotting.new_figure
+
+    def keeping(**kwargs):
+        drawn.append(real(**kwargs))
+        return drawn[-1]
+
+    monkeypatch.setattr(compare, "new_figure", keeping)
+    stats = pooled_run_length_stats([[7, 3], [5, 9]], max_hits=10, seed=0)
+    comparison = compare.Comparison(entries=(), pooled={(label, "lab1989"): stats},
+                                    settings={"seeds": [0, 1], "max_hits": 10})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the layout's warning fails the test
+        compare._plot_means(comparison, tmp_path / "means.png")
+    (fig,) = drawn
+    renderer = fig.canvas.get_renderer()
+    figure_box = fig.bbox
+    legend_box = fig.axes[0].get_legend().get_window_extent(renderer)
+    assert figure_box.x0 <= legend_box.x0 and legend_box.x1 <= figure_box.x1
+    axes_box = fig.axes[0].get_window_extent(renderer)
+    assert axes_box.width >= fig.dpi  # the axes not squeezed: at least an inch wide

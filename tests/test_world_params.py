@@ -24,6 +24,7 @@ from juggler.world.params import (
     apply_settings,
     describe_parameters,
     load_world,
+    toml_spelling,
 )
 
 
@@ -183,8 +184,9 @@ def test_params_construction_checks_like_the_loader(section: str, key: str, toml
         dataclasses.replace(getattr(WorldParams(), section), **{key: value})
     assert not isinstance(built.value, WorldFileError)
     expected = str(from_file.value).removeprefix("w.toml: ")
-    if isinstance(toml_value, list):
-        expected = expected.replace(repr(toml_value), repr(value))  # a tuple shows as one
+    # Values as the world file spells them: a tuple as a TOML list, True as true.
+    assert f"{key} = {toml_spelling(toml_value)}: " in expected
+    assert "True" not in expected and "(0.0" not in expected
     assert str(built.value) == expected
     assert str(replaced.value) == expected
 

@@ -110,3 +110,24 @@ def test_renderer_mujoco_centroid_matches_analytic(mujoco_lab: Lab,
         assert np.abs(c_mujoco - c_analytic).max() < AGREEMENT_PX, (
             f"camera {frame.camera}: mujoco {c_mujoco}, analytic {c_analytic}")
         assert abs(int(frame.image.sum()) - int(analytic.sum())) <= 3
+
+
+def test_renderer_mujoco_without_opengl_is_one_line_exit_2(monkeypatch) -> None:
+    """Where MuJoCo cannot make a context the world's renderer failed deep in the first
+    frame, with OpenGL's or MuJoCo's traceback; each backend fails its own way, so any error
+    of ``mujoco.Renderer`` stands for one here (the test needs no OpenGL of its own)."""
+    from click.testing import CliRunner
+    from conftest import assert_one_line_error
+
+    from juggler.cli import main
+
+    def no_context(*args, **kwargs):
+        raise mujoco.FatalError("an OpenGL platform library has not been loaded into this "
+                                "process")
+
+    monkeypatch.setattr(mujoco, "Renderer", no_context)
+    result = CliRunner().invoke(main, [
+        "juggle", "--set", "cameras.renderer=mujoco", "--runs", "1", "--max-hits", "2",
+        "--jobs", "1"])
+    assert_one_line_error(result, "cameras.renderer = 'mujoco' cannot render",
+                          "no OpenGL context", "FatalError: an OpenGL platform library")

@@ -76,6 +76,7 @@ def friendly_errors(fn: Callable) -> Callable:
         from juggler.experiments.store import StoreError
         from juggler.learning.base import ContractError, TooFewRecordsError
         from juggler.learning.registry import LearnerSpecError
+        from juggler.world.camera import ForkedOpenGLError, OpenGLUnavailableError
 
         try:
             return fn(*args, **kwargs)
@@ -83,8 +84,9 @@ def friendly_errors(fn: Callable) -> Callable:
             # Not "go on with the same command" where that must fail the same way.
             said = None if isinstance(exc, WorkerMismatchError) else _interrupt_hint_text()
             _fail(f"{exc}; {said}" if said else str(exc))
-        except (WorldParameterError, InputError, ProtocolError,
-                TooFewRecordsError, ContractError, StoreError, LearnerSpecError) as exc:
+        except (WorldParameterError, InputError, ProtocolError, TooFewRecordsError,
+                ContractError, StoreError, LearnerSpecError, OpenGLUnavailableError,
+                ForkedOpenGLError) as exc:
             _fail(str(exc))
         except Exception as exc:
             from juggler.learning.registry import learner_fault
@@ -163,11 +165,12 @@ model, and a typo (``--jobs 99999``) started dozens of workers on 2 cores."""
 def _executor(jobs: int | None, scheduler: str | None):
     from juggler.experiments.parallel import Executor, cpu_count
 
-    if jobs is not None and jobs > max(8, JOBS_PER_CORE * cpu_count()):
+    most = max(8, JOBS_PER_CORE * cpu_count())
+    if jobs is not None and jobs > most:
         raise InputError(f"--jobs {jobs}: this process may use {cpu_count()} cores, and runs "
-                         "on more processes than cores are no faster; give at most "
-                         f"{max(8, JOBS_PER_CORE * cpu_count())}, or use --scheduler for a "
-                         "cluster")
+                         "on more processes than cores only share them (no faster); at most "
+                         f"{most} are allowed (the default, one a core, is {cpu_count()}), or "
+                         "use --scheduler for a cluster")
     if scheduler is not None and jobs is not None:
         raise InputError("--jobs and --scheduler exclude each other: the cluster has its own "
                          "workers")
@@ -971,7 +974,7 @@ def seed_range(text: str, option: str = "--seeds") -> list[int]:
         for part in text.split(","):
             low, sep, high = part.strip().partition("-")
             first, last = int(low), int(high) if sep else int(low)
-            if first < 0:
+            if first < 0 or last < 0:  # "0--2" reads as 0 to -2
                 raise ValueError
             ranges.append(range(first, last + 1))
     except ValueError:
@@ -1211,7 +1214,9 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
 @click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=1000,
               show_default=True,
               help="End a run after this many hits (the cap) and launch the next; the last "
-                   "run is counted whole, so the hits may pass --hits.")
+                   "run is counted whole, so the hits may pass --hits. A cap above --hits is "
+                   "lowered to --hits (no one run need go past the goal), and the report "
+                   "gives the cap used.")
 @seed_option
 @jobs_option
 @scheduler_option
@@ -1519,7 +1524,9 @@ def view(world: str, settings: tuple[str, ...], learner_spec: str,
               help="Show the values with this parameter changed, e.g. --set "
                    f"cameras.latency_s=0.02 (repeatable; without --world, {DEFAULT_WORLD}'s).")
 @click.option("--json", "as_json", is_flag=True,
-              help="Print a JSON array, one object per parameter, instead of a table.")
+              help="Print a JSON array, one object per parameter, instead of a table "
+                   "(with --world or --set, each has the world's name and its value under "
+                   "'world' and 'value').")
 @friendly_errors
 def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
     """List every world parameter: meaning, unit, default, allowed range."""
@@ -1530,9 +1537,10 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
     if world is not None:
         chosen = _world(world, settings)
         label, values = chosen.name, chosen.to_dict()
+        # Fixed keys, not the world's name: a world may be named "default" or "key".
         for row in rows:
             section, key = row["key"].split(".")
-            row[label] = values[section][key]
+            row["world"], row["value"] = label, values[section][key]
     if as_json:
         emit_json(rows)
         return
@@ -1548,7 +1556,7 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
                else f"[{row['low']}, {row['high']}]")
         if row["limit"]:
             rng += f"; {row['limit']}"
-        extra = [str(row[label])] if label else []
+        extra = [str(row["value"])] if label else []
         table.add_row(row["key"], row["unit"], str(row["default"]), *extra, rng, row["doc"])
     Console(width=_table_width()).print(table)
 
@@ -1588,7 +1596,9 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, profile: int | No
                   f"{loop['closed_loop_s']:.3f}", f"{loop['bare_mj_step_s']:.3f}",
                   f"{loop['ratio']:.2f}")
     table.add_row(f"long runs: {long_runs['hits']} hits in {long_runs['runs']} runs "
-                  f"({long_runs['learner']}; {long_runs['capped_runs']} of {long_runs['runs']} "
+                  f"({long_runs['learner']}; mean {long_runs['mean_hits']:.1f}"
+                  f"{_interval(long_runs['ci95'], long_runs['runs'], prefix='95 % CI ', digits=1)}"
+                  f"; {long_runs['capped_runs']} of {long_runs['runs']} "
                   f"at the cap of {long_runs['max_hits']}), CPU",
                   f"{long_runs['closed_loop_cpu_s']:.3f}",
                   f"{long_runs['bare_fixed_step_cpu_s']:.3f}", f"{long_runs['ratio']:.2f}")

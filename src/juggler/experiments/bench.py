@@ -17,6 +17,7 @@ import numpy as np
 
 from juggler import software_versions
 from juggler.experiments.parallel import cpu_count
+from juggler.experiments.results import run_length_stats
 from juggler.world.lab import Lab
 from juggler.world.params import WorldParams
 
@@ -246,6 +247,7 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
         mujoco.mj_step(m, d, n * lab.steps_per_tick)
         bare_s += time.process_time() - t0
     total = int(sum(hits))
+    lengths = run_length_stats(hits, max_hits=max_hits, seed=seed)
     return {
         "world": params.name, "world_version": params.version,
         "world_hash": params.parameter_hash(),
@@ -258,6 +260,10 @@ def bench_long_runs(params: WorldParams, *, runs: int = 2, max_hits: int = LONG_
         "max_hits_per_run": max_hits,  # the cap, under the name every other output gives it
         "hits": total,
         "hits_per_run": hits,
+        # The run lengths as every command gives them (the runs are few: a wide interval).
+        "mean_hits": lengths.mean,
+        "median_hits": lengths.median,
+        "ci95": None if lengths.ci95 is None else list(lengths.ci95),
         "capped_runs": int(capped),
         "simulated_s": float(sum(ticks)) * lab.control_period_s,
         "fine_tick_fraction": fine_ticks / max(sum(ticks), 1),

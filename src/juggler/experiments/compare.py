@@ -448,11 +448,22 @@ def markdown_table(comparison: Comparison) -> str:
     return "\n".join(lines) + "\n"
 
 
+LEGEND_CHAR_IN = 0.07
+"""Width, inches, of one character of a legend label at matplotlib's "small" size (8.3 pt
+with the default 10 pt font): an average character is about 0.55 em, 0.063 in."""
+LEGEND_PAD_IN = 0.6
+"""The legend's box, handle and padding, inches, besides its label."""
+
+
 def _plot_means(comparison: Comparison, path: Path) -> None:
     """Mean hits with their 95 % intervals, one group of bars per world."""
     learners = list(dict.fromkeys(learner for learner, _ in comparison.pooled))
     worlds = list(dict.fromkeys(world for _, world in comparison.pooled))
-    fig = new_figure(figsize=(1.8 + 1.6 * len(worlds) * max(1, len(learners)) / 2, 3.6))
+    # The legend stands right of the axes: room for its longest label (a user's learner may
+    # be labelled by its file's path), else constrained layout squeezes the axes to nothing.
+    legend_in = LEGEND_PAD_IN + LEGEND_CHAR_IN * max(len(label) for label in learners)
+    fig = new_figure(figsize=(1.2 + legend_in
+                              + 1.6 * len(worlds) * max(1, len(learners)) / 2, 3.6))
     ax = fig.add_subplot()
     width = 0.8 / len(learners)
     for i, learner in enumerate(learners):

@@ -92,7 +92,8 @@ class PracticeSummary:
 
     ``run_hits`` are the successful hits of each run. The last run is usually stopped by the
     goal, not by a miss, so the run-length statistics (``mean_hits``, ``median_hits``,
-    ``ci95``) are over the runs that ended by a miss (``complete_runs``). The learner improves
+    ``ci95``, ``shortest_run_hits``, ``longest_run_hits``) are over the runs that ended by a
+    miss (``complete_runs``). The learner improves
     during the session, so they mix early and late runs: ``juggler evaluate`` measures the
     learned learner.
     """
@@ -113,6 +114,8 @@ class PracticeSummary:
     mean_hits: float | None
     median_hits: float | None
     ci95: tuple[float, float] | None
+    shortest_run_hits: int | None
+    longest_run_hits: int | None
     reached_goal: bool
     resumed: bool
     records_sha256: str
@@ -269,6 +272,8 @@ def _summary(store: ExperienceStore, identity: dict[str, Any], params: WorldPara
         mean_hits=None if stats is None else stats.mean,
         median_hits=None if stats is None else stats.median,
         ci95=None if stats is None else stats.ci95,
+        shortest_run_hits=None if stats is None else stats.min,
+        longest_run_hits=None if stats is None else stats.max,
         reached_goal=learned >= hits, resumed=resume,
         records_sha256=store.records_sha256(),
         elapsed_s=time.perf_counter() - started, faults=faults,
@@ -409,9 +414,11 @@ def check_fitted(learner: Learner, records: int, where: str, advice: str) -> Non
     """Refuse a learner that its ``records`` left unfitted: its runs would be no learning's,
     under its name."""
     if not getattr(learner, "is_fitted", True):
+        reason = getattr(learner, "unfitted_reason", None)  # optional: a user's may lack it
         raise StoreError(f"{where}learner {learner_spec(learner)!r} is not fitted on "
-                         f"{records} learned hits: it would aim at the target on every hit, "
-                         f"as no learning does. {advice}")
+                         f"{records} learned hits" + (f" ({reason})" if reason else "")
+                         + f": it would aim at the target on every hit, as no learning does. "
+                         f"{advice}")
 
 
 def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,

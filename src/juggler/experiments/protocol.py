@@ -92,6 +92,11 @@ class ProtocolError(RuntimeError):
 SECOND_HIT_SINGLE_MAX_ITERATIONS = 8
 """``ProtocolConfig.second_hit_single_max_iterations``'s default (the report names it)."""
 
+STATE_MODEL_UNFITTED = ("the constant-correction runs gave fewer practice hits than the "
+                        "state-based polynomial's 6 coefficients, so it was not fitted and its "
+                        "condition not run (raise --runs or --max-hits)")
+"""``results.json``'s ``state_model_unfitted``, beside a ``state_model`` of null."""
+
 STATE_FIT_HITS = ("face", "all")
 """``ProtocolConfig.state_fit_hits``: which practice hits the state-based polynomial is fitted
 to. The paper fitted "the 160 juggling hits from all the runs". lab1989's paddle has a dead
@@ -356,6 +361,8 @@ class ProtocolResults:
             "elapsed_s": self.elapsed_s,
             "checks": [asdict(c) for c in self.checks],
         }
+        if self.state_model is None:  # say why, as the table does (absent when fitted)
+            out["state_model_unfitted"] = STATE_MODEL_UNFITTED
         if self.faults:
             out["faults"] = {c: f.to_dict() for c, f in self.faults.items()}
         if self.other_seeds:

@@ -80,7 +80,7 @@ def soak(params: WorldParams, learner: Learner, *, hits: int, seed: int = 0,
     batch = CLUSTER_BATCH_RUNS if executor.scheduler is not None else executor.workers
     total, runs, planned, faults = 0, 0, 0, Faults()
     run_hits: list[int] = []
-    cap = min(max_hits_per_run, hits)
+    cap = min(max_hits_per_run, hits)  # no one run need pass the goal (the help says so)
     while total < hits and runs < max_runs:
         tasks = [(params, learner, np.random.SeedSequence(seed, spawn_key=(runs + i,)),
                   cap) for i in range(min(batch, max_runs - runs))]

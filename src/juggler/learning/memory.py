@@ -44,6 +44,14 @@ class MemoryLearner(Learner):
     records_: list[HitRecord]
     tuned_at_: int
 
+    @property
+    def unfitted_reason(self) -> str | None:
+        """Why the learner cannot propose yet, for a refusal to say (None once fitted)."""
+        if self.is_fitted:
+            return None
+        return (f"it learns from hits on the paddle's face only, {len(self.records_)} of them "
+                f"here, and needs min_records = {self.min_records}")
+
     def update(self, record: HitRecord) -> Self:
         """Add ``record`` (if on the paddle's face); re-tune on schedule, else refresh;
         return ``self``."""

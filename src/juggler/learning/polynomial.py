@@ -185,7 +185,7 @@ class PolynomialStateLearner(Learner):
         if self.face_only:
             records = [record for record in records if on_face(record)]
         if len(records) < self.min_records:
-            on = " on the paddle's face (face_only=True)" if self.face_only else ""
+            on = " on the paddle's face (face_only = true)" if self.face_only else ""
             raise TooFewRecordsError(
                 f"PolynomialStateLearner needs at least {self.min_records} records{on} to fit "
                 f"{len(TERMS)} coefficients per component (min_records={self.min_records}). "

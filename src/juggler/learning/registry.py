@@ -83,9 +83,12 @@ CALLED_AS = {"propose_aim": ("target", "state"), "update": ("record",), "fit": (
 """How juggler calls each method (by position): a class whose method cannot be called so is
 refused when it is named, not by a TypeError from inside a run."""
 
-PYTHON_SPELLINGS = re.compile(r"(?i:true|false|none)|[+-]?(\d+\.|\.\d+)([eE][+-]?\d+)?|[(\[{].*")
-"""``--param`` values that are not TOML but Python (``False``, ``.5``, ``5.``, ``(0.1, 0, 0)``,
-``[.1, 0, 0]``): read as text they would be a string, ``"False"`` being true."""
+PYTHON_SPELLINGS = re.compile(
+    r"(?i:true|false)|(?!none$)(?i:none)|[+-]?(\d+\.|\.\d+)([eE][+-]?\d+)?|[(\[{].*")
+"""``--param`` values that are not TOML but Python (``False``, ``None``, ``.5``, ``5.``,
+``(0.1, 0, 0)``, ``[.1, 0, 0]``): read as text they would be a string, ``"False"`` being
+true. Lowercase ``none`` is not among them: it is the no-learning learner's name
+(``--param base=none``), and TOML has no null it could be mistaken for."""
 
 
 class LearnerSpecError(ValueError):
@@ -403,7 +406,8 @@ def parse_params(items: Iterable[str]) -> dict[str, Any]:
             if PYTHON_SPELLINGS.fullmatch(text.strip()):
                 raise LearnerSpecError(
                     f"--param {item!r}: not a TOML value (write booleans as true or false, "
-                    "numbers as 0.5 or 5.0, vectors as [0.1, 0, 0], text in quotes)") from None
+                    "numbers as 0.5 or 5.0, vectors as [0.1, 0, 0], text in quotes; leave a "
+                    "parameter out for its default)") from None
             params[key] = text.strip()
     return params
 
@@ -437,7 +441,9 @@ def learner_entry(spec: str) -> dict[str, Any]:
         key: (None if p.default is inspect.Parameter.empty else _plain(p.default))
         for key, p in signature.parameters.items()
         if key != "self" and p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD)}
-    doc = inspect.getdoc(cls) or ""
+    # The class's own docstring: inspect.getdoc would give an undocumented user class the
+    # base class's ("A task-level learner: ..."), as if it described that class.
+    doc = inspect.cleandoc(cls.__dict__.get("__doc__") or "")
     documented = parameter_help(doc)
     where = cls.__dict__.get("__juggler_spec__", f"{cls.__module__}:{cls.__qualname__}")
     return {"name": spec, "class": where,

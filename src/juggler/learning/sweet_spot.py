@@ -298,6 +298,11 @@ class SweetSpotLearner(Learner):
         return self.base.is_fitted
 
     @property
+    def unfitted_reason(self) -> str | None:
+        """The base learner's (``MemoryLearner.unfitted_reason``), if it says one."""
+        return getattr(self.base, "unfitted_reason", None)
+
+    @property
     def aims_at_target(self) -> bool:
         """Whether the base aims at the target and no landing shift is fitted yet."""
         return aims_at_target(self.base) and not np.any(self.shift_m_)

@@ -267,6 +267,11 @@ class ForkedOpenGLError(RuntimeError):
     """A renderer asked for in a child forked from a process with an OpenGL context."""
 
 
+class OpenGLUnavailableError(RuntimeError):
+    """``cameras.renderer = "mujoco"`` in a process where MuJoCo cannot make an OpenGL
+    context (no ``MUJOCO_GL`` backend that works here)."""
+
+
 def claim_opengl() -> None:
     """Called before each of juggler's renderers is made (the world's cameras, the video's
     scene, the Gymnasium environment's): raise :class:`ForkedOpenGLError` in a process
@@ -292,7 +297,16 @@ class MujocoFrameRenderer:
 
         self._mujoco = mujoco
         claim_opengl()
-        self.renderer = mujoco.Renderer(model, resolution_px, resolution_px)
+        try:
+            self.renderer = mujoco.Renderer(model, resolution_px, resolution_px)
+        except Exception as exc:  # each backend fails its own way (FatalError, OpenGL.error)
+            gl = os.environ.get("MUJOCO_GL") or "unset"
+            first_line = next(iter(str(exc).strip().splitlines()), "")
+            raise OpenGLUnavailableError(
+                f"cameras.renderer = 'mujoco' cannot render: no OpenGL context (MUJOCO_GL is "
+                f"{gl}; set MUJOCO_GL=egl, or osmesa where it is installed, or use the "
+                f"default cameras.renderer = 'analytic'): {type(exc).__name__}: "
+                f"{first_line}") from exc
         self.renderer.enable_segmentation_rendering()
         self.ball_geom_id = ball_geom_id
 

@@ -119,6 +119,16 @@ def param(
     return field(default=default, metadata=meta)
 
 
+def toml_spelling(value: Any) -> str:
+    """``value`` as a world file writes it: ``true`` and ``false`` for booleans (Python's
+    ``True`` would read as a typo in TOML), lists with their items so, the rest as ``repr``."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, list | tuple):
+        return "[" + ", ".join(toml_spelling(v) for v in value) + "]"
+    return repr(value)
+
+
 def _checked_value(section: str, f: dataclasses.Field, value: Any) -> Any:
     """Validate one value against a field's type and range; return the value as stored
     (floats as float, vectors as tuples of floats; ``-0.0`` as ``0.0``, so that the two,
@@ -131,7 +141,8 @@ def _checked_value(section: str, f: dataclasses.Field, value: Any) -> Any:
     unit = f" ({meta['unit']})" if meta.get("unit") not in (None, "-", "1") else ""
 
     def fail(expected: str) -> WorldParameterError:
-        return WorldParameterError(f"[{section}]: {f.name} = {value!r}: expected {expected}")
+        return WorldParameterError(f"[{section}]: {f.name} = {toml_spelling(value)}: "
+                                   f"expected {expected}")
 
     def in_range(x: float) -> None:
         low, high = meta.get("low"), meta.get("high")
@@ -677,7 +688,7 @@ def _user_name_problem(name: Any) -> str | None:
     claimed = name.strip().casefold()
     for builtin in BUILTIN_WORLDS:
         if claimed == builtin or claimed.startswith(f"{builtin} ("):
-            return (f"is the built-in world {builtin!r}'s name: choose another name for your "
+            return (f"is the name of the built-in world {builtin!r}: choose another name for your "
                     "world (or leave name out to use the file's name)")
     return None
 
