@@ -7,6 +7,7 @@ import dataclasses
 import json
 
 import numpy as np
+import pytest
 from click.testing import CliRunner
 
 from juggler.cli import main
@@ -50,23 +51,28 @@ def test_faults_a_weak_motor_saturates_during_the_swing() -> None:
 
 
 def test_faults_refused_hits_are_counted_by_cause(ideal_lab: Lab) -> None:
-    """An aim 20 m away (joint 2 past its limit) and a NaN aim are refused, not raised, and
-    each is counted under its cause with the measured numbers masked."""
+    """An aim 20 m away (joint 2 past its limit) and one below the paddle are refused, not
+    raised, and each is counted under its cause with the measured numbers masked. A NaN aim
+    is no aim the robot refuses but the caller's bug: Episode.hit raises (the hit still due).
+    """
     episode = Episode(ideal_lab, seed=0, max_hits=3)
     assert episode.next_hit() is not None
     plan = episode.hit((20.0, 0.0, 1.0))
     assert not plan.executed
-    nan_aims = 0
+    low_aims = 0
     while episode.next_hit() is not None:
-        assert not episode.hit((np.nan, 0.0, 1.0)).executed
-        nan_aims += 1
-    assert nan_aims == 1  # the ball falls after the refused first hit: one more comes down
+        with pytest.raises(ValueError, match="The 'aim' argument must be 3 finite numbers"):
+            episode.hit((np.nan, 0.0, 1.0))
+        assert not episode.hit((0.0, 0.0, 0.0)).executed
+        low_aims += 1
+    assert low_aims == 1  # the ball falls after the refused first hit: one more comes down
     faults = episode.result().faults
-    assert faults.refused_hits == 1 + nan_aims
+    assert faults.refused_hits == 1 + low_aims
     causes = dict(faults.refused_causes)
     [joint] = [c for c in causes if c.startswith("joint 2: position reaches # rad")]
-    [nan] = [c for c in causes if c.startswith("aim must be 3 finite numbers")]
-    assert causes == {joint: 1, nan: nan_aims}, causes
+    [low] = [c for c in causes if c.startswith("the aimed apex height must be above the "
+                                               "contact height")]
+    assert causes == {joint: 1, low: low_aims}, causes
 
 
 def test_faults_add_up_and_go_to_json() -> None:

@@ -11,6 +11,7 @@ import pytest
 
 from juggler.learning import (
     LEARNERS,
+    ContractError,
     HitRecord,
     HitState,
     Learner,
@@ -305,7 +306,8 @@ def test_a_learner_gets_a_read_only_target(tmp_path) -> None:
     path = tmp_path / "my_learner.py"
     path.write_text(USER_LEARNER)
     target = np.array(TARGET)
-    with pytest.raises(ValueError, match="read-only"):
+    with pytest.raises(ContractError, match=r"ShiftsTheTarget broke the contract: "
+                       r"propose_aim changed the target in place \(numpy: .*read-only"):
         choose_aim(make_learner(f"{path}:ShiftsTheTarget"), target, _records(1)[0].state)
     assert target.tolist() == list(TARGET)
 

@@ -957,13 +957,13 @@ def _learner_list(learner_specs: str,
 
 
 def _enough_practice(learners: list[tuple[str, Any]], hits: int, option: str) -> None:
-    """Refuse, before any practice, a budget below what a learner's ``fit`` needs: the
-    evaluation fits each learner on the hits it practised."""
-    for label, learner in learners:
-        needed = getattr(learner, "fit_minimum", 0)  # a class of the user's may not have it
-        if hits < needed:
-            raise InputError(f"{option}: learner {label!r} needs at least {needed} practice "
-                             f"hits to fit, got {hits}")
+    """:func:`juggler.experiments.compare.refuse_too_little_practice`, naming ``option``."""
+    from juggler.experiments.compare import refuse_too_little_practice
+
+    try:
+        refuse_too_little_practice(learners, hits, option)
+    except ValueError as exc:
+        raise InputError(str(exc)) from None
 
 
 def seed_range(text: str, option: str = "--seeds") -> list[int]:

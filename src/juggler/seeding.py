@@ -11,13 +11,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from juggler.validation import seed_parameter
+
 SeedLike = int | np.random.SeedSequence
 
 
 def spawned(seed: SeedLike, n: int) -> list[np.random.SeedSequence]:
     """The ``n`` children ``SeedSequence(seed).spawn(n)`` gives on a fresh sequence (for a
     SeedSequence, those of its first ``spawn``), leaving ``seed`` unchanged."""
-    root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
+    # Checked: SeedSequence(None) would draw fresh entropy, other numbers on every call.
+    root = seed_parameter("seed", seed)
+    if not isinstance(root, np.random.SeedSequence):
+        root = np.random.SeedSequence(root)
     return [np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, i),
                                    pool_size=root.pool_size)
             for i in range(n)]

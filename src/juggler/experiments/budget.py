@@ -48,7 +48,14 @@ from juggler.experiments.results import (
     run_length_stats,
 )
 from juggler.learning import NoLearner
-from juggler.world.params import SECTIONS, WorldParameterError, WorldParams, load_world
+from juggler.validation import int_parameter, seed_parameter
+from juggler.world.params import (
+    SECTIONS,
+    WorldParameterError,
+    WorldParams,
+    load_world,
+    world_argument,
+)
 from juggler.world.twins import noise_only_twin, random_terms
 
 MODES = ("alone", "removed")
@@ -164,12 +171,17 @@ class Budget:
                 "imperfections": [c.to_dict() for c in self.conditions]}
 
 
-def error_budget(params: WorldParams, *, mode: str = "alone", drops: int = 10, runs: int = 10,
+def error_budget(params: WorldParams | str, *, mode: str = "alone", drops: int = 10, runs: int = 10,
                  max_hits: int = 100, seed: int = 0, executor: Executor | None = None,
                  progress: Callable[[int, int], None] | None = None) -> Budget:
     """The error budget of ``params`` (see the module docstring); ``progress(done, total)``."""
     if mode not in MODES:
         raise ValueError(f"mode must be one of {', '.join(MODES)}, got {mode!r}")
+    params = world_argument(params)
+    drops = int_parameter("drops", drops, minimum=1)
+    runs = int_parameter("runs", runs, minimum=1)
+    max_hits = int_parameter("max_hits", max_hits, minimum=1)
+    seed = seed_parameter("seed", seed)
     twin = noise_only_twin(params)
     worlds: list[tuple[str, str | None, WorldParams | None, str]] = [
         (params.name, None, params, ""), (twin.name, None, twin, "")]

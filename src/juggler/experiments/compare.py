@@ -45,8 +45,10 @@ from juggler.experiments.results import (
     session_interval_text,
 )
 from juggler.learning import Learner, describe_learner
+from juggler.learning.base import learner_argument
 from juggler.learning.stability import session_rho
-from juggler.world.params import WorldParams
+from juggler.validation import bool_parameter, int_parameter, seed_parameter
+from juggler.world.params import WorldParams, world_argument
 
 EVALUATION_STREAM = 0xE7A1
 """The evaluation's runs are the children of ``SeedSequence(seed, spawn_key=(EVALUATION_STREAM,))``:
@@ -197,18 +199,66 @@ def refuse_foreign_stores(planned: Sequence[tuple[WorldParams, Learner, int, Pat
 
 
 def refuse_shared_stores(labels: Sequence[str], world_names: Sequence[str]) -> None:
-    """Before a sweep: refuse two learner labels, or two worlds, whose names make the same
-    store file name (:func:`_slug`: ``x/y`` and ``x_y``), so that they would share a store."""
+    """Before a sweep: refuse a learner label, or a world, given twice, and two whose names
+    make the same store file name (:func:`_slug`: ``x/y`` and ``x_y``), so that they would
+    share a store."""
     from juggler.experiments.store import StoreError
 
-    for kind, option, names in (("learner labels", "--learners", labels),
-                                ("worlds", "--worlds", world_names)):
+    for kind, option, names in (("learner label", "--learners", labels),
+                                ("world", "--worlds", world_names)):
         seen: dict[str, str] = {}
         for name in names:
+            if seen.get(_slug(name)) == name:
+                raise StoreError(f"{option}: the {kind} {name!r} given twice")
             first = seen.setdefault(_slug(name), name)
             if first != name:
-                raise StoreError(f"{option}: the {kind} {first!r} and {name!r} would share "
+                raise StoreError(f"{option}: the {kind}s {first!r} and {name!r} would share "
                                  f"one store file ({_slug(name)}--...db): rename one")
+
+
+def sweep_arguments(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParams | str],
+                    seeds: Sequence[int], runs: int, max_hits: int
+                    ) -> tuple[list[tuple[str, Learner]], list[WorldParams], list[int], int, int]:
+    """A sweep's arguments checked before any work (``compare``, ``learning_curves``):
+    ``(label, learner)`` pairs, worlds (names loaded), seeds (ints: each names a store), each
+    list non-empty; a clear error naming the argument, not an exception from the middle of
+    the sweep."""
+    pairs = list(learners)
+    if not pairs:
+        raise ValueError("The 'learners' argument must hold at least one (label, learner) pair.")
+    for pair in pairs:
+        if not (isinstance(pair, tuple | list) and len(pair) == 2 and isinstance(pair[0], str)):
+            raise TypeError("The 'learners' argument must hold (label, learner) pairs, e.g. "
+                            f"[('gp', make_learner('gp'))]. Got {pair!r} instead.")
+        learner_argument(pair[1], f"The learner labelled {pair[0]!r}")
+    worlds = [world_argument(world) for world in worlds]
+    if not worlds:
+        raise ValueError("The 'worlds' argument must hold at least one world.")
+    seeds = list(seeds)
+    if not seeds:
+        raise ValueError("The 'seeds' argument must hold at least one seed.")
+    for seed in seeds:
+        if isinstance(seed_parameter("seeds", seed), np.random.SeedSequence):
+            raise ValueError("The 'seeds' must be ints >= 0 (each names a store). Got "
+                             f"{seed!r} instead.")
+    seeds = [int(seed) for seed in seeds]
+    if len(set(seeds)) != len(seeds):
+        raise ValueError(f"The 'seeds' argument must give each seed once. Got {seeds!r}.")
+    return ([(label, learner) for label, learner in pairs], worlds, seeds,
+            int_parameter("runs", runs, minimum=1), int_parameter("max_hits", max_hits,
+                                                                  minimum=1))
+
+
+def refuse_too_little_practice(learners: Sequence[tuple[str, Learner]], hits: int,
+                               name: str) -> None:
+    """Before any practice: refuse a budget below what a learner's ``fit`` needs
+    (``fit_minimum``): the evaluation fits each learner on the hits it practised. ``name``
+    begins the message (the argument, or the command line's option)."""
+    for label, learner in learners:
+        needed = getattr(learner, "fit_minimum", 0)  # a class of the user's may not have it
+        if hits < needed:
+            raise ValueError(f"{name}: learner {label!r} needs at least {needed} practice "
+                             f"hits to fit, got {hits}")
 
 
 def resumed_practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
@@ -295,7 +345,7 @@ def pooled_seed(seeds: Sequence[int]) -> int | np.random.SeedSequence:
     return min(seeds)
 
 
-def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParams], *,
+def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParams | str], *,
             seeds: Sequence[int], practice_hits: int, runs: int, max_hits: int,
             out_dir: str | Path, executor: Executor | None = None,
             progress: Callable[[int], None] | None = None,
@@ -304,6 +354,12 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
     every seed, and (``floor``) juggle each world's noise-only twin, and (``physical_twin``)
     its physical twin, on the same evaluation runs; write the table, figures, JSON and CSV to
     ``out_dir``."""
+    learners, worlds, seeds, runs, max_hits = sweep_arguments(learners, worlds, seeds, runs,
+                                                              max_hits)
+    practice_hits = int_parameter("practice_hits", practice_hits, minimum=1)
+    refuse_too_little_practice(learners, practice_hits, "practice_hits")
+    floor = bool_parameter("floor", floor)
+    physical_twin = bool_parameter("physical_twin", physical_twin)
     refuse_shared_stores([label for label, _ in learners], [p.name for p in worlds])
     # Absolute: a worker process (joblib reuses them) may have another working directory.
     out = Path(out_dir).resolve()

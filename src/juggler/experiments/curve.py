@@ -28,9 +28,11 @@ from juggler.experiments.compare import (
     practice_runs_to,
     refuse_foreign_stores,
     refuse_shared_stores,
+    refuse_too_little_practice,
     resumed_practice,
     store_file,
     sweep_advice,
+    sweep_arguments,
 )
 from juggler.experiments.outputs import write_together
 from juggler.experiments.parallel import Executor
@@ -39,6 +41,7 @@ from juggler.experiments.results import RunLengthStats, pooled_run_length_stats
 from juggler.learning import Learner, describe_learner, learner_from_description
 from juggler.learning.base import TooFewRecordsError
 from juggler.learning.stability import session_rho
+from juggler.validation import int_parameter
 from juggler.world.params import WorldParams
 
 
@@ -87,11 +90,16 @@ class LearningCurves:
                            for (learner, budget), stats in self.points.items()]}
 
 
-def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams, *,
+def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams | str, *,
                     seeds: Sequence[int], budgets: Sequence[int], runs: int, max_hits: int,
                     out_dir: str | Path, executor: Executor | None = None,
                     progress: Callable[[int], None] | None = None) -> LearningCurves:
-    budgets = tuple(sorted(set(budgets)))
+    learners, (world,), seeds, runs, max_hits = sweep_arguments(learners, [world], seeds, runs,
+                                                                max_hits)
+    budgets = tuple(sorted({int_parameter("budgets", b, minimum=1) for b in budgets}))
+    if not budgets:
+        raise ValueError("The 'budgets' argument must hold at least one practice budget.")
+    refuse_too_little_practice(learners, budgets[0], "budgets")
     refuse_shared_stores([label for label, _ in learners], [world.name])
     # Absolute: a worker process (joblib reuses them) may have another working directory.
     out = Path(out_dir).resolve()

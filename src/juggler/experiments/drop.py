@@ -23,7 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from juggler.experiments.parallel import Executor, lab_for
-from juggler.world.params import WorldParams
+from juggler.validation import int_parameter, seed_parameter
+from juggler.world.params import WorldParams, world_argument
 
 MAX_FLIGHT_S = 5.0
 """Give up on a drop whose ball has not come down twice by then."""
@@ -88,13 +89,14 @@ DROPS_PER_TASK = 10
 """Drops per task handed to a worker (each drop takes ~0.05 s; fewer would be overhead)."""
 
 
-def drop_test(params: WorldParams, *, drops: int, height_m: float | None = None, seed: int = 0,
-              progress: Callable[[int], None] | None = None,
+def drop_test(params: WorldParams | str, *, drops: int, height_m: float | None = None,
+              seed: int = 0, progress: Callable[[int], None] | None = None,
               executor: Executor | None = None) -> DropResult:
     """Drop the ball ``drops`` times onto the still, level paddle; one seed per drop is
     spawned from ``seed`` (so the drops can go to ``executor``'s workers, same numbers)."""
-    if drops < 1:
-        raise ValueError(f"drops must be >= 1, got {drops}")
+    params = world_argument(params)
+    drops = int_parameter("drops", drops, minimum=1)
+    seed = seed_parameter("seed", seed)
     if height_m is not None:
         params = dataclasses.replace(
             params, release=dataclasses.replace(params.release, height_m=height_m))

@@ -17,11 +17,11 @@ from typing import Any
 from juggler.experiments.juggle import juggle, summarize
 from juggler.experiments.parallel import Executor
 from juggler.learning import NoLearner
-from juggler.world.params import WorldParams
+from juggler.world.params import WorldParams, world_argument
 from juggler.world.twins import PHYSICAL_TERMS, TWIN_BASE, TWINS, random_terms
 
 
-def noise_floor(params: WorldParams, *, runs: int, max_hits: int, seed: int = 0,
+def noise_floor(params: WorldParams | str, *, runs: int, max_hits: int, seed: int = 0,
                 progress: Callable[[int], None] | None = None,
                 executor: Executor | None = None, twin: str = "noise") -> dict[str, Any]:
     """The ``juggle --json`` summary of the twin (``"noise"`` or ``"physical"``, see
@@ -29,6 +29,7 @@ def noise_floor(params: WorldParams, *, runs: int, max_hits: int, seed: int = 0,
     terms the twin took from it."""
     if twin not in TWINS:
         raise ValueError(f"twin must be one of {', '.join(TWINS)}, got {twin!r}")
+    params = world_argument(params)
     world = TWINS[twin](params)
     results = juggle(world, NoLearner, runs=runs, max_hits=max_hits, seed=seed,
                      progress=progress, executor=executor)

@@ -15,12 +15,14 @@ import numpy as np
 from juggler.experiments.parallel import Executor, juggling_run
 from juggler.experiments.results import Faults, RunResult, UnseenErrors, run_length_stats
 from juggler.learning import Learner
+from juggler.learning.base import learner_factory_argument
 from juggler.robot.config import RobotConfig
 from juggler.seeding import spawned
-from juggler.world.params import WorldParams
+from juggler.validation import bool_parameter, int_parameter, seed_parameter
+from juggler.world.params import WorldParams, world_argument
 
 
-def juggle(params: WorldParams, make_learner: Callable[[], Learner], *, runs: int,
+def juggle(params: WorldParams | str, make_learner: Callable[[], Learner], *, runs: int,
            max_hits: int, seed: int | np.random.SeedSequence = 0,
            config: RobotConfig | None = None,
            online_learning: bool = False,
@@ -28,10 +30,12 @@ def juggle(params: WorldParams, make_learner: Callable[[], Learner], *, runs: in
            executor: Executor | None = None) -> list[RunResult]:
     """``runs`` juggling runs, each with a fresh learner and a seed spawned from ``seed``;
     on ``executor``'s workers (default: here), the same numbers either way."""
-    if runs < 1:
-        raise ValueError(f"runs must be >= 1, got {runs}")
-    if max_hits < 1:
-        raise ValueError(f"max_hits must be >= 1, got {max_hits}")
+    params = world_argument(params)
+    make_learner = learner_factory_argument(make_learner)
+    runs = int_parameter("runs", runs, minimum=1)
+    max_hits = int_parameter("max_hits", max_hits, minimum=1)
+    seed = seed_parameter("seed", seed)
+    online_learning = bool_parameter("online_learning", online_learning)
     children = spawned(seed, runs)
     tasks = [(params, make_learner(), child, max_hits, online_learning, config)
              for child in children]

@@ -44,6 +44,7 @@ from juggler.learning import (
     describe_learner,
     learner_from_description,
 )
+from juggler.learning.base import learner_argument
 from juggler.learning.records import HitRecord
 from juggler.learning.registry import (
     LearnerSpecError,
@@ -57,8 +58,9 @@ from juggler.learning.stability import (
     session_stability,
     stability_report,
 )
+from juggler.validation import bool_parameter, int_parameter, seed_parameter
 from juggler.world.lab import Lab
-from juggler.world.params import WorldParams, apply_overrides, apply_settings
+from juggler.world.params import WorldParams, apply_overrides, apply_settings, world_argument
 
 IDENTITY_KEYS = ("world", "world_version", "world_hash", "learner", "seed", "juggler_version")
 """What a resumed session must share with the store's: a store from another world, learner,
@@ -152,7 +154,7 @@ def session_identity(params: WorldParams, learner: Learner, seed: int) -> dict[s
             "learner_sources": learner_sources(learner)}
 
 
-def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
+def practice(params: WorldParams | str, learner: Learner, *, hits: int, seed: int,
              store_path: str | Path, resume: bool = False, max_runs: int | None = None,
              progress: Callable[[int, int], None] | None = None,
              on_run: Callable[[int, int], None] | None = None,
@@ -179,11 +181,18 @@ def practice(params: WorldParams, learner: Learner, *, hits: int, seed: int,
         Whether the summary reports the session's ``stability`` (a sweep that refits its
         learner computes its own, so it leaves this out).
     """
-    if hits < 1:
-        raise ValueError(f"hits must be >= 1, got {hits}")
-    max_runs = default_max_runs(hits) if max_runs is None else max_runs
-    if max_runs < 1:
-        raise ValueError(f"max_runs must be >= 1, got {max_runs}")
+    # Every argument checked before the store is made: a store made for a bad seed could
+    # neither be resumed (another seed) nor made again (it exists).
+    params = world_argument(params)
+    learner = learner_argument(learner)
+    hits = int_parameter("hits", hits, minimum=1)
+    seed = seed_parameter("seed", seed)
+    if isinstance(seed, np.random.SeedSequence):  # a store names its session's seed
+        raise ValueError("The 'seed' parameter of a practice session must be an int >= 0 (its "
+                         f"store records it). Got {seed!r} instead.")
+    resume = bool_parameter("resume", resume)
+    max_runs = (default_max_runs(hits) if max_runs is None
+                else int_parameter("max_runs", max_runs, minimum=1))
     started = time.perf_counter()
     identity = session_identity(params, learner, seed)
     store = (ExperienceStore.open(store_path) if resume else
@@ -434,6 +443,9 @@ def evaluate(store_path: str | Path, *, runs: int, max_hits: int, seed: int,
     evaluation only: how the practised learner fares in a world changed after practice. The
     summary's world name records them.
     """
+    runs = int_parameter("runs", runs, minimum=1)  # checked before the store is read
+    max_hits = int_parameter("max_hits", max_hits, minimum=1)
+    seed = seed_parameter("seed", seed)
     with ExperienceStore.open(store_path) as store:
         params = apply_settings(stored_world(store), settings)
         learner, fitted_on = fitted_learner(store)

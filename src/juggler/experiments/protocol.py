@@ -62,8 +62,8 @@ from juggler.learning import (
 from juggler.learning.stability import session_rho
 from juggler.robot.config import RobotConfig
 from juggler.task import COMPONENTS, TARGET
-from juggler.validation import int_parameter
-from juggler.world.params import WorldParams
+from juggler.validation import int_parameter, seed_parameter
+from juggler.world.params import WorldParams, world_argument
 
 if TYPE_CHECKING:  # beyond imports the compare and curve machinery, which needs none of this
     from juggler.experiments.beyond import BeyondPaper
@@ -395,11 +395,15 @@ def _children(seq: np.random.SeedSequence) -> Iterator[np.random.SeedSequence]:
 class Protocol:
     """Runs the protocol on one world and seed; every stage draws from its own spawned seed."""
 
-    def __init__(self, params: WorldParams, *, seed: int = 0,
+    def __init__(self, params: WorldParams | str, *, seed: int = 0,
                  config: ProtocolConfig | None = None,
                  progress: Progress | None = None,
                  executor: Executor | None = None) -> None:
-        self.params = params
+        self.params = world_argument(params)
+        seed = seed_parameter("seed", seed)
+        if isinstance(seed, np.random.SeedSequence):  # results.json records the seed
+            raise ValueError(f"The 'seed' parameter of the protocol must be an int >= 0. Got "
+                             f"{seed!r} instead.")
         self.seed = seed
         self.config = config or ProtocolConfig()
         self.progress = progress or _noop

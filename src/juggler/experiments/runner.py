@@ -32,12 +32,12 @@ from numpy.typing import ArrayLike
 from juggler import task
 from juggler.experiments.results import Faults, HitResult, RunResult
 from juggler.learning import Learner, NotFittedError
-from juggler.learning.base import ContractError
+from juggler.learning.base import ContractError, learner_argument
 from juggler.learning.records import TASK_VECTOR
 from juggler.robot.config import RobotConfig
 from juggler.robot.controller import HitLog, HitObservation, HitPlan, JugglingController
 from juggler.seeding import SeedLike, spawned
-from juggler.validation import finite_vector
+from juggler.validation import bool_parameter, finite_vector, int_parameter, seed_parameter
 from juggler.world.ground_truth import GroundTruth
 from juggler.world.impacts import Impact
 from juggler.world.lab import Lab
@@ -122,6 +122,14 @@ def choose_aim(learner: Learner, target: np.ndarray, state) -> tuple[np.ndarray,
         proposed = learner.propose_aim(asked, state)
     except NotFittedError:
         return np.array(target, dtype=float), True
+    except ValueError as exc:
+        if "read-only" not in str(exc):
+            raise  # the learner's own error, for its traceback
+        raise ContractError(
+            f"learner {type(learner).__name__} broke the contract: propose_aim changed the "
+            "target in place (numpy: {exc}); the target is read-only, since changing it would "
+            "change the run's task for every later hit: return a new array, e.g. "
+            "target - correction".replace("{exc}", str(exc))) from None
     try:
         return finite_vector("its aim (propose_aim's return)", proposed, 3, TASK_VECTOR), False
     except ValueError as exc:
@@ -173,8 +181,8 @@ class Episode:
                  config: RobotConfig | None = None, target: ArrayLike = task.TARGET,
                  on_frame: Callable[[Episode], None] | None = None,
                  stall_timeout_s: float | None = None) -> None:
-        if max_hits < 1:
-            raise ValueError(f"max_hits must be >= 1, got {max_hits}")
+        max_hits = int_parameter("max_hits", max_hits, minimum=1)
+        seed = seed_parameter("seed", seed)
         if stall_timeout_s is not None and not stall_timeout_s > 0:
             raise ValueError(f"stall_timeout_s must be > 0, got {stall_timeout_s}")
         self.lab = lab
@@ -248,6 +256,9 @@ class Episode:
         """
         if self.over or self.observation is None:
             raise RuntimeError("no hit is due: call next_hit() first")
+        # A malformed aim is the caller's bug, not a hit the robot refuses (which would end
+        # the run as a fault): refused here, before the swing, the hit still due.
+        finite_vector("The 'aim' argument", aim, 3, TASK_VECTOR)
         self.observation = None
         plan = self.robot.hit(aim)
         self._aimed_at_target.append(aimed_at_target)
@@ -412,6 +423,8 @@ def run_episode(lab: Lab, learner: Learner, *, seed: SeedLike, max_hits: int,
                 on_frame: Callable[[Episode], None] | None = None) -> RunResult:
     """One run in ``lab`` with ``learner`` choosing the aims; updated after each measured hit
     when ``online_learning``."""
+    learner = learner_argument(learner)
+    online_learning = bool_parameter("online_learning", online_learning)
     episode = Episode(lab, seed=seed, max_hits=max_hits, config=config, target=target,
                       on_frame=on_frame)
     seed_learner(learner, seed)

@@ -25,7 +25,9 @@ from juggler.experiments.parallel import Executor, juggling_run
 from juggler.experiments.practice import default_max_runs
 from juggler.experiments.results import Faults, RunLengthStats, run_length_stats
 from juggler.learning import Learner, describe_learner
-from juggler.world.params import WorldParams
+from juggler.learning.base import learner_argument
+from juggler.validation import int_parameter, seed_parameter
+from juggler.world.params import WorldParams, world_argument
 
 CLUSTER_BATCH_RUNS = 16
 """Runs sent to a Dask cluster at a time (its workers are not counted here)."""
@@ -63,7 +65,7 @@ class SoakResult:
                 "run_lengths": self.run_lengths.to_dict()}
 
 
-def soak(params: WorldParams, learner: Learner, *, hits: int, seed: int = 0,
+def soak(params: WorldParams | str, learner: Learner, *, hits: int, seed: int = 0,
          max_hits_per_run: int = 1000, max_runs: int | None = None,
          executor: Executor | None = None,
          progress: Callable[[int], None] | None = None) -> SoakResult:
@@ -71,11 +73,13 @@ def soak(params: WorldParams, learner: Learner, *, hits: int, seed: int = 0,
     after ``max_runs`` runs if the goal is not reached (default: practice's
     ``default_max_runs``, ten per hit: in a world where the robot never hits, a soak would
     otherwise relaunch the ball forever)."""
-    if hits < 1:
-        raise ValueError(f"hits must be >= 1, got {hits}")
-    max_runs = default_max_runs(hits) if max_runs is None else max_runs
-    if max_runs < 1:
-        raise ValueError(f"max_runs must be >= 1, got {max_runs}")
+    params = world_argument(params)
+    learner = learner_argument(learner)
+    hits = int_parameter("hits", hits, minimum=1)
+    seed = seed_parameter("seed", seed)
+    max_hits_per_run = int_parameter("max_hits_per_run", max_hits_per_run, minimum=1)
+    max_runs = (default_max_runs(hits) if max_runs is None
+                else int_parameter("max_runs", max_runs, minimum=1))
     executor = executor or Executor()
     batch = CLUSTER_BATCH_RUNS if executor.scheduler is not None else executor.workers
     total, runs, planned, faults = 0, 0, 0, Faults()

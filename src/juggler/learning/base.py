@@ -193,6 +193,33 @@ class Learner(ABC):
         )
 
 
+def learner_argument(value: Any, what: str = "The 'learner' argument") -> Any:
+    """Return ``value`` if it is a learner (an object with ``propose_aim`` and ``update``),
+    else raise ``TypeError`` saying what it is: the class where an object is due, a name,
+    a bare value. An experiment's functions check their learner so, before any work."""
+    if isinstance(value, type):
+        raise TypeError(f"{what} must be a learner object, not the class "
+                        f"{value.__name__}: give {value.__name__}(...) or make_learner(NAME).")
+    if not (callable(getattr(value, "propose_aim", None))
+            and callable(getattr(value, "update", None))):
+        raise TypeError(f"{what} must be a learner (an object with propose_aim "
+                        f"and update, e.g. make_learner('polynomial')). Got {value!r} "
+                        f"({type(value).__name__}) instead.")
+    return value
+
+
+def learner_factory_argument(value: Any, name: str = "make_learner") -> Any:
+    """Return ``value`` if calling it can make a fresh learner (a learner class, a function),
+    else raise ``TypeError``: a learner object itself is the usual slip (each run starts
+    from a fresh one)."""
+    if not callable(value) or (not isinstance(value, type)
+                               and callable(getattr(value, "propose_aim", None))):
+        raise TypeError(f"The {name!r} argument must make a fresh learner when called (a "
+                        f"learner class, or lambda: make_learner('polynomial')), not be one. "
+                        f"Got {value!r} ({type(value).__name__}) instead.")
+    return value
+
+
 def aims_at_target(learner: Any) -> bool:
     """:attr:`Learner.aims_at_target` of any learner; for one without it (the attribute is
     optional), whether it is not fitted."""

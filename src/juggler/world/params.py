@@ -620,11 +620,14 @@ def apply_settings(params: WorldParams, settings: Sequence[str]) -> WorldParams:
     the spaces around the key and the value removed, so that every report and JSON output
     says which world was really run, and the same settings always give the same name.
     """
+    if isinstance(settings, str):  # iterated, it would be one setting per character
+        raise TypeError(f"settings must be a list of 'SECTION.KEY=VALUE' strings, not one "
+                        f"string: give [{settings!r}]")
     seen: set[str] = set()
     given: list[tuple[str, str, str, str]] = []  # (section, key, canonical text, setting)
     data: dict[str, dict[str, Any]] = {}
     for setting in settings:
-        if not setting.isprintable():
+        if not isinstance(setting, str) or not setting.isprintable():
             raise WorldFileError(f"--set {setting!r}: expected SECTION.KEY=VALUE on one line")
         source = f"--set {setting}"
         key, equals, text = setting.partition("=")
@@ -702,6 +705,19 @@ def _parse(text: str, source: str) -> dict[str, Any]:
         return tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise WorldFileError(f"{source}: not valid TOML: {exc}") from None
+
+
+def world_argument(world: WorldParams | str | Path) -> WorldParams:
+    """The world an experiment's function was given: a :class:`WorldParams` as it is, a
+    built-in name or a world file loaded (:func:`load_world`, as the command line and
+    ``gymnasium.make`` take them); anything else refused by name, not by an AttributeError
+    from inside the run."""
+    if isinstance(world, WorldParams):
+        return world
+    if isinstance(world, str | Path):
+        return load_world(world)
+    raise TypeError(f"The world must be a WorldParams, a built-in world's name or a world "
+                    f"file's path. Got {world!r} ({type(world).__name__}) instead.")
 
 
 def load_world(spec: str | Path) -> WorldParams:
