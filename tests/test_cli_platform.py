@@ -183,6 +183,10 @@ def test_cli_bad_values_are_refused_in_one_line_before_any_work(tmp_path) -> Non
             extra = ["--out", str(out)]
         _one_line_error(_invoke(command, "--seed", "-1", *extra),
                         "'--seed': -1 is not in the range x>=0")
+        # a count is an integer, not click's "integer range"
+        line = _one_line_error(_invoke(command, "--seed", "1.5", *extra),
+                               "'--seed': '1.5' is not a valid integer.")
+        assert "range" not in line
     assert not out.exists() and not (tmp_path / "s.db").exists()
     for address in ("", "notaurl", "tcp://localhost"):
         _one_line_error(_invoke("juggle", "--scheduler", address, "--runs", "1"),

@@ -60,6 +60,13 @@ class InputError(ValueError):
     """A problem with what the user asked for (reported in one line, exit status 2)."""
 
 
+class WholeNumber(click.IntRange):
+    """click's bounded integer, named as one: ``'2.5' is not a valid integer``, where click's
+    own says "not a valid integer range" (a count is no range) and shows INTEGER RANGE."""
+
+    name = "integer"
+
+
 def _fail(message: str) -> None:
     click.echo(f"juggler: error: {message}", err=True)
     sys.exit(2)
@@ -138,12 +145,12 @@ set_option = click.option(
     callback=_settings_have_values,
     help="Change one world parameter for this run, e.g. --set cameras.latency_s=0.02 "
          "(repeatable; juggler params lists the keys).")
-seed_option = click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+seed_option = click.option("--seed", type=WholeNumber(min=0), default=0, show_default=True,
                            help="Seed of every random draw of the run.")
 json_option = click.option("--json", "as_json", is_flag=True,
                            help="Print one JSON object instead of a table.")
 jobs_option = click.option(
-    "--jobs", type=click.IntRange(min=1), default=None,
+    "--jobs", type=WholeNumber(min=1), default=None,
     help="Runs in parallel on this many processes [default: every core]; the numbers are "
          "the same for any --jobs.")
 scheduler_option = click.option(
@@ -342,7 +349,7 @@ def main() -> None:
 @click.option("--height", type=click.FloatRange(min=0.2, max=3.0), default=None,
               help="Release height of the ball centre above the paddle (m) [default: the "
                    "world's release.height_m].")
-@click.option("--drops", type=click.IntRange(min=2, max=MAX_RUNS), default=200, show_default=True,
+@click.option("--drops", type=WholeNumber(min=2, max=MAX_RUNS), default=200, show_default=True,
               help="Drops onto the still paddle (each its own seed).")
 @seed_option
 @jobs_option
@@ -432,11 +439,11 @@ def _seed_list(text: str, seed: int) -> list[int]:
 @seed_option
 @click.option("--out", "out_dir", type=click.Path(file_okay=False), default="juggler-out",
               show_default=True, help="Folder for report.md, figures, results.json, hits.csv.")
-@click.option("--drops", type=click.IntRange(min=2, max=MAX_RUNS), default=200, show_default=True,
+@click.option("--drops", type=WholeNumber(min=2, max=MAX_RUNS), default=200, show_default=True,
               help="Drops of the bounce-variability test.")
-@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
+@click.option("--runs", type=WholeNumber(min=1, max=MAX_RUNS), default=20, show_default=True,
               help="Juggling runs per condition.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=100,
+@click.option("--max-hits", "max_hits", type=WholeNumber(min=1, max=MAX_HITS), default=100,
               show_default=True, help="End a juggling run after this many hits.")
 @click.option("--other-seeds", "other_seeds", default="", metavar="SEEDS",
               help="Also run the whole protocol with these seeds (e.g. 1-4 or 1,3,7) and "
@@ -459,9 +466,9 @@ def _seed_list(text: str, seed: int) -> list[int]:
                    "rls, gp, sweetspot) beside the polynomial and the noise floor on this "
                    "world and seed, and add the table and the learning curves to the report "
                    "(minutes more).")
-@click.option("--beyond-runs", "beyond_runs", type=click.IntRange(min=1, max=MAX_RUNS), default=5,
+@click.option("--beyond-runs", "beyond_runs", type=WholeNumber(min=1, max=MAX_RUNS), default=5,
               show_default=True, help="With --beyond: evaluation runs per learner and budget.")
-@click.option("--beyond-max-hits", "beyond_max_hits", type=click.IntRange(min=1, max=MAX_HITS),
+@click.option("--beyond-max-hits", "beyond_max_hits", type=WholeNumber(min=1, max=MAX_HITS),
               default=500,
               show_default=True, help="With --beyond: the cap of an evaluation run.")
 @jobs_option
@@ -674,9 +681,9 @@ def _print_faults(out: Console, f: dict[str, Any]) -> None:
 @main.command(short_help="Juggling runs with any learner: hits, 95 % CI.")
 @world_option
 @set_option
-@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
+@click.option("--runs", type=WholeNumber(min=1, max=MAX_RUNS), default=20, show_default=True,
               help="Juggling runs.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=100,
+@click.option("--max-hits", "max_hits", type=WholeNumber(min=1, max=MAX_HITS), default=100,
               show_default=True, help="End a run after this many successful hits (the cap).")
 @learner_option
 @param_option
@@ -766,14 +773,14 @@ def _describe(learner: Any) -> dict[str, Any]:
 @set_option
 @learner_option
 @param_option
-@click.option("--hits", type=click.IntRange(min=1, max=MAX_HITS), required=True,
+@click.option("--hits", type=WholeNumber(min=1, max=MAX_HITS), required=True,
               help="Practise until the learner has learned from this many measured hits.")
 @seed_option
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), required=True,
               help="Experience store (SQLite) that every hit is written to as it happens.")
 @click.option("--resume", is_flag=True,
               help="Continue the interrupted session in --store (same world, learner, seed).")
-@click.option("--max-runs", "max_runs", type=click.IntRange(min=1, max=MAX_RUNS), default=None,
+@click.option("--max-runs", "max_runs", type=WholeNumber(min=1, max=MAX_RUNS), default=None,
               help="Give up after this many runs [default: 10 x --hits, at most 1,000,000].")
 @json_option
 @friendly_errors
@@ -842,9 +849,9 @@ def practice(world: str, settings: tuple[str, ...], learner_spec: str,
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), required=True,
               help="Experience store of a practice session.")
 @set_option
-@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
+@click.option("--runs", type=WholeNumber(min=1, max=MAX_RUNS), default=20, show_default=True,
               help="Evaluation runs, learning frozen.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=100,
+@click.option("--max-hits", "max_hits", type=WholeNumber(min=1, max=MAX_HITS), default=100,
               show_default=True, help="End a run after this many successful hits (the cap).")
 @seed_option
 @jobs_option
@@ -1001,12 +1008,12 @@ def seed_range(text: str, option: str = "--seeds") -> list[int]:
 @set_option
 @click.option("--seeds", "seed_text", default="0-9", show_default=True, metavar="0-9",
               help="One practice session and evaluation per seed.")
-@click.option("--practice-hits", "practice_hits", type=click.IntRange(min=1, max=MAX_HITS),
+@click.option("--practice-hits", "practice_hits", type=WholeNumber(min=1, max=MAX_HITS),
               default=300,
               show_default=True, help="Hits each learner practises on per world and seed.")
-@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=20, show_default=True,
+@click.option("--runs", type=WholeNumber(min=1, max=MAX_RUNS), default=20, show_default=True,
               help="Evaluation runs per learner, world and seed.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=100,
+@click.option("--max-hits", "max_hits", type=WholeNumber(min=1, max=MAX_HITS), default=100,
               show_default=True, help="End an evaluation run after this many hits (the cap).")
 @jobs_option
 @scheduler_option
@@ -1087,9 +1094,9 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
 @main.command(short_help="A world's noise floor (its noise-only twin).")
 @world_option
 @set_option
-@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=30, show_default=True,
+@click.option("--runs", type=WholeNumber(min=1, max=MAX_RUNS), default=30, show_default=True,
               help="Runs of the twin, without learning.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=2000,
+@click.option("--max-hits", "max_hits", type=WholeNumber(min=1, max=MAX_HITS), default=2000,
               show_default=True, help="End a run after this many hits (the cap).")
 @click.option("--twin", type=click.Choice(["noise", "physical"]), default="noise",
               show_default=True,
@@ -1144,12 +1151,12 @@ def floor(world: str, settings: tuple[str, ...], runs: int, max_hits: int, twin:
               show_default=True,
               help="Each imperfection alone on the world's noise-only twin, or removed from "
                    "the world.")
-@click.option("--drops", type=click.IntRange(min=2, max=MAX_RUNS), default=10, show_default=True,
+@click.option("--drops", type=WholeNumber(min=2, max=MAX_RUNS), default=10, show_default=True,
               help="Drops per condition, each hit once with the aim at the target: the "
                    "condition's first-hit error.")
-@click.option("--runs", type=click.IntRange(min=2, max=MAX_RUNS), default=10, show_default=True,
+@click.option("--runs", type=WholeNumber(min=2, max=MAX_RUNS), default=10, show_default=True,
               help="Runs without learning per condition.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=100,
+@click.option("--max-hits", "max_hits", type=WholeNumber(min=1, max=MAX_HITS), default=100,
               show_default=True, help="End a run after this many hits (the cap).")
 @seed_option
 @jobs_option
@@ -1206,12 +1213,12 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
               help="Soak a practice session's learner, fitted on its stored hits, in its "
                    "world.")
-@click.option("--hits", type=click.IntRange(min=1, max=MAX_HITS), default=10_000, show_default=True,
+@click.option("--hits", type=WholeNumber(min=1, max=MAX_HITS), default=10_000, show_default=True,
               help="Successful hits to juggle, relaunching the ball after each miss.")
-@click.option("--max-runs", "max_runs", type=click.IntRange(min=1, max=MAX_RUNS), default=None,
+@click.option("--max-runs", "max_runs", type=WholeNumber(min=1, max=MAX_RUNS), default=None,
               help="Stop after this many runs even if the hits are not reached "
                    "[default: 10 x --hits, at most 1,000,000].")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=1000,
+@click.option("--max-hits", "max_hits", type=WholeNumber(min=1, max=MAX_HITS), default=1000,
               show_default=True,
               help="End a run after this many hits (the cap) and launch the next; the last "
                    "run is counted whole, so the hits may pass --hits. A cap above --hits is "
@@ -1326,9 +1333,9 @@ def learners(name: str | None, as_json: bool) -> None:
               help="One practice session per learner and seed.")
 @click.option("--budgets", "budget_text", default="25,50,100,200", show_default=True,
               metavar="N1,N2,...", help="Practice hits after which each learner is evaluated.")
-@click.option("--runs", type=click.IntRange(min=1, max=MAX_RUNS), default=10, show_default=True,
+@click.option("--runs", type=WholeNumber(min=1, max=MAX_RUNS), default=10, show_default=True,
               help="Evaluation runs per learner, seed and budget.")
-@click.option("--max-hits", "max_hits", type=click.IntRange(min=1, max=MAX_HITS), default=500,
+@click.option("--max-hits", "max_hits", type=WholeNumber(min=1, max=MAX_HITS), default=500,
               show_default=True, help="End an evaluation run after this many hits (the cap).")
 @jobs_option
 @scheduler_option
@@ -1431,7 +1438,7 @@ def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
               help="Render a practice session's learner, fitted on its stored hits, in its "
                    "world.")
-@click.option("--hits", type=click.IntRange(min=1, max=MAX_HITS), default=10, show_default=True,
+@click.option("--hits", type=WholeNumber(min=1, max=MAX_HITS), default=10, show_default=True,
               help="End the run after this many successful hits.")
 @seed_option
 @click.option("--out", "out_path", type=click.Path(dir_okay=False), default="run.mp4",
@@ -1439,9 +1446,9 @@ def _run_learner(world: str, settings: tuple[str, ...], learner_spec: str,
 @click.option("--fps", type=float, default=None,
               help="Frames per second: the camera rate divided by a whole number "
                    "[default: the camera rate].")
-@click.option("--width", type=click.IntRange(min=16, max=4096), default=480, show_default=True,
+@click.option("--width", type=WholeNumber(min=16, max=4096), default=480, show_default=True,
               help="Width of the scene (px); the camera images are added beside it.")
-@click.option("--height", type=click.IntRange(min=16, max=4096), default=360, show_default=True,
+@click.option("--height", type=WholeNumber(min=16, max=4096), default=360, show_default=True,
               help="Height of the scene (px).")
 @click.option("--learn", is_flag=True, help="Update the learner after every measured hit.")
 @friendly_errors
@@ -1496,7 +1503,7 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
 @param_option
 @click.option("--store", "store_path", type=click.Path(dir_okay=False), default=None,
               help="Watch a practice session's fitted learner in its world.")
-@click.option("--hits", type=click.IntRange(min=1, max=MAX_HITS), default=100, show_default=True,
+@click.option("--hits", type=WholeNumber(min=1, max=MAX_HITS), default=100, show_default=True,
               help="End the run after this many successful hits.")
 @seed_option
 @friendly_errors
@@ -1564,9 +1571,9 @@ def params(world: str | None, settings: tuple[str, ...], as_json: bool) -> None:
 @main.command(short_help="Speed against bare mujoco.mj_step, same model.")
 @world_option
 @set_option
-@click.option("--repeats", type=click.IntRange(min=1, max=100), default=3, show_default=True,
+@click.option("--repeats", type=WholeNumber(min=1, max=100), default=3, show_default=True,
               help="Measure each figure this many times and keep the median repeat.")
-@click.option("--profile", type=click.IntRange(min=1), default=None, metavar="N",
+@click.option("--profile", type=WholeNumber(min=1), default=None, metavar="N",
               help="Also profile the long runs (cProfile) and list their N costliest "
                    "functions by own time.")
 @json_option
