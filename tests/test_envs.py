@@ -235,6 +235,9 @@ def test_envs_parameters_are_validated() -> None:
         PaddleAimEnv("ideal", render_mode="human")
     with pytest.raises(ValueError, match="'error_scale_m' parameter"):
         PaddleAimEnv("ideal", error_scale_m=(0.07, 0.0, 0.01))
+    for bad in (3, None):  # was "unknown world '3'", as if 3 were a name
+        with pytest.raises(TypeError, match="The world must be a WorldParams, a built-in "):
+            PaddleAimEnv(bad)
 
 
 def test_envs_import_without_gymnasium_names_the_extra() -> None:

@@ -40,7 +40,7 @@ from juggler.learning.records import HitState
 from juggler.robot.controller import HitLog
 from juggler.validation import finite_vector, int_parameter, positive_float_parameter
 from juggler.world.lab import Lab
-from juggler.world.params import WorldParams, load_world
+from juggler.world.params import WorldParams, world_argument
 
 AIM_OFFSET_BOUND_M = (0.3, 0.3, 0.3)
 """Largest offset of the aim from the target, per component (m).
@@ -187,7 +187,7 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         if np.any(scale <= 0):
             raise ValueError(f"The 'error_scale_m' parameter must be three numbers > 0 (m). "
                              f"Got {error_scale_m!r} instead.")
-        self.params = world if isinstance(world, WorldParams) else load_world(world)
+        self.params = world_argument(world)  # a name, a file or WorldParams; else a TypeError
         # The TimeLimit check in check_env needs at least two steps before a truncation.
         self.max_hits = int_parameter("max_hits", max_hits, minimum=2)
         self.render_mode = render_mode
