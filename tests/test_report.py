@@ -329,7 +329,7 @@ def test_report_state_model_table(written):
     assert ("| Δaim_x | this run | -0.081 | 0.041 | -0.391 | -0.701 | 1.200 | -0.550 | 0.27 |"
             in model)
     assert ("Fitted to 52 hits (the paper: 160): each constant-correction run's hits from its "
-            "second on, its first hit having an aim of its own (section 2); 3 hits predicted "
+            "second on, its first hit having an aim of its own (section 2 above); 3 hits predicted "
             "over the paddle's rim were "
             "left out" in model)
 

@@ -67,7 +67,8 @@ class HitResult:
         measured (``None`` if it saw too little of the flight), ``(x_m, y_m, apex_z_m)``.
     true_result
         Ground truth of the same: next landing x, y and apex of the flight after the hit
-        (``None`` where it did not happen).
+        (``None`` unless the ball came down on the paddle again, ``success``: the apex is
+        recorded when the next contact begins, so the run's last flight has none).
     true_contact_xy_m
         Ground truth: where this hit's ball really met the paddle, its centre on the face in
         the paddle's own frame at first touch (m); None if the swing met no ball. The robot

@@ -27,7 +27,9 @@ GRID_HALF_WIDTH_M = 0.25
 """Half-width h of the grid (m): the paper's Figure 5, 4 x 4 cells of 0.125 m. The paddle's
 half side is 0.23 m (``juggler.geometry.PADDLE_SIZE_M``), so the edge cells reach 2 cm past
 the paddle and hold its outer 10.5 cm; kept so that maps and the look-up table compare cell
-for cell with the paper's (contacts are never past the rim, so nothing is lost)."""
+for cell with the paper's. A true contact is never past the rim; a predicted one may be (the
+robot's estimate of a ball met at the edge), and is clamped into its edge cell
+(:func:`cell_index`), so no hit is lost."""
 GRID_CELLS_PER_SIDE = 4
 """Cells along each side of the grid: the paper's 4 x 4."""
 

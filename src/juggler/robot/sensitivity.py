@@ -54,7 +54,8 @@ mass ``M / (1 - δ)``:
 
     r = (m ℓ² / I3) (1 - δ),       δ = kv T / (2 I3)
 
-(the position gain's share over ``T``, ``kp T² / (2 I3)``, is second order: 3 % of δ). With
+(the position gain's share over ``T``, ``kp T² / (6 I3)`` for a recoil speed rising steadily
+over the contact, is second order: 3 % of δ with the design's ``kp = 3000 N m/rad``). With
 the design's ``kv = 200 N m s/rad``, ``T = 5.7 ms`` and ``I3 = 3.29 kg m²``, ``1 - δ = 0.83``:
 MuJoCo's own drops of a 70 g ball on the ideal world's still paddle lose 0.83 of the
 free body's restitution at every lever from 0.60 to 0.90 m (``tests/test_learning_beyond.py``).

@@ -16,7 +16,9 @@ independently of impact speed: the penetration behaves as a unit-mass damped spr
 damping = 2 zeta sqrt(k), zeta = -ln e / sqrt(pi^2 + ln^2 e). Measured with mujoco 4.0: e is
 flat within about +-1 % over 1-6 m/s when one contact spans at least ~10 physics steps
 (pi / sqrt(k) >= 10 dt); with fewer it drifts up with speed; below k ~ 1e5 a fast ball can
-tunnel through the paddle; the positive solref form (time constant, damping ratio) with a
+tunnel through the paddle (``paddle.contact_stiffness`` still allows down to 5e4, lab1989
+has 1e5: a softer world is the user's to check, and the referee counts each tunnelling as a
+fault); the positive solref form (time constant, damping ratio) with a
 small time constant blew up (e of 5-45).
 
 Each joint has a position, a velocity and a motor actuator: together the joint servo

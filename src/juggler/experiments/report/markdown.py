@@ -111,7 +111,8 @@ def _bounce_section(bounce: BounceVariability) -> str:
         "",
         *table(["quantity", "this run", "paper", "this run / paper"], rows, align="lrrr"),
         "", "Compare each σ with the paper's: they are the noise floor, and one σ is the "
-        "threshold below which a learned hit's error counts as converged (section 3.1).",
+        "threshold below which a learned hit's error counts as converged (the paper's section "
+        "3.1).",
     ])
 
 
@@ -337,7 +338,7 @@ def _state_model_section(model: StateModel | None) -> str:
             rim = "; every measured hit, those predicted over the paddle's rim too"
         lines += [f"Fitted to {model.n_samples} hits (the paper: "
                   f"{paper.STATE_MODEL_SAMPLES}): each constant-correction run's hits from its "
-                  f"second on, its first hit having an aim of its own (section 2){rim}.", ""]
+                  f"second on, its first hit having an aim of its own (section 2 above){rim}.", ""]
     rows = []
     for c in COMPONENTS:
         if model is not None:
@@ -403,7 +404,7 @@ DEPARTURES = (
     "from its second on, the first having an aim of its own.",
     "**The second hit** goes from single trials to averages of 3 once a single trial meets "
     "the criterion, as the paper's did after seven, and also after 8 single trials that did "
-    "not, which the paper does not say (section 3).",
+    "not, which the paper does not say (section 3 above).",
     "**The feed-forward torque** adds the pitch joint's nominal gravity torque to the "
     "paper's inertia times acceleration.",
     "**The swing** passes through the contact at a constant joint velocity between its two "
@@ -437,7 +438,9 @@ def _limits_section(results: ProtocolResults) -> str:
         "The paper ends: \"It is not yet clear what limits the current performance of the "
         "robot juggling system.\" Two commands answer it for this world:", "",
         f"- `juggler floor --world {world}`: the noise floor, the run length a robot with "
-        "perfect models would reach in this world's noise alone (its noise-only twin);",
+        "perfect models would reach in this world's noise alone (its noise-only twin). Not a "
+        "bound where the world's ball, air or paddle contact make the ball easier to keep up "
+        "than the ideal world's (lab1989's do): `juggler floor --twin physical` keeps them;",
         f"- `juggler budget --world {world}`: each imperfection alone on that twin, ranked by "
         "the share of the gap to the floor it explains, with its first-hit error.",
     ])
@@ -461,7 +464,8 @@ def _beyond_section(results: ProtocolResults, figures: Mapping[str, str]) -> str
     if beyond is None:
         return "\n".join([
             *lines, "Learners the paper did not have (`juggler learners`: Newton, locally "
-            "weighted regression, recursive least squares, Gaussian processes) against its "
+            "weighted regression, recursive least squares, Gaussian processes, the sweet "
+            "spot's landing shift on any of them) against its "
             "polynomial and the noise floor, and how fast each learns. `juggler reproduce "
             "--beyond` measures them on this world and seed (minutes more); for more seeds:",
             "", *commands])
