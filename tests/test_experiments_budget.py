@@ -42,8 +42,12 @@ def test_budget_one_failing_imperfection_alone_explains_the_whole_gap() -> None:
     world = load_world("ideal").with_value("arm.joint_zero_offset_rad",
                                            load_world("lab1989").arm.joint_zero_offset_rad,
                                            name="ideal+")
+    calls = []
     budget = error_budget(world, mode="alone", drops=1, runs=2, max_hits=6, seed=0,
-                          executor=Executor(1))
+                          executor=Executor(1), progress=lambda n, total: calls.append((n, total)))
+    # the total from the first call (a log's first line had no count), then up to it:
+    # three worlds (the world, the twin, one imperfection) of 1 first hit and 2 runs each
+    assert calls[0] == (0, 9) and calls[-1] == (9, 9)
     [only] = budget.conditions
     assert only.key == "arm.joint_zero_offset_rad"
     assert budget.floor.runs.hits == (6, 6)
@@ -100,6 +104,10 @@ def test_budget_cli_writes_table_chart_and_json(tmp_path) -> None:
     assert summary["twin_hash"] == noise_only_twin(world).parameter_hash()
     for name in ("budget.json", "budget.md", "budget.png"):
         assert (tmp_path / name).stat().st_size > 0
+    # Its log's lines count from the first (it was "error budget: runs, 0:00:00 elapsed"):
+    # three worlds (the world, its twin, the world less its restitution) of 2 first hits
+    # and 2 runs each
+    assert result.stderr.splitlines()[0].startswith("error budget: 0/12 runs (0 %)")
 
 
 def test_budget_same_numbers_for_any_jobs() -> None:

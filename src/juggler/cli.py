@@ -1184,11 +1184,16 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
     executor = _executor(jobs, scheduler)
     _writable_folder(out_dir, "--out")
     with progress_bar("error budget", 1) as bar:
-        task = bar.add_task("runs", total=None)
+        task: list = []  # added at the first count, which brings the total (a log's line
+        # for a task of unknown size would have none)
+
+        def advance(n: int, total: int) -> None:
+            if not task:
+                task.append(bar.add_task("runs", total=total))
+            bar.update(task[0], completed=n, total=total)
+
         result = error_budget(params, mode=mode, drops=drops, runs=runs, max_hits=max_hits,
-                              seed=seed, executor=executor,
-                              progress=lambda n, total: bar.update(task, completed=n,
-                                                                   total=total))
+                              seed=seed, executor=executor, progress=advance)
     paths = write_files(result, Path(out_dir))
     if as_json:
         emit_json(result.to_dict())

@@ -208,6 +208,8 @@ def error_budget(params: WorldParams | str, *, mode: str = "alone", drops: int =
         tasks += [(world, NoLearner(), s, 1) for s in first_seeds]
         tasks += [(world, NoLearner(), s, max_hits) for s in run_seeds]
         owners += [(index, "first")] * drops + [(index, "run")] * runs
+    if progress is not None:
+        progress(0, len(tasks))  # the total from the start: a log's first line has its count
     results = (executor or Executor()).map(
         juggling_run, tasks,
         None if progress is None else lambda n: progress(n, len(tasks)))
