@@ -27,20 +27,23 @@ def int_parameter(name: str, value: Any, *, minimum: int, maximum: int | None = 
     return int(value)
 
 
-def seed_parameter(name: str, value: Any) -> int | np.random.SeedSequence:
+def seed_parameter(name: str, value: Any, *,
+                   sequence: bool = True) -> int | np.random.SeedSequence:
     """Return ``value`` (an int as a Python int), or raise if it is neither an integer
-    ``>= 0`` nor a ``numpy.random.SeedSequence``.
+    ``>= 0`` nor (with ``sequence``) a ``numpy.random.SeedSequence``. Without ``sequence``
+    only an int is a seed: one that a store or ``results.json`` records.
 
     ``None`` is refused: ``SeedSequence(None)`` draws fresh entropy from the system, so the
     numbers would differ on every call, against "same seed, same numbers".
     """
-    if isinstance(value, np.random.SeedSequence):
+    if sequence and isinstance(value, np.random.SeedSequence):
         return value
     if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 0:
+        kinds = "an int >= 0 or a numpy.random.SeedSequence" if sequence else "an int >= 0"
         fresh = " (None would draw fresh entropy: other numbers on every call)" if (
             value is None) else ""
-        raise ValueError(f"The {name!r} parameter must be an int >= 0 or a "
-                         f"numpy.random.SeedSequence{fresh}. Got {value!r} instead.")
+        raise ValueError(f"The {name!r} parameter must be {kinds}{fresh}. Got {value!r} "
+                         "instead.")
     return int(value)
 
 

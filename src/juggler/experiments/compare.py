@@ -234,14 +234,9 @@ def sweep_arguments(learners: Sequence[tuple[str, Learner]], worlds: Sequence[Wo
     worlds = [world_argument(world) for world in worlds]
     if not worlds:
         raise ValueError("The 'worlds' argument must hold at least one world.")
-    seeds = list(seeds)
+    seeds = [seed_parameter("seeds", seed, sequence=False) for seed in seeds]  # each names a store
     if not seeds:
         raise ValueError("The 'seeds' argument must hold at least one seed.")
-    for seed in seeds:
-        if isinstance(seed_parameter("seeds", seed), np.random.SeedSequence):
-            raise ValueError("The 'seeds' must be ints >= 0 (each names a store). Got "
-                             f"{seed!r} instead.")
-    seeds = [int(seed) for seed in seeds]
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"The 'seeds' argument must give each seed once. Got {seeds!r}.")
     return ([(label, learner) for label, learner in pairs], worlds, seeds,

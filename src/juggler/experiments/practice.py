@@ -186,10 +186,7 @@ def practice(params: WorldParams | str, learner: Learner, *, hits: int, seed: in
     params = world_argument(params)
     learner = learner_argument(learner)
     hits = int_parameter("hits", hits, minimum=1)
-    seed = seed_parameter("seed", seed)
-    if isinstance(seed, np.random.SeedSequence):  # a store names its session's seed
-        raise ValueError("The 'seed' parameter of a practice session must be an int >= 0 (its "
-                         f"store records it). Got {seed!r} instead.")
+    seed = seed_parameter("seed", seed, sequence=False)  # the store records it
     resume = bool_parameter("resume", resume)
     max_runs = (default_max_runs(hits) if max_runs is None
                 else int_parameter("max_runs", max_runs, minimum=1))

@@ -400,11 +400,7 @@ class Protocol:
                  progress: Progress | None = None,
                  executor: Executor | None = None) -> None:
         self.params = world_argument(params)
-        seed = seed_parameter("seed", seed)
-        if isinstance(seed, np.random.SeedSequence):  # results.json records the seed
-            raise ValueError(f"The 'seed' parameter of the protocol must be an int >= 0. Got "
-                             f"{seed!r} instead.")
-        self.seed = seed
+        self.seed = seed_parameter("seed", seed, sequence=False)  # results.json records it
         self.config = config or ProtocolConfig()
         self.progress = progress or _noop
         # Runs go to the executor's workers; the learning stages stay in order (each

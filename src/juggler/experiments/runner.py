@@ -127,9 +127,9 @@ def choose_aim(learner: Learner, target: np.ndarray, state) -> tuple[np.ndarray,
             raise  # the learner's own error, for its traceback
         raise ContractError(
             f"learner {type(learner).__name__} broke the contract: propose_aim changed the "
-            "target in place (numpy: {exc}); the target is read-only, since changing it would "
+            f"target in place (numpy: {exc}); the target is read-only, since changing it would "
             "change the run's task for every later hit: return a new array, e.g. "
-            "target - correction".replace("{exc}", str(exc))) from None
+            "target - correction") from None
     try:
         return finite_vector("its aim (propose_aim's return)", proposed, 3, TASK_VECTOR), False
     except ValueError as exc:
