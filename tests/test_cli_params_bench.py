@@ -271,6 +271,24 @@ def test_bench_median_keeps_the_repeat_with_the_median_ratio() -> None:
     assert r == {"ratio": 2.0, "tag": "x", "repeats": 3, "ratio_min_max": [1.0, 3.0]}
 
 
+def test_bench_progress_counts_every_measurement_from_the_first_line(monkeypatch) -> None:
+    def fake(**_):
+        return {"ratio": 1.0, "hits_per_s": 1.0, "bare_physics_hits_per_s": 1.0}
+
+    for name in ("bench_closed_loop", "bench_world", "bench_long_runs"):
+        monkeypatch.setattr(bench, name, fake)
+    monkeypatch.setattr(bench, "bench_profile", lambda params, top: {"top": top})
+    seen: list[tuple[int, int]] = []
+    report = bench.bench_report(load_world("lab1989"), repeats=2, profile=5,
+                                progress=lambda n, total: seen.append((n, total)))
+    assert seen == [(n, 7) for n in range(8)]
+    assert report["profile"] == {"top": 5}
+    seen.clear()
+    bench.bench_report(load_world("lab1989"), repeats=1,
+                       progress=lambda n, total: seen.append((n, total)))
+    assert seen == [(0, 3), (1, 3), (2, 3), (3, 3)]
+
+
 def test_bench_unknown_world_is_one_line_exit_2() -> None:
     assert_one_line_error(_invoke("bench", "--world", "lab2000", "--json"), "unknown world")
 

@@ -1590,10 +1590,16 @@ def bench(world: str, settings: tuple[str, ...], repeats: int, profile: int | No
 
     params = _world(world, settings)
     with progress_bar("benchmarking", 1) as bar:
-        task = bar.add_task("short and long runs" + (", then profiled" if profile else ""),
-                            total=None)
-        result = bench_report(params, repeats=repeats, profile=profile)
-        bar.update(task, total=1, completed=1)  # its line in a log: done
+        task: list = []  # added at the first count, which brings the total
+
+        def advance(n: int, total: int) -> None:
+            if not task:
+                task.append(bar.add_task(
+                    "measurements (short runs, free flight, long runs"
+                    + (", profile)" if profile else ")"), total=total))
+            bar.update(task[0], completed=n, total=total)
+
+        result = bench_report(params, repeats=repeats, profile=profile, progress=advance)
     if as_json:
         emit_json(result)
         return

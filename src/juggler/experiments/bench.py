@@ -11,6 +11,7 @@ faster than naively stepping the engine; with ``simulation.step_mode = "fixed"``
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 
 import mujoco
 import numpy as np
@@ -59,9 +60,16 @@ def bench_world(params: WorldParams, *, segments: int = 40) -> dict:
     }
 
 
-def bench_median(fn, repeats: int = 3, **kwargs) -> dict:
-    """Run a benchmark ``repeats`` times and keep the run with the median ratio."""
-    runs = sorted((fn(**kwargs) for _ in range(repeats)), key=lambda r: r["ratio"])
+def bench_median(fn, repeats: int = 3, *, measured: Callable[[], None] | None = None,
+                 **kwargs) -> dict:
+    """Run a benchmark ``repeats`` times and keep the run with the median ratio;
+    ``measured()`` after each run."""
+    runs = []
+    for _ in range(repeats):
+        runs.append(fn(**kwargs))
+        if measured is not None:
+            measured()
+    runs.sort(key=lambda r: r["ratio"])
     result = dict(runs[len(runs) // 2])
     result["repeats"] = repeats
     result["ratio_min_max"] = [float(np.min([r["ratio"] for r in runs])),
@@ -299,21 +307,38 @@ def targets(long_runs: dict) -> dict:
     return out
 
 
-def bench_report(params: WorldParams, *, repeats: int = 3, profile: int | None = None) -> dict:
+def bench_report(params: WorldParams, *, repeats: int = 3, profile: int | None = None,
+                 progress: Callable[[int, int], None] | None = None) -> dict:
     """Everything ``juggler bench --json`` reports: the headline figures of the short closed
     loop, and the median-of-``repeats`` short closed loop, free-flight world and long runs
     (each the repeat with the median ratio, with the ratio's range: on a virtual machine one
     long-run measurement varies by well over 10 %; on this project's 2-core VM 43-65 hits per
     CPU-second from one run to the next, the machine otherwise idle); the long runs against
     the project's speed targets (:func:`targets`); with ``profile``, also
-    the long runs' ``profile`` costliest functions (:func:`bench_profile`)."""
-    loop = bench_median(bench_closed_loop, repeats, params=params)
+    the long runs' ``profile`` costliest functions (:func:`bench_profile`).
+
+    ``progress(done, total)`` counts the measurements: ``3 * repeats`` of them (the three
+    benchmarks), and one more for the profile; it is called with ``(0, total)`` first."""
+    total = 3 * repeats + (profile is not None)
+    done = 0
+
+    def measured() -> None:
+        nonlocal done
+        done += 1
+        if progress is not None:
+            progress(done, total)
+
+    if progress is not None:
+        progress(0, total)  # the total from the start: a log's first line has its count
+    loop = bench_median(bench_closed_loop, repeats, params=params, measured=measured)
     report = {**{k: loop[k] for k in ("hits_per_s", "bare_physics_hits_per_s", "ratio")},
               "closed_loop": loop,
-              "world": bench_median(bench_world, repeats, params=params),
-              "long_runs": bench_median(bench_long_runs, repeats, params=params),
+              "world": bench_median(bench_world, repeats, params=params, measured=measured),
+              "long_runs": bench_median(bench_long_runs, repeats, params=params,
+                                        measured=measured),
               "software": software_versions(), "cpus": cpu_count()}
     report["targets"] = targets(report["long_runs"])
     if profile is not None:
         report["profile"] = bench_profile(params, top=profile)
+        measured()
     return report
