@@ -591,3 +591,27 @@ def test_each_records_share_of_the_cv_error_averages_to_it(monkeypatch) -> None:
         for error, shares in seen:
             assert shares.ndim == 1 and 30 <= shares.size <= len(records)
             assert np.mean(shares) == pytest.approx(error, rel=1e-12)
+
+
+@pytest.mark.parametrize(("call", "named"), [
+    (lambda s: predicted_result(TARGET, s, drag_per_m=-1.0), "drag_per_m"),
+    (lambda s: predicted_result(TARGET, s, ball_mass_kg=math.nan), "ball_mass_kg"),
+    (lambda s: predicted_result(TARGET, s, response_restitution=0.0), "response_restitution"),
+    (lambda s: model_jacobian(TARGET, s, drag_per_m=-1.0), "drag_per_m"),
+])
+def test_the_model_chains_helpers_name_a_bad_argument(call, named) -> None:
+    state = HitState(2, (0.0, 0.0), (0.0, 0.0, -4.4))
+    with pytest.raises(ValueError, match=f"'{named}'"):
+        call(state)
+
+
+@pytest.mark.parametrize(("keywords", "named"), [
+    ({"inertia_kgm2": 0.0}, "inertia_kgm2"), ({"ball_mass_kg": -0.07}, "ball_mass_kg"),
+    ({"contact_s": math.inf}, "contact_s"), ({"lever_m": math.nan}, "lever_m"),
+])
+def test_the_recoil_names_a_bad_argument(keywords, named) -> None:
+    from juggler.robot.sensitivity import recoiled_restitution
+
+    arguments = {"ball_mass_kg": 0.07, "lever_m": 0.75, "inertia_kgm2": 3.29} | keywords
+    with pytest.raises(ValueError, match=f"'{named}'"):
+        recoiled_restitution(0.8, **arguments)

@@ -133,8 +133,13 @@ def test_stability_jacobian_estimate_recovers_the_toy_jacobian() -> None:
     # Aims that never vary: the data say nothing, so the prior decides.
     still = [HitRecord(r.state, r.target, tuple(TARGET), r.result) for r in records]
     np.testing.assert_allclose(estimate_jacobian(still).matrix, np.eye(3), atol=1e-9)
-    with pytest.raises(ValueError, match="do not determine J"):
+    with pytest.raises(ValueError, match=r"do not determine J \(the aims do not vary along"):
         estimate_jacobian(still, prior_weight=0.0)
+    # Aims that vary, but fewer records than the state's terms can tell them from.
+    with pytest.raises(ValueError, match=r"the aims vary, but 5 state terms can explain"):
+        estimate_jacobian(records[:6], prior_weight=0.0)
+    without_state = estimate_jacobian(records[:6], prior_weight=0.0, state_terms=False)
+    assert without_state.matrix.shape == (3, 3)
 
 
 def test_stability_newton_rho_max_adapts_the_damping(monkeypatch) -> None:
@@ -148,7 +153,10 @@ def test_stability_newton_rho_max_adapts_the_damping(monkeypatch) -> None:
         result = 2.5 * aim + OFFSET
         learner.update(HitRecord(STATE, tuple(TARGET), tuple(aim), tuple(result)))
     # The estimate is shrunk a little toward the J the learner uses (the identity), so α comes
-    # out a little above the exact 0.2; the true ρ stays within the bound.
+    # out a little above the exact 0.2; the true ρ stays within the bound. These records do
+    # not yet determine J by stability's criterion (it is partly the prior's), and the
+    # damping is adapted all the same: a fixed α of 1 would diverge here (ρ = 1.5).
+    assert not estimate_jacobian(learner.records_[0], prior=np.eye(3)).determined
     assert 0.2 <= learner.dampings_[0] <= 0.25
     report = stability_report(learner, learner.records_[0], jacobian=2.5 * np.eye(3))
     assert report.rho <= 0.5
@@ -274,3 +282,23 @@ def test_compare_convergence_lines_count_only_the_sessions_with_a_rho() -> None:
                entry("polynomial", 0, None)]
     assert convergence_lines(entries) == [
         "constant on lab1989: ρ(I - J G) 0.24-1.30 over 2 sessions, 1 below 1"]
+
+
+@pytest.mark.parametrize(("call", "named"), [
+    (lambda: stable_damping(np.eye(3), np.zeros((3, 3))), "'model_jacobian' argument must be an "
+     "invertible"),
+    (lambda: stable_damping(np.full((3, 3), np.nan)), "'jacobian' argument must be a 3 x 3"),
+    (lambda: stable_damping(np.eye(2)), r"shape \(2, 2\)"),
+    (lambda: stable_damping(np.eye(3), rho_max="0.5"), "'rho_max' parameter"),
+    (lambda: estimate_jacobian([HitRecord(STATE, tuple(TARGET), tuple(TARGET), tuple(TARGET))],
+                               prior=np.eye(2)), r"(?s)'prior' argument .*shape \(2, 2\)"),
+])
+def test_stability_helpers_name_a_bad_argument(call, named) -> None:
+    with pytest.raises(ValueError, match=named):
+        call()
+
+
+def test_stability_negative_prior_weight_is_refused() -> None:
+    records = [HitRecord(STATE, tuple(TARGET), tuple(TARGET), tuple(TARGET))]
+    with pytest.raises(ValueError, match="'prior_weight' parameter"):
+        estimate_jacobian(records, prior_weight=-1.0)

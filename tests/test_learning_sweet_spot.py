@@ -88,6 +88,19 @@ def test_the_target_is_moved_by_the_sweet_spot_and_the_base_learns_as_given() ->
                                alone.propose_aim(moved, state))
 
 
+def test_a_base_trained_apart_is_wrapped_as_given_and_forgotten_only_by_reset() -> None:
+    trained = ConstantCorrectionLearner().fit(_records(20, noise_m=0.005))
+    correction = trained.correction_.copy()
+    state = HitState(2, (0.0, 0.0), (0.0, 0.0, -4.6))
+    learner = _rigid(trained)
+    np.testing.assert_array_equal(trained.correction_, correction)
+    np.testing.assert_array_equal(learner.propose_aim(TARGET, state),
+                                  trained.propose_aim(TARGET, state))
+    assert np.any(correction != 0.0)
+    learner.reset()
+    np.testing.assert_array_equal(trained.correction_, np.zeros(3))
+
+
 def test_online_updates_and_fit_agree_on_the_sweet_spot() -> None:
     records = _records(120, seed=2, ball_mass_kg=0.07)
     online = SweetSpotLearner(ConstantCorrectionLearner())

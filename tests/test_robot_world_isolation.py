@@ -187,3 +187,25 @@ def test_isolation_hit_logs_hold_only_plain_numbers(strict_run) -> None:
                 assert leaf.dtype == np.float64 and leaf.shape in ((3,), (2,)), path
             else:
                 assert isinstance(leaf, int | float | bool | str | np.floating), (path, leaf)
+
+
+def test_a_hit_that_cannot_be_planned_does_not_offer_its_ball_again(lab: Lab) -> None:
+    """Driven by hand: after an aim the models cannot serve (an apex below the contact), the
+    next observation is a later flight (the ball's bounce off the held paddle), not the same
+    ball again; the refused hit gets that bounce as its measured result but no learner record,
+    as a swing that was not executed."""
+    config = RobotConfig()
+    lab.reset(0, arm_positions_rad=config.ready_pose_rad)
+    robot = JugglingController(lab.port, config=config)
+    robot.start()
+    assert robot.observe() is not None
+    robot.hit(task.TARGET)
+    assert robot.observe() is not None
+    refused = robot.hit((0.0, 0.0, 0.01))
+    assert not refused.plannable and not refused.executed
+    after = robot.observe()
+    assert after is not None and after.state.hit_index == 3
+    assert lab.tick * lab.control_period_s > refused.time_s + config.post_hit_guard_s
+    assert after.previous is robot.hits[1] and after.previous.result is not None
+    assert after.previous.record() is None
+    assert robot.hits[0].record() is not None

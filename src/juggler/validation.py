@@ -110,3 +110,26 @@ def finite_vector(what: str, value: Any, length: int | None = None,
     if not np.all(np.isfinite(array)):
         raise ValueError(f"{what} must be {expectation}. Got {value!r} (not finite) instead.")
     return array
+
+
+def finite_matrix(what: str, value: Any, shape: tuple[int, int] = (3, 3), *,
+                  invertible: bool = False) -> np.ndarray:
+    """Return ``value`` as a new float array of ``shape``, finite (and, with ``invertible``,
+    not singular to working precision: condition number below 1e12), or raise
+    ``ValueError`` naming ``what``."""
+    try:
+        kind = np.asarray(value).dtype.kind
+        array = np.array(value, dtype=float) if kind in "iuf" else None
+    except (TypeError, ValueError):
+        array = None
+    rows, cols = shape
+    expectation = f"a {rows} x {cols} matrix of finite numbers"
+    if array is None or array.shape != shape:
+        got = f"shape {array.shape}" if array is not None else "not numbers"
+        raise ValueError(f"{what} must be {expectation}. Got {value!r} ({got}) instead.")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{what} must be {expectation}. Got {value!r} (not finite) instead.")
+    if invertible and not np.linalg.cond(array) < 1e12:
+        raise ValueError(f"{what} must be an invertible matrix. Got {value!r} (singular) "
+                         "instead.")
+    return array

@@ -625,7 +625,7 @@ def _stage_learner(name: str, *, trials: int, initial: tuple[float, ...] | None 
 
         # The identified chain: its J answers with the restitution the robot measured on
         # the stage's own trials (lab1989's 0.80 ball against the model's 0.72; with the plain
-        # model J a full step overshoots the apex by ~9 %, more than the 9 mm criterion).
+        # model J a full step overshoots the apex by ~15 %, more than the 9 mm criterion).
         # The chain flies the ball with the nominal ball's air drag: without it, the chain
         # identified at the first aim leaves the next apex ~4 mm high (juggler.learning.newton).
         return NewtonCorrectionLearner(trials_per_iteration=trials, per_hit_index=False,

@@ -108,7 +108,11 @@ class NewtonCorrectionLearner(Learner):
     max_step_m
         Trust region: the largest change of Δaim per iteration (m, Euclidean); None: none.
     rho_max
-        Bound on the estimated spectral radius, in (0, 1); None leaves ``α = damping``.
+        Bound on the estimated spectral radius, in (0, 1); None leaves ``α = damping``. The
+        damping is adapted from RHO_MIN_RECORDS records on, before they determine J by
+        :attr:`juggler.learning.stability.JacobianEstimate.determined`'s criterion: the
+        estimate is then partly the prior (the J in use), so α errs high, but it moves from
+        ``damping`` toward the stable one (a fixed α would diverge where J is 2.5 I).
     drag_per_m
         ``k`` of the ball's quadratic air drag in the model chain's flight (1/m, ``>= 0``);
         0, the default, is the paper's drag-free chain.

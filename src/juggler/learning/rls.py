@@ -22,8 +22,10 @@ State variables: a list, or ``"auto"``: until ``select_at`` records the features
 intercept alone (a forgetting constant correction); at ``select_at`` records, and again at
 each doubling (``2 select_at``, ``4 select_at``, ...), forward selection
 (:func:`juggler.learning.features.forward_selection`) picks the variables by the closed-form
-leave-one-out error of the weighted ridge fit the recursion computes, and the recursion is
-replayed over the records so far with them. Records off the paddle's face
+leave-one-out error of the weighted ridge fit with the recursion's weights ``λ^(n-i)`` and
+ridge ``δ`` (the recursion's own fit has ridge ``λ^n δ``, the prior forgotten with the
+records: with the default ``λ = 0.98`` the two differ by a factor of 2.2 at 40 records),
+and the recursion is replayed over the records so far with them. Records off the paddle's face
 (:func:`juggler.learning.features.on_face`) are not learned from.
 
 For a hit at a state already visited, the update moves ``Δaim`` there by ``g = φᵀPφ / (λ +

@@ -42,6 +42,7 @@ from numpy.typing import ArrayLike
 
 from juggler.learning.base import ContractError, Learner
 from juggler.learning.records import HitRecord, HitState
+from juggler.validation import finite_matrix, positive_float_parameter
 
 PRIOR_RECORDS = 5.0
 """Weight of the prior Jacobian in :func:`estimate_jacobian`: as many records as this, each
@@ -128,7 +129,8 @@ def estimate_jacobian(records: Sequence[HitRecord], *, prior: ArrayLike | None =
     if not records:
         raise ValueError("estimate_jacobian needs at least one record on the paddle's face. "
                          "Got none.")
-    prior = np.eye(3) if prior is None else np.asarray(prior, dtype=float).reshape(3, 3)
+    prior = np.eye(3) if prior is None else finite_matrix("The 'prior' argument", prior)
+    prior_weight = positive_float_parameter("prior_weight", prior_weight, zero_allowed=True)
     aims = np.array([r.aim for r in records], dtype=float)
     results = np.array([r.result for r in records], dtype=float)
     columns = [aims]
@@ -151,8 +153,14 @@ def estimate_jacobian(records: Sequence[HitRecord], *, prior: ArrayLike | None =
     anchor[:3, :] = prior.T
     normal = design.T @ design + penalty
     if mu == 0.0 and np.linalg.matrix_rank(design.T @ design) < p:
+        if np.linalg.matrix_rank(design[:, :3]) < 3:
+            why = "the aims do not vary along every axis"
+        else:
+            why = (f"the aims vary, but {p - 3} state terms can explain their variation: "
+                   "too few records to tell the aim's effect from the state's; give more "
+                   "records or state_terms=False")
         raise ValueError(f"estimate_jacobian: {len(records)} records do not determine J "
-                         "(the aims do not vary along every axis); give a prior_weight > 0.")
+                         f"({why}); give a prior_weight > 0.")
     solution = np.linalg.solve(normal, design.T @ target + penalty @ anchor)
     residual = target - design @ solution
     return JacobianEstimate(matrix=solution[:3, :].T, n_records=len(records),
@@ -235,12 +243,13 @@ def stable_damping(jacobian: ArrayLike, model_jacobian: ArrayLike | None = None,
     cap
         Largest ``α`` allowed, in (0, 1].
     """
-    if not 0.0 < rho_max < 1.0:
+    if not positive_float_parameter("rho_max", rho_max) < 1.0:
         raise ValueError(f"The 'rho_max' parameter must be in (0, 1). Got {rho_max!r} instead.")
-    if not 0.0 < cap <= 1.0:
+    if not positive_float_parameter("cap", cap) <= 1.0:
         raise ValueError(f"The 'cap' parameter must be in (0, 1]. Got {cap!r} instead.")
-    j = np.asarray(jacobian, dtype=float)
-    jm = np.eye(3) if model_jacobian is None else np.asarray(model_jacobian, dtype=float)
+    j = finite_matrix("The 'jacobian' argument", jacobian)
+    jm = (np.eye(3) if model_jacobian is None
+          else finite_matrix("The 'model_jacobian' argument", model_jacobian, invertible=True))
     mu = np.linalg.eigvals(j @ np.linalg.inv(jm))
     alphas = np.linspace(cap / DAMPING_GRID, cap, DAMPING_GRID)
     rho = np.max(np.abs(1.0 - alphas[:, None] * mu[None, :]), axis=1)

@@ -189,7 +189,9 @@ class SweetSpotLearner(Learner):
     ----------
     base
         The learner of the measured error that chooses the aims, or its registered name
-        (the command line's ``--param base=rls``); default ``"gp"``.
+        (the command line's ``--param base=rls``); default ``"gp"``. A learner is used as
+        given, not reset (one trained apart keeps what it learned, until :meth:`reset` or
+        :meth:`fit`).
     min_records
         Hits on the paddle's face before the sweet spot is fitted, ``>= 8``.
     max_shift_m
@@ -238,7 +240,7 @@ class SweetSpotLearner(Learner):
         self.ball_mass_kg = positive_float_parameter("ball_mass_kg", ball_mass_kg,
                                                      zero_allowed=True)
         self.servo_held = bool_parameter("servo_held", servo_held)
-        self.reset()
+        self._forget_sweet_spot()
 
     def propose_aim(self, target: ArrayLike, state: HitState) -> np.ndarray:
         """Return the base learner's aim for the target moved by ``(shift_m_, 0)`` (m)."""
@@ -285,6 +287,10 @@ class SweetSpotLearner(Learner):
     def reset(self) -> Self:
         """Forget the records, the sweet spot and the base learner's state; return ``self``."""
         self.base.reset()
+        return self._forget_sweet_spot()
+
+    def _forget_sweet_spot(self) -> Self:
+        """Forget the records and the sweet spot (not the base learner's state)."""
         self.records_: list[HitRecord] = []
         self.recoil_m_: list[float] = []
         self.shift_m_ = np.zeros(2)

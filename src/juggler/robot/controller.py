@@ -95,8 +95,10 @@ class HitLog:
     result: np.ndarray | None = None
 
     def record(self) -> HitRecord | None:
-        """The learner's view of this hit (None until the result has been measured)."""
-        if self.result is None:
+        """The learner's view of this hit: None until the result has been measured, and for
+        a swing that was not executed (its result is the ball's bounce off the held paddle,
+        not the aim's: nothing to learn from), as ``HitResult.record``."""
+        if self.result is None or not self.plan.executed:
             return None
         p = self.plan
         return HitRecord(state=p.state, target=tuple(p.target), aim=tuple(p.aim),
@@ -241,9 +243,9 @@ class JugglingController:
             plan = self._plan(fit, landing, aim)
         except ValueError as exc:  # the models have no answer for this ball and aim
             plan = self._unplannable(landing, aim, str(exc))
-            self.hits.append(HitLog(plan))
-            return plan
         self.hits.append(HitLog(plan))
+        # This ball has had its hit, swung at or not: watch for the next flight only (else
+        # the ball coming in would be offered again, and measured as its own hit's result).
         self._flight = Flight(since_s=plan.time_s + self.config.post_hit_guard_s)
         return plan
 
@@ -254,8 +256,6 @@ class JugglingController:
         self._due = None
         if len(flight.times) < self.config.min_observations or not self.hits:
             return None
-        if not self.hits[-1].plan.plannable:
-            return None  # no swing was planned: this flight is the ball coming in
         fit = self.forward.fit(flight.times, flight.positions)
         landing = self.forward.predict_landing(fit)
         if landing is None:

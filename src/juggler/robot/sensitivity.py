@@ -33,9 +33,12 @@ apex heights; ``predicted_result(..., response_restitution=e_w)`` and ``model_ja
 response_restitution=e_w)`` then plan with ``e`` and answer with ``e_w``. Along the normal
 ``n`` the ball leaves at ``v_out' = (1 + e_w) s - e_w v_in`` for the planned paddle speed ``s =
 (v_out + e v_in) / (1 + e)``, the components signed along ``n`` (``v_in < 0``, as
-:mod:`juggler.robot.restitution` writes them), so ``∂v_out' / ∂v_out = (1 + e_w) / (1 + e)``
-and the apex gains more: the first hit of lab1989 (0.80 against 0.72) overshoots its apex by
-about 9 % of a step taken with the nominal J.
+:mod:`juggler.robot.restitution` writes them): ``v_out' = k v_out + (k e - e_w) v_in`` with
+``k = (1 + e_w) / (1 + e)``. The apex gains more than the factor ``k² ≈ 1.095`` alone: the
+second term, the share of the incoming speed the livelier ball returns, adds as much again.
+On lab1989 (0.80 against 0.72) ``∂apex / ∂aim_z`` is 1.14-1.17 against the nominal J's 1
+(aims 0.7-1.0 m, incoming 4.4-5.4 m/s; ``model_jacobian(..., response_restitution=0.80)``):
+a step taken with the nominal J overshoots its apex by about 15 %.
 
 The chain takes the arm as infinitely heavy, as the paper's restitution model does. A real
 arm recoils under the ball: along the normal at the contact it has the effective mass
@@ -142,6 +145,13 @@ def recoiled_restitution(restitution: float, *, ball_mass_kg: float, lever_m: fl
     ``lever_m`` (m/rad) on a joint of inertia ``inertia_kgm2`` (kg m²) held by a servo of
     velocity gain ``servo_kv_nms_per_rad`` (N m s/rad) through a contact of ``contact_s``
     (s); no servo (``kv = 0``) is the free body, and ``m = 0`` gives ``e``."""
+    inertia_kgm2 = positive_float_parameter("inertia_kgm2", inertia_kgm2)
+    for name, value in (("ball_mass_kg", ball_mass_kg),
+                        ("servo_kv_nms_per_rad", servo_kv_nms_per_rad), ("contact_s", contact_s)):
+        positive_float_parameter(name, value, zero_allowed=True)
+    if not math.isfinite(lever_m):
+        raise ValueError(f"The 'lever_m' parameter must be a finite float. Got {lever_m!r} "
+                         "instead.")
     held = max(1.0 - servo_kv_nms_per_rad * contact_s / (2.0 * inertia_kgm2), 0.0)
     ratio = ball_mass_kg * lever_m * lever_m / inertia_kgm2 * held
     return (restitution - ratio) / (1.0 + ratio)
@@ -182,6 +192,10 @@ def predicted_result(aim: ArrayLike, state: HitState, *,
     cfg = config or RobotConfig()
     r = cfg.ball_radius_m
     a = finite_vector("aim", aim, 3)
+    positive_float_parameter("ball_mass_kg", ball_mass_kg, zero_allowed=True)
+    positive_float_parameter("drag_per_m", drag_per_m, zero_allowed=True)
+    if response_restitution is not None:
+        positive_float_parameter("response_restitution", response_restitution)
     contact = np.array([state.contact_xy_m[0], state.contact_xy_m[1], r])
     v_in = np.asarray(state.incoming_velocity_mps, dtype=float)
     inverse = InverseBallistics(landing_height_m=r)
