@@ -129,6 +129,9 @@ def test_envs_replays_a_runner_seed(ideal_env: PaddleAimEnv) -> None:
         "ideal", ideal.version, ideal.parameter_hash())
     again, _ = ideal_env.reset(seed=2, options={"world_seed": 5})
     assert np.array_equal(obs, again)
+    for bad in ("world_seed", [], 5):  # a string was read as a set of unknown keys
+        with pytest.raises(TypeError, match="reset options must be a dict"):
+            ideal_env.reset(seed=0, options=bad)
 
 
 def test_envs_observation_is_the_robots_own_knowledge(ideal_env: PaddleAimEnv) -> None:
@@ -464,6 +467,13 @@ def test_envs_impossible_targets_are_refused_when_made() -> None:
         PaddleAimEnv("ideal", target=(0.0, 0.0, -1.0))
     with pytest.raises(ValueError, match="landing point .x, y. must lie on the paddle"):
         PaddleAimEnv("ideal", target=(5.0, 5.0, 1.0))
+    # The world's paddle, not the nominal one: on a 0.2 m paddle x = 0.15 m lands off it.
+    from juggler.world.params import load_world
+
+    small = load_world("ideal").with_value("paddle.size_m", 0.2)
+    with pytest.raises(ValueError, match=r"\|x\| and \|y\| <= 0.1 m"):
+        PaddleAimEnv(small, target=(0.15, 0.0, 1.0))
+    assert PaddleAimEnv("ideal", target=(0.15, 0.0, 1.0)).target[0] == 0.15
 
 
 def test_envs_render_without_opengl_raises_one_clear_error_every_time(monkeypatch) -> None:

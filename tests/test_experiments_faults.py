@@ -83,6 +83,22 @@ def test_faults_add_up_and_go_to_json() -> None:
     assert total["refused_causes"] == {"too late to swing (# s left)": 2}
 
 
+def test_faults_a_ball_the_robot_never_sees_enough_of_is_a_run_with_no_hit_planned() -> None:
+    """Cameras at 2 frames a second give the robot too few frames of the drop to plan a
+    first hit: 0 hits, and the run counts as unplanned (a clean run's count is 0, above);
+    the command line says why."""
+    args = ["juggle", "--world", "ideal", "--set", "cameras.frame_rate_hz=2", "--runs", "1",
+            "--max-hits", "3", "--jobs", "1"]
+    summary = json.loads(CliRunner().invoke(main, [*args, "--json"]).stdout)
+    assert summary["runs"][0]["hits"] == 0
+    assert summary["faults"]["unplanned_runs"] == 1
+    text = CliRunner().invoke(main, args)
+    assert text.exit_code == 0, text.output
+    assert "runs with no hit planned 1" in text.output
+    assert "never saw enough of the dropped ball" in text.output
+    assert (Faults(unplanned_runs=1) + Faults(unplanned_runs=2)).to_dict()["unplanned_runs"] == 3
+
+
 def test_soak_cli_counts_and_is_the_same_for_any_jobs() -> None:
     args = ["soak", "--world", "lab1989", "--hits", "40", "--seed", "1", "--json"]
     one = CliRunner().invoke(main, [*args, "--jobs", "1"])
@@ -155,6 +171,10 @@ def test_soak_max_hits_is_the_cap_of_a_run_and_the_table_names_the_learner() -> 
     assert summary["hits"] == 15  # the last run counted whole, past --hits
     text = " ".join(CliRunner().invoke(main, args).stdout.split())
     assert text.startswith("soak: ideal v3, learner none, 15 hits in 3 runs")
+    assert "capped at 5," in text and "lowered" not in text
+    lowered = CliRunner().invoke(main, ["soak", "--world", "ideal", "--hits", "3",
+                                        "--max-hits", "5", "--jobs", "1"]).stdout
+    assert "capped at 3 (--max-hits lowered to --hits)" in " ".join(lowered.split())
 
 
 def test_floor_table_gives_the_faults_its_json_has() -> None:

@@ -201,3 +201,27 @@ def test_flight_steps_skip_collision_detection_with_the_same_numbers() -> None:
                                                          checking.truth.impacts]
     # the model's own option is restored on return, for code that steps it itself
     assert skipping.model.opt.disableflags == skipping.physics.fine_disableflags
+
+
+@pytest.mark.parametrize("period_s", [0.008, 0.01])
+def test_adaptive_step_at_long_control_periods_bounces_as_the_fixed_step(period_s) -> None:
+    """At control periods of 8-10 ms a flight tick closes up to ~90 mm: the fine zone widens
+    with the period (``fine_gap_m``), so that the ball is never carried into the paddle by a
+    flight tick, which looks for no contact. With a fixed 30 mm gap, 10 drops of seed 0 lost
+    3 bounces at 10 ms, and at 8 ms bounced with a restitution of 0.804 (std 0.050) against
+    the fixed step's 0.787 (0.005). Now: 0.788 (0.003) at both, no drop lost."""
+    from juggler.experiments.drop import drop_test
+    from juggler.world.lab import FINE_GAP_M, fine_gap_m
+
+    assert fine_gap_m(0.001) == FINE_GAP_M == fine_gap_m(0.0002)
+    assert fine_gap_m(period_s) == pytest.approx(FINE_GAP_M * period_s / 0.001)
+    drops = {}
+    for mode in ("fixed", "adaptive"):
+        world = _world("lab1989", mode, control_period_s=period_s)
+        world = dataclasses.replace(world, cameras=dataclasses.replace(world.cameras,
+                                                                       frame_rate_hz=100.0))
+        drops[mode] = drop_test(world, drops=10, seed=0)
+    assert drops["fixed"].lost_drops == drops["adaptive"].lost_drops == 0
+    fixed, adaptive = drops["fixed"].summary(), drops["adaptive"].summary()
+    assert adaptive["restitution_mean"] == pytest.approx(fixed["restitution_mean"], rel=0.005)
+    assert adaptive["restitution_std"] < 0.01

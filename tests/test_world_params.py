@@ -194,8 +194,9 @@ def test_params_construction_checks_like_the_loader(section: str, key: str, toml
 def test_params_construction_checks_across_fields() -> None:
     """Limits that depend on another parameter are checked on construction too, with the
     loader's messages."""
-    with pytest.raises(WorldParameterError, match=r"^\[paddle\] restitution_edge_loss = 0.3: "
-                       r"expected at most \(restitution - 0.3\) / 2 = 0.2, so"):
+    with pytest.raises(WorldParameterError, match=r"^\[paddle\] restitution_edge_loss = 0.3 "
+                       r"with restitution = 0.7: expected at most \(restitution - 0.3\) / 2 = "
+                       r"0.2, so"):
         PaddleParams(restitution=0.7, restitution_edge_loss=0.3)
     with pytest.raises(WorldParameterError, match=r"^\[simulation\] control_period_s = 0.001: "
                        r"expected a whole multiple of timestep_s = 0.0003$"):

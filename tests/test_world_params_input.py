@@ -15,6 +15,7 @@ from juggler.cli import main
 from juggler.world.params import (
     BUILTIN_WORLDS,
     WorldFileError,
+    WorldParameterError,
     apply_settings,
     load_world,
 )
@@ -225,3 +226,37 @@ def test_setting_misspelling_gets_a_suggestion(case: str, setting: str,
         apply_settings(load_world("lab1989"), ["ball.zzz=1" if case != "section" else
                                                "qqqq.mass_kg=1"])
     assert "did you mean" not in str(info.value)
+
+
+def test_numpy_numbers_are_world_values_as_python_numbers_are() -> None:
+    """A sweep built with numpy (np.linspace, np.int64 counts, arrays for vectors) sets
+    worlds as lists and floats do: the same values, the same parameter hash."""
+    import numpy as np
+
+    lab = load_world("lab1989")
+    assert lab.with_value("cameras.resolution_px", np.int64(64)) == \
+        lab.with_value("cameras.resolution_px", 64)
+    assert type(lab.with_value("cameras.resolution_px", np.int64(64)).cameras.resolution_px) \
+        is int
+    swept = lab.with_value("ball.mass_kg", np.linspace(0.05, 0.07, 3)[2])
+    assert swept.parameter_hash() == lab.with_value("ball.mass_kg", 0.07).parameter_hash()
+    assert lab.with_value("release.position_m", np.array([0.01, 0.0])).release.position_m == \
+        (0.01, 0.0)
+    with pytest.raises(WorldParameterError, match="expected an integer"):
+        lab.with_value("cameras.resolution_px", np.float64(64.0))
+    with pytest.raises(WorldParameterError, match="expected a number"):
+        lab.with_value("ball.mass_kg", np.bool_(True))
+
+
+@pytest.mark.parametrize(("key", "message"), [
+    ("ball.nosuch", r"parameter 'ball.nosuch': \[ball\] unknown key 'nosuch'"),
+    ("ballmass", r"parameter 'ballmass': expected 'section.key'"),
+    ("nosuch.x", r"parameter 'nosuch.x': unknown section 'nosuch'"),
+    ("ball.mass_kg.x", r"expected 'section.key'"),
+])
+def test_a_bad_parameter_key_in_the_api_is_named(key, message) -> None:
+    lab = load_world("lab1989")
+    with pytest.raises(WorldParameterError, match=message):
+        lab.with_value(key, 1.0)
+    with pytest.raises(WorldParameterError, match=message):
+        lab.value(key)

@@ -669,7 +669,12 @@ def _print_faults(out: Console, f: dict[str, Any]) -> None:
     """A run's (or runs') faults (``Faults.to_dict()``), then the refused hits by cause."""
     out.print(f"faults: nan {f['nan']}, instability {f['instability']}, contact buffer "
               f"full {f['contact_full']}, tunnelling {f['tunnelling']}, torque saturation "
-              f"{f['torque_saturation']} ticks, refused hits {f['refused_hits']}")
+              f"{f['torque_saturation']} ticks, refused hits {f['refused_hits']}, runs with "
+              f"no hit planned {f['unplanned_runs']}")
+    if f["unplanned_runs"]:
+        out.print("no hit planned: the robot never saw enough of the dropped ball's fall to "
+                  "plan a first hit (see cameras.frame_rate_hz and cameras.field_of_view_m "
+                  "against release.height_m: juggler params)")
     causes = f["refused_causes"]
     if any("#" in cause for cause in causes):
         out.print("refused hits by cause (# stands for a measured value, which varies from hit "
@@ -1268,6 +1273,7 @@ def soak(world: str, settings: tuple[str, ...], learner_spec: str,
     ci = _interval(lengths.ci95, lengths.runs, prefix="95 % CI ")
     out.print(f"hits per run: mean {lengths.mean:.2f}{ci}, {lengths.capped_runs} of "
               f"{_runs(lengths.runs)} capped at {lengths.max_hits}"
+              + (" (--max-hits lowered to --hits)" if lengths.max_hits < max_hits else "")
               + (", so the mean is a lower bound" if lengths.capped_runs else ""))
     _print_faults(out, f.to_dict())
     if not result.reached_goal:

@@ -28,14 +28,21 @@ TASK_VECTOR = "(x_m, y_m, apex_z_m)"
 """Layout of target, aim and result, as error messages and docstrings name it."""
 
 
-def checked_target(target: ArrayLike, what: str = "The 'target' parameter") -> np.ndarray:
+def checked_target(target: ArrayLike, what: str = "The 'target' parameter", *,
+                   paddle_size_m: float = geometry.PADDLE_SIZE_M) -> np.ndarray:
     """``target`` as a new float array (3,), or ``ValueError`` naming ``what`` unless it is a
-    task the paddle can serve: three finite numbers, the landing point on the (nominal,
-    square) paddle, |x|, |y| <= PADDLE_SIZE_M / 2, and the apex of the ball's centre above a
-    ball resting on it, z > BALL_DIAMETER_M / 2 (m). Otherwise every swing would be refused
-    or every ball land off the paddle."""
+    task the paddle can serve: three finite numbers, the landing point on the square paddle
+    of side ``paddle_size_m`` (the nominal one's, unless a world's is given), |x|, |y| <=
+    paddle_size_m / 2, and the apex of the ball's centre above a ball resting on it, z >
+    BALL_DIAMETER_M / 2 (m). Otherwise every swing would be refused or every ball land off
+    the paddle.
+
+    The apex has no upper bound here: how high the arm can send the ball depends on the
+    world and the incoming ball (on ``ideal``, targets of 1.5 and 2.0 m are served, and at
+    2.5 m the second hit is refused by joint 3's acceleration limit); beyond it every swing
+    is refused, each with its reason in its plan's note."""
     array = finite_vector(what, target, 3, TASK_VECTOR)
-    half = 0.5 * geometry.PADDLE_SIZE_M
+    half = 0.5 * paddle_size_m
     if max(abs(array[0]), abs(array[1])) > half:
         raise ValueError(f"{what} {array.tolist()}: the landing point (x, y) must lie on the "
                          f"paddle, |x| and |y| <= {half:g} m")

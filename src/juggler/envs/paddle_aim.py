@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 import numbers
+from collections.abc import Mapping
 from typing import Any, ClassVar
 
 import gymnasium
@@ -194,7 +195,7 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.hit_bonus = float(hit_bonus)
         self.error_cap = positive_float_parameter("error_cap", error_cap)
         self.error_scale_m = scale
-        self.target = task.checked_target(target)
+        self.target = task.checked_target(target, paddle_size_m=self.params.paddle.size_m)
         self.width = int_parameter("width", width, minimum=1, maximum=MAX_FRAME_PX)
         self.height = int_parameter("height", height, minimum=1, maximum=MAX_FRAME_PX)
 
@@ -227,7 +228,11 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
               options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
         """Drop the ball and watch until hit 1 is due; its observation and the world seed."""
         super().reset(seed=seed)
-        options = options or {}
+        if options is None:
+            options = {}
+        if not isinstance(options, Mapping):
+            raise TypeError(f"reset options must be a dict (or None), e.g. {{'world_seed': 3}}. "
+                            f"Got {options!r} instead.")
         unknown = set(options) - {"world_seed"}
         if unknown:
             raise ValueError(f"reset options: unknown key(s) {sorted(unknown)}: expected "
@@ -243,7 +248,9 @@ class PaddleAimEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         seen = self.episode.next_hit()
         if seen is None:  # the drop never came due: the world is broken, not the policy
             raise RuntimeError(f"world {self.params.name!r}, world seed {world_seed}: the "
-                               "dropped ball never came due for a first hit")
+                               "dropped ball never came due for a first hit (the robot saw "
+                               "too little of its fall: see cameras.frame_rate_hz and "
+                               "cameras.field_of_view_m against release.height_m)")
         self.episode.take_measured()  # nothing is measured before the first hit
         self._state = seen.state
         # What ran, as every output of juggler records it: the env's id stays, while a

@@ -252,7 +252,9 @@ class Faults:
     ``refused_hits`` the hits the robot did not swing at (a plan beyond the joints' limits,
     too late to swing, an aim the models have no answer for), counted by cause in
     ``refused_causes`` (the robot's note with its measured numbers masked as ``#``; joint
-    numbers and limits stay).
+    numbers and limits stay); ``unplanned_runs`` the runs in which the robot planned no hit at
+    all (it never saw enough of the dropped ball to come to a first hit: too few frames of
+    the fall for its fit, or the ball out of the cameras' view).
     """
 
     nan: int = 0
@@ -262,6 +264,7 @@ class Faults:
     torque_saturation: int = 0
     refused_hits: int = 0
     refused_causes: tuple[tuple[str, int], ...] = ()
+    unplanned_runs: int = 0
 
     @classmethod
     def of(cls, *, refused: Iterable[str] = (), **counts: int) -> Faults:
@@ -281,14 +284,16 @@ class Faults:
                       tunnelling=self.tunnelling + other.tunnelling,
                       torque_saturation=self.torque_saturation + other.torque_saturation,
                       refused_hits=self.refused_hits + other.refused_hits,
-                      refused_causes=tuple(sorted(causes.items())))
+                      refused_causes=tuple(sorted(causes.items())),
+                      unplanned_runs=self.unplanned_runs + other.unplanned_runs)
 
     def to_dict(self) -> dict[str, Any]:
         return {"nan": self.nan, "instability": self.instability,
                 "contact_full": self.contact_full, "tunnelling": self.tunnelling,
                 "torque_saturation": self.torque_saturation,
                 "refused_hits": self.refused_hits,
-                "refused_causes": dict(self.refused_causes)}
+                "refused_causes": dict(self.refused_causes),
+                "unplanned_runs": self.unplanned_runs}
 
 
 @dataclass(frozen=True)

@@ -321,13 +321,15 @@ class Episode:
 
     def faults(self, rows: tuple[HitResult, ...]) -> Faults:
         """What went wrong in this run: the world's physics faults, the ball going through
-        the paddle, and the hits the robot refused or could not plan (by cause)."""
+        the paddle, the hits the robot refused or could not plan (by cause), and whether it
+        planned none at all."""
         physics = self.lab.faults()
         return Faults.of(nan=physics["nan"], instability=physics["instability"],
                          contact_full=physics["contact_full"],
                          torque_saturation=physics["torque_saturation_ticks"],
                          tunnelling=self.referee.tunnelling,
-                         refused=[row.note for row in rows if not row.executed])
+                         refused=[row.note for row in rows if not row.executed],
+                         unplanned_runs=int(not self.robot.hits))
 
     def _rows(self, ks: range, successful_hits: int) -> list[HitResult]:
         """Hits ``ks`` (from 0) beside ground truth; hit k succeeded if it is among the first

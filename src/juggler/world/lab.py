@@ -15,13 +15,13 @@ MuJoCo model and answers every geometric query; ``lab.surface``
 keeps the servo schedule, the solenoid and the hot loop that ties them together.
 
 The hot loop's physics step is adaptive by default (``simulation.step_mode``): the world's
-fine implicitfast step only while the ball touches the paddle or is within FINE_GAP_M of it,
-and one RK4 step per control tick (longer while the servo references are held) in free
-flight. Measured on lab1989: a 0.84 s flight within 0.0001 mm of a converged reference (the
-fixed 0.2 ms step: 0.8 mm), the bounce's restitution unchanged (-0.04 % averaged over the
-touch's phase), servo angles at the hit within 0.11 mrad of the fixed step's; in ``juggler
-bench``'s long runs 2.8 % of the ticks are fine, and they cost ~2.8x less CPU than with
-``--set simulation.step_mode=fixed``.
+fine implicitfast step only while the ball touches the paddle or is within FINE_GAP_M of it
+(wider at control periods over 1 ms), and one RK4 step per control tick (longer while the
+servo references are held) in free flight. Measured on lab1989: a 0.84 s flight within
+0.0001 mm of a converged reference (the fixed 0.2 ms step: 0.8 mm), the bounce's restitution
+unchanged (-0.04 % averaged over the touch's phase), servo angles at the hit within 0.11 mrad
+of the fixed step's; in ``juggler bench``'s long runs 2.8 % of the ticks are fine, and they
+cost ~2.8x less CPU than with ``--set simulation.step_mode=fixed``.
 
 Randomness: ``reset(seed)`` spawns independent generators (``numpy.random.SeedSequence``) for
 the solenoid, the impacts and each camera's sensor noise, so the same seed gives the same
@@ -78,10 +78,22 @@ a ball falling from a 1 m apex crosses it only ~0.06 s before the touch, so the 
 bookkeeping stays off for most of each flight."""
 FINE_GAP_M = 0.03
 """In the adaptive step, the ball is stepped finely once its surface is closer than this to the
-paddle's contact plane (and while it touches). One flight tick (1 ms) closes at most ~10 mm:
-a falling ball at 6 m/s, the paddle rising at up to ~3 m/s, and the paddle's pose as MuJoCo
-last computed it a step old. 30 mm keeps every touch at least two ticks inside the fine
-zone, where contacts are stepped exactly as in the fixed-step world."""
+paddle's contact plane (and while it touches), at a control period of FINE_GAP_PERIOD_S or
+less; a longer period widens the gap in proportion (:func:`fine_gap_m`). One flight tick
+(1 ms) closes at most ~10 mm: a falling ball at 6 m/s, the paddle rising at up to ~3 m/s, and
+the paddle's pose as MuJoCo last computed it a step old. 30 mm keeps every touch at least two
+ticks inside the fine zone, where contacts are stepped exactly as in the fixed-step world."""
+FINE_GAP_PERIOD_S = 0.001
+"""The control period FINE_GAP_M is sized for (s)."""
+
+
+def fine_gap_m(control_period_s: float) -> float:
+    """The adaptive step's fine-zone gap (m): FINE_GAP_M, times ``control_period_s /
+    FINE_GAP_PERIOD_S`` for a period longer than that. A flight tick's closing distance grows
+    with its length, and a flight tick looks for no contact: at 10 ms ticks a fixed 30 mm let
+    the ball pass into the paddle unseen within one tick (3 drops of 10 lost, and a bounce
+    with e = 0.98 at 8 ms)."""
+    return FINE_GAP_M * max(1.0, control_period_s / FINE_GAP_PERIOD_S)
 HELD_STEP_MAX_S = 0.008
 """Longest flight step of the adaptive step while the servo references are held. The stiffest
 motion then is joint 2's servo (kp 400 N m/rad, kv 8 N m s/rad on ~0.04 kg m^2: both
@@ -110,6 +122,7 @@ class Lab:
                                     / params.simulation.timestep_s)
         """Fine physics steps per control tick (every tick of a fixed-step world)."""
         self.adaptive = params.simulation.step_mode == "adaptive"
+        self._fine_gap_m = fine_gap_m(params.simulation.control_period_s)
         self._held_step_max_ticks = max(1, math.floor(
             HELD_STEP_MAX_S / params.simulation.control_period_s + WHOLE_NUMBER_TOLERANCE))
         self.control_period_s = params.simulation.control_period_s
@@ -225,7 +238,7 @@ class Lab:
 
         The adaptive step (``simulation.step_mode = "adaptive"``): a tick is a *fine* tick,
         ``steps_per_tick`` implicitfast steps of ``simulation.timestep_s``, while the ball
-        touches the paddle or its gap to the contact plane is below FINE_GAP_M
+        touches the paddle or its gap to the contact plane is below :func:`fine_gap_m`
         (:meth:`Physics.ball_gap_m`), and otherwise a *flight* tick, one step of one control
         period with ``simulation.flight_integrator``. While the servo references are held
         (before a schedule starts or after its last row) and the ball is above NEAR_PADDLE_M,
@@ -252,7 +265,7 @@ class Lab:
         fine_flags, flight_flags = physics.fine_disableflags, physics.flight_disableflags
         held_max = self._held_step_max_ticks
         gap_of = physics.ball_gap_m
-        fine_gap = FINE_GAP_M
+        fine_gap = self._fine_gap_m
         fine_ticks = 0
         if flight:
             physics.use_flight_step()

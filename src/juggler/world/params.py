@@ -38,6 +38,7 @@ import difflib
 import hashlib
 import json
 import math
+import numbers
 import re
 import tomllib
 from collections.abc import Iterator, Sequence
@@ -45,6 +46,8 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 from juggler import geometry
 from juggler.validation import finite_vector, int_parameter
@@ -149,18 +152,18 @@ def _checked_value(section: str, f: dataclasses.Field, value: Any) -> Any:
         if (low is not None and x < low) or (high is not None and x > high):
             raise fail(f"a value in [{low}, {high}]{unit}")
 
-    def is_number(x: Any) -> bool:
-        return not isinstance(x, bool) and isinstance(x, int | float)
+    def is_number(x: Any) -> bool:  # numpy's numbers too (a sweep's np.linspace)
+        return not isinstance(x, bool | np.bool_) and isinstance(x, numbers.Real)
 
     if meta.get("rows"):
         n, most = meta["length"], meta["rows"]
         lows, highs = meta["low"], meta["high"]
         expected = f"a list of at most {most} lists of {n} numbers{unit}"
-        if not isinstance(value, list | tuple) or len(value) > most:
+        if not isinstance(value, list | tuple | np.ndarray) or len(value) > most:
             raise fail(expected)
         checked = []
         for row in value:
-            if (not isinstance(row, list | tuple) or len(row) != n
+            if (not isinstance(row, list | tuple | np.ndarray) or len(row) != n
                     or not all(is_number(x) for x in row)):
                 raise fail(expected)
             if not all(math.isfinite(x) for x in row):
@@ -178,7 +181,7 @@ def _checked_value(section: str, f: dataclasses.Field, value: Any) -> Any:
         return value
     if meta.get("length"):
         n = meta["length"]
-        if not isinstance(value, list | tuple) or len(value) != n:
+        if not isinstance(value, list | tuple | np.ndarray) or len(value) != n:
             raise fail(f"a list of {n} numbers{unit}")
         if not all(is_number(x) for x in value):
             raise fail("a number" + unit)
@@ -192,7 +195,7 @@ def _checked_value(section: str, f: dataclasses.Field, value: Any) -> Any:
     integer = f.type in ("int", int)
     if not is_number(value):
         raise fail("an integer" if integer else "a number" + unit)
-    if integer and not isinstance(value, int):
+    if integer and not isinstance(value, numbers.Integral):
         raise fail("an integer")
     if not math.isfinite(value):
         raise fail("a finite number")
@@ -315,9 +318,10 @@ class PaddleParams(_Section):
         low = RESTITUTION_RANGE[0]
         if self.restitution - 2.0 * self.restitution_edge_loss < low:
             raise WorldParameterError(
-                f"[paddle] restitution_edge_loss = {self.restitution_edge_loss!r}: "
-                f"expected at most (restitution - {low}) / 2 = "
-                f"{(self.restitution - low) / 2:.3g}, so that the corners still bounce")
+                f"[paddle] restitution_edge_loss = {self.restitution_edge_loss!r} with "
+                f"restitution = {self.restitution!r}: expected at most (restitution - {low}) "
+                f"/ 2 = {(self.restitution - low) / 2:.3g}, so that the corners still bounce "
+                "(lower restitution_edge_loss or raise restitution)")
 
 
 @dataclass(frozen=True)
@@ -510,12 +514,12 @@ class WorldParams:
 
     def value(self, key: str) -> Any:
         """The parameter ``"section.key"`` (as ``juggler params`` lists it)."""
-        section, name = key.split(".")
+        section, name = _parameter_key(key)
         return getattr(getattr(self, section), name)
 
     def with_value(self, key: str, value: Any, *, name: str | None = None) -> WorldParams:
         """A copy with parameter ``"section.key"`` set to ``value`` (checked), and renamed."""
-        section, field_name = key.split(".")
+        section, field_name = _parameter_key(key)
         changed = dataclasses.replace(getattr(self, section), **{field_name: value})
         return dataclasses.replace(self, name=self.name if name is None else name,
                                    **{section: changed})
@@ -551,6 +555,21 @@ def _did_you_mean(word: str, choices: Sequence[str]) -> str:
     """``"; did you mean 'x'?"`` for the choice closest to a misspelled ``word``, or ``""``."""
     close = difflib.get_close_matches(word, list(choices), n=1)
     return f"; did you mean {close[0]!r}?" if close else ""
+
+
+def _parameter_key(key: Any) -> tuple[str, str]:
+    """``"section.key"`` split in two, or a :class:`WorldFileError` naming what is wrong (not
+    a string of two names, an unknown section, an unknown key)."""
+    parts = key.split(".") if isinstance(key, str) else []
+    if len(parts) != 2:
+        raise WorldFileError(f"parameter {key!r}: expected 'section.key', e.g. 'ball.mass_kg'")
+    section, name = parts
+    source = f"parameter {key!r}"
+    if section not in SECTIONS:
+        raise _unknown_section(section, source, top_level=False)
+    if name not in {f.name for f in dataclasses.fields(SECTIONS[section])}:
+        raise _unknown_key(section, name, source)
+    return section, name
 
 
 def _unknown_section(section: str, source: str, *, top_level: bool) -> WorldFileError:

@@ -89,7 +89,7 @@ class Physics(BoundViews):
         self.flight_disableflags = self.fine_disableflags | int(
             mujoco.mjtDisableBit.mjDSBL_CONTACT)
         """A flight step skips collision detection: the ball is then farther from the paddle
-        than it can close in one step (``juggler.world.lab.FINE_GAP_M``), so it would find
+        than it can close in one step (``juggler.world.lab.fine_gap_m``), so it would find
         no contact, and MuJoCo's collision pass is ~6 % of a step (4 of them per RK4 step).
         With no contact either way, the step's numbers are the same to the bit."""
 
