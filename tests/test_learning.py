@@ -224,6 +224,14 @@ def test_by_hit_index_routes_first_hit_and_later_hits_to_their_learners() -> Non
     np.testing.assert_allclose(composite.propose_aim(TARGET, _state(3)), [0.0, -0.4, 1.0])
 
 
+def test_by_hit_index_takes_learners_by_name_as_the_command_line_does() -> None:
+    composite = ByHitIndex(first="constant", rest="none")
+    assert type(composite.first) is ConstantCorrectionLearner
+    assert type(composite.rest).__name__ == "NoLearner"
+    with pytest.raises(LearnerSpecError, match="Unknown learner 'nosuch'"):
+        ByHitIndex(first="nosuch")
+
+
 def test_by_hit_index_fit_splits_records_by_hit_index() -> None:
     first, rest = ConstantCorrectionLearner(), PolynomialStateLearner()
     records = _spread_records(10)  # hit indices 1..10

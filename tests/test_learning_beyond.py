@@ -365,6 +365,11 @@ def test_features_are_checked() -> None:
     assert F.check_features(["x", "vz"], "lwr") == ["x", "vz"]
     with pytest.raises(ValueError, match="'features' parameter of lwr must be 'auto'"):
         F.check_features(["x", "speed"], "lwr")
+    assert F.check_features(("x", "vz"), "lwr") == ["x", "vz"]
+    # None was a TypeError from inside; a set has no fixed order from one process to the next.
+    for bad in (None, {"x", "vz"}, 3, [1, 2]):
+        with pytest.raises(ValueError, match="'features' parameter of lwr must be 'auto'"):
+            F.check_features(bad, "lwr")
     z = F.state_matrix([HitState(1, (0.1, -0.2), (0.3, 0.0, -5.0))])
     np.testing.assert_allclose(z, [[1.0, -2.0, 1.0, 0.0, -1.0, 1.0]])
     assert F.quadratic_terms(np.ones((4, 2)), ["x", "first"]).shape == (4, 5)

@@ -76,9 +76,10 @@ def check_features(features: str | Sequence[str], owner: str) -> str | list[str]
         if features == "auto":
             return "auto"
         features = [features]
-    names = list(features)
-    unknown = [name for name in names if name not in CANDIDATES]
-    if unknown or len(set(names)) != len(names) or not all(isinstance(n, str) for n in names):
+    # A list or tuple: a set's order of iteration would change from one process to the next.
+    names = list(features) if isinstance(features, Sequence) else None
+    if (names is None or not all(isinstance(n, str) for n in names)
+            or any(name not in CANDIDATES for name in names) or len(set(names)) != len(names)):
         raise ValueError(
             f"The 'features' parameter of {owner} must be 'auto' or a list of distinct names "
             f"from {list(CANDIDATES)}. Got {features!r} instead.")

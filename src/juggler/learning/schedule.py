@@ -32,18 +32,23 @@ class ByHitIndex(Learner):
     Parameters
     ----------
     first
-        Learner for the first hit of the dropped ball; default ``NoLearner()``. (By name, as
-        the command line's ``--param first=constant``, through ``make_learner``.)
+        Learner for the first hit of the dropped ball, or its registered name (as the
+        command line's ``--param first=constant``); default ``NoLearner()``.
     rest
-        Learner for hits 2, 3, ...; default ``NoLearner()``.
+        Learner for hits 2, 3, ..., or its registered name; default ``NoLearner()``.
     """
 
     name: ClassVar[str] = "by_hit_index"
 
-    def __init__(self, first: Learner | None = None, rest: Learner | None = None) -> None:
+    def __init__(self, first: Learner | str | None = None,
+                 rest: Learner | str | None = None) -> None:
         learners = []
         for label, learner in (("first", first), ("rest", rest)):
             learner = NoLearner() if learner is None else learner
+            if isinstance(learner, str):  # a registered name, as SweetSpotLearner's base
+                from juggler.learning.registry import make_learner  # the registry imports us
+
+                learner = make_learner(learner)
             if not isinstance(learner, Learner):
                 raise TypeError(
                     f"The {label!r} parameter must be a Learner. "
