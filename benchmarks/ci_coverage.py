@@ -5,7 +5,8 @@ chance), skewed and, at a cap, censored. This draws ``--repeats`` samples of ``n
 run lengths of mean ``--mean`` (capped at ``--cap`` if given), computes the interval
 ``juggler.experiments.results.mean_confidence_interval`` gives for each (Student's t below
 ``T_INTERVAL_BELOW`` values, BCa bootstrap from there on) and, for comparison, both methods
-at every ``n``, and prints the fraction of intervals that contain the true mean (of the capped
+at every ``n`` (below ``T_INTERVAL_BELOW`` the bootstrap called here directly, as juggler
+gives none there), and prints the fraction of intervals that contain the true mean (of the capped
 lengths, where capped). Nominal: 0.95.
 
     python benchmarks/ci_coverage.py --runs 2,3,5,10,20 --repeats 400
@@ -14,12 +15,13 @@ lengths, where capped). Nominal: 0.95.
 from __future__ import annotations
 
 import argparse
+import warnings
 
 import numpy as np
 
 from juggler.experiments.results import (
+    BOOTSTRAP_RESAMPLES,
     T_INTERVAL_BELOW,
-    bootstrap_interval,
     mean_confidence_interval,
     student_t_interval,
 )
@@ -30,6 +32,23 @@ def true_mean(mean: float, cap: int | None) -> float:
     of another hit, E[min(G, c)] = sum_{k=1..c} P(G >= k) = q (1 - q^c) / (1 - q)."""
     q = mean / (1.0 + mean)
     return mean if cap is None else q * (1.0 - q ** cap) / (1.0 - q)
+
+
+def small_sample_bca(hits: np.ndarray, seed: np.random.SeedSequence) -> tuple[float, float]:
+    """The bootstrap's interval of the mean below T_INTERVAL_BELOW values, which juggler's
+    ``bootstrap_interval`` refuses to give: ``scipy.stats.bootstrap`` as it calls it (BCa,
+    else the percentile interval), for the comparison alone."""
+    from scipy.stats import bootstrap
+
+    for method in ("BCa", "percentile"):
+        with warnings.catch_warnings(), np.errstate(divide="ignore", invalid="ignore"):
+            warnings.simplefilter("ignore")
+            interval = bootstrap((hits,), np.mean, confidence_level=0.95,
+                                 n_resamples=BOOTSTRAP_RESAMPLES, method=method,
+                                 rng=np.random.default_rng(seed)).confidence_interval
+        if np.isfinite(interval.low) and np.isfinite(interval.high):
+            break
+    return float(interval.low), float(interval.high)
 
 
 def main() -> None:
@@ -59,8 +78,7 @@ def main() -> None:
                          "t": student_t_interval(hits.astype(float), confidence=0.95)}
             intervals["bca"] = (intervals["used"] if n >= T_INTERVAL_BELOW else
                                 None if np.all(hits == hits[0]) else
-                                bootstrap_interval((hits.astype(float),), np.mean, seed=seed,
-                                                   confidence=0.95))
+                                small_sample_bca(hits.astype(float), seed))
             if np.all(hits == hits[0]):  # every method: the value itself
                 intervals["bca"] = intervals["t"] = (float(hits[0]), float(hits[0]))
             for name, ci in intervals.items():

@@ -30,11 +30,13 @@ import argparse
 import math
 import time
 
-import gymnasium as gym
-import numpy as np
+# juggler first: importing it pins NumPy's kernels before NumPy loads (the README's Python
+# API), so the example computes the command line's numbers on any x86-64 CPU.
+from juggler.envs import ENV_ID  # isort: skip
+from juggler.experiments.results import run_length_stats  # isort: skip
 
-from juggler.envs import ENV_ID
-from juggler.experiments.results import run_length_stats
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
 
 PADDLE_HALF_SIDE_M = 0.23
 """Scales the contact point to about [-1, 1] on the paddle, so W's entries are in metres."""

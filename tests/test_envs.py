@@ -500,3 +500,22 @@ def test_envs_render_without_opengl_raises_one_clear_error_every_time(monkeypatc
             env.render()
     assert len(probes) == 1
     env.close()
+
+
+@pytest.mark.parametrize(("preset", "expected"), [
+    ({}, "egl"), ({"DISPLAY": ":0"}, "unset"), ({"MUJOCO_GL": "osmesa"}, "osmesa")])
+def test_importing_juggler_names_egl_headless_as_the_command_line_does(preset, expected) -> None:
+    """Without a screen, the Python API picks EGL as ``juggler`` does (videos rendered from
+    the command line, then ``env.render()`` failing in Python, was the trap); a screen or a
+    user's own MUJOCO_GL is left alone."""
+    from juggler.envs import RenderUnavailable  # where the README says it is
+
+    assert issubclass(RenderUnavailable, Exception)
+    env = {k: v for k, v in os.environ.items()
+           if k not in ("DISPLAY", "WAYLAND_DISPLAY", "MUJOCO_GL")}
+    env.update(preset, PYTHONPATH=os.pathsep.join(sys.path))
+    code = "import os, juggler; print(os.environ.get('MUJOCO_GL', 'unset'))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         env=env, timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.strip() == expected

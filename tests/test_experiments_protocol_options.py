@@ -18,6 +18,19 @@ def test_protocol_config_refuses_an_unknown_stage_learner() -> None:
         ProtocolConfig(state_fit_hits="rim")
 
 
+def test_protocol_stages_out_of_order_say_which_stage_comes_first() -> None:
+    """Run alone, a stage that needs an earlier one's finding names it, before any trial
+    (first_hit had run a whole iteration, then failed on a missing attribute)."""
+    protocol = Protocol("lab1989", seed=0, executor=Executor(1))
+    with pytest.raises(RuntimeError, match=r"needs sigma, which bounce_variability\(\) finds"):
+        protocol.first_hit()
+    with pytest.raises(RuntimeError, match=r"needs sigma, which bounce_variability\(\) finds"):
+        protocol.second_hit()
+    with pytest.raises(RuntimeError, match=r"needs first_correction, which first_hit\(\)"):
+        protocol.transfer()
+    assert protocol._hits == []
+
+
 def test_protocol_first_hit_stage_with_newton() -> None:
     """Seed 1: the Newton correction meets the criterion in 2 iterations, the constant
     correction in 3 (measured with the full 200-drop sigma; here 40 drops)."""

@@ -9,10 +9,25 @@ Layout (the halves of the design, see docs/DESIGN.md):
 - ``juggler.cli``         the ``juggler`` command
 """
 
+import os as _os
+
 from juggler import numerics as _numerics
 
 # Before anything imports NumPy: its libraries choose their machine code as they load.
 _numerics.pin()
+
+
+def choose_headless_gl() -> None:
+    """Without a screen (no ``DISPLAY`` or ``WAYLAND_DISPLAY``), name EGL as MuJoCo's OpenGL
+    backend unless ``MUJOCO_GL`` is set: MuJoCo picks it when first imported, and juggler
+    imports it (the world does). Called as juggler loads, so the command line and the Python
+    API (``env.render()``, videos) render headless alike. It only names the backend: nothing
+    needs OpenGL unless it renders."""
+    if not (_os.environ.get("DISPLAY") or _os.environ.get("WAYLAND_DISPLAY")):
+        _os.environ.setdefault("MUJOCO_GL", "egl")
+
+
+choose_headless_gl()
 
 __version__ = "0.1.0"
 

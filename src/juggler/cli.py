@@ -21,6 +21,7 @@ from rich.console import Console
 from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from juggler import choose_headless_gl
 from juggler.progress import LoggedProgress
 from juggler.world.params import (
     DEFAULT_WORLD,
@@ -45,15 +46,6 @@ MAX_HITS = 1_000_000_000
 means; a typo such as 10**20 is refused instead of running until killed."""
 
 
-def _headless_gl() -> None:
-    """MuJoCo picks its OpenGL backend when it is first imported, and any command may import
-    it (the world does): without a screen, choose EGL before that happens. This only names the
-    backend; nothing needs OpenGL unless it renders."""
-    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
-        os.environ.setdefault("MUJOCO_GL", "egl")
-
-
-_headless_gl()
 
 
 class InputError(ValueError):
@@ -907,7 +899,7 @@ def evaluate(store_path: str, settings: tuple[str, ...], runs: int, max_hits: in
 def _rho_text(rho: float | None) -> str:
     from juggler.learning.stability import convergence_text
 
-    return ("none (its update is not an iteration Δaim += G e)" if rho is None
+    return ("has no ρ (its update is not an iteration Δaim += G e)" if rho is None
             else convergence_text(rho))
 
 
@@ -1472,7 +1464,7 @@ def video(world: str, settings: tuple[str, ...], learner_spec: str,
     if out_path.endswith(("/", os.sep)):
         raise InputError(f"--out {out_path!r} names a folder (it ends in /): expected a video "
                          "file name ending in .mp4 or .gif")
-    _headless_gl()
+    choose_headless_gl()  # again: a caller may have cleared it since juggler loaded
     from juggler.experiments.video import check_video_options
 
     def check_options(params: WorldParams) -> None:

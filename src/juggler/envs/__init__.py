@@ -1,10 +1,11 @@
 """Gymnasium environments on the episode runner (needs the ``gym`` extra).
 
 ``juggler/PaddleAim-v0`` (:class:`juggler.envs.paddle_aim.PaddleAimEnv`): one step is one hit,
-the action is the offset of the aim from the task target. Importing this package registers it::
+the action is the offset of the aim from the task target. Importing this package registers it
+(import it before Gymnasium, which loads NumPy: juggler pins NumPy's kernels as it loads)::
 
-    import gymnasium as gym
     import juggler.envs  # noqa: F401  (registers the ids)
+    import gymnasium as gym
 
     env = gym.make("juggler/PaddleAim-v0", world="lab1989")
 
@@ -26,8 +27,9 @@ except ModuleNotFoundError as exc:
 
 from juggler.envs.learner_policy import LearnerPolicy
 from juggler.envs.paddle_aim import PaddleAimEnv
+from juggler.experiments.video import RenderUnavailable
 
-__all__ = ["ENV_ID", "LearnerPolicy", "MAX_EPISODE_STEPS", "PaddleAimEnv"]
+__all__ = ["ENV_ID", "LearnerPolicy", "MAX_EPISODE_STEPS", "PaddleAimEnv", "RenderUnavailable"]
 
 ENV_ID = "juggler/PaddleAim-v0"
 MAX_EPISODE_STEPS = 100

@@ -412,6 +412,46 @@ class Protocol:
         self._transfer_seed = np.random.SeedSequence(seed, spawn_key=(3 + len(CONDITIONS),))
         self._hits: list[ProtocolHit] = []
         self._faults: dict[str, Faults] = {}
+        self._learned: dict[str, np.ndarray] = {}  # what the stages so far have found
+
+    # ------------------------------------------------------------------ what stages hand on
+    _MADE_BY = {"sigma": "bounce_variability", "first_correction": "first_hit",
+                "second_correction": "second_hit"}
+
+    def _handed_on(self, name: str) -> np.ndarray:
+        if name not in self._learned:
+            raise RuntimeError(
+                f"Protocol: this stage needs {name}, which {self._MADE_BY[name]}() finds: call "
+                f"the stages in order (bounce_variability, first_hit, second_hit, transfer, "
+                f"juggling), as run() does")
+        return self._learned[name]
+
+    @property
+    def sigma(self) -> np.ndarray:
+        """The bounce variability's σ (x, y, z), m: the learning stages' criterion."""
+        return self._handed_on("sigma")
+
+    @sigma.setter
+    def sigma(self, value: np.ndarray) -> None:
+        self._learned["sigma"] = value
+
+    @property
+    def first_correction(self) -> np.ndarray:
+        """The first hit's learned correction Δaim, m."""
+        return self._handed_on("first_correction")
+
+    @first_correction.setter
+    def first_correction(self, value: np.ndarray) -> None:
+        self._learned["first_correction"] = value
+
+    @property
+    def second_correction(self) -> np.ndarray:
+        """The second hit's learned correction Δaim, m."""
+        return self._handed_on("second_correction")
+
+    @second_correction.setter
+    def second_correction(self, value: np.ndarray) -> None:
+        self._learned["second_correction"] = value
 
     # ------------------------------------------------------------------ stages
     def bounce_variability(self) -> BounceVariability:
@@ -465,6 +505,7 @@ class Protocol:
     def first_hit(self) -> LearningStage:
         """Constant correction of the first hit, ``first_hit_trials`` drops per iteration."""
         cfg = self.config
+        sigma = self.sigma  # before any trial: the bounce variability must be known
         k = cfg.first_hit_trials
         learner = _stage_learner(cfg.first_hit_learner, trials=k)
         seeds = _children(self._first_seed)
@@ -478,10 +519,10 @@ class Protocol:
             trials += records
             error = _learn_iteration(learner, aim, records, iterations)
             self.progress("first hit", it + 1, cfg.first_hit_max_iterations)
-            if np.all(np.abs(error) < self.sigma):
+            if np.all(np.abs(error) < sigma):
                 break
         self.progress("first hit", len(iterations), len(iterations))
-        stage = dataclasses.replace(_stage(iterations, self.sigma),
+        stage = dataclasses.replace(_stage(iterations, sigma),
                                     learner=cfg.first_hit_learner,
                                     rho=session_rho(learner, trials, state=_nominal_state(1)))
         # The learned aim is the one that met the criterion (the last one tried).
@@ -491,6 +532,7 @@ class Protocol:
     def second_hit(self) -> LearningStage:
         """Constant correction of the second hit, from the first hit's learned aim."""
         cfg = self.config
+        sigma = self.sigma  # before any trial: the bounce variability must be known
         learner = _stage_learner(cfg.first_hit_learner, trials=1,
                                  initial=tuple(float(c) for c in self.first_correction))
         seeds = _children(self._second_seed)
@@ -511,12 +553,12 @@ class Protocol:
             trials += records
             error = _learn_iteration(learner, aim, records, iterations)
             self.progress("second hit", it + 1, cfg.second_hit_max_iterations)
-            if np.all(np.abs(error) < self.sigma):
+            if np.all(np.abs(error) < sigma):
                 if averaging or not cfg.second_hit_single_until_met:
                     break
                 met_single = True
         self.progress("second hit", len(iterations), len(iterations))
-        stage = dataclasses.replace(_stage(iterations, self.sigma),
+        stage = dataclasses.replace(_stage(iterations, sigma),
                                     learner=cfg.first_hit_learner,
                                     rho=session_rho(learner, trials, state=_nominal_state(2)))
         self.second_correction = np.asarray(TARGET) - np.asarray(stage.learned_aim)
