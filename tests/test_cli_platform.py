@@ -706,3 +706,79 @@ def test_options_of_a_stored_learners_command_are_refused_before_it_is_fitted(tm
         assert result.exit_code == 2, result.output
         assert "fitting its learner" not in result.output
         assert result.stderr.strip().startswith(f"juggler: error: {message}"), result.stderr
+
+
+@pytest.mark.parametrize(("command", "blocker", "kind"), [
+    (["compare", "--learners", "none", "--seeds", "0", "--practice-hits", "1", "--runs", "1",
+      "--max-hits", "2", "--no-floor"], "compare.csv", "folder"),
+    (["compare", "--learners", "none", "--seeds", "0", "--practice-hits", "1", "--runs", "1",
+      "--max-hits", "2", "--no-floor"], "stores", "file"),
+    (["curve", "--learners", "polynomial", "--seeds", "0", "--budgets", "7", "--runs", "1",
+      "--max-hits", "2"], "learning_curve.png", "folder"),
+    (["budget", "--drops", "2", "--runs", "2", "--max-hits", "2"], "budget.md", "folder"),
+    (["reproduce", "--drops", "2", "--runs", "1", "--max-hits", "2"], "results.json", "folder"),
+])
+def test_cli_something_in_the_way_of_an_output_is_refused_before_any_work(
+        tmp_path, command, blocker, kind) -> None:
+    """A folder where a result file goes (or a file where the stores go) crashed the command
+    with a traceback when it wrote, after all its work: now one line, at once."""
+    out = tmp_path / "out"
+    out.mkdir()
+    if kind == "folder":
+        (out / blocker).mkdir()
+    else:
+        (out / blocker).write_text("mine")
+    line = assert_one_line_error(CliRunner().invoke(main, [*command, "--jobs", "1", "--out",
+                                                           str(out)]),
+                                 f"--out {out}: {out / blocker} is a {kind}, where this "
+                                 "command")
+    assert "move it away or choose another folder" in line
+    assert sorted(p.name for p in out.iterdir()) == [blocker]  # nothing written, no stores
+
+
+def test_the_api_compare_refuses_a_folder_in_the_way_too(tmp_path) -> None:
+    from juggler.experiments.compare import compare
+    from juggler.experiments.outputs import OutputFolderError
+    from juggler.learning import NoLearner
+
+    (tmp_path / "compare.json").mkdir()
+    with pytest.raises(OutputFolderError, match="compare.json is a folder"):
+        compare([("none", NoLearner())], ["ideal"], seeds=[0], practice_hits=1, runs=1,
+                max_hits=2, out_dir=tmp_path)
+
+
+REFUSER = '''
+import numpy as np
+from juggler.learning.base import Learner
+
+
+class Refuser(Learner):
+    name = "refuser"
+
+    def reset(self):
+        return self
+
+    @property
+    def is_fitted(self):
+        return True
+
+    def update(self, record):
+        return self
+
+    def propose_aim(self, target, state):
+        return np.asarray(target, float) + np.array([0.0, 0.0, 5.0])  # beyond the arm
+'''
+
+
+def test_cli_compare_says_when_a_session_learned_less_than_its_practice(tmp_path) -> None:
+    """The table's title says 'practice 2 hits'; a learner whose every swing is refused
+    learned none of them, which only the Markdown and CSV had said."""
+    (tmp_path / "refuser.py").write_text(REFUSER)
+    result = CliRunner().invoke(main, [
+        "compare", "--learners", f"{tmp_path / 'refuser.py'}:Refuser", "--worlds", "ideal",
+        "--seeds", "0", "--practice-hits", "2", "--runs", "1", "--max-hits", "3",
+        "--no-floor", "--jobs", "1", "--out", str(tmp_path / "out")], env={"COLUMNS": "400"})
+    assert result.exit_code == 0, result.output
+    text = " ".join(result.stdout.split())
+    assert "note: 1 of 1 session learned fewer than the 2 practice hits asked for" in text
+    assert "on ideal, seed 0: 0)" in text

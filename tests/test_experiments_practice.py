@@ -403,6 +403,8 @@ def test_store_leaves_a_file_that_is_not_a_store_as_it_was(tmp_path) -> None:
     ("UPDATE hits SET state_hit_index = NULL WHERE seq = (SELECT min(seq) FROM hits WHERE "
      "learned)", "run 0 hit 1 is not a valid hit (HitState.hit_index must be an int >= 1"),
     ("ALTER TABLE hits DROP COLUMN aim_x_m", "its hits table has no column aim_x_m"),
+    ("UPDATE hits SET result_x_m = NULL WHERE seq = (SELECT min(seq) FROM hits WHERE "
+     "learned)", "run 0 hit 1 is marked learned but has no measured result"),
 ])
 def test_a_store_changed_by_hand_is_refused_in_one_line(uninterrupted, tmp_path, edit: str,
                                                          fragment: str) -> None:
@@ -449,6 +451,20 @@ def test_a_damaged_store_is_refused_in_one_line_by_every_command_that_reads_it(
         line = assert_one_line_error(CliRunner().invoke(main, [*args, "--store", str(copy)]),
                                      f"store {copy}: ")
         assert "restore a copy or delete it" in line, line
+
+
+def test_a_truncated_store_is_called_damaged_and_a_folder_a_folder(uninterrupted,
+                                                                     tmp_path) -> None:
+    """A store cut short (a copy interrupted) was called 'not a juggler store (database disk
+    image is malformed)'; a folder given as a store 'no such file'."""
+    path, _ = uninterrupted
+    cut = tmp_path / "cut.db"
+    cut.write_bytes(path.read_bytes()[:3000])
+    with pytest.raises(StoreError, match=r"cut.db: SQLite says 'database disk image is "
+                                         r"malformed' \(a damaged file"):
+        ExperienceStore.open(cut)
+    with pytest.raises(StoreError, match="is a folder: expected a store file"):
+        ExperienceStore.open(tmp_path)
 
 
 def test_resuming_with_a_smaller_goal_says_it_was_passed_and_practises_nothing(
@@ -756,7 +772,8 @@ def test_evaluate_says_a_session_stopped_at_its_max_runs(lab1989, tmp_path) -> N
                                 env={"COLUMNS": "400"})
     assert result.exit_code == 0, result.output
     assert (f"note: the session learned {summary.hits_learned} of its {HITS}-hit goal (it "
-            "stopped at --max-runs)") in result.stdout
+            "stopped at --max-runs); practise on with juggler practice --resume and a larger "
+            "--max-runs") in result.stdout
 
 
 KILLED_WRITER = """
@@ -860,3 +877,44 @@ def test_user_learner_sessions_repeat_and_name_a_changed_file(lab1989, tmp_path)
     practice(lab1989, make_learner("none"), hits=3, seed=SEED, store_path=tmp_path / "d.db")
     with ExperienceStore.open(tmp_path / "d.db") as store:  # juggler's own: its version says
         assert store.session()["learner_sources"] is None
+
+
+LEARNER_WITH_A_FLOAT = '''
+import numpy as np
+from juggler.learning.base import Learner
+
+
+class Offset(Learner):
+    name = "offset"
+
+    def __init__(self, *, dz: float = 0.0):
+        self.dz = dz
+
+    def reset(self):
+        return self
+
+    @property
+    def is_fitted(self):
+        return True
+
+    def update(self, record):
+        return self
+
+    def propose_aim(self, target, state):
+        return np.asarray(target, float) + np.array([0.0, 0.0, self.dz])
+'''
+
+
+@pytest.mark.parametrize("value", ["nan", "inf"])
+def test_a_learner_parameter_that_is_not_finite_is_refused_before_a_store_is_made(
+        tmp_path, value: str) -> None:
+    """A user learner's NaN parameter made a session that could never be resumed (NaN equals
+    nothing, and the store wrote it as JSON's non-standard NaN): refused up front, in one
+    line, and no store is left behind."""
+    (tmp_path / "offset.py").write_text(LEARNER_WITH_A_FLOAT)
+    store = tmp_path / "s.db"
+    result = CliRunner().invoke(main, ["practice", "--world", "ideal", "--learner",
+                                       f"{tmp_path / 'offset.py'}:Offset", "--param",
+                                       f"dz={value}", "--hits", "3", "--store", str(store)])
+    assert_one_line_error(result, f"parameter dz = {float(value)!r}: a store records")
+    assert not store.exists()

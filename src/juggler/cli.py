@@ -13,7 +13,7 @@ import os
 import signal
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from typing import Any
 
 import click
@@ -70,6 +70,7 @@ def friendly_errors(fn: Callable) -> Callable:
 
     @functools.wraps(fn)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
+        from juggler.experiments.outputs import OutputFolderError
         from juggler.experiments.parallel import ClusterError, WorkerMismatchError
         from juggler.experiments.protocol import ProtocolError
         from juggler.experiments.store import StoreError
@@ -85,7 +86,7 @@ def friendly_errors(fn: Callable) -> Callable:
             _fail(f"{exc}; {said}" if said else str(exc))
         except (WorldParameterError, InputError, ProtocolError, TooFewRecordsError,
                 ContractError, StoreError, LearnerSpecError, OpenGLUnavailableError,
-                ForkedOpenGLError) as exc:
+                ForkedOpenGLError, OutputFolderError) as exc:
             _fail(str(exc))
         except Exception as exc:
             from juggler.learning.registry import learner_fault
@@ -397,10 +398,14 @@ def drop(world: str, settings: tuple[str, ...], height: float | None, drops: int
     Console().print(table)
 
 
-def _writable_folder(path: str, option: str) -> None:
-    """Make the output folder now and check that a file can be written in it, so that a bad
+def _writable_folder(path: str, option: str, files: Iterable[str] = (),
+                     folders: Iterable[str] = ()) -> None:
+    """Make the output folder now and check that a file can be written in it, and that
+    nothing there is in the way of the command's ``files`` and ``folders``, so that a bad
     ``--out`` fails before the run, not after."""
     from pathlib import Path
+
+    from juggler.experiments.outputs import OutputFolderError, check_output_folder
 
     if not path.strip():
         raise InputError(f"{option} {path!r}: expected a folder name")
@@ -412,6 +417,10 @@ def _writable_folder(path: str, option: str) -> None:
         probe.unlink()
     except OSError as exc:
         raise InputError(f"{option} {path}: cannot write there ({exc.strerror or exc})") from None
+    try:
+        check_output_folder(folder, files, folders)
+    except OutputFolderError as exc:
+        raise InputError(f"{option} {path}: {exc}") from None
 
 
 def _seed_list(text: str, seed: int) -> list[int]:
@@ -488,11 +497,12 @@ def reproduce(world: str, settings: tuple[str, ...], seed: int, out_dir: str, dr
         seed_summary,
     )
     from juggler.experiments.report import write_report
+    from juggler.experiments.report.files import FILES as REPORT_FILES
 
     params = _world(world, settings)
     extra_seeds = _seed_list(other_seeds, seed)
     executor = _executor(jobs, scheduler)  # every check before the folder is made
-    _writable_folder(out_dir, "--out")
+    _writable_folder(out_dir, "--out", REPORT_FILES.values())
     config = ProtocolConfig(drops=drops, juggling_runs=runs, max_hits=max_hits,
                             first_hit_learner=first_hit_learner,
                             state_fit_hits=state_fit_hits)
@@ -875,11 +885,11 @@ def evaluate(store_path: str, settings: tuple[str, ...], runs: int, max_hits: in
                                    f"seed {seed}")
     goal = summary["practice_goal"]
     if goal is not None and summary["fitted_on_hits"] < goal:
-        why = ("it stopped at --max-runs" if summary["practice_stopped_at_max_runs"]
-               else "interrupted?")
+        at_max_runs = summary["practice_stopped_at_max_runs"]
+        why = "it stopped at --max-runs" if at_max_runs else "interrupted?"
         Console().print(f"note: the session learned {summary['fitted_on_hits']} of its "
                         f"{goal}-hit goal ({why}); practise on with juggler practice "
-                        "--resume")
+                        "--resume" + (" and a larger --max-runs" if at_max_runs else ""))
     chosen = summary.get("state_variables")
     if chosen is not None:
         error = chosen["cv_error_m2"]
@@ -1048,7 +1058,7 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
                          f"name = ... names its world)")
     seeds = seed_range(seed_text)
     executor = _executor(jobs, scheduler)  # every check before the folder is made
-    _writable_folder(out_dir, "--out")
+    _writable_folder(out_dir, "--out", FILES.values(), folders=("stores",))
     on_interrupt(_sweep_hint(out_dir, scheduler))
     total = (len(learners) + with_floor + with_physical) * len(worlds) * len(seeds)
     with progress_bar("practise + evaluate", total) as bar:
@@ -1082,6 +1092,16 @@ def compare(learner_specs: str, learner_params: tuple[str, ...], world_specs: st
     if any(stats.capped_runs for stats in comparison.pooled.values()):
         Console().print("A row with capped runs has a mean that is a lower bound (a capped "
                         "run would have gone on).")
+    practised = [e for e in comparison.entries if e.store]  # not the floor's or twin's
+    short = [e for e in practised if e.practice_hits < practice_hits]
+    if short:
+        listed = "; ".join(f"{e.learner} on {e.world}, seed {e.seed}: {e.practice_hits}"
+                           for e in short[:5]) + ("; ..." if len(short) > 5 else "")
+        Console().print(f"note: {len(short)} of {counted(len(practised), 'session')} learned "
+                        f"fewer than the {practice_hits} practice hits asked for ({listed}): "
+                        "its practice reached its limit of runs first (default_max_runs: "
+                        "swings refused or missed at once), and it was evaluated as it "
+                        "learned (practice_hits in compare.json and compare.csv)")
     for line in convergence_lines(comparison.entries):
         Console().print(f"{line} (J estimated from each session's records; below 1 the "
                         "iteration converges)")
@@ -1169,6 +1189,7 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
     from pathlib import Path
 
     from juggler.experiments.budget import (
+        FILES,
         TABLE_COLUMNS,
         error_budget,
         footnote,
@@ -1179,7 +1200,7 @@ def budget(world: str, settings: tuple[str, ...], mode: str, drops: int, runs: i
 
     params = _world(world, settings)
     executor = _executor(jobs, scheduler)
-    _writable_folder(out_dir, "--out")
+    _writable_folder(out_dir, "--out", FILES.values())
     with progress_bar("error budget", 1) as bar:
         task: list = []  # added at the first count, which brings the total (a log's line
         # for a task of unknown size would have none)
@@ -1351,7 +1372,7 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
           budget_text: str, runs: int, max_hits: int, jobs: int | None, scheduler: str | None,
           out_dir: str, as_json: bool) -> None:
     """Learning curves: mean hits (95 % CI) against practice hits, one curve per learner."""
-    from juggler.experiments.curve import learning_curves
+    from juggler.experiments.curve import FILES, learning_curves
     from juggler.experiments.results import counted, session_interval_text
 
     learners = _learner_list(learner_specs, learner_params)
@@ -1368,7 +1389,7 @@ def curve(learner_specs: str, learner_params: tuple[str, ...], world: str,
     params = _world(world, settings)
     seeds = seed_range(seed_text)
     executor = _executor(jobs, scheduler)
-    _writable_folder(out_dir, "--out")
+    _writable_folder(out_dir, "--out", FILES.values(), folders=("stores",))
     on_interrupt(_sweep_hint(out_dir, scheduler))
     total = len(learners) * len(seeds)
     with progress_bar("learning curves", total) as bar:

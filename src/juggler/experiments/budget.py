@@ -58,6 +58,8 @@ from juggler.world.params import (
 )
 from juggler.world.twins import noise_only_twin, random_terms
 
+FILES = {"json": "budget.json", "table": "budget.md", "chart": "budget.png"}
+"""File name of every output, by the name ``write_files`` returns it under."""
 MODES = ("alone", "removed")
 FIRST_HIT_STREAM, RUNS_STREAM = 0xF1, 0x4B
 """Seed streams of the first-hit drops and the runs: the same drops for every condition."""
@@ -257,7 +259,7 @@ def write_files(budget: Budget, out: Path) -> dict[str, Path]:
 
 
 def _write_files(budget: Budget, out: Path) -> dict[str, Path]:
-    paths = {"json": out / "budget.json", "table": out / "budget.md", "chart": out / "budget.png"}
+    paths = {key: out / name for key, name in FILES.items()}
     paths["json"].write_text(json.dumps(budget.to_dict(), indent=2) + "\n")
     paths["table"].write_text(markdown_table(budget))
     _plot(budget, paths["chart"])

@@ -30,7 +30,7 @@ import numpy as np
 
 from juggler import software_versions
 from juggler.experiments.juggle import juggle
-from juggler.experiments.outputs import write_together
+from juggler.experiments.outputs import check_output_folder, write_together
 from juggler.experiments.parallel import Executor
 from juggler.experiments.plotting import new_figure
 from juggler.experiments.practice import default_max_runs, practice
@@ -358,6 +358,7 @@ def compare(learners: Sequence[tuple[str, Learner]], worlds: Sequence[WorldParam
     refuse_shared_stores([label for label, _ in learners], [p.name for p in worlds])
     # Absolute: a worker process (joblib reuses them) may have another working directory.
     out = Path(out_dir).resolve()
+    check_output_folder(out, FILES.values(), folders=("stores",))
     stores = out / "stores"
     stores.mkdir(parents=True, exist_ok=True)
     tasks = [(params, learner, label, seed, practice_hits, runs, max_hits,

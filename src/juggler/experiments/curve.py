@@ -34,7 +34,7 @@ from juggler.experiments.compare import (
     sweep_advice,
     sweep_arguments,
 )
-from juggler.experiments.outputs import write_together
+from juggler.experiments.outputs import check_output_folder, write_together
 from juggler.experiments.parallel import Executor
 from juggler.experiments.plotting import new_figure
 from juggler.experiments.results import RunLengthStats, pooled_run_length_stats
@@ -43,6 +43,9 @@ from juggler.learning.base import TooFewRecordsError
 from juggler.learning.stability import session_rho
 from juggler.validation import int_parameter
 from juggler.world.params import WorldParams
+
+FILES = {"json": "curve.json", "figure": "learning_curve.png"}
+"""File name of every output, by the name ``_write_files`` returns it under."""
 
 
 def curve_task(params: WorldParams, learner: Learner, label: str, seed: int,
@@ -103,6 +106,7 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams 
     refuse_shared_stores([label for label, _ in learners], [world.name])
     # Absolute: a worker process (joblib reuses them) may have another working directory.
     out = Path(out_dir).resolve()
+    check_output_folder(out, FILES.values(), folders=("stores",))
     (out / "stores").mkdir(parents=True, exist_ok=True)
     tasks = [(world, learner, label, seed, budgets, runs, max_hits,
               str(store_file(out / "stores", label, world.name, seed)))
@@ -131,7 +135,7 @@ def learning_curves(learners: Sequence[tuple[str, Learner]], world: WorldParams 
 
 def _write_files(curves: LearningCurves, out: Path) -> dict[str, Path]:
     """curve.json and learning_curve.png."""
-    paths = {"json": out / "curve.json", "figure": out / "learning_curve.png"}
+    paths = {key: out / name for key, name in FILES.items()}
     paths["json"].write_text(json.dumps(curves.to_dict(), indent=2) + "\n")
     _plot(curves, paths["figure"])
     return paths

@@ -13,8 +13,28 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from pathlib import Path
+
+
+class OutputFolderError(ValueError):
+    """An output folder holds something in the way of a command's files (one line)."""
+
+
+def check_output_folder(out: str | Path, files: Iterable[str],
+                        folders: Iterable[str] = ()) -> None:
+    """Before any work: raise :class:`OutputFolderError` if ``out`` holds a folder where one
+    of ``files`` goes, or a file where one of ``folders`` goes (the sweep's ``stores``).
+    Found only when writing, the run's results were lost after all its work."""
+    out = Path(out)
+    for name in files:
+        if (out / name).is_dir():
+            raise OutputFolderError(f"{out / name} is a folder, where this command writes its "
+                                    f"file {name}: move it away or choose another folder")
+    for name in folders:
+        if (out / name).exists() and not (out / name).is_dir():
+            raise OutputFolderError(f"{out / name} is a file, where this command keeps its "
+                                    f"folder {name}/: move it away or choose another folder")
 
 
 def write_together(out: str | Path,

@@ -147,11 +147,45 @@ class PracticeSummary:
 
 
 def session_identity(params: WorldParams, learner: Learner, seed: int) -> dict[str, Any]:
-    """The session-table entries that identify a session."""
+    """The session-table entries that identify a session.
+
+    Raises
+    ------
+    LearnerSpecError
+        If the learner's parameters hold a number that is not finite: JSON, the store's
+        format, has no NaN or infinity, and NaN equals nothing, so the session could never
+        be resumed or reused (the built-in learners refuse such values themselves).
+    """
+    description = describe_learner(learner)
+    bad = _non_finite(description["params"])
+    if bad is not None:
+        raise LearnerSpecError(f"learner {description['learner']}: parameter {bad}: a store "
+                         "records a session's learner parameters as JSON, which has no NaN "
+                         "or infinity (and NaN equals nothing, so the session could never be "
+                         "resumed): give a finite number")
     return {"world": params.name, "world_version": params.version,
-            "world_hash": params.parameter_hash(), "learner": describe_learner(learner),
+            "world_hash": params.parameter_hash(), "learner": description,
             "seed": seed, "juggler_version": juggler.__version__,
             "learner_sources": learner_sources(learner)}
+
+
+def _non_finite(value: Any, path: str = "") -> str | None:
+    """``name = value`` of the first number in ``value`` (a learner description's
+    parameters) that is not finite, or None."""
+    if isinstance(value, float) and not math.isfinite(value):
+        return f"{path.lstrip('.')} = {value!r}"
+    if isinstance(value, dict):
+        items = value.items() if "learner" not in value else value.get("params", {}).items()
+        for key, item in items:
+            found = _non_finite(item, f"{path}.{key}")
+            if found is not None:
+                return found
+    if isinstance(value, list | tuple):
+        for i, item in enumerate(value):
+            found = _non_finite(item, f"{path}[{i}]")
+            if found is not None:
+                return found
+    return None
 
 
 def practice(params: WorldParams | str, learner: Learner, *, hits: int, seed: int,

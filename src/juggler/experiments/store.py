@@ -115,6 +115,8 @@ def hit_values(run: int, row: HitResult, *, learned: bool) -> dict[str, Any]:
 
 DAMAGED = "(a damaged file, or one changed by hand): restore a copy or delete it"
 """The end of the message for a store SQLite cannot read as a juggler store."""
+DAMAGED_PREFIX = "damaged: "
+"""How ``_foreign`` marks an SQLite file that SQLite cannot read (not merely not a store)."""
 READ_ONLY = ("the file or its folder is read-only, and a store is opened in SQLite's WAL mode, "
              "which writes beside it even to read it: make both writable, or copy the file "
              "to a folder that is")
@@ -222,12 +224,17 @@ class ExperienceStore:
         """An existing store (for resuming or evaluating)."""
         _named(path)
         path = Path(path)
+        if path.is_dir():
+            raise StoreError(f"store {path}: is a folder: expected a store file (practice "
+                             "--store FILE writes one)")
         if not path.is_file():
             raise StoreError(f"store {path}: no such file")
         folder = path.parent if str(path.parent) else Path(".")
         if not (os.access(path, os.R_OK | os.W_OK) and os.access(folder, os.W_OK)):
             raise StoreError(f"store {path}: {READ_ONLY}")
         reason = cls._foreign(path)
+        if reason is not None and reason.startswith(DAMAGED_PREFIX):
+            raise StoreError(f"store {path}: {reason.removeprefix(DAMAGED_PREFIX)} {DAMAGED}")
         if reason is not None:
             raise StoreError(f"store {path}: not a juggler store ({reason})")
         try:
@@ -293,8 +300,8 @@ class ExperienceStore:
             with contextlib.closing(sqlite3.connect(f"{path.resolve().as_uri()}?mode=ro",
                                                     uri=True)) as db:
                 tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
-        except sqlite3.DatabaseError as exc:
-            reason: str | None = str(exc)
+        except sqlite3.DatabaseError as exc:  # an SQLite file SQLite cannot read: damaged
+            reason: str | None = f"{DAMAGED_PREFIX}SQLite says {str(exc)!r}"
         else:
             reason = (None if {"session", "hits", "runs"} <= tables
                       else "no session/hits/runs tables")
@@ -431,7 +438,13 @@ class ExperienceStore:
             if before_run is not None and stored.run >= before_run:
                 break
             if stored.values["learned"]:
-                records.append(self._record(stored))
+                record = self._record(stored)
+                if record is None:  # learned from, so executed and measured when written
+                    raise StoreError(
+                        f"store {self.path}: run {stored.run} hit {stored.values['hit']} is "
+                        f"marked learned but has no measured result of an executed swing "
+                        f"{DAMAGED}")
+                records.append(record)
         return records
 
     def _record(self, stored: StoredHit) -> HitRecord | None:
