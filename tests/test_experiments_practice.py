@@ -405,6 +405,14 @@ def test_store_leaves_a_file_that_is_not_a_store_as_it_was(tmp_path) -> None:
     ("ALTER TABLE hits DROP COLUMN aim_x_m", "its hits table has no column aim_x_m"),
     ("UPDATE hits SET result_x_m = NULL WHERE seq = (SELECT min(seq) FROM hits WHERE "
      "learned)", "run 0 hit 1 is marked learned but has no measured result"),
+    ("DELETE FROM hits WHERE run = 0 AND hit = 1", "run 0's"),
+    ("UPDATE hits SET learned = 1 - learned WHERE run = 0 AND hit = 1",
+     "run 0 counts"),
+    ("UPDATE runs SET hits = 1000 WHERE run = 0",
+     "run 0 counts 1000 successful hits but holds fewer"),
+    ("UPDATE hits SET run = -1 WHERE run = 0",
+     "run -1 has hits but is neither finished nor the one under way"),
+    ("DELETE FROM runs WHERE run = 0", "its finished runs are not numbered 0 to"),
 ])
 def test_a_store_changed_by_hand_is_refused_in_one_line(uninterrupted, tmp_path, edit: str,
                                                          fragment: str) -> None:

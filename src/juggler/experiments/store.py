@@ -284,6 +284,36 @@ class ExperienceStore:
         if missing:
             raise StoreError(f"store {self.path}: its hits table has no column "
                              f"{', '.join(missing)} {DAMAGED}")
+        problem = self._inconsistency()
+        if problem is not None:
+            raise StoreError(f"store {self.path}: {problem} {DAMAGED}")
+
+    def _inconsistency(self) -> str | None:
+        """What in the hits and runs tables cannot have been written as a session juggles
+        (rows lost, added or renumbered by hand), or None. As written: the finished runs are
+        numbered 0, 1, 2, ..., each with its hits numbered 1 to n, as many of them learned
+        from as its row says and at least as many hits as it counts successful; only the run
+        after the last finished one may have hits and no row (interrupted)."""
+        with self._sqlite():
+            runs = {run: (hits, learned) for run, hits, learned
+                    in self._db.execute("SELECT run, hits, learned FROM runs")}
+            stored = {run: (n, first, last, learned) for run, n, first, last, learned
+                      in self._db.execute("SELECT run, COUNT(*), MIN(hit), MAX(hit), "
+                                          "SUM(learned != 0) FROM hits GROUP BY run")}
+        if sorted(runs) != list(range(len(runs))):
+            return f"its finished runs are not numbered 0 to {len(runs) - 1}"
+        for run, (n, first, last, learned) in stored.items():
+            if run not in runs and run != len(runs):
+                return f"run {run} has hits but is neither finished nor the one under way"
+            if (first, last) != (1, n):
+                return f"run {run}'s {n} hits are not numbered 1 to {n}"
+            if run in runs and learned != runs[run][1]:
+                return (f"run {run} counts {runs[run][1]} hits learned from, its hits "
+                        f"{learned}")
+        for run, (hits, _) in runs.items():
+            if hits > stored.get(run, (0,))[0]:
+                return f"run {run} counts {hits} successful hits but holds fewer"
+        return None
 
     @staticmethod
     def _foreign(path: Path) -> str | None:
