@@ -225,3 +225,37 @@ def test_adaptive_step_at_long_control_periods_bounces_as_the_fixed_step(period_
     fixed, adaptive = drops["fixed"].summary(), drops["adaptive"].summary()
     assert adaptive["restitution_mean"] == pytest.approx(fixed["restitution_mean"], rel=0.005)
     assert adaptive["restitution_std"] < 0.01
+
+
+def _held_joint2_after_a_kick(world: str, mode: str, kv2: float) -> np.ndarray:
+    """Joint 2's angle (true, less its zero offset) every 4 ticks over 0.4 s, after a kick
+    of 0.5 rad/s with its servo holding the ready reference."""
+    params = load_world(world).with_value("arm.servo_kv_nms_per_rad", (150.0, kv2, 200.0))
+    lab = Lab(params.with_value("simulation.step_mode", mode))
+    lab.reset(0)
+    lab.data.qvel[lab.physics.arm_dof[1]] = 0.5
+    angles = []
+    for _ in range(100):
+        lab.run_ticks(4, cameras=False)
+        angles.append(lab.physics.joint_positions_rad()[1] - lab.zero_offset_rad[1])
+    return np.array(angles)
+
+
+@pytest.mark.parametrize(("world", "kv2"), [("ideal", 40.0), ("lab1989", 100.0)])
+def test_adaptive_step_follows_a_stiffer_servo_as_the_fixed_step(world, kv2) -> None:
+    """The held steps' 8 ms were sized for the built-in servos (|λ| 98 1/s): with joint 2's
+    velocity gain at 40 or 100 N m s/rad (|λ| ~950 and ~2400 1/s), steps that long drifted
+    the held joint by 11 and 72 mrad. The step now follows the stiffest servo
+    (``servo_rate_per_s``): within 10 µrad of the fixed step, as the built-in worlds are."""
+    adaptive, fixed = (_held_joint2_after_a_kick(world, mode, kv2)
+                       for mode in ("adaptive", "fixed"))
+    np.testing.assert_allclose(adaptive, fixed, atol=1e-5)
+
+
+def test_the_built_in_worlds_keep_their_steps() -> None:
+    """The built-in servos' fastest mode allows the full 8 ms held step and one flight step
+    a tick: their numbers do not change."""
+    for name in BUILTIN_WORLDS:
+        lab = Lab(load_world(name))
+        assert lab.physics.servo_rate_per_s == pytest.approx(98.15, abs=0.01)
+        assert (lab.physics.flight_substeps, lab._held_step_max_ticks) == (1, 8)

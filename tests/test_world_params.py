@@ -225,7 +225,9 @@ def test_params_dependent_limits_are_described() -> None:
         "release.height_m": "more than the ball radius, ball.diameter_m / 2",
         "release.position_m": "over the paddle: |x| and |y| below paddle.size_m / 2",
         "arm.encoder_counts_per_rev": "0 (exact) or at least 1024",
-        "cameras.radial_distortion": "(0, 0) with cameras.renderer = 'mujoco'",
+        "cameras.radial_distortion": "(0, 0) with cameras.renderer = 'mujoco'; a lens whose "
+                                     "image the cameras can invert out to the image's corner "
+                                     "(with distance_m and field_of_view_m)",
         "paddle.contact_stiffness": "its contact, pi / sqrt(k), at least 10 "
                                     "simulation.timestep_s",
         "cameras.frame_rate_hz": "at most 1 / simulation.control_period_s (an exposure is "

@@ -260,3 +260,26 @@ def test_a_bad_parameter_key_in_the_api_is_named(key, message) -> None:
         lab.with_value(key, 1.0)
     with pytest.raises(WorldParameterError, match=message):
         lab.value(key)
+
+
+@pytest.mark.parametrize(("distance", "fov", "k", "accepted"), [
+    (5.0, 2.2, (1.0, 1.0), True), (5.0, 2.2, (-1.0, -1.0), True),
+    (1.0, 2.2, (1.0, 1.0), False), (1.0, 2.2, (-1.0, 0.0), False),
+    (2.0, 3.0, (-0.5, 0.0), False), (1.0, 2.2, (-0.15, 0.0), False),
+])
+def test_a_lens_the_cameras_cannot_invert_is_refused(distance, fov, k, accepted) -> None:
+    """radial_distortion's range (|k| <= 1) holds at the nominal 5 m and 2.2 m; nearer or
+    wider, the undistortion diverged and the frames were silently wrong (~880 px at 1 m with
+    k = (1, 1)). Such a lens is now refused, naming the geometry."""
+    from juggler.world.params import CameraParams
+
+    def make() -> CameraParams:
+        return CameraParams(distance_m=distance, field_of_view_m=fov, radial_distortion=k)
+
+    if accepted:
+        assert make().radial_distortion == k
+    else:
+        with pytest.raises(WorldParameterError, match=rf"radial_distortion = .*: the image "
+                           rf"cannot be undistorted out to its corner .*distance_m = "
+                           rf"{distance:g} and field_of_view_m = {fov:g}"):
+            make()

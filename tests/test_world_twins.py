@@ -98,3 +98,18 @@ def test_floor_refuses_a_setting_its_twin_does_not_keep() -> None:
     assert kept.exit_code == 0, kept.output
     noisy = CliRunner().invoke(main, [*common, "--set", "paddle.restitution_std=0.05", "--json"])
     assert json.loads(noisy.stdout)["random_terms"]["paddle.restitution_std"] == 0.05
+
+
+def test_the_physical_twin_of_a_stiff_contact_takes_the_worlds_finer_step() -> None:
+    """A contact stiffer than ideal's needs the world's finer step (1e7 at 0.02 ms: ~50 steps
+    a contact); the twin with ideal's 0.1 ms step was refused (~10 steps), so `floor --twin
+    physical` failed on a valid world. The built-in worlds' twins keep ideal's step."""
+    from juggler.world.twins import physical_twin
+
+    stiff = (load_world("lab1989").with_value("simulation.timestep_s", 2e-5)
+             .with_value("paddle.contact_stiffness", 1e7))
+    twin = physical_twin(stiff)
+    assert (twin.simulation.timestep_s, twin.paddle.contact_stiffness) == (2e-5, 1e7)
+    ideal_step = load_world("ideal").simulation.timestep_s
+    for name in ("lab1989", "workshop"):
+        assert physical_twin(load_world(name)).simulation.timestep_s == ideal_step

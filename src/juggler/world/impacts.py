@@ -98,6 +98,10 @@ class ImpactRecorder:
             last.apex_after_m = self.apex_m
         physics = self._physics
         v_point = physics.paddle_point_velocity(position)
+        # Known bias, ground truth only: the ball's state is the tick before's but the
+        # paddle's pose the contact tick's, so under a paddle moving up along its normal the
+        # touch comes out early, by ~0.13 ms at 0.75 m/s and ~0.23 ms at 1.5 m/s (the
+        # impact's z ~1 mm off). Kept, for now, so that the truth logs keep their numbers.
         tau = physics.time_to_surface(position, velocity, v_point, within_s=self._period_s)
         # Carry the last free-flight state forward to the moment of touch.
         position = position + velocity * tau

@@ -55,7 +55,7 @@ from juggler.world.ground_truth import GroundTruth
 from juggler.world.impacts import Impact, ImpactRecorder, TruthLog
 from juggler.world.paddle_surface import PaddleSurface
 from juggler.world.params import WHOLE_NUMBER_TOLERANCE, WorldParams
-from juggler.world.physics import CONTACT_INTEGRATOR, Physics
+from juggler.world.physics import CONTACT_INTEGRATOR, STEP_RATE_LIMIT, Physics
 from juggler.world.sensors import CameraRig
 
 __all__ = ["BALL_LOST_HEIGHT_M", "NEAR_PADDLE_M", "Impact", "Lab", "LabPort", "TruthLog"]
@@ -99,7 +99,10 @@ HELD_STEP_MAX_S = 0.008
 motion then is joint 2's servo (kp 400 N m/rad, kv 8 N m s/rad on ~0.04 kg m^2: both
 eigenvalues near -100 1/s), so lambda dt = -0.8, well inside RK4's stability limit (-2.8) and
 accurate on the decaying transient; the ball's flight is smooth (RK4 at 21 ms was still under
-0.0001 mm off over 0.84 s)."""
+0.0001 mm off over 0.84 s). A world with stiffer servos gets shorter held steps, |λ| dt <=
+``physics.STEP_RATE_LIMIT`` (``Physics.servo_rate_per_s``), and more than one flight step a
+tick where even one tick would pass it (a joint-2 velocity gain of 40 or 100 N m s/rad made
+the held joint drift by 11 and 72 mrad, against 0.1 mrad with the fixed step)."""
 SERVO_CONTROLS = 9
 """Controls per tick: position reference, velocity reference and feed-forward torque (in this
 order, see ``juggler.world.model``) for each of the three joints."""
@@ -123,8 +126,11 @@ class Lab:
         """Fine physics steps per control tick (every tick of a fixed-step world)."""
         self.adaptive = params.simulation.step_mode == "adaptive"
         self._fine_gap_m = fine_gap_m(params.simulation.control_period_s)
+        # Held steps no longer than the servos allow: |λ| dt within STEP_RATE_LIMIT.
+        held_s = min(HELD_STEP_MAX_S, STEP_RATE_LIMIT / max(self.physics.servo_rate_per_s,
+                                                            1e-12))
         self._held_step_max_ticks = max(1, math.floor(
-            HELD_STEP_MAX_S / params.simulation.control_period_s + WHOLE_NUMBER_TOLERANCE))
+            held_s / params.simulation.control_period_s + WHOLE_NUMBER_TOLERANCE))
         self.control_period_s = params.simulation.control_period_s
         self._cold_zero_offset_rad = np.asarray(params.arm.joint_zero_offset_rad, dtype=float)
         self.zero_offset_rad = self._cold_zero_offset_rad
@@ -262,6 +268,7 @@ class Lab:
         flight = self._flight_tick
         fine_dt, fine_integrator = physics.fine_timestep_s, CONTACT_INTEGRATOR
         flight_dt, flight_integrator = physics.flight_timestep_s, physics.flight_integrator
+        flight_steps = physics.flight_substeps  # 1 but for very stiff servos
         fine_flags, flight_flags = physics.fine_disableflags, physics.flight_disableflags
         held_max = self._held_step_max_ticks
         gap_of = physics.ball_gap_m
@@ -316,7 +323,7 @@ class Lab:
                     span = 1
                 tick += span
             else:
-                step(m, d)
+                step(m, d, flight_steps)
                 tick += 1
             if swinging and (abs(force(j1)) >= s1 or abs(force(j2)) >= s2
                              or abs(force(j3)) >= s3):

@@ -56,9 +56,12 @@ BUILTIN_WORLDS = ("ideal", "lab1989", "workshop")
 DEFAULT_WORLD = "lab1989"
 
 RESTITUTION_RANGE = (0.3, 0.95)
-"""Allowed coefficient of restitution of the ball on the paddle. Below 0.3 a ball dropped from
-1.5 m rises less than 0.14 m (h e^2), no juggling; above 0.95 is livelier than any ball and
-paddle of the paper's kind (a platform tennis ball bounces at about 0.75-0.8)."""
+"""Allowed restitution of the ball on the paddle (``paddle.restitution``). It sets the
+contact's damping, and the bounce a drop measures is close to it above 0.7 and livelier
+below (``juggler drop --world ideal --set paddle.restitution=E --drops 5``: 0.3 gives 0.388,
+0.5 gives 0.543, 0.704 gives 0.717, 0.8 gives 0.804). At the floor of 0.3 a ball dropped from
+1.5 m rises 0.25 m, no juggling; above 0.95 is livelier than any ball and paddle of the
+paper's kind (a platform tennis ball bounces at about 0.75-0.8)."""
 WHOLE_NUMBER_TOLERANCE = 1e-9
 """How far a ratio of two times may be from a whole number and count as one: far above the
 rounding error of dividing decimal times (~1e-16 relative), far below any real mismatch."""
@@ -92,6 +95,12 @@ class WorldParameterError(ValueError):
 
 class WorldFileError(WorldParameterError):
     """A world file or world name is wrong; the message is one line and names the problem."""
+
+
+LENS_INVERSE_TOLERANCE_PX = 0.01
+"""How far, in pixels, the cameras' undistortion may miss at the image's corner for a lens to
+be accepted (``CameraParams``): the binary image is sampled at pixel centres, so a hundredth
+of a pixel is below what it can show; a lens that cannot be inverted misses by pixels."""
 
 
 def param(
@@ -270,7 +279,9 @@ class PaddleParams(_Section):
     mass_kg: float = param(1.2, unit="kg", low=0.1, high=20.0, doc="paddle mass")
     restitution: float = param(geometry.RESTITUTION, unit="1", low=RESTITUTION_RANGE[0],
                                high=RESTITUTION_RANGE[1],
-                               doc="coefficient of restitution of the ball on the paddle")
+                               doc="restitution of the ball on the paddle, as the contact's "
+                                   "setting: a drop measures about this above 0.7 and a "
+                                   "livelier bounce below (0.3 bounces at 0.39, 0.5 at 0.54)")
     restitution_std: float = param(0.0, unit="1", low=0.0, high=0.1, random=True,
                                    doc="per-impact standard deviation of the restitution")
     surface_tilt_std_rad: float = param(
@@ -352,7 +363,10 @@ class ArmParams(_Section):
         doc="servo velocity gain of each joint")
     encoder_counts_per_rev: int = param(
         0, unit="counts/rev", low=0, high=2**24,
-        doc="joint encoder resolution: each angle the robot reads is a whole number of "
+        doc="joint encoder resolution (what RobotPort.read_encoders returns; the paper's "
+            "controller plans from vision and never reads them, and the servos close on the "
+            "drives' own feedback, so it changes nothing for the built-in robot): each angle "
+            "the robot reads is a whole number of "
             "2 pi / counts (rounded); direct drive has no gearbox, so no gear backlash, but "
             "also none to multiply the motor encoder's counts. 0 = exact readings",
         limit=f"0 (exact) or at least {ENCODER_COUNTS_MIN}")
@@ -444,7 +458,8 @@ class CameraParams(_Section):
         doc="radial lens distortion (k1, k2) of both true cameras: an image point at "
             "normalized coordinates x (from the principal point, in focal lengths) is seen at "
             "x (1 + k1 r^2 + k2 r^4), r = |x|; the robot's model has none",
-        limit="(0, 0) with cameras.renderer = 'mujoco'")
+        limit="(0, 0) with cameras.renderer = 'mujoco'; a lens whose image the cameras can "
+              "invert out to the image's corner (with distance_m and field_of_view_m)")
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -452,6 +467,36 @@ class CameraParams(_Section):
             raise WorldParameterError(
                 f"[cameras] radial_distortion = {list(self.radial_distortion)!r}: expected "
                 "[0, 0] with renderer = 'mujoco' (OpenGL renders a perfect lens)")
+        if any(self.radial_distortion):
+            self._check_lens_invertible()
+
+    def _check_lens_invertible(self) -> None:
+        """The rasterizer inverts the distortion at every pixel by fixed-point iteration
+        (``juggler.world.camera.undistort``); refuse a lens for which that fails within the
+        image: the radial map r (1 + k1 r^2 + k2 r^4) must rise all the way to the corner's
+        ray, and the iteration must reach it there to LENS_INVERSE_TOLERANCE_PX. The same k
+        at another distance or field of view can fail: (1, 1) inverts at 5 m and 2.2 m (to
+        ~1e-5 px), and at 1 m came out ~880 px wrong."""
+        from juggler.world.camera import distort, undistort  # camera imports this module
+
+        k1, k2 = self.radial_distortion
+        corner = math.sqrt(2.0) * 0.5 * self.field_of_view_m / self.distance_m  # focal lengths
+        x = y = np.array([corner / math.sqrt(2.0)])
+        with np.errstate(all="ignore"):
+            ux, uy = undistort(x, y, k1, k2)
+            back = distort(ux, uy, k1, k2)
+            r_ray = float(np.hypot(ux, uy)[0])
+            radii = np.linspace(0.0, r_ray, 200) if math.isfinite(r_ray) else np.zeros(1)
+            slope = 1.0 + 3.0 * k1 * radii**2 + 5.0 * k2 * radii**4
+        focal_px = 0.5 * self.resolution_px * self.distance_m / (0.5 * self.field_of_view_m)
+        error_px = float(np.hypot(back[0] - x, back[1] - y)[0]) * focal_px
+        if not (math.isfinite(error_px) and error_px < LENS_INVERSE_TOLERANCE_PX
+                and np.all(slope > 0.0)):
+            raise WorldParameterError(
+                f"[cameras] radial_distortion = {list(self.radial_distortion)!r}: the image "
+                f"cannot be undistorted out to its corner ({corner:.3g} focal lengths from "
+                f"the centre, with distance_m = {self.distance_m:g} and field_of_view_m = "
+                f"{self.field_of_view_m:g}): expected smaller |k1|, |k2|")
 
 
 @dataclass(frozen=True)

@@ -12,6 +12,7 @@ The paddle body's origin is the centre of its top surface, its z axis the surfac
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Iterator, Sequence
 
 import mujoco
@@ -53,6 +54,30 @@ class BoundViews:
         self._bind_views()
 
 
+STEP_RATE_LIMIT = 1.0
+"""Largest ``|λ| dt`` of the stiffest servo mode for one step of the adaptive step's flight
+integrator (RK4 is stable to 2.8 on the negative real axis; at 1 it is accurate too: the
+built-in worlds' joint 2 takes 0.8 in an 8 ms held step)."""
+
+
+def servo_rate_per_s(model: mujoco.MjModel, arm_dofs: Sequence[int],
+                     kp_nm_per_rad: Sequence[float], kv_nms_per_rad: Sequence[float]) -> float:
+    """The fastest joint servo mode, 1/s: the largest ``|λ|`` over the joints of ``I λ² + kv λ
+    + kp = 0``, ``I`` the joint's diagonal of the mass matrix (armature included) at the
+    model's reference pose. The built-in worlds' is joint 2's, 98 1/s (a double root
+    near -100: kp 400, kv 8 on 0.0415 kg m²); a velocity gain of 100 makes it ~2400 1/s."""
+    data = mujoco.MjData(model)
+    mujoco.mj_forward(model, data)
+    mass = np.zeros((model.nv, model.nv))
+    mujoco.mj_fullM(model, data, mass)
+    rate = 0.0
+    for dof, kp, kv in zip(arm_dofs, kp_nm_per_rad, kv_nms_per_rad, strict=True):
+        inertia = float(mass[dof, dof])
+        roots = np.roots([inertia, kv, kp]) if kp or kv else np.zeros(1)
+        rate = max(rate, float(np.max(np.abs(roots))))
+    return rate
+
+
 class Physics(BoundViews):
     """The MuJoCo model (``model``) and state (``data``) of one lab, with named queries.
 
@@ -83,7 +108,13 @@ class Physics(BoundViews):
         self._bind_views()
         sim = params.simulation
         self.fine_timestep_s = sim.timestep_s
-        self.flight_timestep_s = sim.control_period_s
+        self.servo_rate_per_s = servo_rate_per_s(m, self.arm_dof, params.arm.servo_kp_nm_per_rad,
+                                                 params.arm.servo_kv_nms_per_rad)
+        self.flight_substeps = max(1, math.ceil(
+            self.servo_rate_per_s * sim.control_period_s / STEP_RATE_LIMIT - 1e-9))
+        """Flight steps a control tick: one, unless the servos are so stiff that one step of
+        a tick would take ``|λ| dt`` past STEP_RATE_LIMIT (none of the built-in worlds)."""
+        self.flight_timestep_s = sim.control_period_s / self.flight_substeps
         self.flight_integrator = FLIGHT_INTEGRATORS[sim.flight_integrator]
         self.fine_disableflags = int(m.opt.disableflags)
         self.flight_disableflags = self.fine_disableflags | int(

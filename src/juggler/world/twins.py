@@ -53,6 +53,11 @@ def kept_terms(twin: str) -> tuple[str, ...]:
 def _twin(params: WorldParams, twin: str, label: str) -> WorldParams:
     """``TWIN_BASE`` with ``params``' :func:`kept_terms`, named ``"<name> <label>"``."""
     world = load_world(TWIN_BASE)
+    if twin == "physical" and params.simulation.timestep_s < world.simulation.timestep_s:
+        # A stiffer contact than ideal's may need the world's finer step to be stepped at
+        # all (a contact must span enough steps); a finer step is numerics, not an
+        # imperfection, so the twin takes it first.
+        world = world.with_value("simulation.timestep_s", params.simulation.timestep_s)
     for key in kept_terms(twin):
         world = world.with_value(key, params.value(key))
     return dataclasses.replace(world, name=f"{params.name} {label}")
@@ -65,7 +70,8 @@ def noise_only_twin(params: WorldParams) -> WorldParams:
 
 def physical_twin(params: WorldParams) -> WorldParams:
     """The noise-only twin with ``params``' PHYSICAL_TERMS as well, named
-    ``"<name> physical twin"``."""
+    ``"<name> physical twin"``; with the world's fine step where it is finer than ideal's
+    (a stiffer contact may need it)."""
     return _twin(params, "physical", "physical twin")
 
 
