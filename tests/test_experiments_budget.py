@@ -191,7 +191,7 @@ def test_share_interval_is_paired_over_runs_and_holds_the_share() -> None:
     assert low == pytest.approx(0.25) and high == pytest.approx(0.25)
     noisy_world = floor - rng.integers(-3, 6, 30)  # a gap of ~1 hit in ~130: noise
     interval = share_interval(floor, noisy_world, floor // 2, mode="alone", seed=1)
-    assert interval is None or interval[1] - interval[0] > 10.0
+    assert interval is not None and interval[1] - interval[0] > 10.0
     assert share_interval(floor[:1], floor[:1] - 40, floor[:1], mode="alone", seed=1) is None
 
 

@@ -926,3 +926,23 @@ def test_a_learner_parameter_that_is_not_finite_is_refused_before_a_store_is_mad
                                        f"dz={value}", "--hits", "3", "--store", str(store)])
     assert_one_line_error(result, f"parameter dz = {float(value)!r}: a store records")
     assert not store.exists()
+
+
+def test_soak_with_a_store_juggles_the_stored_learner(uninterrupted) -> None:
+    """`soak --store` was tested only where it refuses: the learner fitted from the store must
+    be the one that juggles (the polynomial of the stored session, not no learning)."""
+    path, _ = uninterrupted
+    args = ["soak", "--hits", "30", "--seed", "3", "--jobs", "1", "--json"]
+    stored = json.loads(CliRunner().invoke(main, [*args, "--store", str(path)]).stdout)
+    unlearned = json.loads(CliRunner().invoke(main, [*args, "--world", "lab1989"]).stdout)
+    assert stored["learner"]["learner"] == "polynomial"
+    assert stored["world"] == unlearned["world"] == "lab1989"
+    assert stored["run_lengths"]["hits"] != unlearned["run_lengths"]["hits"]
+    from juggler.experiments.practice import fitted_learner
+    from juggler.experiments.soak import soak
+    from juggler.experiments.store import ExperienceStore
+
+    with ExperienceStore.open(path) as store:
+        learner, _ = fitted_learner(store, None)
+    again = soak(load_world("lab1989"), learner, hits=30, seed=3)
+    assert list(again.run_lengths.hits) == stored["run_lengths"]["hits"]

@@ -177,6 +177,23 @@ def test_stability_rls_gain_is_a_share_of_the_needed_change() -> None:
     assert learner_gain(object()) is None
 
 
+def test_rls_covariance_stays_bounded_in_a_direction_no_hit_excites() -> None:
+    """Hits all at one contact y: the y feature is never excited, and without the wind-up
+    guard P would grow by 1/λ a hit there (0.98^-400 ~ 3200 times its prior); the guard keeps
+    every eigenvalue within WINDUP_LIMIT / δ, and the excited directions still learn."""
+    from juggler.learning.rls import WINDUP_LIMIT
+
+    learner = RecursiveLeastSquaresLearner(features=["x", "y"], forgetting=0.98, ridge=1.0)
+    rng = np.random.default_rng(0)
+    for _ in range(400):
+        state = HitState(2, (float(rng.uniform(-0.1, 0.1)), 0.0), (0.0, 0.0, -4.4))
+        learner.update(_toy_hit(learner, state))
+    values = np.linalg.eigvalsh(learner.covariance_)
+    assert values.max() <= WINDUP_LIMIT / learner.ridge * (1.0 + 1e-9)
+    assert values.max() > 0.5 * WINDUP_LIMIT  # the guard was needed: it is at its limit
+    assert np.abs(_toy_hit(learner, STATE).error).max() < 0.01
+
+
 WORLD = "ideal"
 
 

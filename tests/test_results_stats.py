@@ -293,7 +293,11 @@ def test_session_interval_takes_the_session_as_the_unit() -> None:
     assert stats.to_dict()["ci95_sessions"] == list(stats.ci95_sessions)
     # Unequal sizes: the pooled mean weighs each session by its runs.
     low, high = session_mean_interval([[1, 1, 1, 1], [6]])
-    assert low == 0.0 and high > 2.0  # (4 + 6) / 5 = 2, cut at 0 below
+    # m = (4 + 6) / 5 = 2; weights n_s / mean(n) = 1.6 and 0.4, so se^2 = (1.6^2 (1 - 2)^2 +
+    # 0.4^2 (6 - 2)^2) / (2 1) = 2.56: m +- t_1 1.6, cut at 0 below (unweighted: se 2.92).
+    from scipy.stats import t
+
+    assert low == 0.0 and high == pytest.approx(2.0 + t.ppf(0.975, 1) * 1.6, rel=1e-12)
     assert session_mean_interval([[1, 1, 1, 1], [6]], max_hits=6)[1] == 6.0  # and at the cap
     # One session: no interval over sessions, and the runs' interval is the one to use.
     one = pooled_run_length_stats(apart[:1], max_hits=10_000, seed=0)

@@ -209,3 +209,23 @@ def test_a_hit_that_cannot_be_planned_does_not_offer_its_ball_again(lab: Lab) ->
     assert after.previous is robot.hits[1] and after.previous.result is not None
     assert after.previous.record() is None
     assert robot.hits[0].record() is not None
+
+
+def test_the_contact_is_found_on_the_tilted_paddle(lab: Lab) -> None:
+    """Aims off the centre tilt the paddle, which meets the ball earlier or later than the flat
+    plane: the controller re-finds the contact on the posed paddle (CONTACT_ITERATIONS).
+    Measured on the ideal world: with the re-finding, the planned contact is within 0.2 ms and
+    0.6 mm of the true touch; without it, 5.7 ms and 24 mm off on the third of these hits."""
+    config = RobotConfig()
+    lab.reset(0, arm_positions_rad=config.ready_pose_rad)
+    robot = JugglingController(lab.port, config=config)
+    robot.start()
+    for aim in [(0.1, 0.0, 1.0), (-0.1, 0.08, 1.0), (0.0, -0.1, 1.0)]:
+        assert robot.observe() is not None
+        assert robot.hit(aim).executed
+    lab.port.advance(300)
+    impacts = lab.truth.impacts
+    assert len(impacts) >= len(robot.hits)
+    for log, impact in zip(robot.hits, impacts, strict=False):
+        assert abs(log.plan.time_s - impact.time_s) < 0.0005
+        assert np.linalg.norm(log.plan.contact_m - impact.position_m) < 0.002

@@ -108,3 +108,26 @@ def test_restitution_moving_paddle_follows_impact_law(lab: Lab,
     assert v_out_n == pytest.approx(predicted, rel=0.03)
     # The still-paddle law would be wrong by (1 + e) u: the test tells the two apart.
     assert abs(v_out_n - (-e * v_in_n)) > 0.1 * predicted
+
+
+def test_the_truth_log_carries_a_drop_to_its_touch_and_its_separation() -> None:
+    """A drop on the still, level ideal paddle (no air): the impact's time, touch velocity and
+    separation velocity are the free fall's, to the bit of the tick's carry-over, and the
+    apex after it is the separation speed's v^2 / 2g above the touch (measured: within 1e-6
+    s, 1e-6 relative and 0.05 mm). The forward carry (to the touch) and the backward one (to
+    the separation) were tested only through a restitution band of 2 %."""
+    from juggler import geometry
+    from juggler.world.lab import Lab
+    from juggler.world.params import load_world
+
+    lab = Lab(load_world("ideal"))
+    lab.reset(0)
+    drop_m = lab.truth.ball_position_m()[2]
+    lab.run_ticks(2500, cameras=False)
+    first = lab.truth.impacts[0]
+    g = geometry.GRAVITY_MPS2
+    fall = drop_m - first.position_m[2]
+    assert first.time_s == pytest.approx(math.sqrt(2.0 * fall / g), abs=2e-6)
+    assert first.incoming_velocity_mps[2] == pytest.approx(-math.sqrt(2.0 * g * fall), rel=1e-5)
+    rise = first.outgoing_velocity_mps[2] ** 2 / (2.0 * g)
+    assert first.apex_after_m == pytest.approx(first.position_m[2] + rise, abs=1e-4)
