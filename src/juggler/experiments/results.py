@@ -477,8 +477,8 @@ def session_mean_interval(sessions: Sequence[Sequence[float]], *,
     """Confidence interval of the pooled mean run length with the session as the unit.
 
     The runs of one practice session share its practised learner, and learners practised on
-    other seeds differ (rls on lab1989 after 105 practice hits, seeds 0-9, measured: session
-    means from 199 to 716 hits), so the runs are not independent draws of a learner's
+    other seeds differ (rls on lab1989 after 105 practice hits, seeds 0-9, cap 2000, measured:
+    session means from 199 to 966 hits), so the runs are not independent draws of a learner's
     quality: the runs' ``ci95`` is the interval for *these* practised learners. This one is
     for the learner. With k sessions of n_s runs and means m_s, the pooled mean
     m = sum(n_s m_s) / sum(n_s) has the cluster-robust standard error
