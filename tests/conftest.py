@@ -97,6 +97,44 @@ def short_learning_stages(monkeypatch) -> None:
                         functools.partial(protocol.ProtocolConfig, **SHORT_STAGES))
 
 
+OFFSET_LEARNERS = '''
+import numpy as np
+from juggler.learning.base import Learner
+
+
+class Offset(Learner):
+    """Aims dz above the target, learns nothing."""
+
+    name = "offset"
+
+    def __init__(self, *, dz: float = 0.0):
+        self.dz = dz
+
+    def reset(self):
+        return self
+
+    @property
+    def is_fitted(self):
+        return True
+
+    def update(self, record):
+        return self
+
+    def propose_aim(self, target, state):
+        return np.asarray(target, float) + np.array([0.0, 0.0, self.dz])
+
+
+class Refuser(Offset):
+    """Aims 5 m too high: beyond the arm, so every swing is refused."""
+
+    name = "refuser"
+
+    def __init__(self, *, dz: float = 5.0):
+        super().__init__(dz=dz)
+'''
+"""A user's learner file (``path:Offset``, ``path:Refuser``) for the tests of user learners."""
+
+
 EXPLORING_LEARNER = '''
 import numpy as np
 from juggler.learning import Learner

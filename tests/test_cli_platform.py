@@ -10,7 +10,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import assert_one_line_error, assert_run_lengths
+from conftest import OFFSET_LEARNERS, assert_one_line_error, assert_run_lengths
 
 import juggler.experiments.protocol as protocol_module
 from juggler.cli import main
@@ -747,33 +747,10 @@ def test_the_api_compare_refuses_a_folder_in_the_way_too(tmp_path) -> None:
                 max_hits=2, out_dir=tmp_path)
 
 
-REFUSER = '''
-import numpy as np
-from juggler.learning.base import Learner
-
-
-class Refuser(Learner):
-    name = "refuser"
-
-    def reset(self):
-        return self
-
-    @property
-    def is_fitted(self):
-        return True
-
-    def update(self, record):
-        return self
-
-    def propose_aim(self, target, state):
-        return np.asarray(target, float) + np.array([0.0, 0.0, 5.0])  # beyond the arm
-'''
-
-
 def test_cli_compare_says_when_a_session_learned_less_than_its_practice(tmp_path) -> None:
     """The table's title says 'practice 2 hits'; a learner whose every swing is refused
     learned none of them, which only the Markdown and CSV had said."""
-    (tmp_path / "refuser.py").write_text(REFUSER)
+    (tmp_path / "refuser.py").write_text(OFFSET_LEARNERS)
     result = CliRunner().invoke(main, [
         "compare", "--learners", f"{tmp_path / 'refuser.py'}:Refuser", "--worlds", "ideal",
         "--seeds", "0", "--practice-hits", "2", "--runs", "1", "--max-hits", "3",

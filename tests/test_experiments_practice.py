@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from click.testing import CliRunner
-from conftest import EXPLORING_LEARNER, assert_one_line_error, assert_run_lengths
+from conftest import EXPLORING_LEARNER, OFFSET_LEARNERS, assert_one_line_error, assert_run_lengths
 
 import juggler
 from juggler.cli import main
@@ -887,39 +887,13 @@ def test_user_learner_sessions_repeat_and_name_a_changed_file(lab1989, tmp_path)
         assert store.session()["learner_sources"] is None
 
 
-LEARNER_WITH_A_FLOAT = '''
-import numpy as np
-from juggler.learning.base import Learner
-
-
-class Offset(Learner):
-    name = "offset"
-
-    def __init__(self, *, dz: float = 0.0):
-        self.dz = dz
-
-    def reset(self):
-        return self
-
-    @property
-    def is_fitted(self):
-        return True
-
-    def update(self, record):
-        return self
-
-    def propose_aim(self, target, state):
-        return np.asarray(target, float) + np.array([0.0, 0.0, self.dz])
-'''
-
-
 @pytest.mark.parametrize("value", ["nan", "inf"])
 def test_a_learner_parameter_that_is_not_finite_is_refused_before_a_store_is_made(
         tmp_path, value: str) -> None:
     """A user learner's NaN parameter made a session that could never be resumed (NaN equals
     nothing, and the store wrote it as JSON's non-standard NaN): refused up front, in one
     line, and no store is left behind."""
-    (tmp_path / "offset.py").write_text(LEARNER_WITH_A_FLOAT)
+    (tmp_path / "offset.py").write_text(OFFSET_LEARNERS)
     store = tmp_path / "s.db"
     result = CliRunner().invoke(main, ["practice", "--world", "ideal", "--learner",
                                        f"{tmp_path / 'offset.py'}:Offset", "--param",

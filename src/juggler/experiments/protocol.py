@@ -392,6 +392,20 @@ def _children(seq: np.random.SeedSequence) -> Iterator[np.random.SeedSequence]:
         yield seq.spawn(1)[0]
 
 
+class _HandedOn:
+    """What one stage of the protocol finds and a later one needs: set by the stage that finds
+    it; read before that, it raises naming that stage (``Protocol._handed_on``)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+
+    def __get__(self, protocol: Protocol | None, owner: type | None = None) -> Any:
+        return self if protocol is None else protocol._handed_on(self.name)
+
+    def __set__(self, protocol: Protocol, value: np.ndarray) -> None:
+        protocol._learned[self.name] = value
+
+
 class Protocol:
     """Runs the protocol on one world and seed; every stage draws from its own spawned seed."""
 
@@ -426,32 +440,9 @@ class Protocol:
                 f"juggling), as run() does")
         return self._learned[name]
 
-    @property
-    def sigma(self) -> np.ndarray:
-        """The bounce variability's σ (x, y, z), m: the learning stages' criterion."""
-        return self._handed_on("sigma")
-
-    @sigma.setter
-    def sigma(self, value: np.ndarray) -> None:
-        self._learned["sigma"] = value
-
-    @property
-    def first_correction(self) -> np.ndarray:
-        """The first hit's learned correction Δaim, m."""
-        return self._handed_on("first_correction")
-
-    @first_correction.setter
-    def first_correction(self, value: np.ndarray) -> None:
-        self._learned["first_correction"] = value
-
-    @property
-    def second_correction(self) -> np.ndarray:
-        """The second hit's learned correction Δaim, m."""
-        return self._handed_on("second_correction")
-
-    @second_correction.setter
-    def second_correction(self, value: np.ndarray) -> None:
-        self._learned["second_correction"] = value
+    sigma = _HandedOn()  # the bounce variability's σ (x, y, z), m: the stages' criterion
+    first_correction = _HandedOn()  # the first hit's learned correction Δaim, m
+    second_correction = _HandedOn()  # the second hit's learned correction Δaim, m
 
     # ------------------------------------------------------------------ stages
     def bounce_variability(self) -> BounceVariability:
