@@ -246,16 +246,21 @@ def test_adaptive_step_follows_a_stiffer_servo_as_the_fixed_step(world, kv2) -> 
     """The held steps' 8 ms were sized for the built-in servos (|λ| 98 1/s): with joint 2's
     velocity gain at 40 or 100 N m s/rad (|λ| ~950 and ~2400 1/s), steps that long drifted
     the held joint by 11 and 72 mrad. The step now follows the stiffest servo
-    (``servo_rate_per_s``): within 10 µrad of the fixed step, as the built-in worlds are."""
+    (``servo_rate_per_s``): shorter held steps at 40 (one tick), the fixed step throughout
+    at 100 (one flight tick alone would take |λ| dt to 2.4); within 10 µrad of the fixed
+    step, as the built-in worlds are."""
     adaptive, fixed = (_held_joint2_after_a_kick(world, mode, kv2)
                        for mode in ("adaptive", "fixed"))
     np.testing.assert_allclose(adaptive, fixed, atol=1e-5)
+    params = load_world(world).with_value("arm.servo_kv_nms_per_rad", (150.0, kv2, 200.0))
+    lab = Lab(params)
+    assert (lab.adaptive, lab._held_step_max_ticks) == ((True, 1) if kv2 == 40.0 else (False, 1))
 
 
 def test_the_built_in_worlds_keep_their_steps() -> None:
-    """The built-in servos' fastest mode allows the full 8 ms held step and one flight step
-    a tick: their numbers do not change."""
+    """The built-in servos' fastest mode allows the full 8 ms held step and the adaptive
+    step: their numbers do not change."""
     for name in BUILTIN_WORLDS:
         lab = Lab(load_world(name))
         assert lab.physics.servo_rate_per_s == pytest.approx(98.15, abs=0.01)
-        assert (lab.physics.flight_substeps, lab._held_step_max_ticks) == (1, 8)
+        assert (lab.adaptive, lab._held_step_max_ticks) == (True, 8)

@@ -100,9 +100,9 @@ motion then is joint 2's servo (kp 400 N m/rad, kv 8 N m s/rad on ~0.04 kg m^2: 
 eigenvalues near -100 1/s), so lambda dt = -0.8, well inside RK4's stability limit (-2.8) and
 accurate on the decaying transient; the ball's flight is smooth (RK4 at 21 ms was still under
 0.0001 mm off over 0.84 s). A world with stiffer servos gets shorter held steps, |λ| dt <=
-``physics.STEP_RATE_LIMIT`` (``Physics.servo_rate_per_s``), and more than one flight step a
-tick where even one tick would pass it (a joint-2 velocity gain of 40 or 100 N m s/rad made
-the held joint drift by 11 and 72 mrad, against 0.1 mrad with the fixed step)."""
+``physics.STEP_RATE_LIMIT`` (``Physics.servo_rate_per_s``), and the fixed step throughout
+where even one flight step a tick would pass it (a joint-2 velocity gain of 40 or 100 N m
+s/rad made the held joint drift by 11 and 72 mrad, against 0.1 mrad with the fixed step)."""
 SERVO_CONTROLS = 9
 """Controls per tick: position reference, velocity reference and feed-forward torque (in this
 order, see ``juggler.world.model``) for each of the three joints."""
@@ -124,7 +124,10 @@ class Lab:
         self.steps_per_tick = round(params.simulation.control_period_s
                                     / params.simulation.timestep_s)
         """Fine physics steps per control tick (every tick of a fixed-step world)."""
-        self.adaptive = params.simulation.step_mode == "adaptive"
+        # Servos too stiff for one flight step a tick: every tick fine (the fixed step).
+        self.adaptive = (params.simulation.step_mode == "adaptive"
+                         and self.physics.servo_rate_per_s * params.simulation.control_period_s
+                         <= STEP_RATE_LIMIT)
         self._fine_gap_m = fine_gap_m(params.simulation.control_period_s)
         # Held steps no longer than the servos allow: |λ| dt within STEP_RATE_LIMIT.
         held_s = min(HELD_STEP_MAX_S, STEP_RATE_LIMIT / max(self.physics.servo_rate_per_s,
@@ -268,7 +271,6 @@ class Lab:
         flight = self._flight_tick
         fine_dt, fine_integrator = physics.fine_timestep_s, CONTACT_INTEGRATOR
         flight_dt, flight_integrator = physics.flight_timestep_s, physics.flight_integrator
-        flight_steps = physics.flight_substeps  # 1 but for very stiff servos
         fine_flags, flight_flags = physics.fine_disableflags, physics.flight_disableflags
         held_max = self._held_step_max_ticks
         gap_of = physics.ball_gap_m
@@ -323,7 +325,7 @@ class Lab:
                     span = 1
                 tick += span
             else:
-                step(m, d, flight_steps)
+                step(m, d)
                 tick += 1
             if swinging and (abs(force(j1)) >= s1 or abs(force(j2)) >= s2
                              or abs(force(j3)) >= s3):

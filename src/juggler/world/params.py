@@ -238,7 +238,9 @@ class SimulationParams(_Section):
                                     limit="a whole multiple of simulation.timestep_s")
     step_mode: str = param("adaptive", unit="-", choices=("adaptive", "fixed"),
                            doc="'adaptive': timestep_s only near ball-paddle contact, one "
-                               "flight_integrator step per control tick in free flight; "
+                               "flight_integrator step per control tick in free flight (the "
+                               "fixed step for servos too stiff for that: arm.servo_kp/kv "
+                               "with a mode faster than 1 / control_period_s); "
                                "'fixed': timestep_s (implicitfast) throughout")
     flight_integrator: str = param("rk4", unit="-", choices=("rk4", "implicitfast", "euler"),
                                    doc="MuJoCo integrator of the adaptive step's free-flight "

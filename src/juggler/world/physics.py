@@ -12,7 +12,6 @@ The paddle body's origin is the centre of its top surface, its z axis the surfac
 from __future__ import annotations
 
 import contextlib
-import math
 from collections.abc import Iterator, Sequence
 
 import mujoco
@@ -57,7 +56,9 @@ class BoundViews:
 STEP_RATE_LIMIT = 1.0
 """Largest ``|λ| dt`` of the stiffest servo mode for one step of the adaptive step's flight
 integrator (RK4 is stable to 2.8 on the negative real axis; at 1 it is accurate too: the
-built-in worlds' joint 2 takes 0.8 in an 8 ms held step)."""
+built-in worlds' joint 2 takes 0.8 in an 8 ms held step). Servos too stiff for one flight
+step a tick make the adaptive step the fixed one (``Lab``): RK4 would need a step every few
+microseconds, where the fine implicitfast step takes the velocity gain implicitly."""
 
 
 def servo_rate_per_s(model: mujoco.MjModel, arm_dofs: Sequence[int],
@@ -110,11 +111,7 @@ class Physics(BoundViews):
         self.fine_timestep_s = sim.timestep_s
         self.servo_rate_per_s = servo_rate_per_s(m, self.arm_dof, params.arm.servo_kp_nm_per_rad,
                                                  params.arm.servo_kv_nms_per_rad)
-        self.flight_substeps = max(1, math.ceil(
-            self.servo_rate_per_s * sim.control_period_s / STEP_RATE_LIMIT - 1e-9))
-        """Flight steps a control tick: one, unless the servos are so stiff that one step of
-        a tick would take ``|λ| dt`` past STEP_RATE_LIMIT (none of the built-in worlds)."""
-        self.flight_timestep_s = sim.control_period_s / self.flight_substeps
+        self.flight_timestep_s = sim.control_period_s
         self.flight_integrator = FLIGHT_INTEGRATORS[sim.flight_integrator]
         self.fine_disableflags = int(m.opt.disableflags)
         self.flight_disableflags = self.fine_disableflags | int(
