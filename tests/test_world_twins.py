@@ -113,3 +113,13 @@ def test_the_physical_twin_of_a_stiff_contact_takes_the_worlds_finer_step() -> N
     ideal_step = load_world("ideal").simulation.timestep_s
     for name in ("lab1989", "workshop"):
         assert physical_twin(load_world(name)).simulation.timestep_s == ideal_step
+
+
+def test_a_twin_takes_the_pixel_noise_its_world_draws() -> None:
+    """MuJoCo's renderer draws no pixel noise (``pixel_noise_std`` is the analytic
+    renderer's): the twin of such a world, which renders analytically, has none either."""
+    noisy = load_world("lab1989").with_value("cameras.pixel_noise_std", 0.2)
+    assert noise_only_twin(noisy).cameras.pixel_noise_std == 0.2
+    rendered = noisy.with_value("cameras.renderer", "mujoco")
+    assert noise_only_twin(rendered).cameras.pixel_noise_std == 0.0
+    assert physical_twin(rendered).cameras.renderer == "analytic"

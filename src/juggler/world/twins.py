@@ -59,8 +59,16 @@ def _twin(params: WorldParams, twin: str, label: str) -> WorldParams:
         # imperfection, so the twin takes it first.
         world = world.with_value("simulation.timestep_s", params.simulation.timestep_s)
     for key in kept_terms(twin):
-        world = world.with_value(key, params.value(key))
+        world = world.with_value(key, _as_it_acts(params, key))
     return dataclasses.replace(world, name=f"{params.name} {label}")
+
+
+def _as_it_acts(params: WorldParams, key: str) -> object:
+    """``params``' value of ``key`` as it acts in that world: its pixel noise is none under
+    MuJoCo's renderer, which draws none (the twin renders analytically, and would)."""
+    if key == "cameras.pixel_noise_std" and params.cameras.renderer == "mujoco":
+        return 0.0
+    return params.value(key)
 
 
 def noise_only_twin(params: WorldParams) -> WorldParams:
