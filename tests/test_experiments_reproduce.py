@@ -46,16 +46,17 @@ def test_reproduce_small_budget_writes_every_output(tmp_path: Path,
     rows = (out / "hits.csv").read_text().splitlines()
     assert rows[0].startswith("condition,run,hit")
     assert len(rows) > 1 + 3
-    # The first hit's learned aim tried on the second hit, 5 trials averaged, for the
-    # non-transfer check; its trials are in hits.csv.
+    # The first hit's learned aim tried on the second hit, 10 trials averaged with their
+    # standard error, for the non-transfer check; its trials are in hits.csv.
     transfer = results["transfer"]
     learned = results["first_hit"]["learned_aim"]
-    assert transfer["trials"] == 5 and transfer["aim"] == pytest.approx(learned, abs=1e-12)
+    assert transfer["trials"] == 10 and transfer["aim"] == pytest.approx(learned, abs=1e-12)
     assert transfer["error"] == pytest.approx(
         [r - t for r, t in zip(transfer["result"], [0.0, 0.0, 1.0], strict=True)])
-    assert sum(row.startswith("transfer,") for row in rows) >= 5 * 2  # hits 1 and 2
+    assert len(transfer["error_se"]) == 3 and min(transfer["error_se"]) > 0.0
+    assert sum(row.startswith("transfer,") for row in rows) >= 10 * 2  # hits 1 and 2
     (check,) = [c for c in results["checks"] if c["name"].endswith("transfer to the second hit")]
-    assert "(5 trials averaged)" in check["measured"]
+    assert "(10 trials averaged)" in check["measured"] and "and t SE" in check["measured"]
     # The versions the numbers depend on are recorded beside them, and in the report.
     import mujoco
 

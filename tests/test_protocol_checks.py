@@ -146,6 +146,24 @@ def test_the_non_transfer_check_judges_the_averaged_trials_where_there_are_some(
                                       sigma=SIGMA, transfer=far)}[NAMES[3]].passed
 
 
+@pytest.mark.parametrize(("se_z", "passed"), [(0.005, True), (0.02, False)])
+def test_the_non_transfer_check_needs_the_error_to_stand_out_of_its_trials_noise(
+        se_z: float, passed: bool) -> None:
+    """Against σ alone the check could not fail: the second hit's trials scatter far more
+    than the drop's σ_z, so the second hit's own learned aim passed it 12 times of 12. A z
+    error of 0.03 m (3 σ_z) over 10 trials counts only where it is more than t_9 SE."""
+    from juggler.experiments.protocol import LearningIteration
+
+    tried = LearningIteration(aim=TARGET, result=TARGET, error=(0.01, -0.02, 0.03), trials=10,
+                              error_se=(0.03, 0.03, se_z))
+    check = {c.name: c for c in checks(first=_stage(), second=_stage(), juggling=GOOD_JUGGLING,
+                                       sigma=SIGMA, transfer=tried)}[NAMES[3]]
+    assert check.passed is passed
+    assert check.target == "its error on the second hit > σ and > t SE of its trials on some axis"
+    t9 = 2.2621571627409915
+    assert check.measured.endswith(f"and t SE {vec(tuple(t9 * x for x in tried.error_se))} m")
+
+
 @pytest.mark.parametrize(("error", "passed"), [
     ((-0.2, 0.3, 0.05), True), ((-0.01, 0.01, 0.001), True),  # the paper's signs: -, +, +
     ((0.2, 0.3, 0.05), False), ((-0.2, -0.3, 0.05), False), ((-0.2, 0.3, -0.05), False),

@@ -123,9 +123,9 @@ class ProtocolConfig:
     second_hit_averaged_trials: int = 3
     second_hit_max_iterations: int = 20
     # Trials of the second hit at the first hit's learned aim, averaged, for the check that
-    # the aim does not transfer (as many as the first hit's iterations average): one trial
-    # is as noisy as the bounce, and exceeds σ on some axis by chance alone most times.
-    transfer_trials: int = 5
+    # the aim does not transfer: its error must exceed σ and t SE of these trials. With 5,
+    # seed 1's z error stood 2.3 SE out (t_4 = 2.78); with 10, 3.0-5.5 SE on seeds 0-4.
+    transfer_trials: int = 10
     juggling_runs: int = 20
     max_hits: int = 100
     # The learner of the first- and second-hit stages: the paper's constant correction
@@ -175,12 +175,14 @@ class BounceVariability:
 @dataclass(frozen=True)
 class LearningIteration:
     """One iteration of constant-correction learning: the aim used, the mean measured result
-    of its trials and the error ``result - target`` (m)."""
+    of its trials and the error ``result - target`` (m); for the transfer trials also the
+    error's standard error, the trials' standard deviation over sqrt(trials) (m)."""
 
     aim: Vec3
     result: Vec3
     error: Vec3
     trials: int
+    error_se: Vec3 | None = None
 
 
 @dataclass(frozen=True)
@@ -568,10 +570,13 @@ class Protocol:
         records = self._iteration_records("transfer", 0, k, _children(self._transfer_seed),
                                           policy, hit=2)
         self.progress("transfer", 1, 1)
-        mean = np.mean([r.result for r in records], axis=0)
+        results = np.array([r.result for r in records])
+        mean = results.mean(axis=0)
+        se = results.std(axis=0, ddof=1) / np.sqrt(len(results)) if len(results) > 1 else None
         aim = np.asarray(TARGET) - first
         return LearningIteration(aim=tuple(aim.tolist()), result=tuple(mean.tolist()),
-                                 error=tuple((mean - np.asarray(TARGET)).tolist()), trials=k)
+                                 error=tuple((mean - np.asarray(TARGET)).tolist()), trials=k,
+                                 error_se=None if se is None else tuple(se.tolist()))
 
     def juggling(self, condition: str, make_policy: Callable[[], Learner]) -> list[RunResult]:
         cfg = self.config
@@ -793,10 +798,23 @@ def checks(*, first: LearningStage, second: LearningStage,
         bool(np.all(np.sign(learned) == -np.sign(e0))))
     tried = transfer if transfer is not None else second.iterations[0]
     e_second = np.asarray(tried.error)
-    add("first-hit aim does not transfer to the second hit",
-        "its error on the second hit > σ on some axis",
-        f"{vec(e_second)} m ({counted(tried.trials, 'trial')} averaged) against σ "
-        f"{vec(sigma)} m", bool(np.any(np.abs(e_second) > sigma)))
+    if tried.error_se is None:  # results made before the transfer trials' spread was kept
+        add("first-hit aim does not transfer to the second hit",
+            "its error on the second hit > σ on some axis",
+            f"{vec(e_second)} m ({counted(tried.trials, 'trial')} averaged) against σ "
+            f"{vec(sigma)} m", bool(np.any(np.abs(e_second) > sigma)))
+    else:
+        # Against σ alone this could not fail: the second hit's trials scatter far more than
+        # the drop's σ_z, so even the second hit's own learned aim "missed" (12 of 12 times).
+        # The error must also stand out of the trials' own noise: |e| > t_{k-1} SE.
+        from scipy.stats import t
+
+        bound = float(t.ppf(0.975, tried.trials - 1)) * np.asarray(tried.error_se)
+        add("first-hit aim does not transfer to the second hit",
+            "its error on the second hit > σ and > t SE of its trials on some axis",
+            f"{vec(e_second)} m ({counted(tried.trials, 'trial')} averaged) against σ "
+            f"{vec(sigma)} m and t SE {vec(bound)} m",
+            bool(np.any((np.abs(e_second) > sigma) & (np.abs(e_second) > bound))))
     none, const = juggling["none"].mean, juggling["constant"].mean
     # Not run (too few practice hits to fit): counts as no hits, so the checks fail.
     state = juggling["state_based"].mean if "state_based" in juggling else 0.0

@@ -203,9 +203,10 @@ def _second_hit_section(results: ProtocolResults, figures: Mapping[str, str]) ->
         "", "**This run**", "",
         *_iteration_table(iterations, results.sigma_m),
         "",
-        "Compare: the first hit's aim should not transfer (an error above 1σ at the start "
-        "aim, judged on the trials averaged: a single trial is as noisy as the bounce and "
-        "exceeds 1σ on some axis by chance alone most times), and the final aim should "
+        "Compare: the first hit's aim should not transfer (an error at the start aim above "
+        "1σ and above t SE of its own trials on some axis: the second hit's trials scatter "
+        "far more than the drop's σ_z, so against σ alone the second hit's own learned aim "
+        "would pass too), and the final aim should "
         "differ from the first hit's learned aim, as the paper's (0.06, −0.12, 0.84) differs "
         "from (0.13, −0.16, 0.67).",
     ]
@@ -413,9 +414,10 @@ DEPARTURES = (
     "**The contact point** is found again on the paddle in its hitting pose (tilted and "
     "raised, it meets the ball a little before the z = 0 plane), and the landing plane of "
     "the ballistic fits is the ball centre's, one radius above the paddle's surface.",
-    "**The non-transfer check** tries the first hit's learned aim on the second hit in 5 "
+    "**The non-transfer check** tries the first hit's learned aim on the second hit in 10 "
     "trials of their own, averaged, beside the second hit's learning (the paper reports its "
-    "first, single, trial); they are `transfer` in `results.json` and `hits.csv`.",
+    "first, single, trial), and counts an error only where it stands out of the trials' own "
+    "noise (t SE); they are `transfer` in `results.json` (with `error_se`) and `hits.csv`.",
     "**The impact speeds**: the paper's 1.5 and 1.0 m/s do not match its drop heights; the "
     "physics gives about 5.4 and 4.4 m/s.",
 )
