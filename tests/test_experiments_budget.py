@@ -179,7 +179,8 @@ def test_share_interval_is_paired_over_runs_and_holds_the_share() -> None:
     """A share's interval resamples run k of every condition together. With the world 40
     hits and the part 1 hit below the floor run for run, every paired resample has the share
     1/40 exactly: no width (resampled apart, the runs' own spread would give it some). A
-    share over a gap that is mostly noise gets a wide interval."""
+    share over a gap that is not told from 0 gets none: its ratio's interval is unbounded
+    (a finite one, from the resamples, read (-213, 2015) here)."""
     from juggler.experiments.budget import share_interval
 
     rng = np.random.default_rng(0)
@@ -190,8 +191,13 @@ def test_share_interval_is_paired_over_runs_and_holds_the_share() -> None:
     low, high = share_interval(floor, floor - 40, floor - 30, mode="removed", seed=1)
     assert low == pytest.approx(0.25) and high == pytest.approx(0.25)
     noisy_world = floor - rng.integers(-3, 6, 30)  # a gap of ~1 hit in ~130: noise
-    interval = share_interval(floor, noisy_world, floor // 2, mode="alone", seed=1)
-    assert interval is not None and interval[1] - interval[0] > 10.0
+    assert share_interval(floor, noisy_world, floor // 2, mode="alone", seed=1) is None
+    alike = rng.geometric(1 / 20, 30)  # the world drawn as the floor is: no gap at all
+    assert share_interval(rng.geometric(1 / 20, 30), alike, alike // 2, mode="alone",
+                          seed=1) is None
+    wide = share_interval(floor, floor - rng.integers(5, 15, 30), floor - 5, mode="alone",
+                          seed=1)  # a small gap, but told from 0: an interval, with width
+    assert wide is not None and wide[0] < wide[1]
     assert share_interval(floor[:1], floor[:1] - 40, floor[:1], mode="alone", seed=1) is None
 
 
@@ -218,3 +224,27 @@ def test_budget_warns_when_most_of_the_floors_runs_are_capped() -> None:
         "2000) leaves fewer capped.")
     assert censored_floor_text(capped) in footnote(capped)
     assert censored_floor_text(budget([50, 50, 12, 13])) is None  # half: not most
+
+
+def test_budget_warns_when_the_world_outlasts_its_floor() -> None:
+    """A world better than its twin divides its shares by a negative gap: an imperfection that
+    costs hits got a negative share and ranked last, unsaid (docs/DESIGN.md, section 8: the
+    twin is wrong, look)."""
+    from juggler.experiments.budget import Budget, Condition, better_than_floor_text, footnote
+    from juggler.experiments.results import run_length_stats
+
+    def condition(hits: list[int]) -> Condition:
+        return Condition(label="x", key=None, first_hit_error_m=None, first_hit_ci95_m=None,
+                         first_hits_measured=0, share_of_gap=None,
+                         runs=run_length_stats(hits, max_hits=50, seed=0))
+
+    better = Budget(world="w", world_version=1, world_hash="h", mode="alone", seed=0,
+                    world_condition=condition([20, 30, 40]), floor=condition([3, 4, 5]),
+                    conditions=())
+    text = better_than_floor_text(better)
+    assert text is not None and text.startswith("The world's runs were longer than its noise "
+                                                 "floor's (30.0 against 4.0 hits a run)")
+    assert text in footnote(better)
+    worse = dataclasses.replace(better, world_condition=better.floor,
+                                floor=better.world_condition)
+    assert better_than_floor_text(worse) is None

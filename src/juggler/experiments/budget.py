@@ -293,9 +293,19 @@ def share_interval(floor_hits: Sequence[int], world_hits: Sequence[int],
         alone:   (mean floor - mean part) / (mean floor - mean world)
         removed: (mean part - mean world) / (mean floor - mean world)
 
-    None for fewer than two runs, or where resampled gaps near 0 leave it unbounded."""
+    None for fewer than two runs, or where the gap itself is not told from 0 (its own paired
+    interval holds 0): the ratio's interval is then unbounded, and a finite one from the
+    resamples would be meaningless (a floor and a world drawn alike gave (-9.6, 9.0))."""
     samples = tuple(np.asarray(h, dtype=float) for h in (floor_hits, world_hits, part_hits))
     if len(samples[0]) < 2:
+        return None
+
+    def gap(f: np.ndarray, w: np.ndarray, axis: int = -1) -> np.ndarray:
+        return np.mean(f, axis=axis) - np.mean(w, axis=axis)
+
+    gap_interval = bootstrap_interval(samples[:2], gap, seed=seed, confidence=0.95,
+                                      paired=True, vectorized=True)
+    if gap_interval is None or gap_interval[0] <= 0.0 <= gap_interval[1]:
         return None
 
     def share(f: np.ndarray, w: np.ndarray, p: np.ndarray, axis: int = -1) -> np.ndarray:
@@ -339,6 +349,21 @@ def no_gap_text(budget: Budget) -> str | None:
             f"may open one.")
 
 
+def better_than_floor_text(budget: Budget) -> str | None:
+    """A warning where the world's runs were longer than its noise floor's: the twin misses
+    something that makes the world easier (docs/DESIGN.md, section 8), and the shares divide
+    a negative gap, so an imperfection that costs hits gets a negative share (None otherwise)."""
+    whole, floor = budget.world_condition, budget.floor
+    if whole.runs is None or floor.runs is None or (
+            floor.runs.mean - whole.runs.mean) >= -GAP_TOLERANCE:
+        return None
+    return (f"The world's runs were longer than its noise floor's ({whole.runs.mean:.1f} "
+            f"against {floor.runs.mean:.1f} hits a run): its twin misses something that makes "
+            "the world easier, and the gap the shares divide is negative, so here an "
+            "imperfection that costs hits has a negative share; look at the twin before "
+            "reading the ranking.")
+
+
 def censored_floor_text(budget: Budget) -> str | None:
     """A warning where most of the noise floor's runs reached the cap: the gap the shares
     divide is then mostly the cap's, not the world's (None otherwise)."""
@@ -364,12 +389,14 @@ def footnote(budget: Budget) -> str:
                  "world, whose other imperfections partly make up for it).")
     none = no_gap_text(budget)
     censored = censored_floor_text(budget)
-    return ((none + " " if none else "") + (censored + " " if censored else "") + share
+    better = better_than_floor_text(budget)
+    return ((none + " " if none else "") + (censored + " " if censored else "")
+            + (better + " " if better else "") + share
             + " Means of runs that reached the cap are "
             "lower bounds; a share built on them is not a bound either way (the cap moves the gap "
             "and the part together). A share's interval (95 %, the runs resampled paired: every "
-            "condition's run k starts from one seed) is wide where the gap is small: there the "
-            "share is mostly noise. The first-hit error is the robot's "
+            "condition's run k starts from one seed) is wide where the gap is small, and none "
+            "where the gap's own interval holds 0: there the share is noise. The first-hit error is the robot's "
             "own measurement, result − target from its cameras: an imperfection of the cameras "
             "alone changes it without changing the hit.")
 
