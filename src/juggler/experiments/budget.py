@@ -396,8 +396,9 @@ def footnote(budget: Budget) -> str:
             "lower bounds; a share built on them is not a bound either way (the cap moves the gap "
             "and the part together). A share's interval (95 %, the runs resampled paired: every "
             "condition's run k starts from one seed) is wide where the gap is small, and none "
-            "where the gap's own interval holds 0: there the share is noise. The first-hit error is the robot's "
-            "own measurement, result − target from its cameras: an imperfection of the cameras "
+            "where the gap's own interval holds 0: there the share is noise. The first-hit "
+            "error is the robot's own measurement, result − target from its cameras: an "
+            "imperfection of the cameras "
             "alone changes it without changing the hit.")
 
 
