@@ -94,6 +94,8 @@ def fine_gap_m(control_period_s: float) -> float:
     the ball pass into the paddle unseen within one tick (3 drops of 10 lost, and a bounce
     with e = 0.98 at 8 ms)."""
     return FINE_GAP_M * max(1.0, control_period_s / FINE_GAP_PERIOD_S)
+
+
 HELD_STEP_MAX_S = 0.008
 """Longest flight step of the adaptive step while the servo references are held. The stiffest
 motion then is joint 2's servo (kp 400 N m/rad, kv 8 N m s/rad on ~0.04 kg m^2: both
