@@ -160,9 +160,9 @@ def session_identity(params: WorldParams, learner: Learner, seed: int) -> dict[s
     bad = _non_finite(description["params"])
     if bad is not None:
         raise LearnerSpecError(f"learner {description['learner']}: parameter {bad}: a store "
-                         "records a session's learner parameters as JSON, which has no NaN "
-                         "or infinity (and NaN equals nothing, so the session could never be "
-                         "resumed): give a finite number")
+                               "records a session's learner parameters as JSON, which has no "
+                               "NaN or infinity (and NaN equals nothing, so the session could "
+                               "never be resumed): give a finite number")
     return {"world": params.name, "world_version": params.version,
             "world_hash": params.parameter_hash(), "learner": description,
             "seed": seed, "juggler_version": juggler.__version__,

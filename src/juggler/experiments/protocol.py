@@ -395,14 +395,24 @@ def _children(seq: np.random.SeedSequence) -> Iterator[np.random.SeedSequence]:
 
 
 class _HandedOn:
-    """What one stage of the protocol finds and a later one needs: set by the stage that finds
-    it; read before that, it raises naming that stage (``Protocol._handed_on``)."""
+    """What one stage of the protocol (``made_by``) finds and a later one needs: set by that
+    stage; read before it has run, it raises naming it."""
+
+    def __init__(self, made_by: str) -> None:
+        self.made_by = made_by
 
     def __set_name__(self, owner: type, name: str) -> None:
         self.name = name
 
     def __get__(self, protocol: Protocol | None, owner: type | None = None) -> Any:
-        return self if protocol is None else protocol._handed_on(self.name)
+        if protocol is None:
+            return self
+        if self.name not in protocol._learned:
+            raise RuntimeError(
+                f"Protocol: this stage needs {self.name}, which {self.made_by}() finds: call "
+                f"the stages in order (bounce_variability, first_hit, second_hit, transfer, "
+                f"juggling), as run() does")
+        return protocol._learned[self.name]
 
     def __set__(self, protocol: Protocol, value: np.ndarray) -> None:
         protocol._learned[self.name] = value
@@ -431,20 +441,9 @@ class Protocol:
         self._learned: dict[str, np.ndarray] = {}  # what the stages so far have found
 
     # ------------------------------------------------------------------ what stages hand on
-    _MADE_BY = {"sigma": "bounce_variability", "first_correction": "first_hit",
-                "second_correction": "second_hit"}
-
-    def _handed_on(self, name: str) -> np.ndarray:
-        if name not in self._learned:
-            raise RuntimeError(
-                f"Protocol: this stage needs {name}, which {self._MADE_BY[name]}() finds: call "
-                f"the stages in order (bounce_variability, first_hit, second_hit, transfer, "
-                f"juggling), as run() does")
-        return self._learned[name]
-
-    sigma = _HandedOn()  # the bounce variability's σ (x, y, z), m: the stages' criterion
-    first_correction = _HandedOn()  # the first hit's learned correction Δaim, m
-    second_correction = _HandedOn()  # the second hit's learned correction Δaim, m
+    sigma = _HandedOn("bounce_variability")  # σ (x, y, z) of the bounce, m: the criterion
+    first_correction = _HandedOn("first_hit")  # the first hit's learned correction Δaim, m
+    second_correction = _HandedOn("second_hit")  # the second hit's learned Δaim, m
 
     # ------------------------------------------------------------------ stages
     def bounce_variability(self) -> BounceVariability:
@@ -798,23 +797,21 @@ def checks(*, first: LearningStage, second: LearningStage,
         bool(np.all(np.sign(learned) == -np.sign(e0))))
     tried = transfer if transfer is not None else second.iterations[0]
     e_second = np.asarray(tried.error)
-    if tried.error_se is None:  # results made before the transfer trials' spread was kept
-        add("first-hit aim does not transfer to the second hit",
-            "its error on the second hit > σ on some axis",
-            f"{vec(e_second)} m ({counted(tried.trials, 'trial')} averaged) against σ "
-            f"{vec(sigma)} m", bool(np.any(np.abs(e_second) > sigma)))
-    else:
-        # Against σ alone this could not fail: the second hit's trials scatter far more than
-        # the drop's σ_z, so even the second hit's own learned aim "missed" (12 of 12 times).
-        # The error must also stand out of the trials' own noise: |e| > t_{k-1} SE.
+    # Against σ alone this could not fail: the second hit's trials scatter far more than the
+    # drop's σ_z, so even the second hit's own learned aim "missed" (12 of 12 times). Where
+    # the trials' spread is known, the error must also stand out of it: |e| > t_{k-1} SE
+    # (results made before it was kept judge against σ alone).
+    bound = np.zeros(3)
+    if tried.error_se is not None:
         from scipy.stats import t
 
         bound = float(t.ppf(0.975, tried.trials - 1)) * np.asarray(tried.error_se)
-        add("first-hit aim does not transfer to the second hit",
-            "its error on the second hit > σ and > t SE of its trials on some axis",
-            f"{vec(e_second)} m ({counted(tried.trials, 'trial')} averaged) against σ "
-            f"{vec(sigma)} m and t SE {vec(bound)} m",
-            bool(np.any((np.abs(e_second) > sigma) & (np.abs(e_second) > bound))))
+    judged = "" if tried.error_se is None else " and > t SE of its trials"
+    add("first-hit aim does not transfer to the second hit",
+        f"its error on the second hit > σ{judged} on some axis",
+        f"{vec(e_second)} m ({counted(tried.trials, 'trial')} averaged) against σ "
+        f"{vec(sigma)} m" + ("" if tried.error_se is None else f" and t SE {vec(bound)} m"),
+        bool(np.any((np.abs(e_second) > sigma) & (np.abs(e_second) > bound))))
     none, const = juggling["none"].mean, juggling["constant"].mean
     # Not run (too few practice hits to fit): counts as no hits, so the checks fail.
     state = juggling["state_based"].mean if "state_based" in juggling else 0.0

@@ -115,8 +115,6 @@ def hit_values(run: int, row: HitResult, *, learned: bool) -> dict[str, Any]:
 
 DAMAGED = "(a damaged file, or one changed by hand): restore a copy or delete it"
 """The end of the message for a store SQLite cannot read as a juggler store."""
-DAMAGED_PREFIX = "damaged: "
-"""How ``_foreign`` marks an SQLite file that SQLite cannot read (not merely not a store)."""
 READ_ONLY = ("the file or its folder is read-only, and a store is opened in SQLite's WAL mode, "
              "which writes beside it even to read it: make both writable, or copy the file "
              "to a folder that is")
@@ -233,8 +231,6 @@ class ExperienceStore:
         if not (os.access(path, os.R_OK | os.W_OK) and os.access(folder, os.W_OK)):
             raise StoreError(f"store {path}: {READ_ONLY}")
         reason = cls._foreign(path)
-        if reason is not None and reason.startswith(DAMAGED_PREFIX):
-            raise StoreError(f"store {path}: {reason.removeprefix(DAMAGED_PREFIX)} {DAMAGED}")
         if reason is not None:
             raise StoreError(f"store {path}: not a juggler store ({reason})")
         try:
@@ -317,7 +313,8 @@ class ExperienceStore:
 
     @staticmethod
     def _foreign(path: Path) -> str | None:
-        """Why the file at ``path`` is not a juggler store, or None if it is one. Read-only:
+        """Why the file at ``path`` is not a juggler store, or None if it is one; a
+        :class:`StoreError` for an SQLite file that SQLite cannot read (damaged). Read-only:
         a file that is not a store is left exactly as it was (no WAL switch, no header), and
         so is its folder: a read-only look at a database in WAL mode makes its ``-wal`` and
         ``-shm`` files, which are removed again when the file is not a store."""
@@ -331,13 +328,17 @@ class ExperienceStore:
                                                     uri=True)) as db:
                 tables = {r[0] for r in db.execute("SELECT name FROM sqlite_master")}
         except sqlite3.DatabaseError as exc:  # an SQLite file SQLite cannot read: damaged
-            reason: str | None = f"{DAMAGED_PREFIX}SQLite says {str(exc)!r}"
+            damaged: sqlite3.DatabaseError | None = exc
+            reason: str | None = str(exc)
         else:
+            damaged = None
             reason = (None if {"session", "hits", "runs"} <= tables
                       else "no session/hits/runs tables")
         if reason is not None:  # a store's own companions stay: its connection uses them
             for companion in made:
                 companion.unlink(missing_ok=True)
+        if damaged is not None:
+            raise StoreError(f"store {path}: SQLite says {reason!r} {DAMAGED}")
         return reason
 
     @staticmethod
